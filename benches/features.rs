@@ -1,0 +1,61 @@
+//! The paper's full 5 × 14 feature matrix for one 125-sample, 2-channel window (250 ms at
+//! 500 Hz): conditioning + five 3-level DWTs + seven features per channel and wavelet.
+//! Uses a real UCI DB1 window when ../shared is present, the simulator otherwise.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use myograsp::features::FeatureConfig;
+use myograsp::io::Dataset;
+use myograsp::signal::Calibration;
+use myograsp::wavelet::{DwtPlan, Wavelet};
+use ndarray::Array2;
+
+fn window() -> (Array2<f64>, Calibration, &'static str) {
+    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
+    if let Ok(data) = Dataset::load(path, Some(500.0)) {
+        let trials: Vec<_> = data.trials.iter().collect();
+        let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+        let w = data.trials[0]
+            .samples
+            .slice(ndarray::s![1000..1125, ..])
+            .to_owned();
+        return (w, cal, "uci female_1");
+    }
+    let w = myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, 1);
+    let cal = Calibration {
+        offset: vec![0.14; 2],
+        mvc: vec![1.0; 2],
+    };
+    (w, cal, "simulated")
+}
+
+fn bench(c: &mut Criterion) {
+    let (raw, cal, source) = window();
+    let cfg = FeatureConfig::default();
+    let mut ex = cfg.build(125, 2).expect("extractor");
+    let mut buf = cal.buffer(125);
+    let mut out = vec![0.0; ex.len()];
+    c.bench_function(&format!("feature_matrix_5x14 ({source})"), |b| {
+        b.iter(|| {
+            cal.condition(black_box(raw.view()), buf.view_mut())
+                .expect("condition");
+            ex.extract(buf.view(), &mut out).expect("extract");
+            black_box(&out);
+        })
+    });
+    let mut group = c.benchmark_group("dwt_level3_approximation_125");
+    let x: Vec<f64> = buf.row(0).to_vec();
+    for name in &cfg.wavelets {
+        let mut plan =
+            DwtPlan::new(125, Wavelet::by_name(name).expect("wavelet"), 3).expect("plan");
+        group.bench_function(name.as_str(), |b| {
+            b.iter(|| black_box(plan.approximation(black_box(&x)).expect("dwt")[0]))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,55 @@
+//! `myograsp features`: the feature table of a recording or directory, as CSV.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::features::FeatureTable;
+use crate::io::Dataset;
+
+/// Arguments of `myograsp features`.
+#[derive(Debug, Args)]
+pub struct FeaturesArgs {
+    /// A .mat file (UCI layout), a .csv recording, or a directory of them.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).
+    #[arg(long)]
+    pub fs: Option<f64>,
+    /// TOML configuration (window, wavelets, feature set, ...).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Where to write the CSV (`-` for standard output).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `myograsp features`.
+pub fn run(a: FeaturesArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let cfg = Config::load_or_default(a.config.as_deref())?;
+    let data = Dataset::load(&a.data, a.fs.or(cfg.signal.fs_hz))?;
+    let table = FeatureTable::compute(&data, &cfg.signal, &cfg.features)?;
+    if a.out.as_os_str() == "-" {
+        table
+            .write_csv(&data, std::io::stdout().lock())
+            .map_err(|e| Error::io("<stdout>", e))?;
+    } else {
+        let f = std::fs::File::create(&a.out).map_err(|e| Error::io(&a.out, e))?;
+        table
+            .write_csv(&data, f)
+            .map_err(|e| Error::io(&a.out, e))?;
+    }
+    eprintln!(
+        "{} windows × {} features from {} trials of {} subject(s) in {:.2} s",
+        table.windows.len(),
+        table.names.len(),
+        data.trials.len(),
+        data.subjects().len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

@@ -1,0 +1,35 @@
+//! The subcommands. Each parses its arguments here and calls library code; nothing else
+//! lives in `main`.
+
+mod demo;
+mod features;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::Result;
+
+/// Forearm EMG → grasp decisions → a prosthetic hand.
+#[derive(Debug, Parser)]
+#[command(name = "myograsp", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Compute the feature table of recordings: one CSV row per window.
+    Features(features::FeaturesArgs),
+    /// Run the main job on a built-in generated signal (no data needed).
+    Demo(demo::DemoArgs),
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Features(a) => features::run(a),
+        Command::Demo(a) => demo::run(a),
+    }
+}

@@ -1,0 +1,111 @@
+//! One error type for the whole library: every variant names the place it came from.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Result alias used throughout myograsp.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong, each variant carrying the file, field or stage it concerns.
+#[derive(Debug)]
+pub enum Error {
+    /// A file could not be opened, read or written.
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A file's contents are malformed; `location` says where (line, column, byte, array).
+    Format {
+        /// The file concerned.
+        path: PathBuf,
+        /// Where in the file, e.g. `line 12, column 3` or `byte 4096`.
+        location: String,
+        /// What is wrong there.
+        message: String,
+    },
+    /// Data that is well-formed but unusable (NaN, wrong channel count, too short, ...).
+    Data {
+        /// What data, e.g. `female_1.mat, trial cyl/3, channel 2`.
+        context: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A configuration value is invalid; `field` is its dotted TOML path.
+    Config {
+        /// The setting, e.g. `signal.window_ms`.
+        field: String,
+        /// Why the value is refused.
+        message: String,
+    },
+}
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.as_ref().to_path_buf(),
+            source,
+        }
+    }
+
+    /// Malformed contents of `path` at `location`.
+    pub fn format(
+        path: impl AsRef<Path>,
+        location: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::Format {
+            path: path.as_ref().to_path_buf(),
+            location: location.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Unusable data described by `context`.
+    pub fn data(context: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Data {
+            context: context.into(),
+            message: message.into(),
+        }
+    }
+
+    /// An invalid setting.
+    pub fn config(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Config {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::Io { path, source } => write!(f, "{}: {}", path.display(), source),
+            Error::Format {
+                path,
+                location,
+                message,
+            } => {
+                if location.is_empty() {
+                    write!(f, "{}: {}", path.display(), message)
+                } else {
+                    write!(f, "{}: {}: {}", path.display(), location, message)
+                }
+            }
+            Error::Data { context, message } => write!(f, "{context}: {message}"),
+            Error::Config { field, message } => write!(f, "config `{field}`: {message}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}

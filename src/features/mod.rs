@@ -1,0 +1,150 @@
+//! Window features: the paper's seven features of the DWT approximation (the 5 × 14
+//! matrix) and the Hudgins time-domain set, behind one [`FeatureExtractor`] interface.
+//!
+//! An extractor is built once for a window length and channel count and then fills a
+//! caller-owned slice per window without allocating. Input windows are *conditioned*
+//! (see [`crate::signal`]) and laid out channel-major: one contiguous row per channel.
+
+mod hudgins;
+mod stats;
+mod table;
+mod wavelet_features;
+
+pub use hudgins::Hudgins;
+pub use stats::{
+    mav, sum, turning_points, variance, waveform_length, zero_crossings, COUNT_TOLERANCE,
+};
+pub use table::{FeatureTable, WindowMeta};
+pub use wavelet_features::{WaveletFeatures, A3_FEATURES};
+
+use ndarray::ArrayView2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Computes a fixed-length feature vector from one conditioned window.
+pub trait FeatureExtractor: Send {
+    /// Number of values `extract` writes.
+    fn len(&self) -> usize;
+    /// Whether the extractor produces no values (never true for the built-in sets).
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Column names, one per value, in output order (e.g. `sym4.ch1.energy`).
+    fn names(&self) -> Vec<String>;
+    /// Window length in samples this extractor was planned for.
+    fn window_len(&self) -> usize;
+    /// Number of channels this extractor was planned for.
+    fn channels(&self) -> usize;
+    /// Fills `out` (length [`Self::len`]) from `window` (channels × samples, rows contiguous).
+    fn extract(&mut self, window: ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()>;
+}
+
+/// Which feature set to compute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FeatureSet {
+    /// The paper's: 7 features of the level-`L` DWT approximation for each wavelet.
+    #[default]
+    Paper,
+    /// Hudgins' time-domain set: MAV, ZC, SSC, WL of the conditioned window.
+    Hudgins,
+}
+
+/// Feature settings (TOML section `[features]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FeatureConfig {
+    /// The feature set.
+    pub set: FeatureSet,
+    /// Mother wavelets for the `paper` set, in output order.
+    pub wavelets: Vec<String>,
+    /// DWT level whose approximation is described.
+    pub level: usize,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        FeatureConfig {
+            set: FeatureSet::Paper,
+            wavelets: ["sym4", "coif2", "db4", "bior4.4", "haar"]
+                .map(String::from)
+                .to_vec(),
+            level: 3,
+        }
+    }
+}
+
+impl FeatureConfig {
+    /// Checks the settings and builds the extractor for `window_len` samples × `channels`.
+    pub fn build(&self, window_len: usize, channels: usize) -> Result<Box<dyn FeatureExtractor>> {
+        if channels == 0 {
+            return Err(Error::config(
+                "features",
+                "no channels to extract features from",
+            ));
+        }
+        if window_len < 2 {
+            return Err(Error::config(
+                "signal.window_ms",
+                format!("a window of {window_len} sample(s) is too short for features"),
+            ));
+        }
+        Ok(match self.set {
+            FeatureSet::Paper => {
+                if self.wavelets.is_empty() {
+                    return Err(Error::config("features.wavelets", "list is empty"));
+                }
+                if !(1..=8).contains(&self.level) {
+                    return Err(Error::config(
+                        "features.level",
+                        format!("{} is outside 1..=8", self.level),
+                    ));
+                }
+                Box::new(WaveletFeatures::new(
+                    &self.wavelets,
+                    self.level,
+                    window_len,
+                    channels,
+                )?)
+            }
+            FeatureSet::Hudgins => Box::new(Hudgins::new(window_len, channels)),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_names_follow_wavelet_channel_feature_order() {
+        let ex = FeatureConfig::default().build(125, 2).unwrap();
+        let names = ex.names();
+        assert_eq!(names.len(), 70);
+        assert_eq!(names[0], "sym4.ch1.energy");
+        assert_eq!(names[6], "sym4.ch1.sum");
+        assert_eq!(names[7], "sym4.ch2.energy");
+        assert_eq!(names[14], "coif2.ch1.energy");
+        assert_eq!(names[69], "haar.ch2.sum");
+    }
+
+    #[test]
+    fn bad_settings_name_the_field() {
+        let cfg = FeatureConfig {
+            wavelets: vec!["db99".into()],
+            ..FeatureConfig::default()
+        };
+        let err = cfg.build(125, 2).err().unwrap().to_string();
+        assert!(
+            err.contains("features.wavelets") && err.contains("db99"),
+            "{err}"
+        );
+        let cfg = FeatureConfig {
+            level: 0,
+            ..FeatureConfig::default()
+        };
+        let err = cfg.build(125, 2).err().unwrap().to_string();
+        assert!(err.contains("features.level"), "{err}");
+    }
+}

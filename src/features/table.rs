@@ -1,0 +1,129 @@
+//! The feature table of a whole dataset: one row per window, with where it came from.
+
+use std::io::Write;
+
+use ndarray::Array2;
+
+use super::{FeatureConfig, FeatureExtractor};
+use crate::error::{Error, Result};
+use crate::io::Dataset;
+use crate::signal::{calibrate_subjects, Calibration, SignalConfig, Windowing};
+
+/// Where one window of a [`FeatureTable`] came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WindowMeta {
+    /// Index of the trial in `Dataset::trials`.
+    pub trial_index: usize,
+    /// First sample of the window within its trial.
+    pub start: usize,
+}
+
+/// Features of every window of a dataset, conditioned with per-subject calibrations.
+#[derive(Clone, Debug)]
+pub struct FeatureTable {
+    /// Column names of `values`.
+    pub names: Vec<String>,
+    /// One entry per row of `values`.
+    pub windows: Vec<WindowMeta>,
+    /// Windows × features.
+    pub values: Array2<f64>,
+    /// Each subject's calibration, in order of first appearance.
+    pub calibrations: Vec<(String, Calibration)>,
+    /// The window geometry used.
+    pub windowing: Windowing,
+}
+
+impl FeatureTable {
+    /// Calibrates each subject on all of its trials in `data`, windows every trial and
+    /// extracts `features` from every window.
+    pub fn compute(
+        data: &Dataset,
+        signal: &SignalConfig,
+        features: &FeatureConfig,
+    ) -> Result<Self> {
+        let calibrations = calibrate_subjects(data, signal)?;
+        Self::compute_with(data, signal, features, &calibrations)
+    }
+
+    /// As [`Self::compute`], with given calibrations (one per subject of `data`).
+    pub fn compute_with(
+        data: &Dataset,
+        signal: &SignalConfig,
+        features: &FeatureConfig,
+        calibrations: &[(String, Calibration)],
+    ) -> Result<Self> {
+        let windowing = signal.windowing(data.fs)?;
+        let mut extractor: Box<dyn FeatureExtractor> =
+            features.build(windowing.len, data.channels)?;
+        let width = extractor.len();
+        let total: usize = data
+            .trials
+            .iter()
+            .map(|t| windowing.starts(t.samples.nrows()).count())
+            .sum();
+        if total == 0 {
+            return Err(Error::data(
+                "windowing",
+                format!(
+                    "no trial is as long as one window ({} samples at {} Hz)",
+                    windowing.len, data.fs
+                ),
+            ));
+        }
+        let mut values = Array2::<f64>::zeros((total, width));
+        let mut windows = Vec::with_capacity(total);
+        let mut buf = Array2::<f64>::zeros((data.channels, windowing.len));
+        let mut row = 0;
+        for (ti, trial) in data.trials.iter().enumerate() {
+            let cal = calibrations
+                .iter()
+                .find(|(s, _)| *s == trial.subject)
+                .map(|(_, c)| c)
+                .ok_or_else(|| Error::data(trial.describe(), "no calibration for this subject"))?;
+            for (start, view) in windowing.windows(trial) {
+                cal.condition(view, buf.view_mut()).map_err(|e| {
+                    Error::data(
+                        format!("{} at sample {start}", trial.describe()),
+                        e.to_string(),
+                    )
+                })?;
+                let out = values
+                    .row_mut(row)
+                    .into_slice()
+                    .ok_or_else(|| Error::data("feature table", "row not contiguous"))?;
+                extractor.extract(buf.view(), out)?;
+                windows.push(WindowMeta {
+                    trial_index: ti,
+                    start,
+                });
+                row += 1;
+            }
+        }
+        Ok(FeatureTable {
+            names: extractor.names(),
+            windows,
+            values,
+            calibrations: calibrations.to_vec(),
+            windowing,
+        })
+    }
+
+    /// Writes `subject,trial,label,start_sample,<features…>`, one row per window.
+    pub fn write_csv<W: Write>(&self, data: &Dataset, out: W) -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::new(out);
+        write!(w, "subject,trial,label,start_sample")?;
+        for n in &self.names {
+            write!(w, ",{n}")?;
+        }
+        writeln!(w)?;
+        for (meta, vals) in self.windows.iter().zip(self.values.rows()) {
+            let t = &data.trials[meta.trial_index];
+            write!(w, "{},{},{},{}", t.subject, t.trial, t.label, meta.start)?;
+            for v in vals {
+                write!(w, ",{v}")?;
+            }
+            writeln!(w)?;
+        }
+        w.flush()
+    }
+}

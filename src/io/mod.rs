@@ -1,0 +1,191 @@
+//! Recordings in: the UCI sEMG layout (MATLAB v5 files) and myograsp's CSV format, both
+//! read into one [`Dataset`] of labelled [`Trial`]s.
+
+pub mod csv_recording;
+pub mod mat;
+mod uci;
+
+use std::path::{Path, PathBuf};
+
+use ndarray::Array2;
+
+use crate::error::{Error, Result};
+
+pub use csv_recording::{write_recording, CsvRecordingReader, CsvSample};
+
+/// One continuous recording of one grasp: samples × channels, as read (not conditioned).
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// Who performed it (UCI: the file stem, e.g. `female_1`).
+    pub subject: String,
+    /// The class label as written in the source (UCI: the grasp prefix, e.g. `cyl`).
+    pub label: String,
+    /// Trial id within (subject, label) (UCI: the 0-based row of the trial's matrix).
+    pub trial: usize,
+    /// The file it came from.
+    pub source: PathBuf,
+    /// Samples × channels.
+    pub samples: Array2<f64>,
+}
+
+impl Trial {
+    /// A short name for messages: `female_1 cyl/3`.
+    pub fn describe(&self) -> String {
+        format!("{} {}/{}", self.subject, self.label, self.trial)
+    }
+}
+
+/// Trials from one or more files, with their common sampling rate and channel count.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    /// Sampling rate in Hz.
+    pub fs: f64,
+    /// Number of channels of every trial.
+    pub channels: usize,
+    /// Class labels in order of first appearance.
+    pub classes: Vec<String>,
+    /// All trials, in file order.
+    pub trials: Vec<Trial>,
+}
+
+impl Dataset {
+    /// Loads a `.mat` file (UCI layout), a `.csv` recording, or a directory of them.
+    /// `fs` gives the sampling rate where the files do not (MAT-files); for CSV files,
+    /// which state their rate, a different `fs` is an error.
+    pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+        let files = if meta.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(|e| Error::io(path, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| matches!(extension(p).as_deref(), Some("mat") | Some("csv")))
+                .collect();
+            files.sort();
+            if files.is_empty() {
+                return Err(Error::format(
+                    path,
+                    "",
+                    "directory holds no .mat or .csv recordings",
+                ));
+            }
+            files
+        } else {
+            vec![path.to_path_buf()]
+        };
+        let mut parts = Vec::with_capacity(files.len());
+        for file in &files {
+            let part = match extension(file).as_deref() {
+                Some("mat") => uci::load(file, fs.unwrap_or(uci::DEFAULT_FS))?,
+                Some("csv") => csv_recording::load(file, fs)?,
+                _ => {
+                    return Err(Error::format(
+                        file,
+                        "",
+                        "unknown recording layout: expected a .mat (UCI layout) or .csv file",
+                    ))
+                }
+            };
+            parts.push((file.clone(), part));
+        }
+        Self::merge(parts)
+    }
+
+    /// Joins per-file datasets, checking that rates and channel counts agree.
+    fn merge(parts: Vec<(PathBuf, Dataset)>) -> Result<Dataset> {
+        let mut iter = parts.into_iter();
+        let (first_path, mut all) = iter
+            .next()
+            .ok_or_else(|| Error::data("dataset", "no recordings"))?;
+        for (path, part) in iter {
+            if part.channels != all.channels {
+                return Err(Error::format(
+                    &path,
+                    "",
+                    format!(
+                        "{} channels, but {} has {}",
+                        part.channels,
+                        first_path.display(),
+                        all.channels
+                    ),
+                ));
+            }
+            if part.fs != all.fs {
+                return Err(Error::format(
+                    &path,
+                    "",
+                    format!(
+                        "sampled at {} Hz, but {} at {} Hz",
+                        part.fs,
+                        first_path.display(),
+                        all.fs
+                    ),
+                ));
+            }
+            for c in part.classes {
+                if !all.classes.contains(&c) {
+                    all.classes.push(c);
+                }
+            }
+            all.trials.extend(part.trials);
+        }
+        Ok(all)
+    }
+
+    /// The distinct subjects, in order of first appearance.
+    pub fn subjects(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for t in &self.trials {
+            if !out.contains(&t.subject) {
+                out.push(t.subject.clone());
+            }
+        }
+        out
+    }
+
+    /// A dataset holding only `subject`'s trials.
+    pub fn subject(&self, subject: &str) -> Result<Dataset> {
+        let trials: Vec<Trial> = self
+            .trials
+            .iter()
+            .filter(|t| t.subject == subject)
+            .cloned()
+            .collect();
+        if trials.is_empty() {
+            return Err(Error::data(
+                format!("subject `{subject}`"),
+                format!(
+                    "not in the data; subjects are {}",
+                    self.subjects().join(", ")
+                ),
+            ));
+        }
+        Ok(Dataset {
+            trials,
+            ..self.clone_meta()
+        })
+    }
+
+    fn clone_meta(&self) -> Dataset {
+        Dataset {
+            fs: self.fs,
+            channels: self.channels,
+            classes: self.classes.clone(),
+            trials: Vec::new(),
+        }
+    }
+}
+
+fn extension(p: &Path) -> Option<String> {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+}
+
+/// Rejects a non-finite sample, naming where it is.
+pub(crate) fn check_finite(v: f64, path: &Path, location: impl FnOnce() -> String) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::format(path, location(), format!("sample is {v}")))
+    }
+}

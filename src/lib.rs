@@ -1,0 +1,18 @@
+//! myograsp: forearm EMG → grasp decisions → a multi-fingered prosthetic hand.
+//!
+//! The modules follow the data, and lower ones never import higher ones:
+//! [`io`] (recordings in) → [`signal`] (conditioning, windows) → [`wavelet`] (DWT) →
+//! [`features`] (the 5 × 14 matrix and other sets). [`config`] holds the TOML settings,
+//! [`cli`] the subcommands.
+
+pub mod cli;
+pub mod config;
+pub mod emgsim;
+pub mod error;
+pub mod features;
+pub mod io;
+pub mod rng;
+pub mod signal;
+pub mod wavelet;
+
+pub use error::{Error, Result};

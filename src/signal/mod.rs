@@ -1,0 +1,377 @@
+//! Conditioning, identical offline and live: per-channel DC offset removal and MVC
+//! normalisation (both stateless per sample, with values fixed at calibration), and
+//! windowing as views into the recording. See `docs/signal.md`.
+
+use ndarray::{Array2, ArrayView2, ArrayViewMut2};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::io::{Dataset, Trial};
+
+/// Signal settings (TOML section `[signal]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SignalConfig {
+    /// Sampling rate in Hz for recordings that do not state it (MAT-files).
+    pub fs_hz: Option<f64>,
+    /// Window length in milliseconds.
+    pub window_ms: f64,
+    /// Window increment in milliseconds.
+    pub increment_ms: f64,
+    /// Length of the moving-RMS window whose peak is the MVC, in milliseconds.
+    pub mvc_window_ms: f64,
+    /// A calibration recording of maximal contractions; without one the MVC is derived
+    /// from the subject's training trials.
+    pub mvc_recording: Option<std::path::PathBuf>,
+}
+
+impl Default for SignalConfig {
+    fn default() -> Self {
+        SignalConfig {
+            fs_hz: None,
+            window_ms: 250.0,
+            increment_ms: 250.0,
+            mvc_window_ms: 250.0,
+            mvc_recording: None,
+        }
+    }
+}
+
+impl SignalConfig {
+    /// The window geometry in samples at `fs` Hz.
+    pub fn windowing(&self, fs: f64) -> Result<Windowing> {
+        let len = ms_to_samples(self.window_ms, fs, "signal.window_ms")?;
+        let inc = ms_to_samples(self.increment_ms, fs, "signal.increment_ms")?;
+        Ok(Windowing { len, inc })
+    }
+
+    /// The MVC moving-RMS length in samples at `fs` Hz.
+    pub fn mvc_window(&self, fs: f64) -> Result<usize> {
+        ms_to_samples(self.mvc_window_ms, fs, "signal.mvc_window_ms")
+    }
+}
+
+fn ms_to_samples(ms: f64, fs: f64, field: &str) -> Result<usize> {
+    if !(ms.is_finite() && ms > 0.0) {
+        return Err(Error::config(
+            field,
+            format!("{ms} ms is not a positive duration"),
+        ));
+    }
+    let n = (ms * fs / 1000.0).round();
+    if n < 1.0 {
+        return Err(Error::config(
+            field,
+            format!("{ms} ms is less than one sample at {fs} Hz"),
+        ));
+    }
+    Ok(n as usize)
+}
+
+/// Window length and increment in samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Windowing {
+    /// Samples per window.
+    pub len: usize,
+    /// Samples between window starts.
+    pub inc: usize,
+}
+
+impl Windowing {
+    /// Start samples of the windows of an `n`-sample trial: 0, inc, 2·inc, … while the
+    /// window fits.
+    pub fn starts(&self, n: usize) -> impl Iterator<Item = usize> {
+        let (len, inc) = (self.len, self.inc);
+        (0..)
+            .map(move |k| k * inc)
+            .take_while(move |s| s + len <= n)
+    }
+
+    /// The windows of `trial` as (start sample, samples × channels view); no copy.
+    pub fn windows<'a>(
+        &self,
+        trial: &'a Trial,
+    ) -> impl Iterator<Item = (usize, ArrayView2<'a, f64>)> + 'a {
+        let len = self.len;
+        self.starts(trial.samples.nrows())
+            .map(move |s| (s, trial.samples.slice(ndarray::s![s..s + len, ..])))
+    }
+}
+
+/// A subject's calibration: per-channel DC offset and MVC, stored with the model and used
+/// unchanged when streaming.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Subtracted from each channel.
+    pub offset: Vec<f64>,
+    /// Each offset-removed channel is divided by this.
+    pub mvc: Vec<f64>,
+}
+
+impl Calibration {
+    /// Offset = per-channel mean of every sample of `trials`; MVC = peak of the
+    /// `rms_window`-sample moving RMS of the offset-removed trials (step one sample,
+    /// within each trial; a trial shorter than the window contributes its whole RMS).
+    pub fn from_trials(trials: &[&Trial], rms_window: usize) -> Result<Self> {
+        let offset = channel_means(trials)?;
+        let mvc = peak_moving_rms(trials, &offset, rms_window)?;
+        Ok(Calibration { offset, mvc })
+    }
+
+    /// Offset from `trials` as in [`Self::from_trials`], MVC from a separate calibration
+    /// recording (`mvc_trials`, offset-removed with the same offset).
+    pub fn with_mvc_recording(
+        trials: &[&Trial],
+        mvc_trials: &[&Trial],
+        rms_window: usize,
+    ) -> Result<Self> {
+        let offset = channel_means(trials)?;
+        let mvc = peak_moving_rms(mvc_trials, &offset, rms_window)?;
+        Ok(Calibration { offset, mvc })
+    }
+
+    /// Number of channels.
+    pub fn channels(&self) -> usize {
+        self.offset.len()
+    }
+
+    /// Checks that the calibration fits `channels` channels and holds usable values.
+    pub fn validate(&self, channels: usize) -> Result<()> {
+        if self.offset.len() != channels || self.mvc.len() != channels {
+            return Err(Error::data(
+                "calibration",
+                format!(
+                    "{} offsets and {} MVC values for {channels} channels",
+                    self.offset.len(),
+                    self.mvc.len()
+                ),
+            ));
+        }
+        for (c, (&o, &m)) in self.offset.iter().zip(&self.mvc).enumerate() {
+            if !(o.is_finite() && m.is_finite() && m > 0.0) {
+                return Err(Error::data(
+                    format!("calibration, channel {}", c + 1),
+                    format!("offset {o}, MVC {m}: MVC must be positive and both finite"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Conditions a raw window (samples × channels) into `out` (channels × samples, rows
+    /// contiguous): (x − offset) / MVC. Allocates nothing; rejects non-finite samples.
+    pub fn condition(
+        &self,
+        raw: ArrayView2<'_, f64>,
+        mut out: ArrayViewMut2<'_, f64>,
+    ) -> Result<()> {
+        let (n, ch) = raw.dim();
+        if ch != self.offset.len() || out.dim() != (ch, n) {
+            return Err(Error::data(
+                "conditioning",
+                format!(
+                    "window of {ch} channels × {n} samples, calibration for {} channels, output {:?}",
+                    self.offset.len(),
+                    out.dim()
+                ),
+            ));
+        }
+        for c in 0..ch {
+            let (o, inv) = (self.offset[c], 1.0 / self.mvc[c]);
+            let src = raw.column(c);
+            let mut dst = out.row_mut(c);
+            for (d, &x) in dst.iter_mut().zip(src.iter()) {
+                if !x.is_finite() {
+                    return Err(Error::data(
+                        format!("conditioning, channel {}", c + 1),
+                        format!("sample is {x}"),
+                    ));
+                }
+                *d = (x - o) * inv;
+            }
+        }
+        Ok(())
+    }
+
+    /// A channels × `len` buffer for [`Self::condition`].
+    pub fn buffer(&self, len: usize) -> Array2<f64> {
+        Array2::zeros((self.offset.len(), len))
+    }
+}
+
+/// One calibration per subject of `data`, each from all of that subject's trials (or, when
+/// `signal.mvc_recording` is set, the MVC from that recording's trials of the same subject).
+pub fn calibrate_subjects(
+    data: &Dataset,
+    signal: &SignalConfig,
+) -> Result<Vec<(String, Calibration)>> {
+    let window = signal.mvc_window(data.fs)?;
+    let mvc_data = match &signal.mvc_recording {
+        Some(path) => Some(Dataset::load(path, Some(data.fs))?),
+        None => None,
+    };
+    let mut out = Vec::new();
+    for subject in data.subjects() {
+        let trials: Vec<&Trial> = data
+            .trials
+            .iter()
+            .filter(|t| t.subject == subject)
+            .collect();
+        let cal = match &mvc_data {
+            None => Calibration::from_trials(&trials, window)?,
+            Some(m) => {
+                let mvc: Vec<&Trial> = m.trials.iter().filter(|t| t.subject == subject).collect();
+                if mvc.is_empty() {
+                    return Err(Error::config(
+                        "signal.mvc_recording",
+                        format!("the calibration recording holds no trials of subject `{subject}`"),
+                    ));
+                }
+                Calibration::with_mvc_recording(&trials, &mvc, window)?
+            }
+        };
+        out.push((subject, cal));
+    }
+    Ok(out)
+}
+
+fn channel_means(trials: &[&Trial]) -> Result<Vec<f64>> {
+    let first = trials
+        .first()
+        .ok_or_else(|| Error::data("calibration", "no trials to calibrate from"))?;
+    let ch = first.samples.ncols();
+    let mut sum = vec![0.0; ch];
+    let mut count = 0usize;
+    for t in trials {
+        if t.samples.ncols() != ch {
+            return Err(Error::data(
+                t.describe(),
+                format!("{} channels, expected {ch}", t.samples.ncols()),
+            ));
+        }
+        for row in t.samples.rows() {
+            for (s, v) in sum.iter_mut().zip(row) {
+                *s += v;
+            }
+        }
+        count += t.samples.nrows();
+    }
+    if count == 0 {
+        return Err(Error::data("calibration", "trials hold no samples"));
+    }
+    Ok(sum.into_iter().map(|s| s / count as f64).collect())
+}
+
+fn peak_moving_rms(trials: &[&Trial], offset: &[f64], window: usize) -> Result<Vec<f64>> {
+    let ch = offset.len();
+    let mut peak = vec![0.0f64; ch];
+    for t in trials {
+        if t.samples.ncols() != ch {
+            return Err(Error::data(
+                t.describe(),
+                format!("{} channels, expected {ch}", t.samples.ncols()),
+            ));
+        }
+        let n = t.samples.nrows();
+        if n == 0 {
+            continue;
+        }
+        for (c, p) in peak.iter_mut().enumerate() {
+            let col = t.samples.column(c);
+            let sq = |i: usize| {
+                let d = col[i] - offset[c];
+                d * d
+            };
+            let w = window.min(n);
+            // Running sum of squares, refreshed exactly each window to bound rounding drift.
+            let mut acc: f64 = (0..w).map(sq).sum();
+            let mut best = acc;
+            for i in w..n {
+                if (i - w) % window == 0 {
+                    acc = (i + 1 - w..=i).map(sq).sum();
+                } else {
+                    acc += sq(i) - sq(i - w);
+                }
+                best = best.max(acc);
+            }
+            *p = p.max((best.max(0.0) / w as f64).sqrt());
+        }
+    }
+    for (c, &p) in peak.iter().enumerate() {
+        if p.is_nan() || p <= 0.0 {
+            return Err(Error::data(
+                format!("MVC, channel {}", c + 1),
+                "signal is flat (moving RMS is zero everywhere): cannot normalise",
+            ));
+        }
+    }
+    Ok(peak)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+    use std::path::PathBuf;
+
+    fn trial(samples: Array2<f64>) -> Trial {
+        Trial {
+            subject: "s".into(),
+            label: "a".into(),
+            trial: 0,
+            source: PathBuf::from("x"),
+            samples,
+        }
+    }
+
+    #[test]
+    fn windows_start_at_zero_and_fit() {
+        let w = Windowing { len: 125, inc: 125 };
+        assert_eq!(w.starts(3000).count(), 24);
+        assert_eq!(w.starts(124).count(), 0);
+        let w = Windowing { len: 4, inc: 3 };
+        assert_eq!(w.starts(10).collect::<Vec<_>>(), vec![0, 3, 6]);
+    }
+
+    #[test]
+    fn moving_rms_matches_brute_force() {
+        let n = 1000;
+        let x: Vec<f64> = (0..n)
+            .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0 + (i as f64 / 300.0))
+            .collect();
+        let t = trial(Array2::from_shape_vec((n, 1), x.clone()).unwrap());
+        let cal = Calibration::from_trials(&[&t], 125).unwrap();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let brute = (0..=n - 125)
+            .map(|s| {
+                (x[s..s + 125]
+                    .iter()
+                    .map(|v| (v - mean).powi(2))
+                    .sum::<f64>()
+                    / 125.0)
+                    .sqrt()
+            })
+            .fold(0.0, f64::max);
+        assert!((cal.offset[0] - mean).abs() < 1e-12);
+        assert!((cal.mvc[0] - brute).abs() < 1e-12 * brute);
+    }
+
+    #[test]
+    fn conditioning_and_errors() {
+        let cal = Calibration {
+            offset: vec![1.0, -1.0],
+            mvc: vec![2.0, 4.0],
+        };
+        let raw = array![[3.0, 3.0], [1.0, -1.0]];
+        let mut out = cal.buffer(2);
+        cal.condition(raw.view(), out.view_mut()).unwrap();
+        assert_eq!(out, array![[1.0, 0.0], [1.0, 0.0]]);
+        let bad = array![[f64::NAN, 3.0], [1.0, -1.0]];
+        assert!(cal.condition(bad.view(), out.view_mut()).is_err());
+        let flat = trial(Array2::zeros((10, 1)));
+        let err = Calibration::from_trials(&[&flat], 4)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("flat"), "{err}");
+    }
+}

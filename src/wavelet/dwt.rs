@@ -1,0 +1,274 @@
+//! The planned multi-level DWT.
+
+use super::{coeff_len, Wavelet};
+use crate::error::{Error, Result};
+
+/// A multi-level DWT for one signal length, wavelet and level, with all buffers owned.
+///
+/// `decompose` reproduces `pywt.wavedec(x, wavelet, mode='symmetric', level)`;
+/// `approximation` computes only the low-pass path (the approximation at the last level),
+/// which is all the paper's features need. Neither allocates.
+#[derive(Clone, Debug)]
+pub struct DwtPlan {
+    wavelet: Wavelet,
+    n: usize,
+    /// `lens[l]`: coefficient count after level `l + 1`.
+    lens: Vec<usize>,
+    /// Filters reversed, so one output is a dot product with a contiguous slice.
+    lo_rev: Vec<f64>,
+    hi_rev: Vec<f64>,
+    /// Symmetrically extended input of one level (length `len + 2 (taps − 1)`).
+    ext: Vec<f64>,
+    /// Approximation of the current level, and of the one before (ping-pong).
+    approx: [Vec<f64>; 2],
+    /// Which of `approx` holds the final approximation after a run.
+    last: usize,
+    /// Detail coefficients per level (index 0 = level 1).
+    details: Vec<Vec<f64>>,
+}
+
+impl DwtPlan {
+    /// Plans a `level`-level DWT of signals of length `n`.
+    pub fn new(n: usize, wavelet: Wavelet, level: usize) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::config("features.window", "DWT of an empty signal"));
+        }
+        if level == 0 {
+            return Err(Error::config(
+                "features.level",
+                "DWT level must be at least 1",
+            ));
+        }
+        let taps = wavelet.filter_len();
+        let mut lens = Vec::with_capacity(level);
+        let mut len = n;
+        for _ in 0..level {
+            len = coeff_len(len, taps);
+            lens.push(len);
+        }
+        let rev = |f: &[f64]| f.iter().rev().copied().collect::<Vec<f64>>();
+        // A signal shorter than the filter grows from level to level, so size by the longest.
+        let longest_out = lens.iter().copied().max().unwrap_or(n);
+        let longest_in = n.max(longest_out);
+        Ok(DwtPlan {
+            wavelet,
+            n,
+            lo_rev: rev(wavelet.dec_lo()),
+            hi_rev: rev(wavelet.dec_hi()),
+            ext: vec![0.0; longest_in + 2 * (taps - 1)],
+            approx: [vec![0.0; longest_out], vec![0.0; longest_out]],
+            last: 0,
+            details: lens.iter().map(|&l| vec![0.0; l]).collect(),
+            lens,
+        })
+    }
+
+    /// The wavelet this plan uses.
+    pub fn wavelet(&self) -> Wavelet {
+        self.wavelet
+    }
+
+    /// The input length this plan was made for.
+    pub fn input_len(&self) -> usize {
+        self.n
+    }
+
+    /// The number of levels.
+    pub fn level(&self) -> usize {
+        self.lens.len()
+    }
+
+    /// Length of the approximation at the last level.
+    pub fn approx_len(&self) -> usize {
+        self.lens[self.lens.len() - 1]
+    }
+
+    /// Computes only the approximation coefficients at the last level and returns them.
+    pub fn approximation(&mut self, x: &[f64]) -> Result<&[f64]> {
+        self.run(x, false)?;
+        Ok(&self.approx[self.last][..self.approx_len()])
+    }
+
+    /// Full decomposition; read the result with [`Self::approx`] and [`Self::detail`].
+    pub fn decompose(&mut self, x: &[f64]) -> Result<()> {
+        self.run(x, true)
+    }
+
+    /// Approximation at the last level from the latest run.
+    pub fn approx(&self) -> &[f64] {
+        &self.approx[self.last][..self.approx_len()]
+    }
+
+    /// Detail coefficients of `level` (1-based) from the latest [`Self::decompose`].
+    pub fn detail(&self, level: usize) -> Option<&[f64]> {
+        self.details
+            .get(level.checked_sub(1)?)
+            .map(|d| d.as_slice())
+    }
+
+    /// The coefficients in `pywt.wavedec` order: `[cA_L, cD_L, …, cD_1]`.
+    pub fn coeffs(&self) -> Vec<&[f64]> {
+        let mut out = vec![self.approx()];
+        out.extend(self.details.iter().rev().map(|d| d.as_slice()));
+        out
+    }
+
+    fn run(&mut self, x: &[f64], with_details: bool) -> Result<()> {
+        if x.len() != self.n {
+            return Err(Error::data(
+                format!(
+                    "DWT ({}, planned for {} samples)",
+                    self.wavelet.name(),
+                    self.n
+                ),
+                format!("got a signal of {} samples", x.len()),
+            ));
+        }
+        let taps = self.lo_rev.len();
+        let mut src_len = self.n;
+        for l in 0..self.lens.len() {
+            let out_len = self.lens[l];
+            // Level 1 reads the caller's signal; later levels the previous approximation.
+            let (cur, prev) = if l % 2 == 0 { (0, 1) } else { (1, 0) };
+            {
+                let src: &[f64] = if l == 0 {
+                    x
+                } else {
+                    &self.approx[prev][..src_len]
+                };
+                extend_symmetric(src, taps - 1, &mut self.ext[..src_len + 2 * (taps - 1)]);
+            }
+            let ext = &self.ext[..src_len + 2 * (taps - 1)];
+            let (a0, a1) = self.approx.split_at_mut(1);
+            let dst = if cur == 0 { &mut a0[0] } else { &mut a1[0] };
+            convolve_down(ext, &self.lo_rev, &mut dst[..out_len]);
+            if with_details {
+                convolve_down(ext, &self.hi_rev, &mut self.details[l][..out_len]);
+            }
+            self.last = cur;
+            src_len = out_len;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `src` with `pad` samples of half-sample symmetric extension on each side
+/// (PyWavelets' `symmetric`: … x1 x0 | x0 x1 … xn−1 | xn−1 xn−2 …), reflecting again as
+/// often as needed when the signal is shorter than the padding.
+fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
+    let n = src.len();
+    ext[pad..pad + n].copy_from_slice(src);
+    let period = 2 * n;
+    let mirror = |i: isize| -> f64 {
+        let m = i.rem_euclid(period as isize) as usize;
+        if m < n {
+            src[m]
+        } else {
+            src[period - 1 - m]
+        }
+    };
+    for m in 0..pad {
+        ext[m] = mirror(m as isize - pad as isize);
+        ext[pad + n + m] = mirror((n + m) as isize);
+    }
+}
+
+/// `out[k] = Σ_j h[j] · x[2k + 1 − j]` (j ascending, PyWavelets' summation order), where
+/// `filt_rev` is h reversed and `ext` the extended signal: the taps of output k are the
+/// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. Common filter
+/// lengths get a fully unrolled loop.
+fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
+    match filt_rev.len() {
+        2 => convolve_fixed::<2>(ext, filt_rev, out),
+        4 => convolve_fixed::<4>(ext, filt_rev, out),
+        6 => convolve_fixed::<6>(ext, filt_rev, out),
+        8 => convolve_fixed::<8>(ext, filt_rev, out),
+        10 => convolve_fixed::<10>(ext, filt_rev, out),
+        12 => convolve_fixed::<12>(ext, filt_rev, out),
+        taps => {
+            for (k, o) in out.iter_mut().enumerate() {
+                let s = &ext[2 * k + 1..2 * k + 1 + taps];
+                *o = s
+                    .iter()
+                    .rev()
+                    .zip(filt_rev.iter().rev())
+                    .map(|(a, b)| a * b)
+                    .sum();
+            }
+        }
+    }
+}
+
+fn convolve_fixed<const T: usize>(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
+    let mut h = [0.0; T];
+    h.copy_from_slice(filt_rev);
+    for (k, o) in out.iter_mut().enumerate() {
+        let s: &[f64; T] = ext[2 * k + 1..2 * k + 1 + T]
+            .try_into()
+            .expect("slice of length T");
+        let mut acc = 0.0;
+        for t in (0..T).rev() {
+            acc += s[t] * h[t];
+        }
+        *o = acc;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Direct evaluation of the definition, with the mirror computed per tap.
+    fn naive_level(x: &[f64], h: &[f64]) -> Vec<f64> {
+        let n = x.len() as isize;
+        let f = h.len();
+        let at = |i: isize| {
+            let m = i.rem_euclid(2 * n);
+            if m < n {
+                x[m as usize]
+            } else {
+                x[(2 * n - 1 - m) as usize]
+            }
+        };
+        (0..coeff_len(x.len(), f))
+            .map(|k| {
+                (0..f)
+                    .map(|j| h[j] * at(2 * k as isize + 1 - j as isize))
+                    .sum()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn matches_naive_convolution_on_short_and_long_signals() {
+        for name in ["haar", "db4", "coif5", "bior6.8", "sym10"] {
+            let w = Wavelet::by_name(name).unwrap();
+            for n in [1usize, 2, 3, 7, 30, 31, 125] {
+                let x: Vec<f64> = (0..n).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.3).collect();
+                let mut plan = DwtPlan::new(n, w, 2).unwrap();
+                plan.decompose(&x).unwrap();
+                let a1 = naive_level(&x, w.dec_lo());
+                let d1 = naive_level(&x, w.dec_hi());
+                let a2 = naive_level(&a1, w.dec_lo());
+                let d2 = naive_level(&a1, w.dec_hi());
+                for (got, want) in [
+                    (plan.approx(), &a2),
+                    (plan.detail(2).unwrap(), &d2),
+                    (plan.detail(1).unwrap(), &d1),
+                ] {
+                    assert_eq!(got.len(), want.len(), "{name} n={n}");
+                    for (g, w) in got.iter().zip(want.iter()) {
+                        assert!((g - w).abs() <= 1e-12 * (1.0 + w.abs()), "{name} n={n}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn wrong_length_is_an_error_not_a_panic() {
+        let mut plan = DwtPlan::new(10, Wavelet::by_name("db2").unwrap(), 1).unwrap();
+        let err = plan.approximation(&[0.0; 9]).unwrap_err().to_string();
+        assert!(err.contains("9 samples"), "{err}");
+    }
+}
