@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::features::FeatureConfig;
+use crate::model::{GridConfig, PreprocessConfig};
 use crate::signal::SignalConfig;
 
 /// The whole configuration (see `docs/` for every field).
@@ -17,6 +18,10 @@ pub struct Config {
     pub signal: SignalConfig,
     /// The feature set.
     pub features: FeatureConfig,
+    /// Scaling and reduction in front of the SVM.
+    pub model: PreprocessConfig,
+    /// The (C, γ) grid search and cross-validation.
+    pub grid: GridConfig,
 }
 
 impl Config {

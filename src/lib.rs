@@ -5,12 +5,17 @@
 //! [`features`] (the 5 × 14 matrix and other sets). [`config`] holds the TOML settings,
 //! [`cli`] the subcommands.
 
+// Numerical kernels index several arrays with one loop variable (matrix entries, filter
+// taps); iterator chains would hide the mathematics they follow.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod config;
 pub mod emgsim;
 pub mod error;
 pub mod features;
 pub mod io;
+pub mod model;
 pub mod rng;
 pub mod signal;
 pub mod wavelet;

@@ -2,7 +2,10 @@
 //! lives in `main`.
 
 mod demo;
+mod eval;
 mod features;
+mod plot;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +25,10 @@ pub struct Cli {
 pub enum Command {
     /// Compute the feature table of recordings: one CSV row per window.
     Features(features::FeaturesArgs),
+    /// Train a grasp classifier: grid search, grouped cross-validation, model file.
+    Train(train::TrainArgs),
+    /// Evaluate a saved model on recordings.
+    Eval(eval::EvalArgs),
     /// Run the main job on a built-in generated signal (no data needed).
     Demo(demo::DemoArgs),
 }
@@ -30,6 +37,8 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Features(a) => features::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Eval(a) => eval::run(a),
         Command::Demo(a) => demo::run(a),
     }
 }

@@ -1,0 +1,214 @@
+//! `myograsp train`: grid search, cross-validation, model file and report.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::io::Dataset;
+use crate::model::report::{MeanFigures, PerSubjectReport, TrainReport};
+use crate::model::train::parse_preset;
+use crate::model::{train, Model, TrainOptions};
+
+/// Arguments of `myograsp train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// A .mat file (UCI layout), a .csv recording, or a directory of them.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).
+    #[arg(long)]
+    pub fs: Option<f64>,
+    /// TOML configuration (window, features, reduction, grid, folds, seed).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Where to write the model (a directory with --per-subject).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Where to write the report as JSON.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Train on this subject only (e.g. `female_1`): a prosthesis is fitted to its wearer.
+    #[arg(long, conflicts_with = "per_subject")]
+    pub subject: Option<String>,
+    /// Train and report every subject separately, one model per subject in --out.
+    #[arg(long)]
+    pub per_subject: bool,
+    /// Also evaluate leave-one-subject-out (pooled training only).
+    #[arg(long)]
+    pub loso: bool,
+    /// Grid preset, overriding the configuration: `libsvm`, `paper` or `custom`.
+    #[arg(long)]
+    pub grid: Option<String>,
+    /// Draw the (10-fold CV) confusion matrix as SVG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Runs `myograsp train`.
+pub fn run(a: TrainArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let mut cfg = Config::load_or_default(a.config.as_deref())?;
+    if let Some(g) = &a.grid {
+        cfg.grid.preset = parse_preset(g)?;
+    }
+    let data = Dataset::load(&a.data, a.fs.or(cfg.signal.fs_hz))?;
+    let opts = TrainOptions {
+        loso: a.loso,
+        progress: std::io::stderr().is_terminal(),
+    };
+    if a.per_subject {
+        if a.loso {
+            return Err(Error::config(
+                "--loso",
+                "leave-one-subject-out is for pooled training, not --per-subject",
+            ));
+        }
+        std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+        let mut subjects = BTreeMap::new();
+        for s in data.subjects() {
+            eprintln!("training {s}");
+            let model = train(&data.subject(&s)?, &cfg, &opts)?;
+            let path = a.out.join(format!("{s}.json"));
+            model.save(&path)?;
+            let report = model
+                .report
+                .clone()
+                .ok_or_else(|| Error::data("train", "no report"))?;
+            print_summary(&s, &report, &path);
+            subjects.insert(s, report);
+        }
+        let n = subjects.len() as f64;
+        let report = PerSubjectReport {
+            classes: data.classes.clone(),
+            mean: MeanFigures {
+                accuracy_window: subjects
+                    .values()
+                    .map(|r| r.cv.metrics.accuracy_window)
+                    .sum::<f64>()
+                    / n,
+                accuracy_trial_vote: subjects
+                    .values()
+                    .map(|r| r.cv.metrics.accuracy_trial_vote)
+                    .sum::<f64>()
+                    / n,
+            },
+            subjects,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        println!(
+            "mean over {} subjects: window {:.1} %, trial (vote) {:.1} %",
+            report.subjects.len(),
+            100.0 * report.mean.accuracy_window,
+            100.0 * report.mean.accuracy_trial_vote
+        );
+        if let Some(p) = &a.report {
+            write_json(p, &report)?;
+        }
+        return Ok(());
+    }
+    let data = match &a.subject {
+        Some(s) => data.subject(s)?,
+        None => data,
+    };
+    let model = train(&data, &cfg, &opts)?;
+    model.save(&a.out)?;
+    let report = model
+        .report
+        .as_ref()
+        .ok_or_else(|| Error::data("train", "no report"))?;
+    let scope = match &a.subject {
+        Some(s) => s.clone(),
+        None => format!("pooled ({} subjects)", report.subjects.len()),
+    };
+    print_summary(&scope, report, &a.out);
+    print_confusion(
+        &report.classes,
+        &report.cv.metrics.confusion,
+        &report.cv.metrics.recall,
+    );
+    if let Some(l) = &report.loso {
+        println!("leave-one-subject-out:");
+        for (s, m) in &l.subjects {
+            println!(
+                "  {s:<12} window {:5.1} %  trial {:5.1} %",
+                100.0 * m.accuracy_window,
+                100.0 * m.accuracy_trial_vote
+            );
+        }
+        println!(
+            "  {:<12} window {:5.1} %  trial {:5.1} %",
+            "mean",
+            100.0 * l.mean_accuracy_window,
+            100.0 * l.mean_accuracy_trial_vote
+        );
+    }
+    if let Some(p) = &a.report {
+        write_json(p, report)?;
+    }
+    if let Some(p) = &a.plot {
+        super::plot::confusion_svg(p, &report.classes, &report.cv.metrics.confusion)?;
+    }
+    Ok(())
+}
+
+fn print_summary(scope: &str, r: &TrainReport, out: &Path) {
+    println!(
+        "{scope}: {} windows, {} trials; grid {} ({} points × {} folds) in {:.1} s → C = 2^{:.1}, γ = 2^{:.1} (CV {:.1} %)",
+        r.windows,
+        r.trials,
+        r.grid.preset,
+        r.grid.points,
+        r.grid.folds,
+        r.grid.seconds,
+        r.grid.best.log2_c,
+        r.grid.best.log2_gamma,
+        100.0 * r.grid.best.cv_accuracy
+    );
+    println!(
+        "  {}-fold grouped CV: window {:.1} %, trial (majority vote) {:.1} %; {} support vectors; model {}",
+        r.cv.folds,
+        100.0 * r.cv.metrics.accuracy_window,
+        100.0 * r.cv.metrics.accuracy_trial_vote,
+        r.support_vectors,
+        out.display()
+    );
+    if r.grid.unconverged > 0 {
+        println!(
+            "  note: {} binary SMO runs stopped at the iteration cap",
+            r.grid.unconverged
+        );
+    }
+}
+
+/// Prints a confusion matrix (rows = true class) with recall per row.
+pub fn print_confusion(classes: &[String], confusion: &[Vec<usize>], recall: &[f64]) {
+    print!("  {:>8} |", "true\\pred");
+    for c in classes {
+        print!("{c:>7}");
+    }
+    println!(" | recall");
+    for (i, row) in confusion.iter().enumerate() {
+        print!("  {:>9} |", classes[i]);
+        for v in row {
+            print!("{v:>7}");
+        }
+        println!(" | {:5.1} %", 100.0 * recall[i]);
+    }
+}
+
+/// Writes `value` as pretty JSON to `path`.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let text =
+        serde_json::to_string_pretty(value).map_err(|e| Error::data("report", e.to_string()))?;
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
+/// Loads a model, for the subcommands that take `--model`.
+pub fn load_model(path: &Path) -> Result<Model> {
+    Model::load(path)
+}

@@ -1,0 +1,103 @@
+//! The training report, stored in the model file and written with `--report`.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::metrics::Metrics;
+use super::search::GridPoint;
+
+/// How the grid search went.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridReport {
+    /// `libsvm`, `paper` or `custom`.
+    pub preset: String,
+    /// Number of (C, γ) points.
+    pub points: usize,
+    /// Folds of the search.
+    pub folds: usize,
+    /// Fold seed.
+    pub seed: u64,
+    /// Wall time of the search.
+    pub seconds: f64,
+    /// The chosen point.
+    pub best: GridPoint,
+    /// Binary SMO runs that hit the iteration cap.
+    pub unconverged: usize,
+    /// Every point.
+    pub table: Vec<GridPoint>,
+}
+
+/// Cross-validated figures at the chosen (C, γ).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CvReport {
+    /// Number of folds (grouped by trial, stratified by class).
+    pub folds: usize,
+    /// Accuracy, confusion, recall, precision.
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    /// Window accuracy of each fold.
+    pub fold_accuracy: Vec<f64>,
+    /// Wall time.
+    pub seconds: f64,
+}
+
+/// Leave-one-subject-out figures: train on all subjects but one, test on that one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LosoReport {
+    /// Figures of each held-out subject.
+    pub subjects: BTreeMap<String, Metrics>,
+    /// Mean over subjects of the window accuracy.
+    pub mean_accuracy_window: f64,
+    /// Mean over subjects of the trial (majority vote) accuracy.
+    pub mean_accuracy_trial_vote: f64,
+}
+
+/// Everything about one trained model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Class names in model order.
+    pub classes: Vec<String>,
+    /// Subjects whose data trained the model.
+    pub subjects: Vec<String>,
+    /// Windows used.
+    pub windows: usize,
+    /// Trials used.
+    pub trials: usize,
+    /// Length of the feature vector.
+    pub feature_dim: usize,
+    /// Length after the reduction (the SVM's input).
+    pub reduced_dim: usize,
+    /// The grid search.
+    pub grid: GridReport,
+    /// Cross-validation at the chosen point.
+    pub cv: CvReport,
+    /// Leave-one-subject-out, when asked for.
+    pub loso: Option<LosoReport>,
+    /// Support vectors of the final model.
+    pub support_vectors: usize,
+    /// Wall time of the whole training.
+    pub seconds: f64,
+}
+
+/// Mean figures over subjects.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeanFigures {
+    /// Mean window accuracy.
+    pub accuracy_window: f64,
+    /// Mean trial (majority vote) accuracy.
+    pub accuracy_trial_vote: f64,
+}
+
+/// `--per-subject`: one report per subject.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerSubjectReport {
+    /// Class names.
+    pub classes: Vec<String>,
+    /// Each subject's report.
+    pub subjects: BTreeMap<String, TrainReport>,
+    /// Means of the 10-fold CV figures over subjects.
+    pub mean: MeanFigures,
+    /// Wall time.
+    pub seconds: f64,
+}

@@ -1,0 +1,397 @@
+//! Grid search and cross-validation of the whole front end + SVM.
+//!
+//! For each fold the scaler and PCA are fitted on that fold's training windows only. The
+//! expensive parts are shared: squared distances are computed once per fold; for each γ the
+//! validation × training kernel is computed once and the training kernel of each class pair
+//! once, then every C is solved on it in ascending order, each warm-started from the
+//! previous solution. Class pairs run in parallel on all cores.
+
+use std::time::Instant;
+
+use ndarray::ArrayView2;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::folds::Folds;
+use super::preprocess::{PreprocessConfig, Preprocessor};
+use super::smo::{self, DenseKernel, SmoParams};
+use super::svm::{max_iter, sq_dist};
+use crate::error::{Error, Result};
+
+/// Named grids, or an explicit one (TOML `[grid]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GridConfig {
+    /// `libsvm` (default), `paper`, or `custom` (then `log2_c` and `log2_gamma` are used).
+    pub preset: GridPreset,
+    /// log₂ C values for `custom`.
+    pub log2_c: Vec<f64>,
+    /// log₂ γ values for `custom`.
+    pub log2_gamma: Vec<f64>,
+    /// Folds of the search.
+    pub folds: usize,
+    /// Folds of the evaluation with the chosen (C, γ).
+    pub eval_folds: usize,
+    /// Seed of the fold assignment.
+    pub seed: u64,
+    /// SMO stopping tolerance.
+    pub eps: f64,
+}
+
+/// The built-in grids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GridPreset {
+    /// log₂ C = −5, −3, …, 15; log₂ γ = −15, −13, …, 3 (the libsvm guide's; 110 points).
+    Libsvm,
+    /// log₂ C = −5 … 5 step 1; log₂ γ = 2.0 … 3.8 step 0.2 (Kakoty & Hazarika; 110 points).
+    Paper,
+    /// `log2_c` × `log2_gamma` as given.
+    Custom,
+}
+
+impl Default for GridConfig {
+    fn default() -> Self {
+        GridConfig {
+            preset: GridPreset::Libsvm,
+            log2_c: Vec::new(),
+            log2_gamma: Vec::new(),
+            folds: 5,
+            eval_folds: 10,
+            seed: 42,
+            eps: 1e-3,
+        }
+    }
+}
+
+impl GridConfig {
+    /// The (log₂ C, log₂ γ) axes of the grid.
+    pub fn axes(&self) -> Result<(Vec<f64>, Vec<f64>)> {
+        let (c, g) = match self.preset {
+            GridPreset::Libsvm => (
+                (0..11).map(|i| -5.0 + 2.0 * i as f64).collect(),
+                (0..10).map(|i| -15.0 + 2.0 * i as f64).collect(),
+            ),
+            GridPreset::Paper => (
+                (0..11).map(|i| -5.0 + i as f64).collect(),
+                (0..10).map(|i| 2.0 + 0.2 * i as f64).collect(),
+            ),
+            GridPreset::Custom => (self.log2_c.clone(), self.log2_gamma.clone()),
+        };
+        if c.is_empty() || g.is_empty() || c.iter().chain(&g).any(|v| !v.is_finite()) {
+            return Err(Error::config(
+                "grid",
+                "log2_c and log2_gamma must be non-empty lists of numbers",
+            ));
+        }
+        Ok((c, g))
+    }
+}
+
+/// One evaluated grid point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridPoint {
+    /// log₂ C.
+    pub log2_c: f64,
+    /// log₂ γ.
+    pub log2_gamma: f64,
+    /// C.
+    pub c: f64,
+    /// γ.
+    pub gamma: f64,
+    /// Mean over folds of the window accuracy.
+    pub cv_accuracy: f64,
+    /// Window accuracy of each fold.
+    pub fold_accuracy: Vec<f64>,
+}
+
+/// Everything a cross-validation run produced.
+#[derive(Clone, Debug)]
+pub struct CvOutcome {
+    /// One entry per grid point, γ-major then C (both ascending as given).
+    pub points: Vec<GridPoint>,
+    /// Predicted class of every window for every point (`predictions[p][w]`).
+    pub predictions: Vec<Vec<u8>>,
+    /// SMO runs that stopped at the iteration cap.
+    pub unconverged: usize,
+    /// Wall time.
+    pub seconds: f64,
+}
+
+/// The winner: the highest mean CV accuracy; ties (within 1e-12) go to the lowest γ, then
+/// the lowest C (the paper's rule against over-fitting).
+pub fn select_best(points: &[GridPoint]) -> Option<&GridPoint> {
+    let top = points
+        .iter()
+        .map(|p| p.cv_accuracy)
+        .fold(f64::NEG_INFINITY, f64::max);
+    points
+        .iter()
+        .filter(|p| p.cv_accuracy >= top - 1e-12)
+        .min_by(|a, b| a.gamma.total_cmp(&b.gamma).then(a.c.total_cmp(&b.c)))
+}
+
+/// Inputs shared by every fold.
+pub struct CvProblem<'a> {
+    /// Raw features, windows × features.
+    pub x: ArrayView2<'a, f64>,
+    /// Class of each window.
+    pub y: &'a [usize],
+    /// Number of classes.
+    pub classes: usize,
+    /// Rows of the feature matrix (wavelets), for `wavelet` PCA.
+    pub matrix_rows: usize,
+    /// Front-end settings.
+    pub preprocess: &'a PreprocessConfig,
+}
+
+/// Cross-validates every (C, γ) of the axes over `folds`; `progress(done, total, best)` is
+/// called after each (fold, γ) with the number of (point, fold) units done.
+pub fn cross_validate(
+    problem: &CvProblem<'_>,
+    folds: &Folds,
+    log2_c: &[f64],
+    log2_gamma: &[f64],
+    eps: f64,
+    progress: &mut dyn FnMut(usize, usize, Option<&GridPoint>),
+) -> Result<CvOutcome> {
+    let t0 = Instant::now();
+    let n = problem.x.nrows();
+    if problem.y.len() != n {
+        return Err(Error::data(
+            "cross-validation",
+            "one label per window needed",
+        ));
+    }
+    let k = folds.k();
+    let mut c_order: Vec<usize> = (0..log2_c.len()).collect();
+    c_order.sort_by(|&a, &b| log2_c[a].total_cmp(&log2_c[b]));
+    let n_points = log2_c.len() * log2_gamma.len();
+    let mut correct = vec![vec![0usize; k]; n_points];
+    let mut fold_sizes = vec![0usize; k];
+    let mut predictions = vec![vec![0u8; n]; n_points];
+    let mut unconverged = 0usize;
+    let total_units = n_points * k;
+    let mut done = 0usize;
+    let pairs: Vec<(usize, usize)> = (0..problem.classes)
+        .flat_map(|a| (a + 1..problem.classes).map(move |b| (a, b)))
+        .collect();
+    for f in 0..k {
+        let (train, val) = folds.split(f);
+        fold_sizes[f] = val.len();
+        if train.is_empty() || val.is_empty() {
+            return Err(Error::data(
+                "cross-validation",
+                format!("fold {f} is empty"),
+            ));
+        }
+        let xt = problem.x.select(ndarray::Axis(0), &train);
+        let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
+        let zt = pre.transform(xt.view());
+        let zv = pre.transform(problem.x.select(ndarray::Axis(0), &val).view());
+        let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
+        for c in 0..problem.classes {
+            if !yt.contains(&c) {
+                return Err(Error::data(
+                    "cross-validation",
+                    format!("fold {f}: class {c} has no training windows"),
+                ));
+            }
+        }
+        let d_tt = distances(zt.view(), zt.view());
+        let d_vt = distances(zv.view(), zt.view());
+        let (nt, nv) = (train.len(), val.len());
+        for (gi, &lg) in log2_gamma.iter().enumerate() {
+            let gamma = lg.exp2();
+            let k_vt: Vec<f32> = d_vt
+                .par_iter()
+                .map(|&d| (-(gamma as f32) * d).exp())
+                .collect();
+            // For each pair: for each C (in c_order), the sign of the decision per val window.
+            let signs: Vec<(Vec<Vec<bool>>, usize)> = pairs
+                .par_iter()
+                .map(|&(a, b)| {
+                    let idx: Vec<usize> = (0..nt).filter(|&i| yt[i] == a || yt[i] == b).collect();
+                    let sign: Vec<f64> = idx
+                        .iter()
+                        .map(|&i| if yt[i] == a { 1.0 } else { -1.0 })
+                        .collect();
+                    let m = idx.len();
+                    let mut data = vec![0f32; m * m];
+                    for (s, row) in data.chunks_exact_mut(m).enumerate() {
+                        let drow = &d_tt[idx[s] * nt..(idx[s] + 1) * nt];
+                        for (t, v) in row.iter_mut().enumerate() {
+                            *v = (-(gamma as f32) * drow[idx[t]]).exp();
+                        }
+                    }
+                    let kern = DenseKernel::from_vec(m, data).expect("m × m data");
+                    let mut alpha: Option<Vec<f64>> = None;
+                    let mut per_c = vec![Vec::new(); log2_c.len()];
+                    let mut stuck = 0;
+                    for &ci in &c_order {
+                        let sol = smo::solve(
+                            &kern,
+                            &sign,
+                            SmoParams {
+                                c: log2_c[ci].exp2(),
+                                eps,
+                                max_iter: max_iter(m),
+                            },
+                            alpha.as_deref(),
+                        );
+                        if !sol.converged {
+                            stuck += 1;
+                        }
+                        let sv: Vec<(usize, f64)> = sol
+                            .alpha
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, &al)| al > 0.0)
+                            .map(|(s, &al)| (idx[s], al * sign[s]))
+                            .collect();
+                        per_c[ci] = (0..nv)
+                            .map(|v| {
+                                let krow = &k_vt[v * nt..(v + 1) * nt];
+                                let d: f64 = sv.iter().map(|&(t, c)| c * krow[t] as f64).sum();
+                                d - sol.rho > 0.0
+                            })
+                            .collect();
+                        alpha = Some(sol.alpha);
+                    }
+                    (per_c, stuck)
+                })
+                .collect();
+            unconverged += signs.iter().map(|s| s.1).sum::<usize>();
+            for ci in 0..log2_c.len() {
+                let p = gi * log2_c.len() + ci;
+                let mut votes = vec![0u32; problem.classes];
+                for (vi, &w) in val.iter().enumerate() {
+                    votes.iter_mut().for_each(|v| *v = 0);
+                    for (pi, &(a, b)) in pairs.iter().enumerate() {
+                        if signs[pi].0[ci][vi] {
+                            votes[a] += 1;
+                        } else {
+                            votes[b] += 1;
+                        }
+                    }
+                    let mut best = 0;
+                    for (c, &v) in votes.iter().enumerate() {
+                        if v > votes[best] {
+                            best = c;
+                        }
+                    }
+                    predictions[p][w] = best as u8;
+                    if best == problem.y[w] {
+                        correct[p][f] += 1;
+                    }
+                }
+            }
+            done += log2_c.len();
+            let partial = points_from(&correct, &fold_sizes, f + 1, log2_c, log2_gamma);
+            progress(done, total_units, select_best(&partial));
+        }
+    }
+    Ok(CvOutcome {
+        points: points_from(&correct, &fold_sizes, k, log2_c, log2_gamma),
+        predictions,
+        unconverged,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+fn points_from(
+    correct: &[Vec<usize>],
+    sizes: &[usize],
+    folds_done: usize,
+    log2_c: &[f64],
+    log2_gamma: &[f64],
+) -> Vec<GridPoint> {
+    let mut out = Vec::with_capacity(correct.len());
+    for (gi, &lg) in log2_gamma.iter().enumerate() {
+        for (ci, &lc) in log2_c.iter().enumerate() {
+            let p = gi * log2_c.len() + ci;
+            let fold_accuracy: Vec<f64> = (0..folds_done)
+                .map(|f| correct[p][f] as f64 / sizes[f].max(1) as f64)
+                .collect();
+            out.push(GridPoint {
+                log2_c: lc,
+                log2_gamma: lg,
+                c: lc.exp2(),
+                gamma: lg.exp2(),
+                cv_accuracy: fold_accuracy.iter().sum::<f64>() / folds_done.max(1) as f64,
+                fold_accuracy,
+            });
+        }
+    }
+    out
+}
+
+/// Squared distances between the rows of `a` and of `b`, row-major `a.nrows() × b.nrows()`.
+fn distances(a: ArrayView2<'_, f64>, b: ArrayView2<'_, f64>) -> Vec<f32> {
+    let nb = b.nrows();
+    let b_rows: Vec<Vec<f64>> = b.rows().into_iter().map(|r| r.to_vec()).collect();
+    let a_rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
+    let mut out = vec![0f32; a.nrows() * nb];
+    out.par_chunks_mut(nb.max(1))
+        .enumerate()
+        .for_each(|(i, row)| {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = sq_dist(&a_rows[i], &b_rows[j]) as f32;
+            }
+        });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pt(log2_c: f64, log2_gamma: f64, acc: f64) -> GridPoint {
+        GridPoint {
+            log2_c,
+            log2_gamma,
+            c: log2_c.exp2(),
+            gamma: log2_gamma.exp2(),
+            cv_accuracy: acc,
+            fold_accuracy: vec![acc],
+        }
+    }
+
+    #[test]
+    fn ties_go_to_lowest_gamma_then_lowest_c() {
+        let grid = vec![
+            pt(3.0, 1.0, 0.80),
+            pt(1.0, 2.0, 0.80),
+            pt(5.0, -1.0, 0.80 - 1e-13), // within 1e-12: still a tie, and the lowest γ
+            pt(-1.0, -1.0, 0.80),        // same γ, lower C: wins
+            pt(0.0, -3.0, 0.79),         // lower γ but worse
+        ];
+        let best = select_best(&grid).unwrap();
+        assert_eq!((best.log2_c, best.log2_gamma), (-1.0, -1.0));
+        let grid = vec![pt(0.0, 0.0, 0.5), pt(0.0, 1.0, 0.5 + 2e-12)];
+        assert_eq!(
+            select_best(&grid).unwrap().log2_gamma,
+            1.0,
+            "beyond 1e-12 is not a tie"
+        );
+    }
+
+    #[test]
+    fn presets_have_110_points() {
+        for preset in [GridPreset::Libsvm, GridPreset::Paper] {
+            let g = GridConfig {
+                preset,
+                ..GridConfig::default()
+            };
+            let (c, gm) = g.axes().unwrap();
+            assert_eq!(c.len() * gm.len(), 110);
+        }
+        let g = GridConfig {
+            preset: GridPreset::Paper,
+            ..GridConfig::default()
+        };
+        let (c, gm) = g.axes().unwrap();
+        assert_eq!((c[0], c[10]), (-5.0, 5.0));
+        assert!((gm[0] - 2.0).abs() < 1e-12 && (gm[9] - 3.8).abs() < 1e-12);
+    }
+}

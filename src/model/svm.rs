@@ -1,0 +1,258 @@
+//! Multi-class RBF-SVM: one-vs-one over all class pairs (as libsvm), each pair solved by
+//! [`super::smo`]; support vectors pooled so prediction evaluates each kernel value once.
+
+use ndarray::ArrayView2;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::smo::{self, DenseKernel, SmoParams};
+use crate::error::{Error, Result};
+
+/// One binary machine: class `pos` (decision > 0) against class `neg`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PairMachine {
+    /// The class voted for when the decision value is positive.
+    pub pos: usize,
+    /// The class voted for otherwise.
+    pub neg: usize,
+    /// Indices into the pooled support vectors.
+    pub sv: Vec<u32>,
+    /// yᵢαᵢ for each of `sv`.
+    pub coef: Vec<f64>,
+    /// Bias ρ: decision = Σ coef · K − ρ.
+    pub rho: f64,
+}
+
+/// A trained one-vs-one RBF-SVM over `classes` classes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SvmModel {
+    /// Kernel width: K(x, x') = exp(−γ‖x − x'‖²).
+    pub gamma: f64,
+    /// Box constraint the machines were trained with.
+    pub c: f64,
+    /// Number of classes.
+    pub classes: usize,
+    /// Input dimension.
+    pub dim: usize,
+    /// Pooled support vectors, row-major (count × dim).
+    pub support_vectors: Vec<f64>,
+    /// The class pairs, in the order (0,1), (0,2), …, (k−2,k−1).
+    pub machines: Vec<PairMachine>,
+}
+
+/// One solved class pair before its support vectors are pooled: (pos, neg, training rows
+/// of the support vectors, their yα, ρ).
+type SolvedPair = (usize, usize, Vec<usize>, Vec<f64>, f64);
+
+/// Solver settings for fitting.
+#[derive(Clone, Copy, Debug)]
+pub struct FitParams {
+    /// Box constraint.
+    pub c: f64,
+    /// Kernel width.
+    pub gamma: f64,
+    /// SMO tolerance.
+    pub eps: f64,
+}
+
+/// Squared Euclidean distance.
+#[inline]
+pub fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+/// Iteration cap of one binary fit: generous, so it only stops pathological cases.
+pub fn max_iter(n: usize) -> usize {
+    (100 * n).max(10_000_000)
+}
+
+impl SvmModel {
+    /// Fits all class pairs on `x` (windows × dim) with labels `y` in 0..classes.
+    pub fn fit(x: ArrayView2<'_, f64>, y: &[usize], classes: usize, p: FitParams) -> Result<Self> {
+        let (n, dim) = x.dim();
+        if n != y.len() {
+            return Err(Error::data(
+                "SVM fit",
+                format!("{n} windows but {} labels", y.len()),
+            ));
+        }
+        for c in 0..classes {
+            if !y.contains(&c) {
+                return Err(Error::data(
+                    "SVM fit",
+                    format!("class {c} has no training windows"),
+                ));
+            }
+        }
+        let rows: Vec<&[f64]> = x
+            .rows()
+            .into_iter()
+            .map(|r| {
+                r.to_slice()
+                    .ok_or_else(|| Error::data("SVM fit", "rows not contiguous"))
+            })
+            .collect::<Result<_>>()?;
+        let pairs: Vec<(usize, usize)> = (0..classes)
+            .flat_map(|a| (a + 1..classes).map(move |b| (a, b)))
+            .collect();
+        let solved: Vec<SolvedPair> = pairs
+            .par_iter()
+            .map(|&(a, b)| {
+                let idx: Vec<usize> = (0..n).filter(|&i| y[i] == a || y[i] == b).collect();
+                let sign: Vec<f64> = idx
+                    .iter()
+                    .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
+                    .collect();
+                let k = DenseKernel::from_fn(idx.len(), |s, t| {
+                    (-p.gamma * sq_dist(rows[idx[s]], rows[idx[t]])).exp()
+                });
+                let sol = smo::solve(
+                    &k,
+                    &sign,
+                    SmoParams {
+                        c: p.c,
+                        eps: p.eps,
+                        max_iter: max_iter(idx.len()),
+                    },
+                    None,
+                );
+                let (sv, coef): (Vec<usize>, Vec<f64>) = sol
+                    .alpha
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &a)| a > 0.0)
+                    .map(|(s, &al)| (idx[s], al * sign[s]))
+                    .unzip();
+                (a, b, sv, coef, sol.rho)
+            })
+            .collect();
+        // Pool the support vectors: a window is one class, so it may serve several pairs.
+        let mut global = vec![u32::MAX; n];
+        let mut support_vectors = Vec::new();
+        let mut count = 0u32;
+        let mut machines = Vec::with_capacity(solved.len());
+        for (a, b, sv, coef, rho) in solved {
+            let mut ids = Vec::with_capacity(sv.len());
+            for i in sv {
+                if global[i] == u32::MAX {
+                    global[i] = count;
+                    count += 1;
+                    support_vectors.extend_from_slice(rows[i]);
+                }
+                ids.push(global[i]);
+            }
+            machines.push(PairMachine {
+                pos: a,
+                neg: b,
+                sv: ids,
+                coef,
+                rho,
+            });
+        }
+        Ok(SvmModel {
+            gamma: p.gamma,
+            c: p.c,
+            classes,
+            dim,
+            support_vectors,
+            machines,
+        })
+    }
+
+    /// Number of pooled support vectors.
+    pub fn support_count(&self) -> usize {
+        self.support_vectors
+            .len()
+            .checked_div(self.dim)
+            .unwrap_or(0)
+    }
+
+    /// Checks shapes and indices (used when loading a model file).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::data("model SVM", m));
+        if self.dim == 0 || self.support_vectors.len() % self.dim != 0 {
+            return bad(format!(
+                "{} support-vector values for dimension {}",
+                self.support_vectors.len(),
+                self.dim
+            ));
+        }
+        if !(self.gamma.is_finite() && self.gamma > 0.0) {
+            return bad(format!("gamma {} is not positive", self.gamma));
+        }
+        let want = self.classes * self.classes.saturating_sub(1) / 2;
+        if self.classes < 2 || self.machines.len() != want {
+            return bad(format!(
+                "{} machines for {} classes (need {want})",
+                self.machines.len(),
+                self.classes
+            ));
+        }
+        let count = self.support_count() as u32;
+        for m in &self.machines {
+            if m.pos >= self.classes || m.neg >= self.classes || m.sv.len() != m.coef.len() {
+                return bad(format!("machine {}/{} is malformed", m.pos, m.neg));
+            }
+            if m.sv.iter().any(|&s| s >= count)
+                || !m.rho.is_finite()
+                || m.coef.iter().any(|c| !c.is_finite())
+            {
+                return bad(format!(
+                    "machine {}/{} refers to missing support vectors or holds non-finite values",
+                    m.pos, m.neg
+                ));
+            }
+        }
+        if self.support_vectors.iter().any(|v| !v.is_finite()) {
+            return bad("non-finite support vector".into());
+        }
+        Ok(())
+    }
+
+    /// Scratch space for [`Self::predict`].
+    pub fn scratch(&self) -> PredictScratch {
+        PredictScratch {
+            kernel: vec![0.0; self.support_count()],
+            votes: vec![0; self.classes],
+        }
+    }
+
+    /// Predicts the class of `x`; per-class votes are left in `scratch.votes`. Ties go to
+    /// the lowest class index (as libsvm). Allocates nothing.
+    pub fn predict(&self, x: &[f64], scratch: &mut PredictScratch) -> usize {
+        for (k, sv) in scratch
+            .kernel
+            .iter_mut()
+            .zip(self.support_vectors.chunks_exact(self.dim))
+        {
+            *k = (-self.gamma * sq_dist(x, sv)).exp();
+        }
+        scratch.votes.iter_mut().for_each(|v| *v = 0);
+        for m in &self.machines {
+            let mut d = -m.rho;
+            for (&s, &c) in m.sv.iter().zip(&m.coef) {
+                d += c * scratch.kernel[s as usize];
+            }
+            if d > 0.0 {
+                scratch.votes[m.pos] += 1;
+            } else {
+                scratch.votes[m.neg] += 1;
+            }
+        }
+        let mut best = 0;
+        for (c, &v) in scratch.votes.iter().enumerate() {
+            if v > scratch.votes[best] {
+                best = c;
+            }
+        }
+        best
+    }
+}
+
+/// Buffers reused across predictions.
+#[derive(Clone, Debug)]
+pub struct PredictScratch {
+    kernel: Vec<f64>,
+    /// Votes per class from the latest prediction.
+    pub votes: Vec<u32>,
+}
