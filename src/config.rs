@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 use crate::features::FeatureConfig;
 use crate::model::{GridConfig, PreprocessConfig};
 use crate::signal::SignalConfig;
+use crate::stream::{HandConfig, SmoothingConfig};
 
 /// The whole configuration (see `docs/` for every field).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -22,6 +23,10 @@ pub struct Config {
     pub model: PreprocessConfig,
     /// The (C, γ) grid search and cross-validation.
     pub grid: GridConfig,
+    /// Decision smoothing of the live stream.
+    pub stream: SmoothingConfig,
+    /// Class names → grasps for the hand.
+    pub hand: HandConfig,
 }
 
 impl Config {

@@ -99,33 +99,33 @@ pub struct GraspPattern {
 pub const PATTERNS: [GraspPattern; 6] = [
     GraspPattern {
         label: "cyl",
-        activation: [0.80, 0.45],
+        activation: [0.85, 0.30],
         corner_hz: 120.0,
     },
     GraspPattern {
         label: "tip",
-        activation: [0.30, 0.60],
+        activation: [0.25, 0.70],
         corner_hz: 150.0,
     },
     GraspPattern {
         label: "hook",
-        activation: [0.60, 0.90],
-        corner_hz: 90.0,
+        activation: [0.55, 0.95],
+        corner_hz: 80.0,
     },
     GraspPattern {
         label: "palm",
-        activation: [0.40, 0.25],
+        activation: [0.30, 0.20],
         corner_hz: 100.0,
     },
     GraspPattern {
         label: "spher",
-        activation: [0.95, 0.85],
-        corner_hz: 160.0,
+        activation: [0.95, 0.75],
+        corner_hz: 170.0,
     },
     GraspPattern {
         label: "lat",
-        activation: [0.50, 0.35],
-        corner_hz: 70.0,
+        activation: [0.55, 0.45],
+        corner_hz: 60.0,
     },
 ];
 
@@ -209,9 +209,9 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
     for k in 0..cfg.trials_per_class {
         for (ci, p) in PATTERNS.iter().enumerate() {
             let mut samples = Array2::zeros((n, cfg.channels));
-            let corner = p.corner_hz * (1.0 + 0.08 * rng.normal());
+            let corner = p.corner_hz * (1.0 + 0.05 * rng.normal());
             for c in 0..cfg.channels {
-                let level = gains[c] * patterns[ci][c] * (1.0 + 0.15 * rng.normal()).max(0.3);
+                let level = gains[c] * patterns[ci][c] * (1.0 + 0.08 * rng.normal()).max(0.3);
                 let mut shaper =
                     EmgNoise::with_band(cfg.fs, 20.0, corner.clamp(40.0, 0.45 * cfg.fs));
                 // Settle the filter, then measure its gain so `level` is the RMS.

@@ -18,6 +18,7 @@ pub mod io;
 pub mod model;
 pub mod rng;
 pub mod signal;
+pub mod stream;
 pub mod wavelet;
 
 pub use error::{Error, Result};

@@ -1,54 +1,98 @@
-//! `myograsp demo`: the main job on data the program generates itself.
+//! `myograsp demo`: the whole chain on data the program generates itself — simulate a
+//! training session and a separate test session, train, stream the test session through
+//! the live pipeline to the hand link, and report.
+
+use std::path::PathBuf;
+use std::time::Instant;
 
 use clap::Args;
-use ndarray::Array2;
 
-use crate::error::Result;
-use crate::features::{FeatureConfig, A3_FEATURES};
-use crate::signal::Calibration;
+use crate::config::Config;
+use crate::emgsim::{simulate, SimConfig};
+use crate::error::{Error, Result};
+use crate::model::{train, GridPreset, TrainOptions};
 
 /// Arguments of `myograsp demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Seed of the generated signal.
+    /// Where the generated recordings, model and hand-command log go.
+    #[arg(long, default_value = "datasets/generated/demo")]
+    pub dir: PathBuf,
+    /// Seed of the simulated subject.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
 }
 
-/// Runs `myograsp demo`: one 250 ms, 2-channel window of simulated sEMG at 500 Hz,
-/// conditioned and turned into the paper's 5 × 14 feature matrix.
+/// Runs `myograsp demo`.
 pub fn run(a: DemoArgs) -> Result<()> {
-    let fs = 500.0;
-    let raw = crate::emgsim::burst(fs, 125, &[0.6, 0.25], 0.01, 0.14, a.seed);
-    let cal = Calibration {
-        offset: vec![0.14, 0.14],
-        mvc: vec![1.0, 1.0],
+    let t0 = Instant::now();
+    std::fs::create_dir_all(&a.dir).map_err(|e| Error::io(&a.dir, e))?;
+    let base = SimConfig {
+        subject_seed: a.seed,
+        ..SimConfig::default()
     };
-    let mut window = cal.buffer(125);
-    cal.condition(raw.view(), window.view_mut())?;
-    let cfg = FeatureConfig::default();
-    let mut ex = cfg.build(125, 2)?;
-    let mut out = vec![0.0; ex.len()];
-    ex.extract(window.view(), &mut out)?;
-    let m = Array2::from_shape_vec((cfg.wavelets.len(), 14), out)
-        .map_err(|e| crate::Error::data("demo", e.to_string()))?;
+    let train_cfg = SimConfig {
+        session_seed: 1000 + a.seed,
+        trials_per_class: 12,
+        ..base.clone()
+    };
+    let test_cfg = SimConfig {
+        session_seed: 2000 + a.seed,
+        trials_per_class: 5,
+        ..base
+    };
+    let train_path = a.dir.join("train.csv");
+    let test_path = a.dir.join("session.csv");
+    let training = simulate(&train_cfg)?;
+    super::simulate::write(&train_path, &training, &train_cfg.subject)?;
+    super::simulate::write(&test_path, &simulate(&test_cfg)?, &test_cfg.subject)?;
     println!(
-        "5 × 14 feature matrix of a simulated 250 ms window (2 channels, 500 Hz, seed {}):",
-        a.seed
+        "1. simulated {} training trials and a separate 5-trial-per-grasp session ({} grasps, 2 channels, 500 Hz) in {}",
+        training.trials.len(),
+        training.classes.len(),
+        a.dir.display()
     );
-    print!("{:>8}", "");
-    for ch in 1..=2 {
-        for f in A3_FEATURES {
-            print!("{:>11}", format!("ch{ch}.{f}"));
-        }
-    }
-    println!();
-    for (w, row) in cfg.wavelets.iter().zip(m.rows()) {
-        print!("{w:>8}");
-        for v in row {
-            print!("{v:>11.4}");
-        }
-        println!();
-    }
+
+    let mut cfg = Config::default();
+    cfg.grid.preset = GridPreset::Custom;
+    cfg.grid.log2_c = vec![1.0, 3.0, 5.0];
+    cfg.grid.log2_gamma = vec![-7.0, -5.0, -3.0];
+    let data = crate::io::Dataset::load(&train_path, None)?;
+    let model = train(&data, &cfg, &TrainOptions::default())?;
+    let model_path = a.dir.join("model.json");
+    model.save(&model_path)?;
+    let r = model
+        .report
+        .as_ref()
+        .ok_or_else(|| Error::data("demo", "no report"))?;
+    println!(
+        "2. trained: grid {} points → C = 2^{:.0}, γ = 2^{:.0}; 10-fold grouped CV window accuracy {:.1} %, trial {:.1} %",
+        r.grid.points, r.grid.best.log2_c, r.grid.best.log2_gamma, 100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote
+    );
+
+    let commands = a.dir.join("hand_commands.log");
+    let args = super::stream::StreamArgs {
+        model: model_path,
+        input: test_path.display().to_string(),
+        speed: "max".into(),
+        hand: format!("file:{}", commands.display()),
+        decisions: Some(a.dir.join("decisions.jsonl")),
+        summary: None,
+        subject: None,
+        config: None,
+    };
+    let s = super::stream::execute(&args)?;
+    println!("3. streamed the unseen session through the live pipeline (--speed max):");
+    print!("   ");
+    super::stream::print_summary(&s);
+    let log = std::fs::read_to_string(&commands).map_err(|e| Error::io(&commands, e))?;
+    let first: Vec<&str> = log.lines().take(6).collect();
+    println!(
+        "4. hand commands ({} written to {}), first: {}",
+        log.lines().count(),
+        commands.display(),
+        first.join("  ")
+    );
+    println!("done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
 }

@@ -5,6 +5,8 @@ mod demo;
 mod eval;
 mod features;
 mod plot;
+mod simulate;
+mod stream;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -29,7 +31,11 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Evaluate a saved model on recordings.
     Eval(eval::EvalArgs),
-    /// Run the main job on a built-in generated signal (no data needed).
+    /// Classify a recorded or live stream window by window and drive the hand.
+    Stream(stream::StreamArgs),
+    /// Write seeded simulated sEMG recordings in the CSV format.
+    SimulateEmg(simulate::SimulateArgs),
+    /// The whole chain on generated data: simulate, train, stream to the hand, report.
     Demo(demo::DemoArgs),
 }
 
@@ -39,6 +45,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Features(a) => features::run(a),
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Stream(a) => stream::run(a),
+        Command::SimulateEmg(a) => simulate::run(a),
         Command::Demo(a) => demo::run(a),
     }
 }

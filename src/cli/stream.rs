@@ -1,0 +1,117 @@
+//! `myograsp stream`: the live classifier.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::stream::{self, HandTarget, Input, Speed, StreamOptions, Summary};
+
+/// Arguments of `myograsp stream`.
+#[derive(Debug, Args)]
+pub struct StreamArgs {
+    /// The model file.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// A recording (.mat/.csv file or directory) to replay, `-` for CSV on stdin, or
+    /// `serial:<device>[,baud]` for frames from a serial port.
+    #[arg(long)]
+    pub input: String,
+    /// Replay pace: `realtime` (paced by the sampling rate) or `max`.
+    #[arg(long, default_value = "realtime")]
+    pub speed: String,
+    /// Where grasp commands go: `none` or `file:<path>`.
+    #[arg(long, default_value = "none")]
+    pub hand: String,
+    /// One JSON object per decision.
+    #[arg(long)]
+    pub decisions: Option<PathBuf>,
+    /// The summary as JSON.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Whose calibration to use (default: the recording's subject or the model's only one).
+    #[arg(long)]
+    pub subject: Option<String>,
+    /// TOML whose `[stream]` (smoothing) and `[hand]` (labels) sections replace the model's.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// Runs `myograsp stream`.
+pub fn run(a: StreamArgs) -> Result<()> {
+    let summary = execute(&a)?;
+    print_summary(&summary);
+    if let Some(p) = &a.summary {
+        super::train::write_json(p, &summary)?;
+    }
+    if summary.source.ended.starts_with("link lost") {
+        return Err(Error::data(
+            "stream input",
+            format!(
+                "{} (decisions so far were all written)",
+                summary.source.ended
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Runs the stream and returns its summary (used by `demo` too).
+pub fn execute(a: &StreamArgs) -> Result<Summary> {
+    let model = super::train::load_model(&a.model)?;
+    let (smoothing, hand) = match &a.config {
+        Some(p) => {
+            let c = Config::load(p)?;
+            (c.stream, c.hand)
+        }
+        None => (model.config.stream.clone(), model.config.hand.clone()),
+    };
+    let speed = match a.speed.as_str() {
+        "realtime" => Speed::Realtime,
+        "max" => Speed::Max,
+        other => {
+            return Err(Error::config(
+                "--speed",
+                format!("`{other}`: realtime or max"),
+            ))
+        }
+    };
+    let opts = StreamOptions {
+        speed,
+        subject: a.subject.clone(),
+        smoothing,
+        hand,
+        decisions: a.decisions.clone(),
+        status: stream::status_wanted(),
+    };
+    let sink = HandTarget::parse(&a.hand)?.open()?;
+    stream::run(&model, &Input::parse(&a.input)?, &opts, sink)
+}
+
+/// Prints the summary table.
+pub fn print_summary(s: &Summary) {
+    println!(
+        "{} decisions over {:.1} s of signal in {:.2} s ({:.0} × real time); latency p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} over the 250 ms budget; {} overruns",
+        s.decisions, s.stream_seconds, s.wall_seconds, s.realtime_factor, s.latency_us.p50, s.latency_us.p99, s.latency_us.max, s.over_budget, s.overruns
+    );
+    if let Some(acc) = s.accuracy_raw {
+        println!(
+            "window accuracy against the recording's labels: {:.1} %",
+            100.0 * acc
+        );
+    }
+    if let Some(f) = &s.source.frames {
+        println!(
+            "frames: {} good, {} bad checksum, {} bad channel count, {} missing, {} bytes skipped",
+            f.frames, f.bad_checksum, f.bad_channels, f.missing, f.skipped_bytes
+        );
+    }
+    if s.invalid_windows > 0 {
+        println!(
+            "{} windows held unusable samples and were rejected",
+            s.invalid_windows
+        );
+    }
+    println!("source: {}", s.source.ended);
+}

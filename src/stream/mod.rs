@@ -1,0 +1,547 @@
+//! The live classifier: a source of samples, then stages on their own threads joined by
+//! bounded channels — windowing and conditioning → features → classifier → smoothing, hand
+//! command and outputs. Every window gives exactly one decision, in order; in real-time mode a
+//! full channel is counted as an overrun and waited on, never skipped. Buffers for windows
+//! and feature vectors circulate through return channels, so memory stays flat. See
+//! `docs/streaming.md`.
+
+pub mod frame;
+pub mod hand_sink;
+pub mod latency;
+pub mod smoothing;
+pub mod source;
+
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use crossbeam_channel::{bounded, TrySendError};
+use ndarray::ArrayView2;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::features::FeatureExtractor;
+use crate::model::Model;
+use crate::signal::Calibration;
+
+pub use hand_sink::{HandConfig, HandSink, HandTarget};
+pub use latency::{LatencyHistogram, LatencySummary};
+pub use smoothing::{Outcome, Smoother, SmoothingConfig};
+pub use source::{Input, Segment, SourceEvent, SourceStats, Speed};
+
+/// The decision budget: a grasp decision must reach the hand within 250 ms.
+pub const BUDGET_US: f64 = 250_000.0;
+/// Capacity of every channel between stages.
+pub const CHANNEL_CAPACITY: usize = 64;
+/// Most classes a model may have in the stream (votes travel in a fixed array).
+pub const MAX_CLASSES: usize = 32;
+
+/// Stream settings beyond the model.
+#[derive(Clone, Debug)]
+pub struct StreamOptions {
+    /// Replay pace.
+    pub speed: Speed,
+    /// Whose calibration to use; default: the recording's subject, or the model's only one.
+    pub subject: Option<String>,
+    /// Decision smoothing.
+    pub smoothing: SmoothingConfig,
+    /// Class → grasp names.
+    pub hand: HandConfig,
+    /// One JSON object per decision.
+    pub decisions: Option<PathBuf>,
+    /// A live status line on stderr.
+    pub status: bool,
+}
+
+/// What a stream reports at its end.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Decisions made (one per window).
+    pub decisions: u64,
+    /// Decision latency: last sample of the window in → hand command written.
+    pub latency_us: LatencySummary,
+    /// Decisions over the 250 ms budget.
+    pub over_budget: u64,
+    /// Seconds of signal per second of wall time.
+    pub realtime_factor: f64,
+    /// Times a stage was behind in real-time mode (the source found the pipeline full).
+    pub overruns: u64,
+    /// Seconds of signal streamed.
+    pub stream_seconds: f64,
+    /// Wall time.
+    pub wall_seconds: f64,
+    /// Windows rejected because they held unusable samples.
+    pub invalid_windows: u64,
+    /// Share of labelled windows whose raw decision equals the label (when labels are known).
+    pub accuracy_raw: Option<f64>,
+    /// Decisions per grasp sent to the hand.
+    pub grasps: BTreeMap<String, u64>,
+    /// What the source reported.
+    pub source: SourceStats,
+}
+
+struct WindowMeta {
+    seq: u64,
+    end_sample: u64,
+    start: usize,
+    segment: Arc<Segment>,
+    mav: f64,
+    valid: bool,
+    entered: Instant,
+}
+
+struct WindowMsg {
+    meta: WindowMeta,
+    data: Vec<f64>,
+}
+
+struct FeatureMsg {
+    meta: WindowMeta,
+    features: Vec<f64>,
+}
+
+struct DecisionMsg {
+    meta: WindowMeta,
+    class: usize,
+    votes: [u32; MAX_CLASSES],
+}
+
+const STOPPED: &str = "pipeline stopped";
+
+fn stage_err(stage: &str, e: impl std::fmt::Display) -> Error {
+    Error::data(format!("stream stage `{stage}`"), e.to_string())
+}
+
+/// Streams `input` through `model` to `sink`.
+pub fn run(
+    model: &Model,
+    input: &Input,
+    opts: &StreamOptions,
+    mut sink: HandSink,
+) -> Result<Summary> {
+    let classes = model.classes.len();
+    if classes > MAX_CLASSES {
+        return Err(Error::data(
+            "stream",
+            format!("{classes} classes; the stream carries at most {MAX_CLASSES}"),
+        ));
+    }
+    let mut smoother = Smoother::new(&opts.smoothing, classes)?;
+    let (len, inc) = (model.windowing.len, model.windowing.inc);
+    let ch = model.channels;
+    let fs = model.fs_hz;
+    let replay_data = match input {
+        Input::Replay(p) => {
+            let d = crate::io::Dataset::load(p, Some(fs))?;
+            if d.channels != ch {
+                return Err(Error::data(
+                    p.display().to_string(),
+                    format!("{} channels, the model needs {ch}", d.channels),
+                ));
+            }
+            if (d.fs - fs).abs() > 1e-9 {
+                return Err(Error::data(
+                    p.display().to_string(),
+                    format!("sampled at {} Hz, the model at {fs} Hz", d.fs),
+                ));
+            }
+            Some(d)
+        }
+        _ => None,
+    };
+    // The calibration of every subject the stream may meet, fixed before it starts.
+    let default_subject = match (&opts.subject, &replay_data) {
+        (Some(s), _) => s.clone(),
+        (None, _) if model.calibrations.len() == 1 => model.calibrations[0].subject.clone(),
+        (None, Some(d)) if d.subjects().len() == 1 => d.subjects()[0].clone(),
+        (None, _) => {
+            let names: Vec<&str> = model
+                .calibrations
+                .iter()
+                .map(|c| c.subject.as_str())
+                .collect();
+            return Err(Error::config(
+                "--subject",
+                format!(
+                    "the model holds several calibrations ({}); name one",
+                    names.join(", ")
+                ),
+            ));
+        }
+    };
+    // A subject named on the command line must be in the model. Otherwise each segment's own
+    // subject is used, or the model's only calibration (the wearer's) when it has one.
+    let calibration_of = |subject: &str| -> Result<Calibration> {
+        let found = match &opts.subject {
+            Some(named) => model.calibration_for(Some(named)),
+            None => model
+                .calibration_for(Some(subject))
+                .or_else(|| model.calibration_for(None)),
+        };
+        found.map(|c| c.calibration.clone()).ok_or_else(|| {
+            let wanted = opts.subject.as_deref().unwrap_or(subject);
+            let names: Vec<&str> = model.calibrations.iter().map(|c| c.subject.as_str()).collect();
+            Error::config(
+                "--subject",
+                format!(
+                    "the model has no calibration for `{wanted}` (it has: {}); a stream never calibrates on itself",
+                    names.join(", ")
+                ),
+            )
+        })
+    };
+    // Check every replayed subject up front, so a stream cannot fail half-way for this.
+    if let Some(d) = &replay_data {
+        for s in d.subjects() {
+            calibration_of(&s)?;
+        }
+    }
+    let mut decisions_out = match &opts.decisions {
+        Some(p) => Some((
+            std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| Error::io(p, e))?),
+            p.clone(),
+        )),
+        None => None,
+    };
+
+    let (tx_src, rx_src) = bounded::<SourceEvent>(CHANNEL_CAPACITY);
+    let (tx_win, rx_win) = bounded::<WindowMsg>(CHANNEL_CAPACITY);
+    let (tx_feat, rx_feat) = bounded::<FeatureMsg>(CHANNEL_CAPACITY);
+    let (tx_dec, rx_dec) = bounded::<DecisionMsg>(CHANNEL_CAPACITY);
+    // Return channels: buffers go back upstream for reuse.
+    let (free_win_tx, free_win_rx) = bounded::<Vec<f64>>(CHANNEL_CAPACITY * 3);
+    let (free_feat_tx, free_feat_rx) = bounded::<Vec<f64>>(CHANNEL_CAPACITY * 3);
+    // Windows in flight: as fast as possible means one window per stage, not a queue whose
+    // waiting time would pass for latency. Each decision returns its credit.
+    let in_flight = if opts.speed == Speed::Max {
+        2
+    } else {
+        CHANNEL_CAPACITY
+    };
+    let (credit_tx, credit_rx) = bounded::<()>(in_flight);
+    for _ in 0..in_flight {
+        let _ = credit_tx.try_send(());
+    }
+    let overruns = std::sync::atomic::AtomicU64::new(0);
+    let realtime = opts.speed == Speed::Realtime;
+    let t0 = Instant::now();
+
+    let result = std::thread::scope(|scope| -> Result<Summary> {
+        // Source.
+        let source = scope.spawn(|| -> Result<SourceStats> {
+            let tx = tx_src;
+            let emit = |ev: SourceEvent| -> Result<()> {
+                let ev = if realtime {
+                    match tx.try_send(ev) {
+                        Ok(()) => return Ok(()),
+                        Err(TrySendError::Full(ev)) => {
+                            overruns.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            ev
+                        }
+                        Err(TrySendError::Disconnected(_)) => {
+                            return Err(stage_err("source", STOPPED))
+                        }
+                    }
+                } else {
+                    ev
+                };
+                tx.send(ev).map_err(|_| stage_err("source", STOPPED))
+            };
+            match input {
+                Input::Replay(_) => {
+                    let d = replay_data
+                        .as_ref()
+                        .ok_or_else(|| stage_err("source", "no data"))?;
+                    source::replay(d, opts.speed, fs, emit)
+                }
+                Input::Stdin => {
+                    source::csv_stream(std::io::stdin().lock(), ch, &default_subject, emit)
+                }
+                Input::Serial { path, baud } => {
+                    source::serial(path, *baud, ch, &default_subject, emit)
+                }
+            }
+        });
+
+        // Windowing and conditioning.
+        let windower = scope.spawn(|| -> Result<()> {
+            let (rx, tx, free, credits) = (rx_src, tx_win, free_win_rx, credit_rx);
+            let mut ring = vec![0.0f64; len * ch];
+            let mut raw = ndarray::Array2::<f64>::zeros((len, ch));
+            let mut count = 0usize; // samples in the current segment
+            let mut global = 0u64;
+            let mut seq = 0u64;
+            let mut segment: Option<(Arc<Segment>, Calibration)> = None;
+            for ev in rx {
+                match ev {
+                    SourceEvent::Segment(s) => {
+                        let cal = calibration_of(&s.subject)?;
+                        segment = Some((s, cal));
+                        count = 0;
+                    }
+                    SourceEvent::Samples { data, .. } => {
+                        // The samples enter the pipeline now (time spent queued in front of
+                        // it in `--speed max` is the replay's, not the pipeline's).
+                        let entered = Instant::now();
+                        let (seg, cal) = segment
+                            .as_ref()
+                            .ok_or_else(|| stage_err("windowing", "samples before a segment"))?;
+                        for sample in data.chunks_exact(ch) {
+                            let slot = count % len;
+                            ring[slot * ch..(slot + 1) * ch].copy_from_slice(sample);
+                            count += 1;
+                            global += 1;
+                            if count >= len && (count - len) % inc == 0 {
+                                credits
+                                    .recv()
+                                    .map_err(|_| stage_err("windowing", STOPPED))?;
+                                // Waiting for a credit is the replay being held back, not
+                                // pipeline latency: the window enters when it may proceed.
+                                let entered = if realtime { entered } else { Instant::now() };
+                                // Unroll the ring into time order, then condition.
+                                for k in 0..len {
+                                    let src = (count - len + k) % len;
+                                    for c in 0..ch {
+                                        raw[[k, c]] = ring[src * ch + c];
+                                    }
+                                }
+                                let mut buf =
+                                    free.try_recv().unwrap_or_else(|_| vec![0.0; ch * len]);
+                                let view = ndarray::ArrayViewMut2::from_shape((ch, len), &mut buf)
+                                    .map_err(|e| stage_err("windowing", e))?;
+                                let valid = cal.condition(raw.view(), view).is_ok();
+                                let mav = if valid {
+                                    buf.iter().map(|v| v.abs()).sum::<f64>() / buf.len() as f64
+                                } else {
+                                    0.0
+                                };
+                                let meta = WindowMeta {
+                                    seq,
+                                    end_sample: global - 1,
+                                    start: count - len,
+                                    segment: seg.clone(),
+                                    mav,
+                                    valid,
+                                    entered,
+                                };
+                                seq += 1;
+                                tx.send(WindowMsg { meta, data: buf })
+                                    .map_err(|_| stage_err("windowing", STOPPED))?;
+                            }
+                        }
+                    }
+                }
+            }
+            Ok(())
+        });
+
+        // Features.
+        let featurer = scope.spawn(|| -> Result<()> {
+            let (rx, tx, free_back, free) = (rx_win, tx_feat, free_win_tx, free_feat_rx);
+            let mut ex: Box<dyn FeatureExtractor> = model.config.features.build(len, ch)?;
+            let n = ex.len();
+            for msg in rx {
+                let mut f = free.try_recv().unwrap_or_else(|_| vec![0.0; n]);
+                if msg.meta.valid {
+                    let view = ArrayView2::from_shape((ch, len), &msg.data)
+                        .map_err(|e| stage_err("features", e))?;
+                    ex.extract(view, &mut f)?;
+                }
+                let _ = free_back.try_send(msg.data);
+                tx.send(FeatureMsg {
+                    meta: msg.meta,
+                    features: f,
+                })
+                .map_err(|_| stage_err("features", STOPPED))?;
+            }
+            Ok(())
+        });
+
+        // Classifier.
+        let classifier = scope.spawn(|| -> Result<()> {
+            let (rx, tx, free_back) = (rx_feat, tx_dec, free_feat_tx);
+            let clf = &model.classifier;
+            let mut scratch = clf.svm.scratch();
+            let mut reduced = vec![0.0; clf.preprocess.output_len()];
+            for mut msg in rx {
+                let mut votes = [0u32; MAX_CLASSES];
+                let class = if msg.meta.valid {
+                    let c = clf.predict_features(&mut msg.features, &mut reduced, &mut scratch);
+                    votes[..classes].copy_from_slice(&scratch.votes);
+                    c
+                } else {
+                    0
+                };
+                let _ = free_back.try_send(msg.features);
+                tx.send(DecisionMsg {
+                    meta: msg.meta,
+                    class,
+                    votes,
+                })
+                .map_err(|_| stage_err("classifier", STOPPED))?;
+            }
+            Ok(())
+        });
+
+        // Smoothing, hand command, outputs (this thread).
+        let mut hist = LatencyHistogram::default();
+        let mut over = 0u64;
+        let mut grasps: BTreeMap<String, u64> = BTreeMap::new();
+        let (mut labelled, mut correct, mut invalid) = (0u64, 0u64, 0u64);
+        let mut expected_seq = 0u64;
+        let mut last_status = Instant::now();
+        let mut current_grasp = String::from("rest");
+        let decide = (|| -> Result<()> {
+            for d in rx_dec.iter() {
+                if d.meta.seq != expected_seq {
+                    return Err(stage_err(
+                        "decision",
+                        format!("window {} arrived, {} expected", d.meta.seq, expected_seq),
+                    ));
+                }
+                expected_seq += 1;
+                let outcome = if d.meta.valid {
+                    smoother.push(d.class, &d.votes[..classes], d.meta.mav)
+                } else {
+                    invalid += 1;
+                    Outcome::Rejected
+                };
+                match outcome {
+                    Outcome::Class(c) => {
+                        current_grasp = opts.hand.grasp_of(&model.classes[c]).to_string()
+                    }
+                    Outcome::Rest => current_grasp = "rest".into(),
+                    Outcome::Rejected => {} // the hand keeps its grasp
+                }
+                sink.send(&current_grasp)?;
+                let latency = d.meta.entered.elapsed().as_secs_f64() * 1e6;
+                let _ = credit_tx.try_send(());
+                hist.record(latency);
+                if latency > BUDGET_US {
+                    over += 1;
+                }
+                *grasps.entry(current_grasp.clone()).or_default() += 1;
+                if let (Some(label), true) = (&d.meta.segment.label, d.meta.valid) {
+                    labelled += 1;
+                    if model.classes[d.class] == *label {
+                        correct += 1;
+                    }
+                }
+                if let Some((w, p)) = &mut decisions_out {
+                    write_decision(w, &d, model, &current_grasp, outcome, latency, classes)
+                        .map_err(|e| Error::io(p.as_path(), e))?;
+                }
+                if opts.status && last_status.elapsed().as_millis() >= 200 {
+                    last_status = Instant::now();
+                    let rate = expected_seq as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+                    eprint!(
+                        "\r{:<10} latency {:>8.0} µs  {:>8.1} decisions/s  {} decisions",
+                        current_grasp, latency, rate, expected_seq
+                    );
+                }
+            }
+            Ok(())
+        })();
+        if opts.status {
+            eprintln!();
+        }
+        drop(rx_dec);
+        // Join every stage; the first error (or panic) wins, upstream errors first.
+        let joined = [
+            ("source", source.join().map(|r| r.map(Some))),
+            ("windowing", windower.join().map(|r| r.map(|_| None))),
+            ("features", featurer.join().map(|r| r.map(|_| None))),
+            ("classifier", classifier.join().map(|r| r.map(|_| None))),
+        ];
+        let mut stats = None;
+        let mut errors: Vec<Error> = Vec::new();
+        for (name, j) in joined {
+            match j {
+                Err(_) => errors.push(stage_err(name, "panicked")),
+                Ok(Err(e)) => errors.push(e),
+                Ok(Ok(Some(s))) => stats = Some(s),
+                Ok(Ok(None)) => {}
+            }
+        }
+        decide?;
+        // Report the cause, not the stages that merely saw the pipeline stop after it.
+        if let Some(i) = errors
+            .iter()
+            .position(|e| !e.to_string().ends_with(STOPPED))
+        {
+            return Err(errors.swap_remove(i));
+        }
+        if let Some(e) = errors.pop() {
+            return Err(e);
+        }
+        let source = stats.ok_or_else(|| stage_err("source", "no statistics"))?;
+        let wall = t0.elapsed().as_secs_f64();
+        let stream_seconds = source.samples as f64 / fs;
+        Ok(Summary {
+            decisions: expected_seq,
+            latency_us: hist.summary(),
+            over_budget: over,
+            realtime_factor: stream_seconds / wall.max(1e-9),
+            overruns: overruns.load(std::sync::atomic::Ordering::Relaxed),
+            stream_seconds,
+            wall_seconds: wall,
+            invalid_windows: invalid,
+            accuracy_raw: (labelled > 0).then(|| correct as f64 / labelled as f64),
+            grasps,
+            source,
+        })
+    });
+    if let Some((w, p)) = &mut decisions_out {
+        w.flush().map_err(|e| Error::io(p.as_path(), e))?;
+    }
+    result
+}
+
+fn write_decision(
+    w: &mut impl Write,
+    d: &DecisionMsg,
+    model: &Model,
+    grasp: &str,
+    outcome: Outcome,
+    latency: f64,
+    classes: usize,
+) -> std::io::Result<()> {
+    let m = &d.meta;
+    write!(
+        w,
+        "{{\"seq\":{},\"window_end_sample\":{},\"start_sample\":{}",
+        m.seq, m.end_sample, m.start
+    )?;
+    if let Some(l) = &m.segment.label {
+        write!(w, ",\"label\":{}", serde_json::Value::from(l.as_str()))?;
+    }
+    if let Some(t) = m.segment.trial {
+        write!(w, ",\"trial\":{t}")?;
+    }
+    let class = if m.valid {
+        model.classes[d.class].as_str()
+    } else {
+        ""
+    };
+    let what = match outcome {
+        Outcome::Class(_) => "class",
+        Outcome::Rejected if !m.valid => "invalid",
+        Outcome::Rejected => "rejected",
+        Outcome::Rest => "rest",
+    };
+    write!(w, ",\"class\":\"{class}\",\"grasp\":\"{grasp}\",\"smoothing\":\"{what}\",\"mav\":{},\"scores\":[", m.mav)?;
+    for (i, v) in d.votes[..classes].iter().enumerate() {
+        if i > 0 {
+            write!(w, ",")?;
+        }
+        write!(w, "{v}")?;
+    }
+    writeln!(w, "],\"latency_us\":{latency:.1}}}")
+}
+
+/// Whether to draw the live status line: only on a terminal.
+pub fn status_wanted() -> bool {
+    std::io::stderr().is_terminal()
+}

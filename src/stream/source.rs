@@ -1,0 +1,315 @@
+//! Sample sources: replay of a recording (real-time or as fast as possible), CSV on stdin,
+//! and a serial port speaking the frame format of [`super::frame`].
+
+use std::io::{BufRead, Read};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+use crate::io::{CsvRecordingReader, Dataset};
+
+use super::frame::{Decoded, FrameDecoder, FrameStats};
+
+/// A contiguous run of samples whose windows start at its first sample: a trial of a
+/// recording, or a stretch of a live stream between gaps.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Segment {
+    /// Subject (selects the calibration).
+    pub subject: String,
+    /// Label of the trial, when the source knows it.
+    pub label: Option<String>,
+    /// Trial id, when the source knows it.
+    pub trial: Option<usize>,
+    /// Global index of the segment's first sample.
+    pub first_sample: u64,
+}
+
+/// What a source hands the pipeline.
+pub enum SourceEvent {
+    /// A new segment starts with the next sample.
+    Segment(Arc<Segment>),
+    /// Samples, interleaved by channel; they entered the pipeline at `entered`.
+    Samples {
+        /// `n × channels` values.
+        data: Vec<f64>,
+        /// When the last of them was read (real-time replay: its scheduled time).
+        entered: Instant,
+    },
+}
+
+/// How fast a replay runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Speed {
+    /// Paced by the sampling rate.
+    Realtime,
+    /// As fast as the pipeline takes it.
+    Max,
+}
+
+/// A parsed `--input`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Input {
+    /// A .mat / .csv file or directory, replayed.
+    Replay(PathBuf),
+    /// CSV recording format on standard input.
+    Stdin,
+    /// `serial:<path>[,baud]`.
+    Serial {
+        /// Device path.
+        path: String,
+        /// Baud rate.
+        baud: u32,
+    },
+}
+
+impl Input {
+    /// Parses `-`/`stdin`, `serial:<path>[,baud]`, or a path.
+    pub fn parse(spec: &str) -> Result<Self> {
+        if spec == "-" || spec == "stdin" {
+            return Ok(Input::Stdin);
+        }
+        if let Some(rest) = spec.strip_prefix("serial:") {
+            let (path, baud) = match rest.split_once(',') {
+                Some((p, b)) => (
+                    p,
+                    b.parse::<u32>().map_err(|_| {
+                        Error::config("--input", format!("baud `{b}` is not a number"))
+                    })?,
+                ),
+                None => (rest, 115_200),
+            };
+            if path.is_empty() {
+                return Err(Error::config("--input", "serial: needs a device path"));
+            }
+            return Ok(Input::Serial {
+                path: path.to_string(),
+                baud,
+            });
+        }
+        Ok(Input::Replay(PathBuf::from(spec)))
+    }
+}
+
+/// Counts a source reports at the end.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct SourceStats {
+    /// Samples delivered.
+    pub samples: u64,
+    /// Frame decoder counts (serial sources).
+    pub frames: Option<FrameStats>,
+    /// Why the source ended (`end of input`, a disconnect, …).
+    pub ended: String,
+}
+
+/// Samples per message from replay and stdin sources.
+pub const CHUNK: usize = 25;
+
+/// Replays `data`'s trials back to back in dataset order (files by name; in a UCI file the
+/// grasps in file order and the trials by row; in a CSV file in file order).
+pub fn replay(
+    data: &Dataset,
+    speed: Speed,
+    fs: f64,
+    mut emit: impl FnMut(SourceEvent) -> Result<()>,
+) -> Result<SourceStats> {
+    let ch = data.channels;
+    let start = Instant::now();
+    let mut global = 0u64;
+    for t in &data.trials {
+        emit(SourceEvent::Segment(Arc::new(Segment {
+            subject: t.subject.clone(),
+            label: Some(t.label.clone()),
+            trial: Some(t.trial),
+            first_sample: global,
+        })))?;
+        let n = t.samples.nrows();
+        let mut i = 0;
+        while i < n {
+            let m = CHUNK.min(n - i);
+            let mut data = Vec::with_capacity(m * ch);
+            for r in i..i + m {
+                data.extend(t.samples.row(r).iter());
+            }
+            global += m as u64;
+            i += m;
+            if speed == Speed::Realtime {
+                let due = start + Duration::from_secs_f64(global as f64 / fs);
+                let now = Instant::now();
+                if due > now {
+                    std::thread::sleep(due - now);
+                }
+            }
+            emit(SourceEvent::Samples {
+                data,
+                entered: Instant::now(),
+            })?;
+        }
+    }
+    Ok(SourceStats {
+        samples: global,
+        frames: None,
+        ended: "end of recording".into(),
+    })
+}
+
+/// Reads the CSV recording format from `reader` (standard input), segmenting at every change
+/// of label or trial, as the file loader does.
+pub fn csv_stream<R: BufRead>(
+    reader: R,
+    channels: usize,
+    default_subject: &str,
+    mut emit: impl FnMut(SourceEvent) -> Result<()>,
+) -> Result<SourceStats> {
+    let name = Path::new("<stdin>");
+    let mut rd = CsvRecordingReader::new(reader, name)?;
+    if rd.channel_names().len() != channels {
+        return Err(Error::format(
+            name,
+            "header",
+            format!(
+                "{} channels, the model needs {channels}",
+                rd.channel_names().len()
+            ),
+        ));
+    }
+    let subject = rd.subject().unwrap_or(default_subject).to_string();
+    let mut global = 0u64;
+    let mut key: Option<(String, Option<u64>)> = None;
+    let mut buf: Vec<f64> = Vec::with_capacity(CHUNK * channels);
+    while let Some(s) = rd.next_sample()? {
+        let same = matches!(&key, Some((l, t)) if l == s.label && *t == s.trial);
+        if !same {
+            if !buf.is_empty() {
+                emit(SourceEvent::Samples {
+                    data: std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels)),
+                    entered: Instant::now(),
+                })?;
+            }
+            key = Some((s.label.to_string(), s.trial));
+            emit(SourceEvent::Segment(Arc::new(Segment {
+                subject: subject.clone(),
+                label: (!s.label.is_empty()).then(|| s.label.to_string()),
+                trial: s.trial.map(|t| t as usize),
+                first_sample: global,
+            })))?;
+        }
+        buf.extend_from_slice(s.values);
+        global += 1;
+        if buf.len() == CHUNK * channels {
+            emit(SourceEvent::Samples {
+                data: std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels)),
+                entered: Instant::now(),
+            })?;
+        }
+    }
+    if !buf.is_empty() {
+        emit(SourceEvent::Samples {
+            data: buf,
+            entered: Instant::now(),
+        })?;
+    }
+    Ok(SourceStats {
+        samples: global,
+        frames: None,
+        ended: "end of input".into(),
+    })
+}
+
+/// Reads frames from a serial port until it closes or fails. A gap in the frame counter
+/// (frames lost) starts a new segment, so no window spans missing samples.
+pub fn serial(
+    path: &str,
+    baud: u32,
+    channels: usize,
+    subject: &str,
+    mut emit: impl FnMut(SourceEvent) -> Result<()>,
+) -> Result<SourceStats> {
+    let mut port = serialport::new(path, baud)
+        .timeout(Duration::from_millis(50))
+        .open()
+        .map_err(|e| Error::io(path, std::io::Error::other(e.to_string())))?;
+    read_frames(&mut port, channels, subject, &mut emit)
+}
+
+/// The frame-reading loop of [`serial`], over any byte reader (tests use a pipe).
+pub fn read_frames(
+    port: &mut dyn Read,
+    channels: usize,
+    subject: &str,
+    emit: &mut dyn FnMut(SourceEvent) -> Result<()>,
+) -> Result<SourceStats> {
+    let mut dec = FrameDecoder::new(channels);
+    let mut bytes = vec![0u8; 4096];
+    let mut buf: Vec<f64> = Vec::with_capacity(CHUNK * channels);
+    let mut global = 0u64;
+    let mut started = false;
+    let mut pending_err: Option<Error> = None;
+    let ended = loop {
+        let n = match port.read(&mut bytes) {
+            Ok(0) => break "end of input (port closed)".to_string(),
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
+                if !buf.is_empty() {
+                    let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
+                    emit(SourceEvent::Samples {
+                        data,
+                        entered: Instant::now(),
+                    })?;
+                }
+                continue;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => break format!("link lost: {e}"),
+        };
+        let mut events: Vec<SourceEvent> = Vec::new();
+        dec.push(&bytes[..n], |Decoded::Frame { gap, values }| {
+            if !started || gap > 0 {
+                if !buf.is_empty() {
+                    let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
+                    events.push(SourceEvent::Samples {
+                        data,
+                        entered: Instant::now(),
+                    });
+                }
+                events.push(SourceEvent::Segment(Arc::new(Segment {
+                    subject: subject.to_string(),
+                    label: None,
+                    trial: None,
+                    first_sample: global,
+                })));
+                started = true;
+            }
+            buf.extend_from_slice(values);
+            global += 1;
+            if buf.len() == CHUNK * channels {
+                let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
+                events.push(SourceEvent::Samples {
+                    data,
+                    entered: Instant::now(),
+                });
+            }
+        });
+        for ev in events {
+            if let Err(e) = emit(ev) {
+                pending_err = Some(e);
+                break;
+            }
+        }
+        if let Some(e) = pending_err.take() {
+            return Err(e);
+        }
+        if !buf.is_empty() {
+            let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
+            emit(SourceEvent::Samples {
+                data,
+                entered: Instant::now(),
+            })?;
+        }
+    };
+    Ok(SourceStats {
+        samples: global,
+        frames: Some(dec.stats.clone()),
+        ended,
+    })
+}

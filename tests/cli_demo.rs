@@ -1,0 +1,40 @@
+//! The README's first command: `myograsp demo` runs the whole chain on generated data.
+
+use std::process::Command;
+
+#[test]
+fn demo_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_myograsp"))
+        .args(["demo", "--dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("240 decisions"), "{text}");
+    let acc: f64 = text
+        .split("window accuracy against the recording's labels: ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .expect("accuracy line");
+    assert!(
+        acc >= 60.0,
+        "streamed accuracy {acc} % on the unseen simulated session"
+    );
+    let log = std::fs::read_to_string(dir.path().join("hand_commands.log")).unwrap();
+    assert_eq!(log.lines().count(), 240);
+    assert!(log.lines().all(|l| l.starts_with(">>HG")));
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("decisions.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        240
+    );
+}

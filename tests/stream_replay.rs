@@ -1,0 +1,149 @@
+//! The live pipeline against batch evaluation, and its sources.
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+use myograsp::config::Config;
+use myograsp::io::Dataset;
+use myograsp::model::{train, GridPreset, TrainOptions};
+
+const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
+const FEMALE_2: &str = "../shared/datasets/uci-semg-db1/female_2.mat";
+
+fn quick_model(dir: &Path, data: &Dataset) -> std::path::PathBuf {
+    let mut cfg = Config::default();
+    cfg.grid.preset = GridPreset::Custom;
+    cfg.grid.log2_c = vec![3.0];
+    cfg.grid.log2_gamma = vec![-5.0];
+    cfg.grid.folds = 2;
+    cfg.grid.eval_folds = 2;
+    let model = train(data, &cfg, &TrainOptions::default()).unwrap();
+    let p = dir.join("m.json");
+    model.save(&p).unwrap();
+    p
+}
+
+#[test]
+fn replayed_decisions_equal_eval_predictions_window_for_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
+    let model = quick_model(dir.path(), &data);
+    let preds = dir.path().join("p.csv");
+    let st = Command::new(BIN)
+        .args(["eval", "--model"])
+        .arg(&model)
+        .args(["--data", FEMALE_2, "--predictions"])
+        .arg(&preds)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let decisions = dir.path().join("d.jsonl");
+    let summary = dir.path().join("s.json");
+    let hand = dir.path().join("hand.log");
+    let st = Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(&model)
+        .args(["--input", FEMALE_2, "--speed", "max", "--decisions"])
+        .arg(&decisions)
+        .arg("--summary")
+        .arg(&summary)
+        .arg("--hand")
+        .arg(format!("file:{}", hand.display()))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let mut batch = HashMap::new();
+    for line in std::fs::read_to_string(&preds).unwrap().lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        batch.insert(
+            (
+                f[2].to_string(),
+                f[1].parse::<usize>().unwrap(),
+                f[3].parse::<usize>().unwrap(),
+            ),
+            f[4].to_string(),
+        );
+    }
+    assert_eq!(batch.len(), 4320);
+    let mut n = 0;
+    for (i, line) in std::fs::read_to_string(&decisions)
+        .unwrap()
+        .lines()
+        .enumerate()
+    {
+        let d: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(d["seq"], i, "decisions in order, none missing");
+        let key = (
+            d["label"].as_str().unwrap().to_string(),
+            d["trial"].as_u64().unwrap() as usize,
+            d["start_sample"].as_u64().unwrap() as usize,
+        );
+        assert_eq!(d["class"].as_str().unwrap(), batch[&key], "window {key:?}");
+        assert_eq!(
+            d["window_end_sample"].as_u64().unwrap() as usize,
+            i / 24 * 3000 + key.2 + 124
+        );
+        n += 1;
+    }
+    assert_eq!(n, 4320);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s["decisions"], 4320);
+    for k in ["p50", "p99", "max"] {
+        assert!(s["latency_us"][k].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(s["over_budget"], 0);
+    assert!(s["realtime_factor"].as_f64().unwrap() > 1.0);
+    assert_eq!(
+        std::fs::read_to_string(&hand).unwrap().lines().count(),
+        4320
+    );
+}
+
+#[test]
+fn csv_on_stdin_streams_and_a_wrong_subject_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
+        trials_per_class: 4,
+        ..Default::default()
+    })
+    .unwrap();
+    let model = quick_model(dir.path(), &data);
+    let mut csv = Vec::new();
+    myograsp::io::write_recording(
+        &mut csv,
+        500.0,
+        "sim01",
+        &["ch1".into(), "ch2".into()],
+        &data.trials[..6],
+    )
+    .unwrap();
+    let mut child = Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(&model)
+        .args(["--input", "-", "--summary"])
+        .arg(dir.path().join("s.json"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(&csv).unwrap();
+    assert!(child.wait().unwrap().success());
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(s["decisions"], 6 * 8, "6 trials of 2 s → 8 windows each");
+
+    let out = Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(&model)
+        .args(["--input", FEMALE_2, "--subject", "nobody"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no calibration for `nobody`"), "{err}");
+}

@@ -1,0 +1,106 @@
+//! The serial EMG source over a real pseudo-terminal pair: frames written by the test into
+//! the master end are read by `myograsp stream --input serial:<slave>`; a cut frame and a
+//! bad checksum are counted and reported, and the stream carries on.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use myograsp::config::Config;
+use myograsp::model::{train, GridPreset, TrainOptions};
+use myograsp::stream::frame::encode;
+use serialport::SerialPort;
+
+const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
+
+#[test]
+fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
+        trials_per_class: 3,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut cfg = Config::default();
+    cfg.grid.preset = GridPreset::Custom;
+    cfg.grid.log2_c = vec![3.0];
+    cfg.grid.log2_gamma = vec![-5.0];
+    cfg.grid.folds = 3;
+    cfg.grid.eval_folds = 3;
+    let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
+    let model_path = dir.path().join("m.json");
+    model.save(&model_path).unwrap();
+
+    let (mut master, slave) = serialport::TTYPort::pair().expect("pty pair");
+    let slave_name = slave.name().expect("slave name");
+    // `pair()` holds the slave with an exclusive lock; let go so the stream can open it
+    // (the pseudo-terminal lives on while the master is open).
+    drop(slave);
+    // The child must not inherit the master, or closing it here would never hang up the link.
+    {
+        use std::os::fd::AsRawFd;
+        let fd = master.as_raw_fd();
+        // SAFETY: fcntl on a descriptor this test owns; no memory is passed.
+        let ok = unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
+        assert_eq!(ok, 0, "FD_CLOEXEC on the pty master");
+    }
+    let summary = dir.path().join("s.json");
+    let child = Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(&model_path)
+        .arg("--input")
+        .arg(format!("serial:{slave_name}"))
+        .arg("--summary")
+        .arg(&summary)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mut child = child;
+    if let Some(status) = child.try_wait().unwrap() {
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        panic!("stream exited early ({status}): {err}");
+    }
+    // 1000 good frames (4 windows), a cut frame, a corrupted one, then 500 more good ones.
+    let trial = &data.trials[0].samples;
+    let mut bytes = Vec::new();
+    for i in 0..1000u16 {
+        let r = trial.row(i as usize);
+        encode(i, &[r[0] as f32, r[1] as f32], &mut bytes);
+    }
+    let mut cut = Vec::new();
+    encode(1000, &[0.1, 0.2], &mut cut);
+    bytes.extend_from_slice(&cut[..6]);
+    let mut bad = Vec::new();
+    encode(1001, &[0.1, 0.2], &mut bad);
+    let last = bad.len() - 1;
+    bad[last] ^= 0x55;
+    bytes.extend_from_slice(&bad);
+    for i in 0..500u16 {
+        let r = trial.row(i as usize);
+        encode(1002 + i, &[r[0] as f32, r[1] as f32], &mut bytes);
+    }
+    for chunk in bytes.chunks(997) {
+        master.write_all(chunk).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    master.flush().unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    drop(master); // the link goes away
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary written")).unwrap();
+    let f = &s["source"]["frames"];
+    assert_eq!(f["frames"], 1500, "{s}");
+    assert!(f["bad_checksum"].as_u64().unwrap() >= 1, "{f}");
+    assert_eq!(f["missing"], 2, "frames 1000 and 1001 lost: {f}");
+    // 1000 samples → 8 windows; after the gap a new segment: 500 → 4 windows.
+    assert_eq!(s["decisions"], 12, "{s}");
+    assert!(
+        out.status.code() == Some(0) || err.contains("link lost"),
+        "{err}"
+    );
+}
