@@ -142,6 +142,8 @@ pub struct SimConfig {
     pub trial_s: f64,
     /// Seconds of onset (and release) ramp inside each trial.
     pub ramp_s: f64,
+    /// Seconds of rest (relaxed muscle, label `rest`) before every trial; 0 = none.
+    pub rest_s: f64,
     /// Seed of the subject: channel gains and per-channel patterns beyond channel 2.
     pub subject_seed: u64,
     /// Seed of this session: noise and trial-to-trial variation.
@@ -158,6 +160,7 @@ impl Default for SimConfig {
             trials_per_class: 10,
             trial_s: 2.0,
             ramp_s: 0.2,
+            rest_s: 0.0,
             subject_seed: 1,
             session_seed: 1,
             subject: "sim01".into(),
@@ -166,7 +169,8 @@ impl Default for SimConfig {
 }
 
 /// A simulated session: trials of every grasp, interleaved class by class (trial k of every
-/// class, then trial k + 1, …), labelled with [`PATTERNS`]' names.
+/// class, then trial k + 1, …), labelled with [`PATTERNS`]' names; with `rest_s > 0` each
+/// trial is preceded by a rest segment labelled `rest` (baseline activity only).
 pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
     if cfg.channels == 0
         || cfg.fs.is_nan()
@@ -205,9 +209,31 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
             .wrapping_mul(0x9e37_79b9)
             .wrapping_add(cfg.subject_seed),
     );
+    let n_rest = (cfg.rest_s.max(0.0) * cfg.fs).round() as usize;
     let mut trials = Vec::new();
     for k in 0..cfg.trials_per_class {
         for (ci, p) in PATTERNS.iter().enumerate() {
+            if n_rest > 0 {
+                let mut rest = Array2::zeros((n_rest, cfg.channels));
+                for c in 0..cfg.channels {
+                    let mut shaper = EmgNoise::new(cfg.fs);
+                    for _ in 0..500 {
+                        shaper.step(rng.normal());
+                    }
+                    for i in 0..n_rest {
+                        rest[[i, c]] = 0.1
+                            + 0.03 * gains[c] * 2.0 * shaper.step(rng.normal())
+                            + 0.005 * rng.normal();
+                    }
+                }
+                trials.push(Trial {
+                    subject: cfg.subject.clone(),
+                    label: "rest".into(),
+                    trial: k * PATTERNS.len() + ci,
+                    source: PathBuf::from(format!("<simulated {}>", cfg.subject)),
+                    samples: rest,
+                });
+            }
             let mut samples = Array2::zeros((n, cfg.channels));
             let corner = p.corner_hz * (1.0 + 0.05 * rng.normal());
             for c in 0..cfg.channels {
@@ -247,10 +273,14 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
             });
         }
     }
+    let mut classes: Vec<String> = PATTERNS.iter().map(|p| p.label.to_string()).collect();
+    if n_rest > 0 {
+        classes.push("rest".into());
+    }
     Ok(Dataset {
         fs: cfg.fs,
         channels: cfg.channels,
-        classes: PATTERNS.iter().map(|p| p.label.to_string()).collect(),
+        classes,
         trials,
     })
 }

@@ -16,7 +16,7 @@ fn demo_runs_end_to_end() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(text.contains("240 decisions"), "{text}");
+    assert!(text.contains("360 decisions"), "{text}");
     let acc: f64 = text
         .split("window accuracy against the recording's labels: ")
         .nth(1)
@@ -28,13 +28,17 @@ fn demo_runs_end_to_end() {
         "streamed accuracy {acc} % on the unseen simulated session"
     );
     let log = std::fs::read_to_string(dir.path().join("hand_commands.log")).unwrap();
-    assert_eq!(log.lines().count(), 240);
+    assert_eq!(log.lines().count(), 360);
+    assert!(
+        log.lines().any(|l| l == ">>HGrest"),
+        "rest segments open the hand"
+    );
     assert!(log.lines().all(|l| l.starts_with(">>HG")));
     assert_eq!(
         std::fs::read_to_string(dir.path().join("decisions.jsonl"))
             .unwrap()
             .lines()
             .count(),
-        240
+        360
     );
 }

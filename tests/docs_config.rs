@@ -13,3 +13,14 @@ fn documented_configuration_is_the_default() {
     let cfg = Config::parse(&doc[start..end], Path::new("docs/configuration.md")).unwrap();
     assert_eq!(cfg, Config::default());
 }
+
+#[test]
+fn shipped_configurations_parse_and_build() {
+    for name in ["paper", "recommended", "recommended-500ms"] {
+        let path = format!("docs/configs/{name}.toml");
+        let cfg = Config::load(Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
+        let w = cfg.signal.windowing(500.0).unwrap();
+        cfg.features.build(w.len, 2).unwrap();
+        cfg.grid.axes().unwrap();
+    }
+}

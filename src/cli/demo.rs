@@ -39,6 +39,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let test_cfg = SimConfig {
         session_seed: 2000 + a.seed,
         trials_per_class: 5,
+        rest_s: 1.0,
         ..base
     };
     let train_path = a.dir.join("train.csv");
@@ -47,7 +48,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     super::simulate::write(&train_path, &training, &train_cfg.subject)?;
     super::simulate::write(&test_path, &simulate(&test_cfg)?, &test_cfg.subject)?;
     println!(
-        "1. simulated {} training trials and a separate 5-trial-per-grasp session ({} grasps, 2 channels, 500 Hz) in {}",
+        "1. simulated {} training trials and a separate session (5 trials per grasp, 1 s rest before each; {} grasps, 2 channels, 500 Hz) in {}",
         training.trials.len(),
         training.classes.len(),
         a.dir.display()
@@ -58,7 +59,11 @@ pub fn run(a: DemoArgs) -> Result<()> {
     cfg.grid.log2_c = vec![1.0, 3.0, 5.0];
     cfg.grid.log2_gamma = vec![-7.0, -5.0, -3.0];
     let data = crate::io::Dataset::load(&train_path, None)?;
-    let model = train(&data, &cfg, &TrainOptions::default())?;
+    let mut model = train(&data, &cfg, &TrainOptions::default())?;
+    // Calibrate the rest gate: half the quietest training window (in MVC units), so relaxed
+    // muscle opens the hand instead of being forced into a grasp.
+    let rest_mav = 0.5 * quietest_window_mav(&data, &model)?;
+    model.config.stream.rest_mav = rest_mav;
     let model_path = a.dir.join("model.json");
     model.save(&model_path)?;
     let r = model
@@ -66,8 +71,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .as_ref()
         .ok_or_else(|| Error::data("demo", "no report"))?;
     println!(
-        "2. trained: grid {} points → C = 2^{:.0}, γ = 2^{:.0}; 10-fold grouped CV window accuracy {:.1} %, trial {:.1} %",
-        r.grid.points, r.grid.best.log2_c, r.grid.best.log2_gamma, 100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote
+        "2. trained: grid {} points → C = 2^{:.0}, γ = 2^{:.0}; 10-fold grouped CV window accuracy {:.1} %, trial {:.1} %; rest gate at MAV {:.3}",
+        r.grid.points, r.grid.best.log2_c, r.grid.best.log2_gamma, 100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote, rest_mav
     );
 
     let commands = a.dir.join("hand_commands.log");
@@ -95,4 +100,19 @@ pub fn run(a: DemoArgs) -> Result<()> {
     );
     println!("done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// The smallest mean absolute value (conditioned, averaged over channels) of any training
+/// window.
+fn quietest_window_mav(data: &crate::io::Dataset, model: &crate::model::Model) -> Result<f64> {
+    let cal = &model.calibrations[0].calibration;
+    let mut buf = cal.buffer(model.windowing.len);
+    let mut quietest = f64::INFINITY;
+    for t in &data.trials {
+        for (_, w) in model.windowing.windows(t) {
+            cal.condition(w, buf.view_mut())?;
+            quietest = quietest.min(buf.iter().map(|v| v.abs()).sum::<f64>() / buf.len() as f64);
+        }
+    }
+    Ok(quietest)
 }

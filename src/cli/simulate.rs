@@ -26,6 +26,9 @@ pub struct SimulateArgs {
     /// Seconds per trial.
     #[arg(long, default_value_t = 2.0)]
     pub trial_s: f64,
+    /// Seconds of rest (label `rest`) before every trial.
+    #[arg(long, default_value_t = 0.0)]
+    pub rest_s: f64,
     /// Sampling rate, Hz.
     #[arg(long, default_value_t = 500.0)]
     pub fs: f64,
@@ -48,6 +51,7 @@ impl SimulateArgs {
             channels: self.channels,
             trials_per_class: self.trials,
             trial_s: self.trial_s,
+            rest_s: self.rest_s,
             subject_seed: self.subject_seed,
             session_seed: self.seed,
             subject: self.subject.clone(),

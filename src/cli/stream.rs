@@ -101,6 +101,12 @@ pub fn print_summary(s: &Summary) {
             100.0 * acc
         );
     }
+    if let (Some(acc), Some(_)) = (s.accuracy_decided, s.grasps.get("rest")) {
+        println!(
+            "grasp sent to the hand right (rest windows included): {:.1} %",
+            100.0 * acc
+        );
+    }
     if let Some(f) = &s.source.frames {
         println!(
             "frames: {} good, {} bad checksum, {} bad channel count, {} missing, {} bytes skipped",

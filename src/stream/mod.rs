@@ -74,8 +74,11 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Windows rejected because they held unusable samples.
     pub invalid_windows: u64,
-    /// Share of labelled windows whose raw decision equals the label (when labels are known).
+    /// Share of windows labelled with a model class whose raw decision equals the label.
     pub accuracy_raw: Option<f64>,
+    /// Share of labelled windows whose grasp sent to the hand is the label's grasp (`rest` for
+    /// windows labelled `rest`): the raw decision after smoothing.
+    pub accuracy_decided: Option<f64>,
     /// Decisions per grasp sent to the hand.
     pub grasps: BTreeMap<String, u64>,
     /// What the source reported.
@@ -390,6 +393,7 @@ pub fn run(
         let mut over = 0u64;
         let mut grasps: BTreeMap<String, u64> = BTreeMap::new();
         let (mut labelled, mut correct, mut invalid) = (0u64, 0u64, 0u64);
+        let (mut judged, mut right) = (0u64, 0u64);
         let mut expected_seq = 0u64;
         let mut last_status = Instant::now();
         let mut current_grasp = String::from("rest");
@@ -423,10 +427,24 @@ pub fn run(
                     over += 1;
                 }
                 *grasps.entry(current_grasp.clone()).or_default() += 1;
-                if let (Some(label), true) = (&d.meta.segment.label, d.meta.valid) {
-                    labelled += 1;
-                    if model.classes[d.class] == *label {
-                        correct += 1;
+                if let Some(label) = &d.meta.segment.label {
+                    let is_class = model.classes.iter().any(|c| c == label);
+                    if is_class && d.meta.valid {
+                        labelled += 1;
+                        if model.classes[d.class] == *label {
+                            correct += 1;
+                        }
+                    }
+                    if is_class || label == "rest" {
+                        judged += 1;
+                        let expected = if is_class {
+                            opts.hand.grasp_of(label)
+                        } else {
+                            "rest"
+                        };
+                        if current_grasp == expected {
+                            right += 1;
+                        }
                     }
                 }
                 if let Some((w, p)) = &mut decisions_out {
@@ -489,6 +507,7 @@ pub fn run(
             wall_seconds: wall,
             invalid_windows: invalid,
             accuracy_raw: (labelled > 0).then(|| correct as f64 / labelled as f64),
+            accuracy_decided: (judged > 0).then(|| right as f64 / judged as f64),
             grasps,
             source,
         })
