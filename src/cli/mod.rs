@@ -1,6 +1,7 @@
 //! The subcommands. Each parses its arguments here and calls library code; nothing else
 //! lives in `main`.
 
+mod bench;
 mod demo;
 mod eval;
 mod features;
@@ -35,6 +36,8 @@ pub enum Command {
     Stream(stream::StreamArgs),
     /// Write seeded simulated sEMG recordings in the CSV format.
     SimulateEmg(simulate::SimulateArgs),
+    /// Per-stage decision latency and replay throughput on this machine.
+    Bench(bench::BenchArgs),
     /// The whole chain on generated data: simulate, train, stream to the hand, report.
     Demo(demo::DemoArgs),
 }
@@ -47,6 +50,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::Stream(a) => stream::run(a),
         Command::SimulateEmg(a) => simulate::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
     }
 }

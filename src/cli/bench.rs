@@ -1,0 +1,227 @@
+//! `myograsp bench`: per-stage decision latency on this machine, against the 250 ms budget.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::io::Dataset;
+use crate::model::{train, GridPreset, Model, TrainOptions};
+use crate::stream::{self, HandTarget, Input, Smoother, Speed, StreamOptions, BUDGET_US};
+
+/// Arguments of `myograsp bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// A model to measure (default: one trained here on the data at C = 8, γ = 2^-5).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Recordings whose windows are measured (default: simulated sEMG).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Write the figures as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Windows to time per stage (at most the data holds).
+    #[arg(long, default_value_t = 5000)]
+    pub windows: usize,
+}
+
+/// Percentiles of one stage, µs.
+#[derive(Debug, Serialize)]
+pub struct StageFigures {
+    /// Median.
+    pub p50_us: f64,
+    /// 99th percentile.
+    pub p99_us: f64,
+    /// Maximum.
+    pub max_us: f64,
+    /// p99 as a share of the 250 ms budget.
+    pub budget_share_p99: f64,
+}
+
+/// The `--json` document.
+#[derive(Debug, Serialize)]
+pub struct BenchReport {
+    /// Per-window time of each stage, measured in-process one after another.
+    pub stages: BTreeMap<String, StageFigures>,
+    /// The threaded pipeline on a `--speed max` replay: decision latency.
+    pub end_to_end: StageFigures,
+    /// Replay throughput, seconds of signal per wall second.
+    pub realtime_factor: f64,
+    /// Windows timed.
+    pub windows: usize,
+    /// Support vectors of the model.
+    pub support_vectors: usize,
+    /// Where the windows came from.
+    pub data: String,
+}
+
+fn figures(mut t: Vec<f64>) -> StageFigures {
+    t.sort_by(f64::total_cmp);
+    let q = |p: f64| t[((p * t.len() as f64).ceil() as usize).clamp(1, t.len()) - 1];
+    StageFigures {
+        p50_us: q(0.5),
+        p99_us: q(0.99),
+        max_us: *t.last().unwrap_or(&0.0),
+        budget_share_p99: q(0.99) / BUDGET_US,
+    }
+}
+
+/// Runs `myograsp bench`.
+pub fn run(a: BenchArgs) -> Result<()> {
+    let dir = tempfile_dir()?;
+    let (data, data_path, source) = match &a.data {
+        Some(p) => (Dataset::load(p, None)?, p.clone(), p.display().to_string()),
+        None => {
+            let d = crate::emgsim::demo_dataset(7)?;
+            let p = dir.join("bench.csv");
+            super::simulate::write(&p, &d, "sim01")?;
+            (d, p, "simulated sEMG (2 channels, 500 Hz)".into())
+        }
+    };
+    let model = match &a.model {
+        Some(p) => Model::load(p)?,
+        None => {
+            let mut cfg = Config::default();
+            cfg.grid.preset = GridPreset::Custom;
+            cfg.grid.log2_c = vec![3.0];
+            cfg.grid.log2_gamma = vec![-5.0];
+            cfg.grid.folds = 2;
+            cfg.grid.eval_folds = 2;
+            let first = data.subjects()[0].clone();
+            train(&data.subject(&first)?, &cfg, &TrainOptions::default())?
+        }
+    };
+    if data.channels != model.channels {
+        return Err(Error::data(
+            source,
+            format!(
+                "{} channels, the model needs {}",
+                data.channels, model.channels
+            ),
+        ));
+    }
+    let cal = model
+        .calibration_for(data.trials.first().map(|t| t.subject.as_str()))
+        .or_else(|| model.calibration_for(None))
+        .or(model.calibrations.first())
+        .map(|c| c.calibration.clone())
+        .ok_or_else(|| Error::data("bench", "model has no calibration"))?;
+    let w = model.windowing;
+    let windows: Vec<_> = data
+        .trials
+        .iter()
+        .flat_map(|t| w.windows(t))
+        .take(a.windows)
+        .map(|(_, v)| v)
+        .collect();
+    if windows.is_empty() {
+        return Err(Error::data(source, "no complete window"));
+    }
+    let mut ex = model.config.features.build(w.len, model.channels)?;
+    let clf = &model.classifier;
+    let mut buf = cal.buffer(w.len);
+    let mut feat = vec![0.0; ex.len()];
+    let mut reduced = vec![0.0; clf.preprocess.output_len()];
+    let mut scratch = clf.svm.scratch();
+    let mut smoother = Smoother::new(&model.config.stream, model.classes.len())?;
+    let mut times: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    let us = |t: Instant| t.elapsed().as_secs_f64() * 1e6;
+    for v in &windows {
+        let t0 = Instant::now();
+        cal.condition(*v, buf.view_mut())?;
+        let t1 = Instant::now();
+        ex.extract(buf.view(), &mut feat)?;
+        let t2 = Instant::now();
+        let class = clf.predict_features(&mut feat, &mut reduced, &mut scratch);
+        let t3 = Instant::now();
+        std::hint::black_box(smoother.push(class, &scratch.votes, 0.5));
+        let t4 = Instant::now();
+        let d = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
+        times.entry("1 conditioning").or_default().push(d(t0, t1));
+        times.entry("2 features").or_default().push(d(t1, t2));
+        times.entry("3 scaler+pca+svm").or_default().push(d(t2, t3));
+        times.entry("4 smoothing").or_default().push(d(t3, t4));
+        times.entry("5 all in-process").or_default().push(us(t0));
+    }
+    let opts = StreamOptions {
+        speed: Speed::Max,
+        subject: None,
+        smoothing: model.config.stream.clone(),
+        hand: model.config.hand.clone(),
+        decisions: None,
+        status: false,
+    };
+    let summary = stream::run(
+        &model,
+        &Input::Replay(data_path),
+        &opts,
+        HandTarget::None.open()?,
+    )?;
+    // Keys carry a rank prefix only to keep the table in pipeline order.
+    let ordered: Vec<(String, StageFigures)> = times
+        .into_iter()
+        .map(|(k, v)| (k[2..].to_string(), figures(v)))
+        .collect();
+    let order: Vec<String> = ordered.iter().map(|(k, _)| k.clone()).collect();
+    let report = BenchReport {
+        stages: ordered.into_iter().collect(),
+        end_to_end: StageFigures {
+            p50_us: summary.latency_us.p50,
+            p99_us: summary.latency_us.p99,
+            max_us: summary.latency_us.max,
+            budget_share_p99: summary.latency_us.p99 / BUDGET_US,
+        },
+        realtime_factor: summary.realtime_factor,
+        windows: windows.len(),
+        support_vectors: clf.svm.support_count(),
+        data: source,
+    };
+    println!(
+        "{} windows of {} ({} support vectors, {} threads available)",
+        report.windows,
+        report.data,
+        report.support_vectors,
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
+    println!(
+        "{:<28} {:>10} {:>10} {:>10} {:>14}",
+        "stage (per decision)", "p50 µs", "p99 µs", "max µs", "p99 of 250 ms"
+    );
+    let mut rows: Vec<(&String, &StageFigures)> =
+        order.iter().map(|k| (k, &report.stages[k])).collect();
+    let e2e = "pipeline decision latency".to_string();
+    rows.push((&e2e, &report.end_to_end));
+    for (name, f) in rows {
+        println!(
+            "{:<28} {:>10.2} {:>10.2} {:>10.2} {:>13.4} %",
+            name,
+            f.p50_us,
+            f.p99_us,
+            f.max_us,
+            100.0 * f.budget_share_p99
+        );
+    }
+    println!(
+        "replay throughput: {:.0} × real time (--speed max, threaded pipeline)",
+        report.realtime_factor
+    );
+    println!("(hand-control planning is not measured yet: it arrives with the hand-control issue)");
+    if let Some(p) = &a.json {
+        super::train::write_json(p, &report)?;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}
+
+fn tempfile_dir() -> Result<PathBuf> {
+    let d = std::env::temp_dir().join(format!("myograsp-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+    Ok(d)
+}
