@@ -10,15 +10,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use myograsp::config::Config;
 use myograsp::io::Dataset;
 use myograsp::model::train::Prepared;
-use myograsp::model::{train, GridPreset, Predictor, TrainOptions};
+use myograsp::model::{train, GridConfig, Predictor, TrainOptions};
 
 fn setup() -> (Dataset, Config, &'static str) {
-    let mut cfg = Config::default();
-    cfg.grid.preset = GridPreset::Custom;
-    cfg.grid.log2_c = vec![3.0];
-    cfg.grid.log2_gamma = vec![-5.0];
-    cfg.grid.folds = 2;
-    cfg.grid.eval_folds = 2;
+    let cfg = Config {
+        grid: GridConfig::point(3.0, -5.0, 2),
+        ..Config::default()
+    };
     let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
     if let Ok(d) = Dataset::load(path, Some(500.0)) {
         return (d, cfg, "uci female_1");

@@ -7,18 +7,16 @@ use std::process::{Command, Stdio};
 
 use myograsp::config::Config;
 use myograsp::io::Dataset;
-use myograsp::model::{train, GridPreset, TrainOptions};
+use myograsp::model::{train, GridConfig, TrainOptions};
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 const FEMALE_2: &str = "../shared/datasets/uci-semg-db1/female_2.mat";
 
 fn quick_model(dir: &Path, data: &Dataset) -> std::path::PathBuf {
-    let mut cfg = Config::default();
-    cfg.grid.preset = GridPreset::Custom;
-    cfg.grid.log2_c = vec![3.0];
-    cfg.grid.log2_gamma = vec![-5.0];
-    cfg.grid.folds = 2;
-    cfg.grid.eval_folds = 2;
+    let cfg = Config {
+        grid: GridConfig::point(3.0, -5.0, 2),
+        ..Config::default()
+    };
     let model = train(data, &cfg, &TrainOptions::default()).unwrap();
     let p = dir.join("m.json");
     model.save(&p).unwrap();

@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use myograsp::config::Config;
-use myograsp::model::{train, GridPreset, TrainOptions};
+use myograsp::model::{train, GridConfig, TrainOptions};
 use myograsp::stream::frame::encode;
 use serialport::SerialPort;
 
@@ -21,12 +21,10 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
         ..Default::default()
     })
     .unwrap();
-    let mut cfg = Config::default();
-    cfg.grid.preset = GridPreset::Custom;
-    cfg.grid.log2_c = vec![3.0];
-    cfg.grid.log2_gamma = vec![-5.0];
-    cfg.grid.folds = 3;
-    cfg.grid.eval_folds = 3;
+    let cfg = Config {
+        grid: GridConfig::point(3.0, -5.0, 3),
+        ..Config::default()
+    };
     let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
     let model_path = dir.path().join("m.json");
     model.save(&model_path).unwrap();

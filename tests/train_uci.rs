@@ -11,7 +11,7 @@ use myograsp::io::Dataset;
 use myograsp::model::preprocess::Preprocessor;
 use myograsp::model::svm::{FitParams, SvmModel};
 use myograsp::model::train::Prepared;
-use myograsp::model::{train, GridPreset, TrainOptions};
+use myograsp::model::{train, GridConfig, GridPreset, TrainOptions};
 use ndarray::Array1;
 use serde_json::Value;
 
@@ -28,11 +28,13 @@ fn reference(subject: &str) -> (f64, f64) {
 }
 
 fn single_point(log2_c: f64, log2_gamma: f64) -> Config {
-    let mut cfg = Config::default();
-    cfg.grid.preset = GridPreset::Custom;
-    cfg.grid.log2_c = vec![log2_c];
-    cfg.grid.log2_gamma = vec![log2_gamma];
-    cfg
+    Config {
+        grid: GridConfig {
+            eval_folds: 10,
+            ..GridConfig::point(log2_c, log2_gamma, 5)
+        },
+        ..Config::default()
+    }
 }
 
 #[test]

@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::io::Dataset;
-use crate::model::{train, GridPreset, Model, TrainOptions};
+use crate::model::{train, GridConfig, Model, TrainOptions};
 use crate::stream::{self, HandTarget, Input, Smoother, Speed, StreamOptions, BUDGET_US};
 
 /// Arguments of `myograsp bench`.
@@ -86,12 +86,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let model = match &a.model {
         Some(p) => Model::load(p)?,
         None => {
-            let mut cfg = Config::default();
-            cfg.grid.preset = GridPreset::Custom;
-            cfg.grid.log2_c = vec![3.0];
-            cfg.grid.log2_gamma = vec![-5.0];
-            cfg.grid.folds = 2;
-            cfg.grid.eval_folds = 2;
+            let cfg = Config {
+                grid: GridConfig::point(3.0, -5.0, 2),
+                ..Config::default()
+            };
             let first = data.subjects()[0].clone();
             train(&data.subject(&first)?, &cfg, &TrainOptions::default())?
         }

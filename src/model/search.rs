@@ -65,6 +65,19 @@ impl Default for GridConfig {
 }
 
 impl GridConfig {
+    /// A one-point grid at (2^`log2_c`, 2^`log2_gamma`), searched and evaluated with `folds`
+    /// folds: for a known-good point (benchmarks, demos, tests).
+    pub fn point(log2_c: f64, log2_gamma: f64, folds: usize) -> Self {
+        GridConfig {
+            preset: GridPreset::Custom,
+            log2_c: vec![log2_c],
+            log2_gamma: vec![log2_gamma],
+            folds,
+            eval_folds: folds,
+            ..GridConfig::default()
+        }
+    }
+
     /// The (log₂ C, log₂ γ) axes of the grid.
     pub fn axes(&self) -> Result<(Vec<f64>, Vec<f64>)> {
         let (c, g) = match self.preset {

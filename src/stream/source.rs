@@ -105,6 +105,19 @@ pub struct SourceStats {
 /// Samples per message from replay and stdin sources.
 pub const CHUNK: usize = 25;
 
+/// Takes the pending samples out of `buf` (leaving an empty buffer of the same capacity) as
+/// one `Samples` event, or `None` when nothing is pending.
+fn take_chunk(buf: &mut Vec<f64>) -> Option<SourceEvent> {
+    if buf.is_empty() {
+        return None;
+    }
+    let cap = buf.capacity();
+    Some(SourceEvent::Samples {
+        data: std::mem::replace(buf, Vec::with_capacity(cap)),
+        entered: Instant::now(),
+    })
+}
+
 /// Replays `data`'s trials back to back in dataset order (files by name; in a UCI file the
 /// grasps in file order and the trials by row; in a CSV file in file order).
 pub fn replay(
@@ -180,11 +193,8 @@ pub fn csv_stream<R: BufRead>(
     while let Some(s) = rd.next_sample()? {
         let same = matches!(&key, Some((l, t)) if l == s.label && *t == s.trial);
         if !same {
-            if !buf.is_empty() {
-                emit(SourceEvent::Samples {
-                    data: std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels)),
-                    entered: Instant::now(),
-                })?;
+            if let Some(ev) = take_chunk(&mut buf) {
+                emit(ev)?;
             }
             key = Some((s.label.to_string(), s.trial));
             emit(SourceEvent::Segment(Arc::new(Segment {
@@ -197,17 +207,13 @@ pub fn csv_stream<R: BufRead>(
         buf.extend_from_slice(s.values);
         global += 1;
         if buf.len() == CHUNK * channels {
-            emit(SourceEvent::Samples {
-                data: std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels)),
-                entered: Instant::now(),
-            })?;
+            if let Some(ev) = take_chunk(&mut buf) {
+                emit(ev)?;
+            }
         }
     }
-    if !buf.is_empty() {
-        emit(SourceEvent::Samples {
-            data: buf,
-            entered: Instant::now(),
-        })?;
+    if let Some(ev) = take_chunk(&mut buf) {
+        emit(ev)?;
     }
     Ok(SourceStats {
         samples: global,
@@ -244,34 +250,23 @@ pub fn read_frames(
     let mut buf: Vec<f64> = Vec::with_capacity(CHUNK * channels);
     let mut global = 0u64;
     let mut started = false;
-    let mut pending_err: Option<Error> = None;
+    let mut events: Vec<SourceEvent> = Vec::new();
     let ended = loop {
         let n = match port.read(&mut bytes) {
             Ok(0) => break "end of input (port closed)".to_string(),
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
-                if !buf.is_empty() {
-                    let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
-                    emit(SourceEvent::Samples {
-                        data,
-                        entered: Instant::now(),
-                    })?;
+                if let Some(ev) = take_chunk(&mut buf) {
+                    emit(ev)?;
                 }
                 continue;
             }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => break format!("link lost: {e}"),
         };
-        let mut events: Vec<SourceEvent> = Vec::new();
         dec.push(&bytes[..n], |Decoded::Frame { gap, values }| {
             if !started || gap > 0 {
-                if !buf.is_empty() {
-                    let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
-                    events.push(SourceEvent::Samples {
-                        data,
-                        entered: Instant::now(),
-                    });
-                }
+                events.extend(take_chunk(&mut buf));
                 events.push(SourceEvent::Segment(Arc::new(Segment {
                     subject: subject.to_string(),
                     label: None,
@@ -283,28 +278,13 @@ pub fn read_frames(
             buf.extend_from_slice(values);
             global += 1;
             if buf.len() == CHUNK * channels {
-                let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
-                events.push(SourceEvent::Samples {
-                    data,
-                    entered: Instant::now(),
-                });
+                events.extend(take_chunk(&mut buf));
             }
         });
-        for ev in events {
-            if let Err(e) = emit(ev) {
-                pending_err = Some(e);
-                break;
-            }
-        }
-        if let Some(e) = pending_err.take() {
-            return Err(e);
-        }
-        if !buf.is_empty() {
-            let data = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK * channels));
-            emit(SourceEvent::Samples {
-                data,
-                entered: Instant::now(),
-            })?;
+        // What this read completed goes out now, so a slow link adds no latency.
+        events.extend(take_chunk(&mut buf));
+        for ev in events.drain(..) {
+            emit(ev)?;
         }
     };
     Ok(SourceStats {
