@@ -46,7 +46,7 @@ pub struct EvalReport {
 
 /// Runs `myograsp eval`.
 pub fn run(a: EvalArgs) -> Result<()> {
-    let model = super::train::load_model(&a.model)?;
+    let model = crate::model::Model::load(&a.model)?;
     let data = Dataset::load(&a.data, Some(model.fs_hz))?;
     if data.channels != model.channels {
         return Err(Error::data(

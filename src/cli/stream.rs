@@ -59,7 +59,7 @@ pub fn run(a: StreamArgs) -> Result<()> {
 
 /// Runs the stream and returns its summary (used by `demo` too).
 pub fn execute(a: &StreamArgs) -> Result<Summary> {
-    let model = super::train::load_model(&a.model)?;
+    let model = crate::model::Model::load(&a.model)?;
     let (smoothing, hand) = match &a.config {
         Some(p) => {
             let c = Config::load(p)?;

@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::io::Dataset;
 use crate::model::report::{MeanFigures, PerSubjectReport, TrainReport};
 use crate::model::train::parse_preset;
-use crate::model::{train, Model, TrainOptions};
+use crate::model::{train, TrainOptions};
 
 /// Arguments of `myograsp train`.
 #[derive(Debug, Args)]
@@ -206,9 +206,4 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text =
         serde_json::to_string_pretty(value).map_err(|e| Error::data("report", e.to_string()))?;
     std::fs::write(path, text).map_err(|e| Error::io(path, e))
-}
-
-/// Loads a model, for the subcommands that take `--model`.
-pub fn load_model(path: &Path) -> Result<Model> {
-    Model::load(path)
 }

@@ -284,7 +284,7 @@ pub fn run(
                         segment = Some((s, cal));
                         count = 0;
                     }
-                    SourceEvent::Samples { data, .. } => {
+                    SourceEvent::Samples(data) => {
                         // The samples enter the pipeline now (time spent queued in front of
                         // it in `--speed max` is the replay's, not the pipeline's).
                         let entered = Instant::now();

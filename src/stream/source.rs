@@ -29,13 +29,9 @@ pub struct Segment {
 pub enum SourceEvent {
     /// A new segment starts with the next sample.
     Segment(Arc<Segment>),
-    /// Samples, interleaved by channel; they entered the pipeline at `entered`.
-    Samples {
-        /// `n × channels` values.
-        data: Vec<f64>,
-        /// When the last of them was read (real-time replay: its scheduled time).
-        entered: Instant,
-    },
+    /// Samples, interleaved by channel (`n × channels` values). They enter the pipeline when
+    /// the windowing stage takes them.
+    Samples(Vec<f64>),
 }
 
 /// How fast a replay runs.
@@ -112,10 +108,10 @@ fn take_chunk(buf: &mut Vec<f64>) -> Option<SourceEvent> {
         return None;
     }
     let cap = buf.capacity();
-    Some(SourceEvent::Samples {
-        data: std::mem::replace(buf, Vec::with_capacity(cap)),
-        entered: Instant::now(),
-    })
+    Some(SourceEvent::Samples(std::mem::replace(
+        buf,
+        Vec::with_capacity(cap),
+    )))
 }
 
 /// Replays `data`'s trials back to back in dataset order (files by name; in a UCI file the
@@ -153,10 +149,7 @@ pub fn replay(
                     std::thread::sleep(due - now);
                 }
             }
-            emit(SourceEvent::Samples {
-                data,
-                entered: Instant::now(),
-            })?;
+            emit(SourceEvent::Samples(data))?;
         }
     }
     Ok(SourceStats {
