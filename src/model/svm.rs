@@ -61,6 +61,26 @@ pub fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
+/// Squared distance with four independent partial sums, so the loop vectorises (the sum is
+/// reassociated, so it can differ from [`sq_dist`] in the last bits). Prediction's hot loop.
+#[inline]
+pub fn sq_dist_fast(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            let d = x[k] - y[k];
+            acc[k] += d * d;
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += (x - y) * (x - y);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// Iteration cap of one binary fit: generous, so it only stops pathological cases.
 pub fn max_iter(n: usize) -> usize {
     (100 * n).max(10_000_000)
@@ -225,7 +245,7 @@ impl SvmModel {
             .iter_mut()
             .zip(self.support_vectors.chunks_exact(self.dim))
         {
-            *k = (-self.gamma * sq_dist(x, sv)).exp();
+            *k = (-self.gamma * sq_dist_fast(x, sv)).exp();
         }
         scratch.votes.iter_mut().for_each(|v| *v = 0);
         for m in &self.machines {
