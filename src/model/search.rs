@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::folds::Folds;
 use super::preprocess::{PreprocessConfig, Preprocessor};
 use super::smo::{self, DenseKernel, SmoParams};
-use super::svm::{max_iter, sq_dist};
+use super::svm::{class_pairs, max_iter, pair_problem, sq_dist, support_of};
 use crate::error::{Error, Result};
 
 /// Named grids, or an explicit one (TOML `[grid]`).
@@ -186,9 +186,7 @@ pub fn cross_validate(
     let mut unconverged = 0usize;
     let total_units = n_points * k;
     let mut done = 0usize;
-    let pairs: Vec<(usize, usize)> = (0..problem.classes)
-        .flat_map(|a| (a + 1..problem.classes).map(move |b| (a, b)))
-        .collect();
+    let pairs = class_pairs(problem.classes);
     for f in 0..k {
         let (train, val) = folds.split(f);
         fold_sizes[f] = val.len();
@@ -224,11 +222,7 @@ pub fn cross_validate(
             let signs: Vec<(Vec<Vec<bool>>, usize)> = pairs
                 .par_iter()
                 .map(|&(a, b)| {
-                    let idx: Vec<usize> = (0..nt).filter(|&i| yt[i] == a || yt[i] == b).collect();
-                    let sign: Vec<f64> = idx
-                        .iter()
-                        .map(|&i| if yt[i] == a { 1.0 } else { -1.0 })
-                        .collect();
+                    let (idx, sign) = pair_problem(&yt, a, b);
                     let m = idx.len();
                     let mut data = vec![0f32; m * m];
                     for (s, row) in data.chunks_exact_mut(m).enumerate() {
@@ -255,13 +249,7 @@ pub fn cross_validate(
                         if !sol.converged {
                             stuck += 1;
                         }
-                        let sv: Vec<(usize, f64)> = sol
-                            .alpha
-                            .iter()
-                            .enumerate()
-                            .filter(|(_, &al)| al > 0.0)
-                            .map(|(s, &al)| (idx[s], al * sign[s]))
-                            .collect();
+                        let sv = support_of(&sol.alpha, &idx, &sign);
                         per_c[ci] = (0..nv)
                             .map(|v| {
                                 let krow = &k_vt[v * nt..(v + 1) * nt];

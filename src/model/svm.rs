@@ -81,6 +81,33 @@ pub fn sq_dist_fast(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// Every class pair (a, b) with a < b, in libsvm's order: (0,1), (0,2), …, (k−2,k−1).
+pub fn class_pairs(classes: usize) -> Vec<(usize, usize)> {
+    (0..classes)
+        .flat_map(|a| (a + 1..classes).map(move |b| (a, b)))
+        .collect()
+}
+
+/// The binary problem of classes `a` (+1) and `b` (−1): positions in `y` and their signs.
+pub fn pair_problem(y: &[usize], a: usize, b: usize) -> (Vec<usize>, Vec<f64>) {
+    let idx: Vec<usize> = (0..y.len()).filter(|&i| y[i] == a || y[i] == b).collect();
+    let sign = idx
+        .iter()
+        .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
+        .collect();
+    (idx, sign)
+}
+
+/// The support vectors of a solution over `idx`: (position in `y`, yα) where α > 0.
+pub fn support_of(alpha: &[f64], idx: &[usize], sign: &[f64]) -> Vec<(usize, f64)> {
+    alpha
+        .iter()
+        .enumerate()
+        .filter(|(_, &a)| a > 0.0)
+        .map(|(s, &a)| (idx[s], a * sign[s]))
+        .collect()
+}
+
 /// Iteration cap of one binary fit: generous, so it only stops pathological cases.
 pub fn max_iter(n: usize) -> usize {
     (100 * n).max(10_000_000)
@@ -112,17 +139,11 @@ impl SvmModel {
                     .ok_or_else(|| Error::data("SVM fit", "rows not contiguous"))
             })
             .collect::<Result<_>>()?;
-        let pairs: Vec<(usize, usize)> = (0..classes)
-            .flat_map(|a| (a + 1..classes).map(move |b| (a, b)))
-            .collect();
+        let pairs = class_pairs(classes);
         let solved: Vec<SolvedPair> = pairs
             .par_iter()
             .map(|&(a, b)| {
-                let idx: Vec<usize> = (0..n).filter(|&i| y[i] == a || y[i] == b).collect();
-                let sign: Vec<f64> = idx
-                    .iter()
-                    .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
-                    .collect();
+                let (idx, sign) = pair_problem(y, a, b);
                 let k = DenseKernel::from_fn(idx.len(), |s, t| {
                     (-p.gamma * sq_dist(rows[idx[s]], rows[idx[t]])).exp()
                 });
@@ -136,13 +157,8 @@ impl SvmModel {
                     },
                     None,
                 );
-                let (sv, coef): (Vec<usize>, Vec<f64>) = sol
-                    .alpha
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, &a)| a > 0.0)
-                    .map(|(s, &al)| (idx[s], al * sign[s]))
-                    .unzip();
+                let (sv, coef): (Vec<usize>, Vec<f64>) =
+                    support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
                 (a, b, sv, coef, sol.rho)
             })
             .collect();
