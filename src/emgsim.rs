@@ -44,6 +44,20 @@ impl EmgNoise {
         }
     }
 
+    /// A shaper for the band `lo`–`hi` Hz, settled on 2 000 samples of `rng`'s noise, and the
+    /// factor that makes its output unit-RMS (measured on the last 1 500 of them).
+    pub fn settled(fs: f64, lo: f64, hi: f64, rng: &mut Rng) -> (Self, f64) {
+        let mut shaper = Self::with_band(fs, lo, hi);
+        let mut acc = 0.0;
+        for i in 0..2000 {
+            let v = shaper.step(rng.normal());
+            if i >= 500 {
+                acc += v * v;
+            }
+        }
+        (shaper, 1.0 / (acc / 1500.0).sqrt())
+    }
+
     /// Next band-limited sample from white-noise input `w`.
     pub fn step(&mut self, w: f64) -> f64 {
         let hp = self.a_hp * (self.hp_prev_out + w - self.hp_prev_in);
@@ -60,19 +74,9 @@ impl EmgNoise {
 pub fn burst(fs: f64, n: usize, activation: &[f64], noise: f64, dc: f64, seed: u64) -> Array2<f64> {
     let mut rng = Rng::new(seed);
     let ch = activation.len();
-    let mut shapers: Vec<EmgNoise> = (0..ch).map(|_| EmgNoise::new(fs)).collect();
-    // Warm the filters up, then measure their gain so `activation` is the RMS.
-    let mut gain = vec![0.0; ch];
-    for (s, g) in shapers.iter_mut().zip(gain.iter_mut()) {
-        let mut acc = 0.0;
-        for i in 0..4000 {
-            let v = s.step(rng.normal());
-            if i >= 1000 {
-                acc += v * v;
-            }
-        }
-        *g = 1.0 / (acc / 3000.0).sqrt();
-    }
+    let (mut shapers, gain): (Vec<EmgNoise>, Vec<f64>) = (0..ch)
+        .map(|_| EmgNoise::settled(fs, 20.0, 150.0, &mut rng))
+        .unzip();
     let mut out = Array2::zeros((n, ch));
     for i in 0..n {
         for c in 0..ch {
@@ -216,14 +220,11 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
             if n_rest > 0 {
                 let mut rest = Array2::zeros((n_rest, cfg.channels));
                 for c in 0..cfg.channels {
-                    let mut shaper = EmgNoise::new(cfg.fs);
-                    for _ in 0..500 {
-                        shaper.step(rng.normal());
-                    }
+                    // The same 0.03 baseline activity that active trials ride on.
+                    let (mut shaper, norm) = EmgNoise::settled(cfg.fs, 20.0, 150.0, &mut rng);
                     for i in 0..n_rest {
-                        rest[[i, c]] = 0.1
-                            + 0.03 * gains[c] * 2.0 * shaper.step(rng.normal())
-                            + 0.005 * rng.normal();
+                        rest[[i, c]] =
+                            0.1 + 0.03 * norm * shaper.step(rng.normal()) + 0.005 * rng.normal();
                     }
                 }
                 trials.push(Trial {
@@ -238,17 +239,8 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
             let corner = p.corner_hz * (1.0 + 0.05 * rng.normal());
             for c in 0..cfg.channels {
                 let level = gains[c] * patterns[ci][c] * (1.0 + 0.08 * rng.normal()).max(0.3);
-                let mut shaper =
-                    EmgNoise::with_band(cfg.fs, 20.0, corner.clamp(40.0, 0.45 * cfg.fs));
-                // Settle the filter, then measure its gain so `level` is the RMS.
-                let mut acc = 0.0;
-                for i in 0..2000 {
-                    let v = shaper.step(rng.normal());
-                    if i >= 500 {
-                        acc += v * v;
-                    }
-                }
-                let norm = 1.0 / (acc / 1500.0).sqrt();
+                let (mut shaper, norm) =
+                    EmgNoise::settled(cfg.fs, 20.0, corner.clamp(40.0, 0.45 * cfg.fs), &mut rng);
                 let wobble_phase = rng.uniform() * std::f64::consts::TAU;
                 for i in 0..n {
                     let env = if i < ramp {

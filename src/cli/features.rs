@@ -5,23 +5,15 @@ use std::time::Instant;
 
 use clap::Args;
 
-use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
-use crate::io::Dataset;
 
 /// Arguments of `myograsp features`.
 #[derive(Debug, Args)]
 pub struct FeaturesArgs {
-    /// A .mat file (UCI layout), a .csv recording, or a directory of them.
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).
-    #[arg(long)]
-    pub fs: Option<f64>,
-    /// TOML configuration (window, wavelets, feature set, ...).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// Recordings and configuration.
+    #[command(flatten)]
+    pub input: super::DataArgs,
     /// Where to write the CSV (`-` for standard output).
     #[arg(long)]
     pub out: PathBuf,
@@ -30,8 +22,8 @@ pub struct FeaturesArgs {
 /// Runs `myograsp features`.
 pub fn run(a: FeaturesArgs) -> Result<()> {
     let t0 = Instant::now();
-    let cfg = Config::load_or_default(a.config.as_deref())?;
-    let data = Dataset::load(&a.data, a.fs.or(cfg.signal.fs_hz))?;
+    let cfg = a.input.config()?;
+    let data = a.input.load(&cfg)?;
     let table = FeatureTable::compute(&data, &cfg.signal, &cfg.features)?;
     if a.out.as_os_str() == "-" {
         table

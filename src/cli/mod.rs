@@ -10,9 +10,13 @@ mod simulate;
 mod stream;
 mod train;
 
-use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 
+use clap::{Args, Parser, Subcommand};
+
+use crate::config::Config;
 use crate::error::Result;
+use crate::io::Dataset;
 
 /// Forearm EMG → grasp decisions → a prosthetic hand.
 #[derive(Debug, Parser)]
@@ -52,5 +56,31 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::SimulateEmg(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
+    }
+}
+
+/// The recordings and configuration a command reads (`--data`, `--fs`, `--config`).
+#[derive(Debug, Args)]
+pub struct DataArgs {
+    /// A .mat file (UCI layout), a .csv recording, or a directory of them.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).
+    #[arg(long)]
+    pub fs: Option<f64>,
+    /// TOML configuration (see docs/configuration.md).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+impl DataArgs {
+    /// The configuration (defaults without `--config`).
+    pub fn config(&self) -> Result<Config> {
+        Config::load_or_default(self.config.as_deref())
+    }
+
+    /// The recordings, at `--fs`, else the configuration's rate, else the files' own.
+    pub fn load(&self, cfg: &Config) -> Result<Dataset> {
+        Dataset::load(&self.data, self.fs.or(cfg.signal.fs_hz))
     }
 }

@@ -7,9 +7,7 @@ use std::time::Instant;
 
 use clap::Args;
 
-use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::io::Dataset;
 use crate::model::report::{MeanFigures, PerSubjectReport, TrainReport};
 use crate::model::train::parse_preset;
 use crate::model::{train, TrainOptions};
@@ -17,15 +15,9 @@ use crate::model::{train, TrainOptions};
 /// Arguments of `myograsp train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// A .mat file (UCI layout), a .csv recording, or a directory of them.
-    #[arg(long)]
-    pub data: PathBuf,
-    /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).
-    #[arg(long)]
-    pub fs: Option<f64>,
-    /// TOML configuration (window, features, reduction, grid, folds, seed).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// Recordings and configuration.
+    #[command(flatten)]
+    pub input: super::DataArgs,
     /// Where to write the model (a directory with --per-subject).
     #[arg(long)]
     pub out: PathBuf,
@@ -52,11 +44,11 @@ pub struct TrainArgs {
 /// Runs `myograsp train`.
 pub fn run(a: TrainArgs) -> Result<()> {
     let t0 = Instant::now();
-    let mut cfg = Config::load_or_default(a.config.as_deref())?;
+    let mut cfg = a.input.config()?;
     if let Some(g) = &a.grid {
         cfg.grid.preset = parse_preset(g)?;
     }
-    let data = Dataset::load(&a.data, a.fs.or(cfg.signal.fs_hz))?;
+    let data = a.input.load(&cfg)?;
     let opts = TrainOptions {
         loso: a.loso,
         progress: std::io::stderr().is_terminal(),
