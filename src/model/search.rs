@@ -243,6 +243,7 @@ pub fn cross_validate(
                                 c: log2_c[ci].exp2(),
                                 eps,
                                 max_iter: max_iter(m),
+                                shrinking: true,
                             },
                             alpha.as_deref(),
                         );

@@ -1,5 +1,5 @@
 //! A binary C-SVC solver: sequential minimal optimisation with libsvm's second-order
-//! working-set selection (Fan, Chen & Lin 2005), without shrinking, on a precomputed dense
+//! working-set selection (Fan, Chen & Lin 2005) and shrinking, on a precomputed dense
 //! kernel. Taking the kernel as an argument is what lets a grid search compute it once per
 //! γ and fold and reuse it for every C and class pair, and accepting a starting α is what
 //! lets C be walked upwards with warm starts (α feasible for C is feasible for any C' ≥ C).
@@ -56,6 +56,8 @@ pub struct SmoParams {
     pub eps: f64,
     /// Iteration cap; reaching it is reported in [`SmoSolution::converged`].
     pub max_iter: usize,
+    /// libsvm's shrinking heuristic: same optimum and stopping rule, fewer operations.
+    pub shrinking: bool,
 }
 
 /// The dual solution.
@@ -102,121 +104,71 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
     // touch a new cache line per candidate.
     let diag: Vec<f64> = (0..n).map(|t| k.row(t)[t] as f64).collect();
     // I_up (α can move in the +y direction) and I_low (in the −y direction).
-    let in_up = |a: f64, y: f64| if y > 0.0 { a < c } else { a > 0.0 };
-    let in_low = |a: f64, y: f64| if y > 0.0 { a > 0.0 } else { a < c };
-    let mut up: Vec<bool> = alpha.iter().zip(y).map(|(&a, &y)| in_up(a, y)).collect();
-    let mut low: Vec<bool> = alpha.iter().zip(y).map(|(&a, &y)| in_low(a, y)).collect();
+    let mut up: Vec<bool> = alpha.iter().zip(y).map(|(&a, &y)| in_up(a, y, c)).collect();
+    let mut low: Vec<bool> = alpha
+        .iter()
+        .zip(y)
+        .map(|(&a, &y)| in_low(a, y, c))
+        .collect();
     let mut iterations = 0;
     let mut converged = false;
+    // Shrinking (libsvm's heuristic): every `SHRINK_EVERY` iterations, samples at a bound
+    // that cannot be part of a violating pair are dropped from `active`, so both scans and
+    // the gradient update touch only the active set. Their gradients go stale and are
+    // rebuilt from the kernel rows before the solution is declared optimal, so shrinking
+    // changes the speed, never the stopping criterion.
+    let mut active: Vec<usize> = (0..n).collect();
+    let mut unshrunk = false;
+    let mut counter = SHRINK_EVERY.min(n).max(1);
     while iterations < p.max_iter {
-        // i maximises −yGᵢ over I_up.
-        let mut gmax = f64::NEG_INFINITY;
-        let mut i = usize::MAX;
-        for t in 0..n {
-            let v = if up[t] { -yg[t] } else { f64::NEG_INFINITY };
-            if v >= gmax && up[t] {
-                gmax = v;
-                i = t;
-            }
+        counter -= 1;
+        if counter == 0 && p.shrinking {
+            counter = SHRINK_EVERY.min(n).max(1);
+            shrink(
+                &mut active,
+                &mut yg,
+                &alpha,
+                y,
+                k,
+                &up,
+                &low,
+                p.eps,
+                &mut unshrunk,
+            );
         }
-        if i == usize::MAX {
-            converged = true;
-            break;
-        }
-        let ki = k.row(i);
-        let (kii, yi) = (diag[i], y[i]);
-        // j over I_low: M = max yGⱼ (stopping), and the largest second-order gain
-        // (gmax + yGⱼ)² / ‖φᵢ − φⱼ‖², the curvature ‖φᵢ − φⱼ‖² = Kᵢᵢ + Kⱼⱼ − 2Kᵢⱼ being
-        // independent of the labels.
-        let mut gmax2 = f64::NEG_INFINITY;
-        let mut best_gain = f64::NEG_INFINITY;
-        let mut j = usize::MAX;
-        for t in 0..n {
-            if !low[t] {
-                continue;
-            }
-            let v = yg[t];
-            gmax2 = gmax2.max(v);
-            let diff = gmax + v;
-            if diff > 0.0 {
-                let quad = (kii + diag[t] - 2.0 * ki[t] as f64).max(TAU);
-                let gain = diff * diff / quad;
-                if gain >= best_gain {
-                    best_gain = gain;
-                    j = t;
+        let Some((i, j)) = select(&active, &yg, &up, &low, &diag, k, p.eps) else {
+            if active.len() < n {
+                // Optimal on the active set: check it on the whole problem.
+                reconstruct(&active, &mut yg, &alpha, y, k);
+                active = (0..n).collect();
+                counter = 1;
+                if let Some(pair) = select(&active, &yg, &up, &low, &diag, k, p.eps) {
+                    step(
+                        pair, &mut alpha, &mut yg, &mut up, &mut low, y, k, &diag, c, &active,
+                    );
+                    iterations += 1;
+                    continue;
                 }
             }
-        }
-        if gmax + gmax2 < p.eps || j == usize::MAX {
             converged = true;
             break;
-        }
+        };
         iterations += 1;
-        let kj = k.row(j);
-        let (old_ai, old_aj) = (alpha[i], alpha[j]);
-        let qij = yi * y[j] * ki[j] as f64;
-        let (qii, qjj) = (kii, diag[j]);
-        let (gi, gj) = (yg[i] * yi, yg[j] * y[j]);
-        let (mut ai, mut aj) = (old_ai, old_aj);
-        if yi != y[j] {
-            let quad = (qii + qjj + 2.0 * qij).max(TAU);
-            let delta = (-gi - gj) / quad;
-            let diff = ai - aj;
-            ai += delta;
-            aj += delta;
-            if diff > 0.0 {
-                if aj < 0.0 {
-                    aj = 0.0;
-                    ai = diff;
-                }
-            } else if ai < 0.0 {
-                ai = 0.0;
-                aj = -diff;
-            }
-            if diff > 0.0 {
-                if ai > c {
-                    ai = c;
-                    aj = c - diff;
-                }
-            } else if aj > c {
-                aj = c;
-                ai = c + diff;
-            }
-        } else {
-            let quad = (qii + qjj - 2.0 * qij).max(TAU);
-            let delta = (gi - gj) / quad;
-            let sum = ai + aj;
-            ai -= delta;
-            aj += delta;
-            if sum > c {
-                if ai > c {
-                    ai = c;
-                    aj = sum - c;
-                }
-            } else if aj < 0.0 {
-                aj = 0.0;
-                ai = sum;
-            }
-            if sum > c {
-                if aj > c {
-                    aj = c;
-                    ai = sum - c;
-                }
-            } else if ai < 0.0 {
-                ai = 0.0;
-                aj = sum;
-            }
-        }
-        alpha[i] = ai;
-        alpha[j] = aj;
-        up[i] = in_up(ai, yi);
-        low[i] = in_low(ai, yi);
-        up[j] = in_up(aj, y[j]);
-        low[j] = in_low(aj, y[j]);
-        let (dai, daj) = ((ai - old_ai) * yi, (aj - old_aj) * y[j]);
-        for ((g, &a), &b) in yg.iter_mut().zip(ki).zip(kj) {
-            *g += dai * a as f64 + daj * b as f64;
-        }
+        step(
+            (i, j),
+            &mut alpha,
+            &mut yg,
+            &mut up,
+            &mut low,
+            y,
+            k,
+            &diag,
+            c,
+            &active,
+        );
+    }
+    if !converged && active.len() < n {
+        reconstruct(&active, &mut yg, &alpha, y, k);
     }
     // ρ: the average of yᵢGᵢ over free vectors, else the middle of the feasible interval.
     let (mut ub, mut lb, mut sum_free, mut n_free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
@@ -257,6 +209,232 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
     }
 }
 
+/// Iterations between two shrinking passes (libsvm's `min(l, 1000)`).
+const SHRINK_EVERY: usize = 1000;
+
+fn in_up(a: f64, y: f64, c: f64) -> bool {
+    if y > 0.0 {
+        a < c
+    } else {
+        a > 0.0
+    }
+}
+
+fn in_low(a: f64, y: f64, c: f64) -> bool {
+    if y > 0.0 {
+        a > 0.0
+    } else {
+        a < c
+    }
+}
+
+/// WSS2 over the active set: i maximises −yGᵢ over I_up; j over I_low maximises the
+/// second-order gain (gmax + yGⱼ)² / ‖φᵢ − φⱼ‖², the curvature Kᵢᵢ + Kⱼⱼ − 2Kᵢⱼ being
+/// independent of the labels. `None` when the maximal violation is below `eps`.
+fn select(
+    active: &[usize],
+    yg: &[f64],
+    up: &[bool],
+    low: &[bool],
+    diag: &[f64],
+    k: &DenseKernel,
+    eps: f64,
+) -> Option<(usize, usize)> {
+    let mut gmax = f64::NEG_INFINITY;
+    let mut i = usize::MAX;
+    if active.len() == yg.len() {
+        // Everything active: a contiguous loop the compiler vectorises.
+        for t in 0..yg.len() {
+            let v = if up[t] { -yg[t] } else { f64::NEG_INFINITY };
+            if v >= gmax && up[t] {
+                gmax = v;
+                i = t;
+            }
+        }
+    } else {
+        for &t in active {
+            if up[t] && -yg[t] >= gmax {
+                gmax = -yg[t];
+                i = t;
+            }
+        }
+    }
+    if i == usize::MAX {
+        return None;
+    }
+    let ki = k.row(i);
+    let kii = diag[i];
+    let mut gmax2 = f64::NEG_INFINITY;
+    let mut best_gain = f64::NEG_INFINITY;
+    let mut j = usize::MAX;
+    for &t in active {
+        if !low[t] {
+            continue;
+        }
+        let v = yg[t];
+        gmax2 = gmax2.max(v);
+        let diff = gmax + v;
+        if diff > 0.0 {
+            let quad = (kii + diag[t] - 2.0 * ki[t] as f64).max(TAU);
+            let gain = diff * diff / quad;
+            if gain >= best_gain {
+                best_gain = gain;
+                j = t;
+            }
+        }
+    }
+    if gmax + gmax2 < eps || j == usize::MAX {
+        return None;
+    }
+    Some((i, j))
+}
+
+/// One analytic two-variable step on (i, j) and the gradient update over `active`.
+#[allow(clippy::too_many_arguments)]
+fn step(
+    (i, j): (usize, usize),
+    alpha: &mut [f64],
+    yg: &mut [f64],
+    up: &mut [bool],
+    low: &mut [bool],
+    y: &[f64],
+    k: &DenseKernel,
+    diag: &[f64],
+    c: f64,
+    active: &[usize],
+) {
+    let (ki, kj) = (k.row(i), k.row(j));
+    let yi = y[i];
+    let (old_ai, old_aj) = (alpha[i], alpha[j]);
+    let qij = yi * y[j] * ki[j] as f64;
+    let (qii, qjj) = (diag[i], diag[j]);
+    let (gi, gj) = (yg[i] * yi, yg[j] * y[j]);
+    let (mut ai, mut aj) = (old_ai, old_aj);
+    if yi != y[j] {
+        let quad = (qii + qjj + 2.0 * qij).max(TAU);
+        let delta = (-gi - gj) / quad;
+        let diff = ai - aj;
+        ai += delta;
+        aj += delta;
+        if diff > 0.0 {
+            if aj < 0.0 {
+                aj = 0.0;
+                ai = diff;
+            }
+        } else if ai < 0.0 {
+            ai = 0.0;
+            aj = -diff;
+        }
+        if diff > 0.0 {
+            if ai > c {
+                ai = c;
+                aj = c - diff;
+            }
+        } else if aj > c {
+            aj = c;
+            ai = c + diff;
+        }
+    } else {
+        let quad = (qii + qjj - 2.0 * qij).max(TAU);
+        let delta = (gi - gj) / quad;
+        let sum = ai + aj;
+        ai -= delta;
+        aj += delta;
+        if sum > c {
+            if ai > c {
+                ai = c;
+                aj = sum - c;
+            }
+        } else if aj < 0.0 {
+            aj = 0.0;
+            ai = sum;
+        }
+        if sum > c {
+            if aj > c {
+                aj = c;
+                ai = sum - c;
+            }
+        } else if ai < 0.0 {
+            ai = 0.0;
+            aj = sum;
+        }
+    }
+    alpha[i] = ai;
+    alpha[j] = aj;
+    up[i] = in_up(ai, yi, c);
+    low[i] = in_low(ai, yi, c);
+    up[j] = in_up(aj, y[j], c);
+    low[j] = in_low(aj, y[j], c);
+    let (dai, daj) = ((ai - old_ai) * yi, (aj - old_aj) * y[j]);
+    if active.len() == yg.len() {
+        for ((g, &a), &b) in yg.iter_mut().zip(ki).zip(kj) {
+            *g += dai * a as f64 + daj * b as f64;
+        }
+    } else {
+        for &t in active {
+            yg[t] += dai * ki[t] as f64 + daj * kj[t] as f64;
+        }
+    }
+}
+
+/// Drops from `active` the samples at a bound that cannot join a violating pair; once the
+/// violation is within 10·eps, first restores the whole set (once), as libsvm does, so the
+/// final iterations see every sample.
+#[allow(clippy::too_many_arguments)]
+fn shrink(
+    active: &mut Vec<usize>,
+    yg: &mut [f64],
+    alpha: &[f64],
+    y: &[f64],
+    k: &DenseKernel,
+    up: &[bool],
+    low: &[bool],
+    eps: f64,
+    unshrunk: &mut bool,
+) {
+    let (mut gmax1, mut gmax2) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for &t in active.iter() {
+        if up[t] {
+            gmax1 = gmax1.max(-yg[t]);
+        }
+        if low[t] {
+            gmax2 = gmax2.max(yg[t]);
+        }
+    }
+    if !*unshrunk && gmax1 + gmax2 <= eps * 10.0 {
+        *unshrunk = true;
+        if active.len() < yg.len() {
+            reconstruct(active, yg, alpha, y, k);
+            *active = (0..yg.len()).collect();
+        }
+    }
+    // A sample only in I_low can only be j, which needs gmax1 + yGₜ > 0; one only in I_up
+    // can only be i, which needs −yGₜ > −gmax2.
+    active.retain(|&t| match (up[t], low[t]) {
+        (false, true) => -yg[t] <= gmax1,
+        (true, false) => yg[t] <= gmax2,
+        _ => true,
+    });
+}
+
+/// Recomputes yG for the samples outside `active` from the kernel rows:
+/// yGₜ = Σⱼ yⱼαⱼKₜⱼ − yₜ (rows are symmetric, so this is a dot product with row t).
+fn reconstruct(active: &[usize], yg: &mut [f64], alpha: &[f64], y: &[f64], k: &DenseKernel) {
+    let n = yg.len();
+    let mut is_active = vec![false; n];
+    for &t in active {
+        is_active[t] = true;
+    }
+    let ay: Vec<f64> = alpha.iter().zip(y).map(|(a, y)| a * y).collect();
+    for t in 0..n {
+        if !is_active[t] {
+            let row = k.row(t);
+            let s: f64 = row.iter().zip(&ay).map(|(&kv, &a)| kv as f64 * a).sum();
+            yg[t] = s - y[t];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -275,6 +453,7 @@ mod tests {
                 c: 10.0,
                 eps: 1e-6,
                 max_iter: 10_000,
+                shrinking: true,
             },
             None,
         );
@@ -298,9 +477,89 @@ mod tests {
                 c: 10.0,
                 eps: 1e-6,
                 max_iter: 10_000,
+                shrinking: true,
             },
             Some(&s.alpha),
         );
         assert!(w.iterations <= 1, "{}", w.iterations);
+    }
+
+    #[test]
+    fn shrinking_reaches_the_same_optimum() {
+        // Two overlapping 2-D clouds, so many multipliers end at C and many at 0: the case
+        // shrinking acts on. Deterministic pseudo-random points.
+        let mut rng = crate::rng::Rng::new(7);
+        let n = 600;
+        let mut pts = Vec::with_capacity(n);
+        let mut y = Vec::with_capacity(n);
+        for t in 0..n {
+            let s = if t % 2 == 0 { 1.0 } else { -1.0 };
+            pts.push((rng.normal() + 0.6 * s, rng.normal() - 0.3 * s));
+            y.push(s);
+        }
+        let g = 0.8;
+        let k = DenseKernel::from_fn(n, |i, j| {
+            let (a, b) = (pts[i], pts[j]);
+            (-g * ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2))).exp()
+        });
+        let dual = |a: &[f64]| -> f64 {
+            let mut q = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    q += a[i] * a[j] * y[i] * y[j] * k.row(i)[j] as f64;
+                }
+            }
+            0.5 * q - a.iter().sum::<f64>()
+        };
+        for c in [0.5, 4.0, 64.0] {
+            let run = |shrinking| {
+                solve(
+                    &k,
+                    &y,
+                    SmoParams {
+                        c,
+                        eps: 1e-4,
+                        max_iter: 1_000_000,
+                        shrinking,
+                    },
+                    None,
+                )
+            };
+            let (full, shrunk) = (run(false), run(true));
+            assert!(full.converged && shrunk.converged);
+            let (df, ds) = (dual(&full.alpha), dual(&shrunk.alpha));
+            assert!(
+                (df - ds).abs() <= 1e-4 * df.abs().max(1.0),
+                "C={c}: {df} vs {ds}"
+            );
+            assert!(
+                (full.rho - shrunk.rho).abs() < 1e-2,
+                "C={c}: ρ {} vs {}",
+                full.rho,
+                shrunk.rho
+            );
+            let balance: f64 = (0..n).map(|i| y[i] * shrunk.alpha[i]).sum();
+            assert!(balance.abs() < 1e-9);
+            // The shrunk solution satisfies the stopping rule on the whole problem.
+            let mut yg: Vec<f64> = y.iter().map(|v| -v).collect();
+            for j in 0..n {
+                for t in 0..n {
+                    yg[t] += shrunk.alpha[j] * y[j] * k.row(j)[t] as f64;
+                }
+            }
+            let m_up = (0..n)
+                .filter(|&t| in_up(shrunk.alpha[t], y[t], c))
+                .map(|t| -yg[t])
+                .fold(f64::NEG_INFINITY, f64::max);
+            let m_low = (0..n)
+                .filter(|&t| in_low(shrunk.alpha[t], y[t], c))
+                .map(|t| yg[t])
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert!(
+                m_up + m_low < 1e-4 + 1e-9,
+                "C={c}: violation {}",
+                m_up + m_low
+            );
+        }
     }
 }

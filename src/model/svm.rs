@@ -154,6 +154,7 @@ impl SvmModel {
                         c: p.c,
                         eps: p.eps,
                         max_iter: max_iter(idx.len()),
+                        shrinking: true,
                     },
                     None,
                 );
