@@ -11,9 +11,11 @@
 
 pub mod cli;
 pub mod config;
+pub mod control;
 pub mod emgsim;
 pub mod error;
 pub mod features;
+pub mod hand;
 pub mod io;
 pub mod model;
 pub mod rng;

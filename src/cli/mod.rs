@@ -6,6 +6,7 @@ mod demo;
 mod eval;
 mod features;
 mod plot;
+mod sim;
 mod simulate;
 mod stream;
 mod train;
@@ -44,6 +45,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// The whole chain on generated data: simulate, train, stream to the hand, report.
     Demo(demo::DemoArgs),
+    /// Run one grasp on the simulated hand and measure how it forms.
+    Sim(sim::SimArgs),
 }
 
 /// Runs a parsed command line.
@@ -56,6 +59,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::SimulateEmg(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Sim(a) => sim::run(a),
     }
 }
 

@@ -1,0 +1,160 @@
+//! `myograsp sim`: one grasp on the simulated hand, measured (JSON) and plotted (SVG).
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::control::{ControlMode, Finger, GraspLibrary};
+use crate::error::{Error, Result};
+use crate::hand::system::{run_grasp, HandSetup, ObjectChoice, TraceRow};
+
+/// Arguments of `myograsp sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Grasp from the library (power, precision, hook, pinch, palm-up, oblique, …).
+    #[arg(long)]
+    pub grasp: String,
+    /// Finger controller: `pid` (force loop) or `fuzzy` (position, tactile stops).
+    #[arg(long, default_value = "pid")]
+    pub controller: String,
+    /// Object: `standard` (the grasp's own), `none`, or `<radius mm>,<stiffness N/m>`.
+    #[arg(long, default_value = "standard")]
+    pub object: String,
+    /// Load at every fingertip, grams (0–400).
+    #[arg(long, default_value_t = 0.0)]
+    pub load_g: f64,
+    /// Simulated time, ms.
+    #[arg(long, default_value_t = 600.0)]
+    pub ms: f64,
+    /// A grasp library other than the built-in one.
+    #[arg(long)]
+    pub grasps: Option<PathBuf>,
+    /// Write the measurements here (JSON).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Plot joint angles and fingertip forces against time (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Runs `myograsp sim`.
+pub fn run(a: SimArgs) -> Result<()> {
+    let mut setup = HandSetup::default();
+    setup.control.mode = a
+        .controller
+        .parse::<ControlMode>()
+        .map_err(|e| Error::config("--controller", e))?;
+    setup.object = ObjectChoice::parse(&a.object)?;
+    if !(0.0..=1000.0).contains(&a.load_g) {
+        return Err(Error::config(
+            "--load-g",
+            format!("{} g: expected 0–1000", a.load_g),
+        ));
+    }
+    if !(a.ms > 0.0 && a.ms <= 60_000.0) {
+        return Err(Error::config(
+            "--ms",
+            format!("{}: expected 0–60000 ms", a.ms),
+        ));
+    }
+    setup.load_kg = a.load_g / 1000.0;
+    if let Some(p) = &a.grasps {
+        setup.library = GraspLibrary::load(p)?;
+    }
+    let (report, trace) = run_grasp(&setup, &a.grasp, a.ms / 1000.0)?;
+    let ms = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.0} ms"));
+    println!(
+        "grasp {} ({:?} controller, load {} g, {} ms simulated)",
+        report.grasp, report.controller, report.load_g, report.duration_ms
+    );
+    println!("  formed: {}", ms(report.formed_ms));
+    for (id, c) in &report.contact_ms {
+        println!(
+            "  finger {id}: contact {}, settled {} after contact, final force {:.2} N",
+            ms(*c),
+            ms(report.settle_ms.get(id).copied().flatten()),
+            report.force_n[id]
+        );
+    }
+    println!(
+        "  max force {:.2} N (limit {:.1} N); steady-state error {:.3} N; constraint error {:.2} %; unused fingers ≤ {:.1}°",
+        report.max_force_n,
+        report.limit_n,
+        report.steady_state_error_n,
+        100.0 * report.constraint_error,
+        report.unused_max_deg
+    );
+    if let Some(p) = &a.json {
+        let text = serde_json::to_string_pretty(&report)
+            .map_err(|e| Error::data("report", e.to_string()))?;
+        std::fs::write(p, text).map_err(|e| Error::io(p, e))?;
+    }
+    if let Some(p) = &a.plot {
+        std::fs::write(p, plot(&trace, &report.grasp)).map_err(|e| Error::io(p, e))?;
+    }
+    Ok(())
+}
+
+/// A plotted quantity: (row, finger, joint) → value.
+type Series = Box<dyn Fn(&TraceRow, usize, usize) -> f64>;
+
+/// Two panels: MCP/PIP/DIP of every finger (degrees), fingertip forces (N), against time.
+fn plot(trace: &[TraceRow], title: &str) -> String {
+    let (w, h, pad) = (820.0, 300.0, 50.0);
+    let t_end = trace.last().map_or(1.0, |r| r.t).max(1e-3);
+    let colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e"];
+    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"12\">\n", 2.0 * h + 40.0);
+    s.push_str(&format!("<text x=\"{pad}\" y=\"20\" font-size=\"14\">{title}: joint angles (°) and fingertip forces (N) against time (ms)</text>\n"));
+    let panels: [(&str, f64, Series); 2] = [
+        (
+            "angle °",
+            110.0,
+            Box::new(|r: &TraceRow, k, j| r.joints[k][j].to_degrees()),
+        ),
+        (
+            "force N",
+            trace.iter().flat_map(|r| r.force).fold(1.0, f64::max) * 1.1,
+            Box::new(|r: &TraceRow, k, _| r.force[k]),
+        ),
+    ];
+    for (pi, (label, ymax, value)) in panels.iter().enumerate() {
+        let top = 30.0 + pi as f64 * (h + 10.0);
+        let (x0, x1, y0, y1) = (pad, w - 20.0, top + h - 30.0, top + 10.0);
+        s.push_str(&format!("<rect x=\"{x0}\" y=\"{y1}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#999\"/>\n", x1 - x0, y0 - y1));
+        s.push_str(&format!("<text x=\"5\" y=\"{}\">{label}</text><text x=\"{}\" y=\"{}\">{ymax:.1}</text><text x=\"{x1}\" y=\"{}\" text-anchor=\"end\">{:.0} ms</text>\n", y1 + 15.0, x0 - 35.0, y1 + 5.0, y0 + 15.0, t_end * 1000.0));
+        let joints = if pi == 0 { 3 } else { 1 };
+        for f in Finger::ALL {
+            for j in 0..joints {
+                let step = (trace.len() / 400).max(1);
+                let pts: Vec<String> = trace
+                    .iter()
+                    .step_by(step)
+                    .map(|r| {
+                        format!(
+                            "{:.1},{:.1}",
+                            x0 + (x1 - x0) * r.t / t_end,
+                            y0 - (y0 - y1) * (value(r, f.index(), j) / ymax).clamp(0.0, 1.0)
+                        )
+                    })
+                    .collect();
+                let dash = ["", " stroke-dasharray=\"6 3\"", " stroke-dasharray=\"2 2\""][j];
+                s.push_str(&format!(
+                    "<polyline fill=\"none\" stroke=\"{}\"{dash} points=\"{}\"/>\n",
+                    colours[f.index()],
+                    pts.join(" ")
+                ));
+            }
+        }
+        for f in Finger::ALL {
+            s.push_str(&format!(
+                "<text x=\"{}\" y=\"{}\" fill=\"{}\">{}</text>\n",
+                x1 - 60.0 + 10.0 * f.index() as f64,
+                y1 + 15.0,
+                colours[f.index()],
+                f.id()
+            ));
+        }
+    }
+    s.push_str("</svg>\n");
+    s
+}

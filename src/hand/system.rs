@@ -1,0 +1,451 @@
+//! The whole hand behind the protocol: the SHC planner, the LHC master with its five finger
+//! controllers, and the simulated hand, advanced tick by tick. `myograsp hand` serves it on
+//! a serial port, the stream's `--hand sim` runs it in-process, and `myograsp sim` runs one
+//! grasp on it and measures how the grasp forms ([`GraspReport`]).
+
+use serde::Serialize;
+
+use super::protocol::{Command, Reply, HELP};
+use super::sim::{Contact, SimHand, SimParams};
+use crate::control::kinematics::curl;
+use crate::control::shc::HandGeometry;
+use crate::control::{
+    ControlMode, ControllerParams, Finger, FingerCommand, GraspLibrary, Master, PlanChange, Planner,
+};
+use crate::error::{Error, Result};
+
+/// Which object a grasp meets in simulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ObjectChoice {
+    /// Nothing: fingers close on air.
+    None,
+    /// Each grasp's standard object: a compliant cylinder of this radius (m) and stiffness
+    /// (N/m), placed where the grasp library expects the contact.
+    Standard {
+        /// Radius, m.
+        radius: f64,
+        /// Stiffness, N/m.
+        stiffness: f64,
+    },
+}
+
+impl ObjectChoice {
+    /// The default standard object: 20 mm radius, 1 000 N/m.
+    pub const STANDARD: ObjectChoice = ObjectChoice::Standard {
+        radius: 0.02,
+        stiffness: 1000.0,
+    };
+
+    /// Parses `standard`, `none` or `<radius_mm>,<stiffness_N_per_m>`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "standard" => Ok(Self::STANDARD),
+            "none" => Ok(ObjectChoice::None),
+            _ => {
+                let bad = || {
+                    Error::config("--object", format!("`{s}`: expected `standard`, `none` or `<radius mm>,<stiffness N/m>` like `20,1000`"))
+                };
+                let (r, k) = s.split_once(',').ok_or_else(bad)?;
+                let (r, k): (f64, f64) = (
+                    r.trim().parse().map_err(|_| bad())?,
+                    k.trim().parse().map_err(|_| bad())?,
+                );
+                if !(r > 0.0 && r < 500.0 && k > 0.0 && k.is_finite()) {
+                    return Err(bad());
+                }
+                Ok(ObjectChoice::Standard {
+                    radius: r / 1000.0,
+                    stiffness: k,
+                })
+            }
+        }
+    }
+}
+
+/// Everything a simulated hand is built from.
+#[derive(Clone, Debug)]
+pub struct HandSetup {
+    /// Controllers.
+    pub control: ControllerParams,
+    /// Plant.
+    pub sim: SimParams,
+    /// Grasps and tasks.
+    pub library: GraspLibrary,
+    /// Link lengths.
+    pub geometry: HandGeometry,
+    /// Objects met by grasps.
+    pub object: ObjectChoice,
+    /// Load at every fingertip, kg.
+    pub load_kg: f64,
+    /// Finger controllers on their own threads (true) or inline.
+    pub threaded: bool,
+}
+
+impl Default for HandSetup {
+    fn default() -> Self {
+        HandSetup {
+            control: ControllerParams::default(),
+            sim: SimParams::default(),
+            library: GraspLibrary::builtin(),
+            geometry: HandGeometry::default(),
+            object: ObjectChoice::STANDARD,
+            load_kg: 0.0,
+            threaded: true,
+        }
+    }
+}
+
+/// One recorded tick (true plant values).
+#[derive(Clone, Debug)]
+pub struct TraceRow {
+    /// Time since the start, s.
+    pub t: f64,
+    /// Joint angles per finger, rad.
+    pub joints: [[f64; 4]; 5],
+    /// Fingertip forces per finger, N.
+    pub force: [f64; 5],
+}
+
+/// Planner + master + simulated hand.
+pub struct HandSystem {
+    planner: Planner,
+    master: Master,
+    plant: SimHand,
+    setup: HandSetup,
+    trace: Option<Vec<TraceRow>>,
+}
+
+impl HandSystem {
+    /// Builds the hand, open and idle.
+    pub fn new(setup: HandSetup) -> Result<Self> {
+        let master = if setup.threaded {
+            Master::threaded(&setup.control, &setup.geometry)?
+        } else {
+            Master::inline(&setup.control, &setup.geometry)
+        };
+        let mut plant = SimHand::new(setup.sim.clone(), &setup.geometry);
+        for f in Finger::ALL {
+            plant.set_load(f, setup.load_kg);
+        }
+        Ok(HandSystem {
+            planner: Planner::new(setup.library.clone(), setup.geometry),
+            master,
+            plant,
+            setup,
+            trace: None,
+        })
+    }
+
+    /// Starts recording every tick.
+    pub fn record(&mut self) {
+        self.trace = Some(Vec::new());
+    }
+
+    /// The recording.
+    pub fn trace(&self) -> &[TraceRow] {
+        self.trace.as_deref().unwrap_or(&[])
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &SimHand {
+        &self.plant
+    }
+
+    /// The plant, to place objects and loads.
+    pub fn plant_mut(&mut self) -> &mut SimHand {
+        &mut self.plant
+    }
+
+    /// The master.
+    pub fn master(&mut self) -> &mut Master {
+        &mut self.master
+    }
+
+    /// The setup.
+    pub fn setup(&self) -> &HandSetup {
+        &self.setup
+    }
+
+    /// Forms a grasp by name (`rest` / `open` open the hand). Returns whether anything was
+    /// sent (a repeated grasp sends nothing).
+    pub fn grasp(&mut self, name: &str) -> Result<bool> {
+        match self.planner.decide(name)? {
+            PlanChange::Same => Ok(false),
+            PlanChange::New(plan) => {
+                if let ObjectChoice::Standard { radius, stiffness } = self.setup.object {
+                    if plan.grasp != "open" {
+                        self.plant.clear_contacts();
+                        for f in Finger::ALL {
+                            let g = plan.fingers[f.index()].goal;
+                            if let (true, Some(c)) = (g.used, g.contact) {
+                                let q = if g.on_constraints {
+                                    curl(c)
+                                } else {
+                                    [c, g.joints[1], g.joints[2]]
+                                };
+                                let links = self.planner.links(f);
+                                self.plant.add_contact(
+                                    f,
+                                    Contact::touching(&links, q, radius, stiffness),
+                                );
+                            }
+                        }
+                    }
+                }
+                self.master.apply(&plan)?;
+                Ok(true)
+            }
+        }
+    }
+
+    /// Runs `n` control ticks.
+    pub fn run_ticks(&mut self, n: u64) -> Result<()> {
+        for _ in 0..n {
+            self.master.step(&mut self.plant)?;
+            if let Some(tr) = &mut self.trace {
+                tr.push(TraceRow {
+                    t: self.plant.time_s(),
+                    joints: std::array::from_fn(|k| self.plant.joints(Finger::ALL[k])),
+                    force: std::array::from_fn(|k| self.plant.forces(Finger::ALL[k])[2]),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs for `seconds` of simulated time.
+    pub fn run_for(&mut self, seconds: f64) -> Result<()> {
+        let n = (seconds / self.master.dt()).round().max(0.0) as u64;
+        self.run_ticks(n)
+    }
+
+    /// Safe state after a lost link or a fault: every finger stopped (duty zero), so no
+    /// fingertip force can rise above what it was.
+    pub fn safe_state(&mut self) {
+        let _ = self.master.broadcast(FingerCommand::Stop);
+        self.planner.forget();
+    }
+
+    /// The status fields (`<<ST` line body).
+    pub fn status(&mut self, which: Option<Finger>) -> Result<String> {
+        let st = self.master.status()?;
+        let mut s = format!(
+            "t={:.0} grasp={} estop={}",
+            self.plant.time_s() * 1000.0,
+            self.planner.current().unwrap_or("none"),
+            u8::from(self.master.estopped())
+        );
+        for f in Finger::ALL {
+            if which.is_some_and(|w| w != f) {
+                continue;
+            }
+            let x = &st[f.index()];
+            let lim = f.limits();
+            let pos: Vec<String> = (0..f.joints())
+                .map(|j| format!("{:.0}", crate::control::to_position(x.joints[j], lim[j])))
+                .collect();
+            s.push_str(&format!(
+                " {}={},{:.2}N,{},{}",
+                f.id(),
+                x.phase.name(),
+                x.force_n,
+                u8::from(x.settled),
+                pos.join("/")
+            ));
+        }
+        Ok(s)
+    }
+
+    /// Executes one protocol command; the reply says what happened or why not.
+    pub fn execute(&mut self, cmd: &Command) -> Reply {
+        let echo = cmd.encode();
+        let r: Result<Reply> = (|| {
+            match cmd {
+                Command::Help => return Ok(Reply::Help(HELP.into())),
+                Command::Status(w) => return Ok(Reply::Status(self.status(*w)?)),
+                Command::EmergencyStop => self.master.emergency_stop(),
+                Command::StopAll => self.master.broadcast(FingerCommand::Stop)?,
+                Command::Stop(f) => self.master.send(*f, FingerCommand::Stop)?,
+                Command::RunAll => self.master.release()?,
+                Command::Run(f) => {
+                    if self.master.estopped() {
+                        return Ok(Reply::Err(
+                            "emergency stop is latched: `>>HCON` releases every finger".into(),
+                        ));
+                    }
+                    self.master.send(*f, FingerCommand::Run)?
+                }
+                Command::ResetAll => {
+                    self.master.release()?;
+                    self.master.broadcast(FingerCommand::Reset)?;
+                    self.planner.forget();
+                }
+                Command::ResetFingers => {
+                    self.master.broadcast(FingerCommand::Reset)?;
+                    self.planner.forget();
+                }
+                Command::Reset(f) => self.master.send(*f, FingerCommand::Reset)?,
+                Command::Task(code) => {
+                    let sp = self.planner.task(code)?;
+                    for f in Finger::ALL {
+                        self.master
+                            .send(f, FingerCommand::Setpoints(sp[f.index()]))?;
+                    }
+                    self.planner.forget();
+                }
+                Command::Grasp(g) => {
+                    self.grasp(g)?;
+                }
+                Command::Targets(f, v) => {
+                    let mut sp = [0u16; 4];
+                    sp[..v.len()].copy_from_slice(v);
+                    self.master.send(*f, FingerCommand::Setpoints(sp))?;
+                    self.planner.forget();
+                }
+                Command::Force(f, n) => {
+                    let limit = self.setup.library.defaults.limit_n;
+                    if *n <= 0.0 || *n >= limit {
+                        return Ok(Reply::Err(format!("force {n} N outside (0, {limit}) N")));
+                    }
+                    self.master.send(*f, FingerCommand::SetForce(*n))?
+                }
+            }
+            Ok(Reply::Ok(echo.clone()))
+        })();
+        r.unwrap_or_else(|e| Reply::Err(e.to_string()))
+    }
+}
+
+/// How one grasp formed on the simulated hand (`myograsp sim --json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct GraspReport {
+    /// Grasp.
+    pub grasp: String,
+    /// Controller.
+    pub controller: ControlMode,
+    /// Load at each fingertip, g.
+    pub load_g: f64,
+    /// Command → every used finger holding its force within tolerance (to the end of the
+    /// run), ms; `null` if that never happened.
+    pub formed_ms: Option<f64>,
+    /// Per finger id: first fingertip contact, ms.
+    pub contact_ms: std::collections::BTreeMap<char, Option<f64>>,
+    /// Per finger id: contact → holding within tolerance to the end of the run, ms.
+    pub settle_ms: std::collections::BTreeMap<char, Option<f64>>,
+    /// Per finger id: fingertip force at the end, N.
+    pub force_n: std::collections::BTreeMap<char, f64>,
+    /// The largest fingertip force of any finger at any tick, N.
+    pub max_force_n: f64,
+    /// The grasp's force limit, N.
+    pub limit_n: f64,
+    /// Mean |force − target| over the last 50 ms, worst finger, N.
+    pub steady_state_error_n: f64,
+    /// Largest relative deviation from θ1/θ2 = 0.5 or θ2/θ3 = 1.5 before contact (MCP
+    /// above 3°), any used finger on the constraints.
+    pub constraint_error: f64,
+    /// Largest joint angle of an unused finger, degrees.
+    pub unused_max_deg: f64,
+    /// Simulated duration, ms.
+    pub duration_ms: f64,
+}
+
+/// Runs `grasp` for `seconds` from an open hand and measures it.
+pub fn run_grasp(
+    setup: &HandSetup,
+    grasp: &str,
+    seconds: f64,
+) -> Result<(GraspReport, Vec<TraceRow>)> {
+    let mut sys = HandSystem::new(setup.clone())?;
+    sys.record();
+    sys.grasp(grasp)?;
+    sys.run_for(seconds)?;
+    let plan = sys.planner.plan(grasp)?;
+    let trace = sys.trace.take().unwrap_or_default();
+    let tol = setup.library.defaults.tolerance_n;
+    let contact_n = setup.library.defaults.contact_n;
+    let mut contact_ms = std::collections::BTreeMap::new();
+    let mut settle_ms = std::collections::BTreeMap::new();
+    let mut force_n = std::collections::BTreeMap::new();
+    let (mut max_force, mut sse, mut cerr, mut unused_max, mut limit) =
+        (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut formed: Option<f64> = Some(0.0);
+    let tail = trace.len().saturating_sub(50);
+    for f in Finger::ALL {
+        let k = f.index();
+        let goal = plan.fingers[k].goal;
+        let fo: Vec<f64> = trace.iter().map(|r| r.force[k]).collect();
+        max_force = max_force.max(fo.iter().cloned().fold(0.0, f64::max));
+        force_n.insert(f.id(), fo.last().copied().unwrap_or(0.0));
+        if !goal.used {
+            for r in &trace {
+                for j in 0..f.joints() {
+                    unused_max = unused_max.max(r.joints[k][j].to_degrees());
+                }
+            }
+            continue;
+        }
+        let first = trace.iter().position(|r| r.force[k] >= contact_n);
+        contact_ms.insert(f.id(), first.map(|i| trace[i].t * 1000.0));
+        if goal.on_constraints {
+            for r in &trace[..first.unwrap_or(trace.len())] {
+                let q = r.joints[k];
+                if q[0] > 3f64.to_radians() {
+                    let e1 = ((q[0] / q[1]) / 0.5 - 1.0).abs();
+                    let e2 = ((q[1] / q[2]) / 1.5 - 1.0).abs();
+                    cerr = cerr.max(e1).max(e2);
+                }
+            }
+        }
+        if goal.contact.is_none() {
+            continue;
+        }
+        limit = limit.max(goal.limit_n);
+        // Holding within tolerance from index `since` to the end.
+        let since = fo
+            .iter()
+            .rposition(|&x| (x - goal.force_n).abs() > tol)
+            .map(|i| i + 1)
+            .unwrap_or(0);
+        let held = since < fo.len();
+        let t_since = if held {
+            Some(trace[since].t * 1000.0)
+        } else {
+            None
+        };
+        settle_ms.insert(
+            f.id(),
+            match (first, t_since) {
+                (Some(i), Some(t)) => Some(t - trace[i].t * 1000.0),
+                _ => None,
+            },
+        );
+        formed = match (formed, t_since) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            _ => None,
+        };
+        if tail < fo.len() {
+            let e = fo[tail..]
+                .iter()
+                .map(|x| (x - goal.force_n).abs())
+                .sum::<f64>()
+                / (fo.len() - tail) as f64;
+            sse = sse.max(e);
+        }
+    }
+    let report = GraspReport {
+        grasp: grasp.to_string(),
+        controller: setup.control.mode,
+        load_g: setup.load_kg * 1000.0,
+        formed_ms: formed,
+        contact_ms,
+        settle_ms,
+        force_n,
+        max_force_n: max_force,
+        limit_n: limit,
+        steady_state_error_n: sse,
+        constraint_error: cerr,
+        unused_max_deg: unused_max,
+        duration_ms: seconds * 1000.0,
+    };
+    Ok((report, trace))
+}
