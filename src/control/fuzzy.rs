@@ -142,7 +142,9 @@ impl FuzzySegment {
         let de = e - self.last_error.unwrap_or(e);
         self.last_error = Some(e);
         let mut u = Self::infer(e / p.error_scale, de / p.rate_scale, p);
-        if e.abs() <= p.tolerance {
+        // "Reached" for the integral's purpose is a quarter of the tolerance, so a load that
+        // holds a segment just inside the tolerance is still corrected.
+        if e.abs() <= 0.25 * p.tolerance {
             self.unreached_s = 0.0;
         } else {
             self.unreached_s += dt;

@@ -106,12 +106,12 @@ mod tests {
 
     #[test]
     fn integral_removes_a_constant_disturbance() {
-        // Plant: force = 0.03 N per mN·m minus a 0.5 N disturbance, first order (10 ms).
+        // Plant: force = 0.01 N per mN·m minus a 0.5 N disturbance, first order (10 ms).
         let mut p = Pid::new(PidGains::default());
         let mut f = 0.0;
-        for _ in 0..5000 {
+        for _ in 0..30_000 {
             let u = p.step(3.0, f, 0.0, 1e-3);
-            let target = 0.03 * u - 0.5;
+            let target = 0.01 * u - 0.5;
             f += (target - f) * 0.1;
         }
         assert!((f - 3.0).abs() < 1e-3, "{f}");
