@@ -30,7 +30,7 @@ fn demo_runs_end_to_end() {
     let log = std::fs::read_to_string(dir.path().join("hand_commands.log")).unwrap();
     assert_eq!(log.lines().count(), 360);
     assert!(
-        log.lines().any(|l| l == ">>HGrest"),
+        log.lines().any(|l| l == ">>HGrestZ"),
         "rest segments open the hand"
     );
     assert!(log.lines().all(|l| l.starts_with(">>HG")));

@@ -158,7 +158,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         &model,
         &Input::Replay(data_path),
         &opts,
-        HandTarget::None.open()?,
+        HandTarget::None.open(0.25)?,
     )?;
     // Keys carry a rank prefix only to keep the table in pipeline order.
     let ordered: Vec<(String, StageFigures)> = times

@@ -5,6 +5,7 @@ mod bench;
 mod demo;
 mod eval;
 mod features;
+mod hand;
 mod plot;
 mod sim;
 mod simulate;
@@ -47,6 +48,8 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// Run one grasp on the simulated hand and measure how it forms.
     Sim(sim::SimArgs),
+    /// Serve a simulated hand on a serial port (the hand protocol).
+    Hand(hand::HandArgs),
 }
 
 /// Runs a parsed command line.
@@ -60,6 +63,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Sim(a) => sim::run(a),
+        Command::Hand(a) => hand::run(a),
     }
 }
 

@@ -21,7 +21,8 @@ pub struct StreamArgs {
     /// Replay pace: `realtime` (paced by the sampling rate) or `max`.
     #[arg(long, default_value = "realtime")]
     pub speed: String,
-    /// Where grasp commands go: `none` or `file:<path>`.
+    /// Where grasp commands go: `none`, `file:<path>`, `sim` (the simulated hand in-process)
+    /// or `serial:<path>[,baud]` (a hand, or `myograsp hand`, on a serial link).
     #[arg(long, default_value = "none")]
     pub hand: String,
     /// One JSON object per decision.
@@ -85,7 +86,8 @@ pub fn execute(a: &StreamArgs) -> Result<Summary> {
         decisions: a.decisions.clone(),
         status: stream::status_wanted(),
     };
-    let sink = HandTarget::parse(&a.hand)?.open()?;
+    let step_s = model.config.signal.increment_ms / 1000.0;
+    let sink = HandTarget::parse(&a.hand)?.open(step_s)?;
     stream::run(&model, &Input::parse(&a.input)?, &opts, sink)
 }
 
@@ -117,6 +119,12 @@ pub fn print_summary(s: &Summary) {
         println!(
             "{} windows held unusable samples and were rejected",
             s.invalid_windows
+        );
+    }
+    if s.hand.commands > 0 {
+        println!(
+            "hand: {} grasp commands; largest fingertip force {:.2} N over {:.1} s of hand time",
+            s.hand.commands, s.hand.max_force_n, s.hand.seconds
         );
     }
     println!("source: {}", s.source.ended);

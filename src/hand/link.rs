@@ -1,1 +1,217 @@
-//! Serial links (placeholder, filled below).
+//! The serial link. [`serve`] runs a simulated hand behind the protocol on a serial port
+//! (`myograsp hand --port`), in real time; [`HandClient`] is the host's end (the stream's
+//! `--hand serial:<path>`): one command line out, one answer line back, with a timeout and
+//! retries. Either end losing the link is reported, and the hand is put in its safe state.
+
+use std::io::{Read, Write};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use super::protocol::{parse, Line, LineSplitter, Reply};
+use super::system::{HandSetup, HandSystem};
+use crate::error::{Error, Result};
+
+/// What a [`serve`] session did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ServeSummary {
+    /// Lines answered `<<OK`, `<<ST` or help.
+    pub accepted: u64,
+    /// Lines answered `<<ERR`.
+    pub refused: u64,
+    /// Simulated seconds run.
+    pub seconds: f64,
+}
+
+fn io_err(path: &str, e: impl std::fmt::Display) -> Error {
+    Error::io(Path::new(path), std::io::Error::other(e.to_string()))
+}
+
+/// Serves the protocol on `port` until the link is lost (an error, after the hand has been
+/// put in its safe state) or `until` returns true.
+pub fn serve(
+    path: &str,
+    baud: u32,
+    setup: HandSetup,
+    until: &mut dyn FnMut(&ServeSummary) -> bool,
+) -> Result<ServeSummary> {
+    let mut port = serialport::new(path, baud)
+        .timeout(Duration::from_millis(1))
+        .open()
+        .map_err(|e| io_err(path, e))?;
+    let mut writer = port.try_clone().map_err(|e| io_err(path, e))?;
+    serve_on(&mut port, &mut writer, path, setup, until)
+}
+
+/// The serving loop over any byte stream (tests use a pipe or a pty).
+pub fn serve_on(
+    reader: &mut dyn Read,
+    writer: &mut dyn Write,
+    name: &str,
+    setup: HandSetup,
+    until: &mut dyn FnMut(&ServeSummary) -> bool,
+) -> Result<ServeSummary> {
+    let mut hand = HandSystem::new(setup)?;
+    let mut lines = LineSplitter::default();
+    let mut buf = [0u8; 256];
+    let mut pending = Vec::new();
+    let mut summary = ServeSummary::default();
+    let t0 = Instant::now();
+    let dt = hand.master().dt();
+    let mut lost: Option<String> = None;
+    while lost.is_none() && !until(&summary) {
+        match reader.read(&mut buf) {
+            Ok(0) => lost = Some("the other end closed the link".into()),
+            Ok(n) => lines.push(&buf[..n], &mut pending),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::Interrupted
+                ) => {}
+            Err(e) => lost = Some(e.to_string()),
+        }
+        for line in pending.drain(..) {
+            let reply = match line {
+                Line::TooLong => Reply::Err(format!(
+                    "line longer than {} bytes, ignored",
+                    super::protocol::MAX_LINE
+                )),
+                Line::Text(t) if t.is_empty() => continue,
+                Line::Text(t) => match parse(&t) {
+                    Ok(cmd) => hand.execute(&cmd),
+                    Err(e) => Reply::Err(e.0),
+                },
+            };
+            if matches!(reply, Reply::Err(_)) {
+                summary.refused += 1;
+            } else {
+                summary.accepted += 1;
+            }
+            let out = format!("{}\r\n", reply.encode());
+            if let Err(e) = writer
+                .write_all(out.as_bytes())
+                .and_then(|_| writer.flush())
+            {
+                lost = Some(e.to_string());
+                break;
+            }
+        }
+        // Real time: run the ticks the wall clock owes.
+        let due = (t0.elapsed().as_secs_f64() / dt) as u64;
+        let behind = due.saturating_sub(hand.master().ticks());
+        if behind > 0 {
+            hand.run_ticks(behind.min(50))?;
+        }
+        summary.seconds = hand.plant().time_s();
+    }
+    if let Some(why) = lost {
+        hand.safe_state();
+        hand.run_ticks(1)?;
+        return Err(Error::data(
+            format!("hand link {name}"),
+            format!("link lost ({why}); every finger stopped (safe state)"),
+        ));
+    }
+    Ok(summary)
+}
+
+/// The host's end of a hand link.
+pub struct HandClient {
+    port: Box<dyn serialport::SerialPort>,
+    name: String,
+    splitter: LineSplitter,
+    pending: std::collections::VecDeque<Line>,
+    /// How long to wait for an answer.
+    pub timeout: Duration,
+    /// How many times a command is sent again after a timeout or garbage.
+    pub retries: u32,
+}
+
+impl HandClient {
+    /// Opens the link.
+    pub fn open(path: &str, baud: u32) -> Result<Self> {
+        let port = serialport::new(path, baud)
+            .timeout(Duration::from_millis(5))
+            .open()
+            .map_err(|e| io_err(path, e))?;
+        Ok(HandClient {
+            port,
+            name: path.to_string(),
+            splitter: LineSplitter::default(),
+            pending: Default::default(),
+            timeout: Duration::from_millis(200),
+            retries: 2,
+        })
+    }
+
+    fn err(&self, m: impl Into<String>) -> Error {
+        Error::data(format!("hand link {}", self.name), m)
+    }
+
+    fn read_line(&mut self, deadline: Instant) -> Result<Option<String>> {
+        let mut buf = [0u8; 256];
+        loop {
+            if let Some(l) = self.pending.pop_front() {
+                return Ok(Some(match l {
+                    Line::Text(t) => String::from_utf8_lossy(&t).into_owned(),
+                    Line::TooLong => String::from("<overlong line>"),
+                }));
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+            match self.port.read(&mut buf) {
+                Ok(0) => return Err(self.err("link lost: the hand closed it")),
+                Ok(n) => {
+                    let mut v = Vec::new();
+                    self.splitter.push(&buf[..n], &mut v);
+                    self.pending.extend(v);
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::Interrupted
+                    ) => {}
+                Err(e) => return Err(self.err(format!("link lost: {e}"))),
+            }
+        }
+    }
+
+    /// Sends a command line and waits for its answer: `<<OK`/`<<ST` are returned, `<<ERR`
+    /// is an error with the hand's reason, and no answer (or garbage) within the timeout is
+    /// retried, then an error.
+    pub fn request(&mut self, line: &str) -> Result<Reply> {
+        for attempt in 0..=self.retries {
+            let out = format!("{line}\n");
+            self.port
+                .write_all(out.as_bytes())
+                .and_then(|_| self.port.flush())
+                .map_err(|e| self.err(format!("link lost: {e}")))?;
+            let deadline = Instant::now() + self.timeout;
+            while let Some(l) = self.read_line(deadline)? {
+                match Reply::parse(&l) {
+                    Ok(Reply::Err(r)) => return Err(self.err(format!("`{line}` refused: {r}"))),
+                    Ok(r) => return Ok(r),
+                    Err(_) => continue, // garbage: keep listening until the deadline
+                }
+            }
+            if attempt == self.retries {
+                break;
+            }
+        }
+        Err(self.err(format!(
+            "no answer to `{line}` after {} tries of {} ms",
+            self.retries + 1,
+            self.timeout.as_millis()
+        )))
+    }
+
+    /// Best effort: stop every finger (used when the host gives up on the link).
+    pub fn stop_all(&mut self) {
+        let _ = self.port.write_all(b">>HCOF\n");
+        let _ = self.port.flush();
+    }
+}

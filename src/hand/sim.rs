@@ -236,6 +236,23 @@ impl SimHand {
         s.current = [0.0; 4];
     }
 
+    /// Whether a finger already reaches into `c`: a sensor point inside it, or the
+    /// fingertip past the surface point the object was placed to touch.
+    pub fn penetrates(&self, f: Finger, c: &Contact) -> bool {
+        let s = &self.fingers[f.index()];
+        let q3 = [s.theta[0], s.theta[1], s.theta[2]];
+        let inside = (0..3).any(|link| {
+            let p = s.links.point_at(q3, link, SENSOR_AT[link]);
+            ((p[0] - c.centre[0]).powi(2) + (p[1] - c.centre[1]).powi(2)).sqrt() < c.radius
+        });
+        // The side of the object's tangent at its touching point: the tip is past it when
+        // it lies closer to the centre along the pad normal than one radius.
+        let tip = s.links.points(q3)[2];
+        let n = s.links.pad_normal(q3);
+        let along = (c.centre[0] - tip[0]) * n[0] + (c.centre[1] - tip[1]) * n[1];
+        inside || (s.theta[0] > 0.0 && along < c.radius)
+    }
+
     /// True joint angles, rad.
     pub fn joints(&self, f: Finger) -> [f64; 4] {
         self.fingers[f.index()].theta

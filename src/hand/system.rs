@@ -184,10 +184,13 @@ impl HandSystem {
                                     [c, g.joints[1], g.joints[2]]
                                 };
                                 let links = self.planner.links(f);
-                                self.plant.add_contact(
-                                    f,
-                                    Contact::touching(&links, q, radius, stiffness),
-                                );
+                                let c = Contact::touching(&links, q, radius, stiffness);
+                                // A finger already curled past where the new object would sit
+                                // (a grasp changed mid-motion) closes on air: an object may
+                                // not appear inside a finger.
+                                if !self.plant.penetrates(f, &c) {
+                                    self.plant.add_contact(f, c);
+                                }
                             }
                         }
                     }

@@ -1,6 +1,6 @@
-//! Where decisions go: the hand link. Until the hand controller lands, a sink writes the
-//! grasp command the controller would receive (`>>HG<grasp>` + newline, see
-//! `docs/streaming.md`) to a file, or discards it.
+//! Where decisions go: the hand link. A grasp decision becomes the protocol's
+//! `>>HG<grasp>Z` (see docs/protocol.md), written to a file, sent over a serial link to a
+//! hand, or given to the simulated hand in-process.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -9,6 +9,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::hand::link::HandClient;
+use crate::hand::protocol::Command;
+use crate::hand::system::{HandSetup, HandSystem};
 
 /// Class name → grasp name (TOML `[hand.labels]`); unmapped classes keep their own name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,60 +54,161 @@ pub enum HandTarget {
     None,
     /// `file:<path>`: one command line per decision.
     File(PathBuf),
+    /// `sim`: the simulated hand in-process (planner, master, plant), advanced by one window
+    /// increment of simulated time per decision.
+    Sim,
+    /// `serial:<path>[,baud]`: a hand (or `myograsp hand`) on a serial link; a command is
+    /// sent when the grasp changes and its answer awaited.
+    Serial(String, u32),
 }
 
 impl HandTarget {
-    /// Parses `none` or `file:<path>`.
+    /// Parses `none`, `file:<path>`, `sim` or `serial:<path>[,baud]`.
     pub fn parse(spec: &str) -> Result<Self> {
         if spec == "none" {
             return Ok(HandTarget::None);
         }
+        if spec == "sim" {
+            return Ok(HandTarget::Sim);
+        }
         if let Some(p) = spec.strip_prefix("file:") {
             return Ok(HandTarget::File(PathBuf::from(p)));
         }
+        if let Some(p) = spec.strip_prefix("serial:") {
+            let (path, baud) = match p.rsplit_once(',') {
+                Some((a, b)) => (
+                    a,
+                    b.parse::<u32>().map_err(|_| {
+                        Error::config("--hand", format!("`{b}` is not a baud rate"))
+                    })?,
+                ),
+                None => (p, 115_200),
+            };
+            if path.is_empty() {
+                return Err(Error::config("--hand", "serial: needs a device path"));
+            }
+            return Ok(HandTarget::Serial(path.to_string(), baud));
+        }
         Err(Error::config(
             "--hand",
-            format!("`{spec}`: expected `none` or `file:<path>` (the simulated and serial hands arrive with the controller)"),
+            format!("`{spec}`: expected `none`, `file:<path>`, `sim` or `serial:<path>[,baud]`"),
         ))
     }
 
-    /// Opens the sink.
-    pub fn open(&self) -> Result<HandSink> {
-        Ok(match self {
-            HandTarget::None => HandSink {
-                out: None,
-                path: PathBuf::new(),
-            },
+    /// Opens the sink; `step_s` is the simulated time a decision stands for (the window
+    /// increment), used by `sim`.
+    pub fn open(&self, step_s: f64) -> Result<HandSink> {
+        let out = match self {
+            HandTarget::None => Out::None,
             HandTarget::File(p) => {
                 let f = std::fs::File::create(p).map_err(|e| Error::io(p, e))?;
-                HandSink {
-                    out: Some(std::io::BufWriter::new(f)),
-                    path: p.clone(),
-                }
+                Out::File(std::io::BufWriter::new(f), p.clone())
             }
+            HandTarget::Sim => {
+                // Inline finger controllers: the same code as the threaded master (a test
+                // shows identical traces), without five thread hand-offs per 1 ms tick.
+                let setup = HandSetup {
+                    threaded: false,
+                    ..HandSetup::default()
+                };
+                Out::Sim(Box::new(HandSystem::new(setup)?), step_s)
+            }
+            HandTarget::Serial(p, baud) => Out::Serial(Box::new(HandClient::open(p, *baud)?)),
+        };
+        Ok(HandSink {
+            out,
+            last: None,
+            report: HandReport::default(),
         })
     }
 }
 
+enum Out {
+    None,
+    File(std::io::BufWriter<std::fs::File>, PathBuf),
+    Sim(Box<HandSystem>, f64),
+    Serial(Box<HandClient>),
+}
+
+/// What the hand did over a stream (the `sim` and `serial` sinks).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct HandReport {
+    /// Grasp commands sent (changes of grasp).
+    pub commands: u64,
+    /// The largest fingertip force seen in simulation, N.
+    pub max_force_n: f64,
+    /// Simulated hand time, s.
+    pub seconds: f64,
+}
+
 /// An open hand link.
 pub struct HandSink {
-    out: Option<std::io::BufWriter<std::fs::File>>,
-    path: PathBuf,
+    out: Out,
+    last: Option<String>,
+    report: HandReport,
 }
 
 impl HandSink {
-    /// Sends the command for `grasp` (`rest` opens the hand) and flushes it: the command has
-    /// been written when this returns.
+    /// Sends the command for `grasp` (`rest` opens the hand): the command has been written
+    /// (and, on a serial link, acknowledged) when this returns. The file sink writes every
+    /// decision; the hands get a command only when the grasp changes.
     pub fn send(&mut self, grasp: &str) -> Result<()> {
-        if let Some(w) = &mut self.out {
-            let r = writeln!(w, ">>HG{grasp}").and_then(|_| w.flush());
-            r.map_err(|e| Error::io(&self.path, e))?;
+        let changed = self.last.as_deref() != Some(grasp);
+        if changed {
+            self.last = Some(grasp.to_string());
+        }
+        match &mut self.out {
+            Out::None => {}
+            Out::File(w, path) => {
+                let r = writeln!(w, ">>HG{grasp}Z").and_then(|_| w.flush());
+                r.map_err(|e| Error::io(path.as_path(), e))?;
+            }
+            Out::Sim(h, _) => {
+                if changed {
+                    h.grasp(grasp)?;
+                    self.report.commands += 1;
+                }
+            }
+            Out::Serial(c) => {
+                if changed {
+                    let line = Command::Grasp(grasp.to_string()).encode();
+                    if let Err(e) = c.request(&line) {
+                        c.stop_all();
+                        return Err(e);
+                    }
+                    self.report.commands += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Lets the simulated hand run for the time one decision stands for (after the
+    /// decision's latency has been taken: the command was delivered at `send`).
+    pub fn advance(&mut self) -> Result<()> {
+        if let Out::Sim(h, step) = &mut self.out {
+            let n = (*step / h.master().dt()).round() as u64;
+            for _ in 0..n {
+                h.run_ticks(1)?;
+                for f in crate::control::Finger::ALL {
+                    self.report.max_force_n = self.report.max_force_n.max(h.plant().forces(f)[2]);
+                }
+            }
+            self.report.seconds = h.plant().time_s();
         }
         Ok(())
     }
 
     /// The file written, if any.
     pub fn path(&self) -> Option<&Path> {
-        self.out.as_ref().map(|_| self.path.as_path())
+        match &self.out {
+            Out::File(_, p) => Some(p.as_path()),
+            _ => None,
+        }
+    }
+
+    /// What the hand did (zeros for `none` and `file`).
+    pub fn report(&self) -> &HandReport {
+        &self.report
     }
 }

@@ -26,7 +26,7 @@ use crate::features::FeatureExtractor;
 use crate::model::Model;
 use crate::signal::Calibration;
 
-pub use hand_sink::{HandConfig, HandSink, HandTarget};
+pub use hand_sink::{HandConfig, HandReport, HandSink, HandTarget};
 pub use latency::{LatencyHistogram, LatencySummary};
 pub use smoothing::{Outcome, Smoother, SmoothingConfig};
 pub use source::{Input, Segment, SourceEvent, SourceStats, Speed};
@@ -83,6 +83,8 @@ pub struct Summary {
     pub grasps: BTreeMap<String, u64>,
     /// What the source reported.
     pub source: SourceStats,
+    /// What the hand did (`--hand sim` or `serial:`).
+    pub hand: HandReport,
 }
 
 struct WindowMeta {
@@ -421,6 +423,7 @@ pub fn run(
                 }
                 sink.send(&current_grasp)?;
                 let latency = d.meta.entered.elapsed().as_secs_f64() * 1e6;
+                sink.advance()?;
                 let _ = credit_tx.try_send(());
                 hist.record(latency);
                 if latency > BUDGET_US {
@@ -510,6 +513,7 @@ pub fn run(
             accuracy_decided: (judged > 0).then(|| right as f64 / judged as f64),
             grasps,
             source,
+            hand: sink.report().clone(),
         })
     });
     if let Some((w, p)) = &mut decisions_out {

@@ -1,0 +1,51 @@
+//! `myograsp hand`: a simulated hand that speaks the protocol on a serial port.
+
+use clap::Args;
+
+use crate::control::{ControlMode, GraspLibrary};
+use crate::error::{Error, Result};
+use crate::hand::link::serve;
+use crate::hand::system::{HandSetup, ObjectChoice};
+
+/// Arguments of `myograsp hand`.
+#[derive(Debug, Args)]
+pub struct HandArgs {
+    /// Serial device (a pseudo-terminal works: see docs/protocol.md).
+    #[arg(long)]
+    pub port: String,
+    /// Baud rate.
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// Finger controller: `pid` or `fuzzy`.
+    #[arg(long, default_value = "pid")]
+    pub controller: String,
+    /// Object met by each grasp: `standard`, `none` or `<radius mm>,<stiffness N/m>`.
+    #[arg(long, default_value = "standard")]
+    pub object: String,
+    /// A grasp library other than the built-in one.
+    #[arg(long)]
+    pub grasps: Option<std::path::PathBuf>,
+}
+
+/// Runs `myograsp hand` until the link is lost.
+pub fn run(a: HandArgs) -> Result<()> {
+    let mut setup = HandSetup::default();
+    setup.control.mode = a
+        .controller
+        .parse::<ControlMode>()
+        .map_err(|e| Error::config("--controller", e))?;
+    setup.object = ObjectChoice::parse(&a.object)?;
+    if let Some(p) = &a.grasps {
+        setup.library = GraspLibrary::load(p)?;
+    }
+    eprintln!(
+        "myograsp hand: serving {} at {} baud ({:?} controller); `?` lists the commands",
+        a.port, a.baud, setup.control.mode
+    );
+    let s = serve(&a.port, a.baud, setup, &mut |_| false)?;
+    eprintln!(
+        "{} commands accepted, {} refused, {:.1} s",
+        s.accepted, s.refused, s.seconds
+    );
+    Ok(())
+}
