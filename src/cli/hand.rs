@@ -2,10 +2,9 @@
 
 use clap::Args;
 
-use crate::control::{ControlMode, GraspLibrary};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::hand::link::serve;
-use crate::hand::system::{HandSetup, ObjectChoice};
+use crate::hand::system::HandSetup;
 
 /// Arguments of `myograsp hand`.
 #[derive(Debug, Args)]
@@ -29,15 +28,7 @@ pub struct HandArgs {
 
 /// Runs `myograsp hand` until the link is lost.
 pub fn run(a: HandArgs) -> Result<()> {
-    let mut setup = HandSetup::default();
-    setup.control.mode = a
-        .controller
-        .parse::<ControlMode>()
-        .map_err(|e| Error::config("--controller", e))?;
-    setup.object = ObjectChoice::parse(&a.object)?;
-    if let Some(p) = &a.grasps {
-        setup.library = GraspLibrary::load(p)?;
-    }
+    let setup = HandSetup::from_options(&a.controller, &a.object, a.grasps.as_deref())?;
     eprintln!(
         "myograsp hand: serving {} at {} baud ({:?} controller); `?` lists the commands",
         a.port, a.baud, setup.control.mode

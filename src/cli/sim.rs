@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::control::{ControlMode, Finger, GraspLibrary};
+use crate::control::Finger;
 use crate::error::{Error, Result};
-use crate::hand::system::{run_grasp, HandSetup, ObjectChoice, TraceRow};
+use crate::hand::system::{run_grasp, HandSetup, TraceRow};
 
 /// Arguments of `myograsp sim`.
 #[derive(Debug, Args)]
@@ -39,12 +39,7 @@ pub struct SimArgs {
 
 /// Runs `myograsp sim`.
 pub fn run(a: SimArgs) -> Result<()> {
-    let mut setup = HandSetup::default();
-    setup.control.mode = a
-        .controller
-        .parse::<ControlMode>()
-        .map_err(|e| Error::config("--controller", e))?;
-    setup.object = ObjectChoice::parse(&a.object)?;
+    let mut setup = HandSetup::from_options(&a.controller, &a.object, a.grasps.as_deref())?;
     if !(0.0..=1000.0).contains(&a.load_g) {
         return Err(Error::config(
             "--load-g",
@@ -58,9 +53,6 @@ pub fn run(a: SimArgs) -> Result<()> {
         ));
     }
     setup.load_kg = a.load_g / 1000.0;
-    if let Some(p) = &a.grasps {
-        setup.library = GraspLibrary::load(p)?;
-    }
     let (report, trace) = run_grasp(&setup, &a.grasp, a.ms / 1000.0)?;
     let ms = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.0} ms"));
     println!(

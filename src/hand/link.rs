@@ -22,6 +22,12 @@ pub struct ServeSummary {
     pub seconds: f64,
 }
 
+/// A read that found nothing yet (not a lost link).
+fn quiet(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind::*;
+    matches!(e.kind(), TimedOut | WouldBlock | Interrupted)
+}
+
 fn io_err(path: &str, e: impl std::fmt::Display) -> Error {
     Error::io(Path::new(path), std::io::Error::other(e.to_string()))
 }
@@ -62,13 +68,7 @@ pub fn serve_on(
         match reader.read(&mut buf) {
             Ok(0) => lost = Some("the other end closed the link".into()),
             Ok(n) => lines.push(&buf[..n], &mut pending),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::Interrupted
-                ) => {}
+            Err(e) if quiet(&e) => {}
             Err(e) => lost = Some(e.to_string()),
         }
         for line in pending.drain(..) {
@@ -168,13 +168,7 @@ impl HandClient {
                     self.splitter.push(&buf[..n], &mut v);
                     self.pending.extend(v);
                 }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::TimedOut
-                            | std::io::ErrorKind::WouldBlock
-                            | std::io::ErrorKind::Interrupted
-                    ) => {}
+                Err(e) if quiet(&e) => {}
                 Err(e) => return Err(self.err(format!("link lost: {e}"))),
             }
         }
