@@ -188,6 +188,8 @@ impl HandClient {
             while let Some(l) = self.read_line(deadline)? {
                 match Reply::parse(&l) {
                     Ok(Reply::Err(r)) => return Err(self.err(format!("`{line}` refused: {r}"))),
+                    // A late answer to an earlier try or command: not this one's.
+                    Ok(Reply::Ok(echo)) if echo != line => continue,
                     Ok(r) => return Ok(r),
                     Err(_) => continue, // garbage: keep listening until the deadline
                 }

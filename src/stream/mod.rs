@@ -234,7 +234,8 @@ pub fn run(
     let t0 = Instant::now();
 
     let result = std::thread::scope(|scope| -> Result<Summary> {
-        // Source.
+        let credit_tx = credit_tx; // owned here, so it can be dropped when deciding ends
+                                   // Source.
         let source = scope.spawn(|| -> Result<SourceStats> {
             let tx = tx_src;
             let emit = |ev: SourceEvent| -> Result<()> {
@@ -468,7 +469,10 @@ pub fn run(
         if opts.status {
             eprintln!();
         }
+        // Hang up both ways so every upstream stage sees the end: decisions no longer
+        // taken, and no more credits (the windower may be waiting for one).
         drop(rx_dec);
+        drop(credit_tx);
         // Join every stage; the first error (or panic) wins, upstream errors first.
         let joined = [
             ("source", source.join().map(|r| r.map(Some))),

@@ -1,0 +1,311 @@
+//! The live stream driving a hand over a serial link, and the link's faults. Two
+//! pseudo-terminal pairs joined by a relay thread stand for the cable: `myograsp hand`
+//! serves one end, `myograsp stream --hand serial:` drives the other. The relay logs what
+//! crosses it and can cut the cable; a fake hand on a single pty answers garbage or nothing.
+//!
+//! - every grasp change reaches the hand and is acknowledged, in order;
+//! - the link vanishing mid-stream: the hand reports the loss and goes to its safe state,
+//!   the stream stops with a clear message and a non-zero exit, and every decision before
+//!   the failed command is in the decisions file, in order;
+//! - a hand that answers garbage or nothing: the command is retried, then the stream gives
+//!   up with the reason, after telling the hand to stop every finger.
+
+use std::io::{Read, Write};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use myograsp::config::Config;
+use myograsp::emgsim::{simulate, SimConfig};
+use myograsp::model::{train, GridConfig, TrainOptions};
+use serialport::{SerialPort, TTYPort};
+
+const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
+
+/// A pty pair: the master end for this test (not inherited by children) and the slave's path.
+fn pty() -> (TTYPort, String) {
+    let (mut master, slave) = TTYPort::pair().expect("pty pair");
+    let name = slave.name().expect("slave name");
+    drop(slave);
+    // SAFETY: fcntl on a descriptor this test owns; no memory is passed.
+    let ok = unsafe { libc::fcntl(master.as_raw_fd(), libc::F_SETFD, libc::FD_CLOEXEC) };
+    assert_eq!(ok, 0);
+    master.set_timeout(Duration::from_millis(5)).unwrap();
+    (master, name)
+}
+
+/// A model and a simulated session (CSV) to stream.
+fn model_and_session(dir: &Path) -> (PathBuf, PathBuf) {
+    let data = simulate(&SimConfig {
+        trials_per_class: 3,
+        ..Default::default()
+    })
+    .unwrap();
+    let cfg = Config {
+        grid: GridConfig::point(3.0, -5.0, 3),
+        ..Config::default()
+    };
+    let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
+    let model_path = dir.join("m.json");
+    model.save(&model_path).unwrap();
+    let session = dir.join("session.csv");
+    let st = Command::new(BIN)
+        .args(["simulate-emg", "--trials", "3", "--seed", "9", "--out"])
+        .stderr(Stdio::null())
+        .arg(&session)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    (model_path, session)
+}
+
+fn stream(model: &Path, session: &Path, port: &str, dir: &Path) -> Child {
+    Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(model)
+        .arg("--input")
+        .arg(session)
+        .args(["--speed", "max", "--hand", &format!("serial:{port}")])
+        .arg("--decisions")
+        .arg(dir.join("d.jsonl"))
+        .arg("--summary")
+        .arg(dir.join("s.json"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn hand(port: &str) -> Child {
+    Command::new(BIN)
+        .args(["hand", "--port", port])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait(child: Child, limit: Duration) -> Output {
+    let deadline = Instant::now() + limit;
+    let mut child = child;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("a child ran longer than {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Lines that crossed the relay: (to the hand, to the host).
+type Log = Arc<Mutex<(String, String)>>;
+
+/// Copies bytes both ways between two masters until `cut` (or until `cut_after` commands
+/// have reached the hand), then drops both ends: the cable is pulled.
+fn relay(
+    mut host: TTYPort,
+    mut hand: TTYPort,
+    cut_after: Option<usize>,
+) -> (Arc<AtomicBool>, Log, std::thread::JoinHandle<()>) {
+    let cut = Arc::new(AtomicBool::new(false));
+    let log: Log = Arc::default();
+    let (c, l) = (cut.clone(), log.clone());
+    let t = std::thread::spawn(move || {
+        let mut buf = [0u8; 256];
+        while !c.load(Ordering::SeqCst) {
+            if let Ok(n) = host.read(&mut buf) {
+                if n > 0 {
+                    let _ = hand.write_all(&buf[..n]);
+                    let mut g = l.lock().unwrap();
+                    g.0.push_str(&String::from_utf8_lossy(&buf[..n]));
+                    if cut_after.is_some_and(|k| g.0.matches(">>HG").count() >= k) {
+                        c.store(true, Ordering::SeqCst);
+                    }
+                }
+            }
+            if let Ok(n) = hand.read(&mut buf) {
+                if n > 0 {
+                    let _ = host.write_all(&buf[..n]);
+                    l.lock()
+                        .unwrap()
+                        .1
+                        .push_str(&String::from_utf8_lossy(&buf[..n]));
+                }
+            }
+        }
+    });
+    (cut, log, t)
+}
+
+fn decision_seqs(path: &Path) -> Vec<(u64, String)> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            (
+                v["seq"].as_u64().unwrap(),
+                v["grasp"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+/// The grasp commands a decision sequence implies: one per change.
+fn changes(decisions: &[(u64, String)]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for (_, g) in decisions {
+        if out.last() != Some(g) {
+            out.push(g.clone());
+        }
+    }
+    out
+}
+
+#[test]
+fn every_grasp_change_reaches_the_hand_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, session) = model_and_session(dir.path());
+    let (host_m, host_port) = pty();
+    let (hand_m, hand_port) = pty();
+    let (cut, log, relay_t) = relay(host_m, hand_m, None);
+    let hand_c = hand(&hand_port);
+    std::thread::sleep(Duration::from_millis(300));
+    let out = wait(
+        stream(&model, &session, &host_port, dir.path()),
+        Duration::from_secs(60),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::thread::sleep(Duration::from_millis(50));
+    cut.store(true, Ordering::SeqCst);
+    relay_t.join().unwrap();
+    // Pulling the cable afterwards: the hand reports it and stops non-zero.
+    let h = wait(hand_c, Duration::from_secs(10));
+    let herr = String::from_utf8_lossy(&h.stderr);
+    assert!(!h.status.success() && herr.contains("link lost"), "{herr}");
+
+    let decisions = decision_seqs(&dir.path().join("d.jsonl"));
+    assert!(decisions.len() > 50);
+    assert!(decisions.iter().enumerate().all(|(i, d)| d.0 == i as u64));
+    let expected: Vec<String> = changes(&decisions)
+        .iter()
+        .map(|g| format!(">>HG{g}Z"))
+        .collect();
+    assert!(expected.len() >= 6, "{expected:?}");
+    let (to_hand, to_host) = log.lock().unwrap().clone();
+    let sent: Vec<&str> = to_hand.lines().collect();
+    assert_eq!(sent, expected);
+    let acks: Vec<String> = to_host.lines().map(|l| l.trim_end().to_string()).collect();
+    let want: Vec<String> = expected.iter().map(|c| format!("<<OK {c}")).collect();
+    assert_eq!(acks, want);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(
+        s["hand"]["commands"].as_u64().unwrap(),
+        expected.len() as u64
+    );
+}
+
+#[test]
+fn the_link_vanishing_mid_stream_stops_both_ends_safely_with_the_decisions_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, session) = model_and_session(dir.path());
+    let (host_m, host_port) = pty();
+    let (hand_m, hand_port) = pty();
+    let (_cut, log, relay_t) = relay(host_m, hand_m, Some(4));
+    let hand_c = hand(&hand_port);
+    std::thread::sleep(Duration::from_millis(300));
+    let out = wait(
+        stream(&model, &session, &host_port, dir.path()),
+        Duration::from_secs(60),
+    );
+    relay_t.join().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("hand link") && (err.contains("link lost") || err.contains("no answer")),
+        "{err}"
+    );
+    let h = wait(hand_c, Duration::from_secs(10));
+    let herr = String::from_utf8_lossy(&h.stderr);
+    assert!(
+        !h.status.success() && herr.contains("link lost") && herr.contains("safe state"),
+        "{herr}"
+    );
+    // Every decision up to the one whose command failed is written, in order, and the
+    // commands they imply are the ones that crossed before the cut (the fourth went out
+    // and got no answer).
+    let decisions = decision_seqs(&dir.path().join("d.jsonl"));
+    assert!(decisions.iter().enumerate().all(|(i, d)| d.0 == i as u64));
+    let c = changes(&decisions);
+    assert_eq!(c.len(), 3, "{c:?}");
+    let sent = log.lock().unwrap().0.clone();
+    assert!(
+        sent.starts_with(&format!(
+            ">>HG{}Z\n>>HG{}Z\n>>HG{}Z\n>>HG",
+            c[0], c[1], c[2]
+        )),
+        "{sent}"
+    );
+}
+
+#[test]
+fn a_hand_answering_garbage_or_nothing_is_retried_then_told_to_stop() {
+    for garbage in [true, false] {
+        let dir = tempfile::tempdir().unwrap();
+        let (model, session) = model_and_session(dir.path());
+        let (mut fake, port) = pty();
+        let heard = Arc::new(Mutex::new(String::new()));
+        let done = Arc::new(AtomicBool::new(false));
+        let (h, d) = (heard.clone(), done.clone());
+        let t = std::thread::spawn(move || {
+            let mut buf = [0u8; 256];
+            while !d.load(Ordering::SeqCst) {
+                if let Ok(n) = fake.read(&mut buf) {
+                    if n > 0 {
+                        h.lock()
+                            .unwrap()
+                            .push_str(&String::from_utf8_lossy(&buf[..n]));
+                        if garbage {
+                            let _ = fake.write_all(b"<<XX \x01\x02 garbage\r\n");
+                        }
+                    }
+                }
+            }
+        });
+        let t0 = Instant::now();
+        let out = wait(
+            stream(&model, &session, &port, dir.path()),
+            Duration::from_secs(60),
+        );
+        let took = t0.elapsed();
+        std::thread::sleep(Duration::from_millis(50));
+        done.store(true, Ordering::SeqCst);
+        t.join().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("no answer to `>>HG") && err.contains("after 3 tries of 200 ms"),
+            "{err}"
+        );
+        let heard = heard.lock().unwrap().clone();
+        let lines: Vec<&str> = heard.lines().collect();
+        assert_eq!(lines.len(), 4, "{heard:?}");
+        assert!(lines[..3]
+            .iter()
+            .all(|l| *l == lines[0] && l.starts_with(">>HG")));
+        assert_eq!(lines[3], ">>HCOF", "the hand is told to stop every finger");
+        assert!(took >= Duration::from_millis(600), "{took:?}");
+        // The first decision's command failed: nothing was delivered, nothing is claimed.
+        assert!(decision_seqs(&dir.path().join("d.jsonl")).is_empty());
+    }
+}
