@@ -23,6 +23,18 @@ use super::kinematics::Links;
 use super::pid::{Pid, PidGains};
 use super::{to_position, Finger};
 
+/// Ticks without a fingertip reading (below half the contact level) after which a holding
+/// finger counts its contact as lost (3 ms at 1 kHz: longer than one stale reading, shorter
+/// than the force loop needs to wind up).
+const CONTACT_LOST_TICKS: u32 = 3;
+
+/// How far a holding finger's distal joints may leave its shape before they are pulled
+/// back, rad (4°: the pad settles into the object freely, but cannot wrap round it).
+const SHAPE_SLACK: f64 = 4.0 * std::f64::consts::PI / 180.0;
+
+/// Time constant of the joint-speed estimate, s.
+const SPEED_FILTER_S: f64 = 0.003;
+
 /// Which controller drives the fingers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -68,6 +80,9 @@ pub struct ControllerParams {
     pub stall_torque: f64,
     /// Tactile stop levels of the proximal, middle and distal (fingertip) sensors, N.
     pub tactile_limits_n: [f64; 3],
+    /// After contact the force set point rises from the contact force to the target at
+    /// this rate, N/s (a step would overshoot on a stiff object).
+    pub force_ramp_n_per_s: f64,
 }
 
 impl Default for ControllerParams {
@@ -83,6 +98,7 @@ impl Default for ControllerParams {
             no_load_speed: 250.0 * std::f64::consts::TAU / 60.0,
             stall_torque: 0.41,
             tactile_limits_n: [1.0, 1.0, 3.0],
+            force_ramp_n_per_s: 100.0,
         }
     }
 }
@@ -160,6 +176,11 @@ pub enum Phase {
 }
 
 impl Phase {
+    /// Whether the controller drives its motors in this phase (not idle or stopped).
+    pub fn is_active(self) -> bool {
+        !matches!(self, Phase::Idle | Phase::Stopped | Phase::EStopped)
+    }
+
     /// Short name for status lines.
     pub fn name(self) -> &'static str {
         match self {
@@ -207,11 +228,21 @@ pub struct FingerController {
     plan: Option<FingerPlan>,
     start: [f64; 4],
     lambda: f64,
+    /// Ticks in a row the fingertip has read no contact while holding.
+    unloaded: u32,
+    /// Contact was lost while holding: approach again at the guarded speed.
+    regained: bool,
+    /// The force set point while it ramps up to the target, N.
+    ramp_n: f64,
     pid: Pid,
     segments: [FuzzySegment; 4],
     setpoints: [f64; 4],
     tactile_stopped: [bool; 4],
     last: FingerSensors,
+    /// Joint speeds estimated from the potentiometers (low-passed), rad/s.
+    speed: [f64; 4],
+    /// Where each tactile-stopped joint stopped, rad.
+    stopped_at: [f64; 4],
 }
 
 impl FingerController {
@@ -230,10 +261,15 @@ impl FingerController {
             plan: None,
             start: [0.0; 4],
             lambda: 0.0,
+            unloaded: 0,
+            regained: false,
+            ramp_n: 0.0,
             segments: Default::default(),
             setpoints: [0.0; 4],
             tactile_stopped: [false; 4],
             last: FingerSensors::default(),
+            speed: [0.0; 4],
+            stopped_at: [0.0; 4],
         }
     }
 
@@ -322,6 +358,8 @@ impl FingerController {
         self.plan = Some(plan);
         self.start = self.last.joints;
         self.lambda = 0.0;
+        self.unloaded = 0;
+        self.regained = false;
         self.pid.reset();
         self.tactile_stopped = [false; 4];
         let mut sp = [0.0; 4];
@@ -336,6 +374,11 @@ impl FingerController {
 
     /// One control tick.
     pub fn tick(&mut self, s: &FingerSensors) -> Drive {
+        let a = self.dt / (SPEED_FILTER_S + self.dt);
+        for j in 0..4 {
+            let v = (s.joints[j] - self.last.joints[j]) / self.dt;
+            self.speed[j] += a * (v - self.speed[j]);
+        }
         self.last = *s;
         let mut out = Drive::default();
         match self.phase {
@@ -346,13 +389,23 @@ impl FingerController {
                 ControlMode::Pid => self.pid_mode(s, &mut out),
             },
         }
-        // Force guard: never push a fingertip beyond the middle of target and limit.
-        if let Some(plan) = &self.plan {
+        // Force guard: above the middle of target and limit no joint flexes, and the pad
+        // backs off along its normal (the Jᵀ direction of a pad force) with a duty that
+        // grows to full at the limit: cutting flexion alone lets a finger's momentum, or
+        // an opening path, carry it on into the object.
+        if let (Some(plan), true) = (&self.plan, self.phase.is_active()) {
             let guard = 0.5 * (plan.goal.force_n + plan.goal.limit_n);
-            if s.tactile[2] > guard {
-                for d in &mut out.duty {
-                    *d = d.min(0.0);
+            let excess = s.tactile[2] - guard;
+            if excess > 0.0 {
+                let back = (excess / (plan.goal.limit_n - guard).max(1e-9)).min(1.0);
+                let t = self
+                    .links
+                    .pad_torques([s.joints[0], s.joints[1], s.joints[2]], 1.0);
+                let peak = t.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
+                for j in 0..3 {
+                    out.duty[j] = (out.duty[j].min(0.0) - back * t[j] / peak).clamp(-1.0, 1.0);
                 }
+                out.duty[3] = out.duty[3].min(0.0);
             }
         }
         out
@@ -363,16 +416,48 @@ impl FingerController {
         let n = self.finger.joints();
         let q3 = [s.joints[0], s.joints[1], s.joints[2]];
         if self.phase == Phase::Holding {
-            let torques = self.links.pad_torques(q3, plan.goal.force_n);
+            // Contact lost (the object was taken away, or the reading that started the hold
+            // belonged to the previous grasp's object): holding on would wind the force loop
+            // up and slam the finger closed, so approach again, guarded, from here.
+            self.unloaded = if s.tactile[2] < 0.5 * plan.contact_n {
+                self.unloaded + 1
+            } else {
+                0
+            };
+            if self.unloaded >= CONTACT_LOST_TICKS {
+                self.phase = Phase::Guarded;
+                self.start = s.joints;
+                self.lambda = 0.0;
+                self.unloaded = 0;
+                self.regained = true;
+                self.pid.reset();
+                return self.pid_mode(s, out);
+            }
+            self.ramp_n =
+                (self.ramp_n + self.p.force_ramp_n_per_s * self.dt).min(plan.goal.force_n);
+            let torques = self.links.pad_torques(q3, 1.0);
             let peak = torques.iter().fold(0.0f64, |m, t| m.max(t.abs())).max(1e-9);
             // The PID works on the most loaded joint's torque (mN·m) around the statics
             // feedforward; every joint gets the same fraction of its own statics torque.
-            let u = self
-                .pid
-                .step(plan.goal.force_n, s.tactile[2], 1000.0 * peak, self.dt)
-                / 1000.0;
+            let u = self.pid.step(
+                self.ramp_n,
+                s.tactile[2],
+                1000.0 * peak * self.ramp_n,
+                self.dt,
+            ) / 1000.0;
+            // The distal joints also keep the finger's shape at its MCP angle (on the
+            // dynamic constraints, or at the grasp's fixed angles): without it the tip rolls
+            // round the object while the force is held and the finger wraps it, and the
+            // open path then drags the hooked tip through it.
+            let shape = if plan.goal.on_constraints {
+                super::kinematics::curl(q3[0])
+            } else {
+                [q3[0], plan.goal.joints[1], plan.goal.joints[2]]
+            };
             for j in 0..3 {
-                out.duty[j] = (u * torques[j] / peak / self.p.stall_torque).clamp(-1.0, 1.0);
+                let e = shape[j] - q3[j];
+                let hold = self.p.position_gain * e.signum() * (e.abs() - SHAPE_SLACK).max(0.0);
+                out.duty[j] = (u * torques[j] / peak / self.p.stall_torque + hold).clamp(-1.0, 1.0);
             }
             if n == 4 {
                 out.duty[3] = self.servo(3, plan.goal.joints[3], 0.0, s);
@@ -382,6 +467,7 @@ impl FingerController {
         if plan.goal.used && plan.goal.contact.is_some() && s.tactile[2] >= plan.contact_n {
             self.phase = Phase::Holding;
             self.pid.reset();
+            self.ramp_n = s.tactile[2].min(plan.goal.force_n);
             return self.pid_mode(s, out);
         }
         // Reference: start + λ (target − start), λ advancing at the phase's speed for the
@@ -390,13 +476,18 @@ impl FingerController {
         let span = (0..n)
             .map(|j| (target[j] - self.start[j]).abs())
             .fold(0.0, f64::max);
-        let guarded = match plan.goal.contact {
-            Some(c) if plan.goal.used => {
-                let d1 = target[0] - self.start[0];
-                d1.abs() > 1e-9 && self.start[0] + self.lambda * d1 >= c - plan.margin
-            }
-            _ => false,
-        };
+        let reference: [f64; 3] =
+            std::array::from_fn(|j| self.start[j] + self.lambda * (target[j] - self.start[j]));
+        let guarded = self.regained
+            || match plan.goal.contact {
+                Some(c) if plan.goal.used => {
+                    let d1 = target[0] - self.start[0];
+                    (d1.abs() > 1e-9 && reference[0] >= c - plan.margin)
+                        || self.near_contact(&plan, reference)
+                        || self.near_contact(&plan, q3)
+                }
+                _ => false,
+            };
         let speed = if guarded {
             self.p.guarded_speed
         } else {
@@ -426,6 +517,27 @@ impl FingerController {
         }
     }
 
+    /// Whether the fingertip at posture `q` is within the guarded margin of where the plan
+    /// expects the object: the tangent plane at the expected contact, whose distance is
+    /// measured along the pad normal there. A finger retargeted from another grasp's
+    /// posture reaches that plane at another MCP angle than the expected one.
+    fn near_contact(&self, plan: &FingerPlan, q: [f64; 3]) -> bool {
+        let Some(c) = plan.goal.contact else {
+            return false;
+        };
+        let qc = if plan.goal.on_constraints {
+            super::kinematics::curl(c)
+        } else {
+            [c, plan.goal.joints[1], plan.goal.joints[2]]
+        };
+        let pc = self.links.points(qc)[2];
+        let nc = self.links.pad_normal(qc);
+        let tip = self.links.points(q)[2];
+        let reach = (pc[0] * pc[0] + pc[1] * pc[1]).sqrt();
+        let ahead = (tip[0] - pc[0]) * nc[0] + (tip[1] - pc[1]) * nc[1];
+        ahead >= -plan.margin * reach
+    }
+
     /// Position servo: velocity feedforward plus a proportional correction.
     fn servo(&self, j: usize, reference: f64, velocity: f64, s: &FingerSensors) -> f64 {
         (velocity / self.p.no_load_speed + self.p.position_gain * (reference - s.joints[j]))
@@ -439,23 +551,42 @@ impl FingerController {
         // segments proximal to it (which would otherwise press it into the object: the
         // thesis stops only the segment, and then the MCP crushes what the middle segment
         // touches); the fingertip sensor stops the whole finger, as in the thesis.
+        // A stopped joint holds the angle it stopped at: with duty zero the object and the
+        // return springs would back-drive the gearbox and the finger would let go.
         for seg in 0..3 {
             if s.tactile[seg] > limits[seg] {
-                if seg == 2 {
-                    self.tactile_stopped = [true; 4];
-                } else {
-                    for k in 0..=seg {
+                let upto = if seg == 2 { 3 } else { seg };
+                for k in 0..=upto {
+                    if !self.tactile_stopped[k] {
                         self.tactile_stopped[k] = true;
+                        self.stopped_at[k] = s.joints[k];
                     }
                 }
             }
         }
+        // Near the object a grasp expects, no joint flexes faster than the guarded speed
+        // (the fuzzy rules know positions, not contacts: at full speed the finger's
+        // momentum carries the force past the tactile stop on a stiff object).
+        // Pressing, a quarter of it: at 1 kHz a stiff object's force rises by about a
+        // newton per tick at the guarded speed, too much to stop at the tactile level.
+        let governed = self.plan.is_some_and(|p| {
+            p.goal.used && self.near_contact(&p, [s.joints[0], s.joints[1], s.joints[2]])
+        });
+        let top = if s.tactile[2] > 0.0 {
+            0.25 * self.p.guarded_speed
+        } else {
+            self.p.guarded_speed
+        };
         for j in 0..n {
             if self.tactile_stopped[j] {
+                out.duty[j] = self.servo(j, self.stopped_at[j], 0.0, s);
                 continue;
             }
             let pos = to_position(s.joints[j], self.limits[j]);
             out.duty[j] = self.segments[j].step(self.setpoints[j], pos, self.dt, &self.p.fuzzy);
+            if governed && self.speed[j] > top {
+                out.duty[j] = out.duty[j].min(0.0);
+            }
         }
         if self.phase != Phase::Setpoint {
             let reached = (0..n).all(|j| {

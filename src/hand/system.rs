@@ -205,10 +205,15 @@ impl HandSystem {
                                 };
                                 let links = self.planner.links(f);
                                 let c = Contact::touching(&links, q, radius, stiffness);
-                                // A finger already curled past where the new object would sit
-                                // (a grasp changed mid-motion) closes on air: an object may
-                                // not appear inside a finger.
-                                if !self.plant.penetrates(f, &c) {
+                                // An object appears only in front of a finger: every joint at
+                                // or below the posture that meets it, so the finger comes at
+                                // it from the open side. A finger caught elsewhere by a grasp
+                                // change (curled past it, or in another grasp's shape) closes
+                                // on air: an object may not appear inside a finger or in the
+                                // path its back sweeps.
+                                let now = self.plant.joints(f);
+                                let in_front = (0..3).all(|j| now[j] <= q[j] + 1e-9);
+                                if in_front && !self.plant.penetrates(f, &c) {
                                     self.plant.add_contact(f, c);
                                 }
                             }
