@@ -15,6 +15,7 @@ pub mod control;
 pub mod emgsim;
 pub mod error;
 pub mod features;
+pub mod fuzzing;
 pub mod hand;
 pub mod io;
 pub mod model;

@@ -309,3 +309,53 @@ fn a_hand_answering_garbage_or_nothing_is_retried_then_told_to_stop() {
         assert!(decision_seqs(&dir.path().join("d.jsonl")).is_empty());
     }
 }
+
+#[test]
+fn a_slow_hand_holds_the_stream_back_and_nothing_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, session) = model_and_session(dir.path());
+    let (mut fake, port) = pty();
+    let done = Arc::new(AtomicBool::new(false));
+    let heard = Arc::new(Mutex::new(Vec::<String>::new()));
+    let (d, h) = (done.clone(), heard.clone());
+    // Answers every command correctly, 40 ms late (a hand busy with something else).
+    let t = std::thread::spawn(move || {
+        let mut buf = [0u8; 256];
+        let mut pending = Vec::new();
+        while !d.load(Ordering::SeqCst) {
+            if let Ok(n) = fake.read(&mut buf) {
+                pending.extend_from_slice(&buf[..n]);
+            }
+            while let Some(i) = pending.iter().position(|&b| b == b'\n') {
+                let line: Vec<u8> = pending.drain(..=i).collect();
+                let cmd = String::from_utf8_lossy(&line).trim_end().to_string();
+                std::thread::sleep(Duration::from_millis(40));
+                let _ = fake.write_all(format!("<<OK {cmd}\r\n").as_bytes());
+                h.lock().unwrap().push(cmd);
+            }
+        }
+    });
+    let out = wait(
+        stream(&model, &session, &port, dir.path()),
+        Duration::from_secs(120),
+    );
+    done.store(true, Ordering::SeqCst);
+    t.join().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decisions = decision_seqs(&dir.path().join("d.jsonl"));
+    assert!(decisions.iter().enumerate().all(|(i, d)| d.0 == i as u64));
+    let windows = 18 * (2 * 500 / 125); // 18 trials of 2 s, 250 ms windows every 250 ms
+    assert_eq!(decisions.len(), windows);
+    let expected: Vec<String> = changes(&decisions)
+        .iter()
+        .map(|g| format!(">>HG{g}Z"))
+        .collect();
+    assert_eq!(*heard.lock().unwrap(), expected);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert_eq!(s["decisions"].as_u64(), Some(windows as u64));
+}

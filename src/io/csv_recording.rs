@@ -39,6 +39,7 @@ pub struct CsvRecordingReader<R: BufRead> {
     line_offset: u64,
     values: Vec<f64>,
     label: String,
+    non_finite_ok: bool,
 }
 
 /// One sample as returned by [`CsvRecordingReader::next_sample`].
@@ -145,6 +146,7 @@ impl<R: BufRead> CsvRecordingReader<R> {
             .flexible(true)
             .from_reader(reader);
         Ok(CsvRecordingReader {
+            non_finite_ok: false,
             path: path.to_path_buf(),
             fs,
             subject,
@@ -159,6 +161,13 @@ impl<R: BufRead> CsvRecordingReader<R> {
             line_offset: line_no,
             label: String::new(),
         })
+    }
+
+    /// Lets `nan` and `inf` samples through (a live source: the stream rejects the windows
+    /// they fall in and goes on) instead of refusing the file at that line.
+    pub fn allow_non_finite(mut self) -> Self {
+        self.non_finite_ok = true;
+        self
     }
 
     /// Sampling rate from the metadata, if stated.
@@ -227,7 +236,9 @@ impl<R: BufRead> CsvRecordingReader<R> {
                     format!("`{}` is not a number", String::from_utf8_lossy(field)),
                 )
             })?;
-            check_finite(v, &self.path, where_)?;
+            if !self.non_finite_ok {
+                check_finite(v, &self.path, where_)?;
+            }
             self.values[i] = v;
         }
         self.label.clear();

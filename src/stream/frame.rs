@@ -40,7 +40,7 @@ pub struct FrameStats {
     pub skipped_bytes: u64,
     /// Frames missing according to the counter (lost on the link or by the device).
     pub missing: u64,
-    /// Frames carrying a non-finite value (dropped).
+    /// Frames carrying a non-finite value (passed on; their windows are rejected).
     pub non_finite: u64,
 }
 
@@ -135,8 +135,9 @@ impl FrameDecoder {
             self.stats.missing += gap;
             at += len;
             if !finite {
+                // Passed on: the window it falls in is rejected downstream, and dropping it
+                // would shift every later window by a sample.
                 self.stats.non_finite += 1;
-                continue;
             }
             self.stats.frames += 1;
             on_frame(Decoded::Frame {

@@ -199,6 +199,19 @@ impl HandSink {
         Ok(())
     }
 
+    /// Puts the hand in its safe state after a failed stream: every finger stopped
+    /// (`>>HCOF`: over a serial link best effort, in the command log as a line).
+    pub fn safe_stop(&mut self) {
+        match &mut self.out {
+            Out::None => {}
+            Out::File(w, _) => {
+                let _ = writeln!(w, "{}", Command::StopAll.encode()).and_then(|_| w.flush());
+            }
+            Out::Sim(h, _) => h.safe_state(),
+            Out::Serial(c) => c.stop_all(),
+        }
+    }
+
     /// The file written, if any.
     pub fn path(&self) -> Option<&Path> {
         match &self.out {

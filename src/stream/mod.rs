@@ -94,6 +94,8 @@ struct WindowMeta {
     segment: Arc<Segment>,
     mav: f64,
     valid: bool,
+    /// Why an invalid window was rejected.
+    flaw: Option<&'static str>,
     entered: Instant,
 }
 
@@ -135,6 +137,7 @@ pub fn run(
     }
     let mut smoother = Smoother::new(&opts.smoothing, classes)?;
     let (len, inc) = (model.windowing.len, model.windowing.inc);
+    let clip_run = crate::signal::clip_run(model.fs_hz);
     let ch = model.channels;
     let fs = model.fs_hz;
     let replay_data = match input {
@@ -317,7 +320,14 @@ pub fn run(
                                     free.try_recv().unwrap_or_else(|_| vec![0.0; ch * len]);
                                 let view = ndarray::ArrayViewMut2::from_shape((ch, len), &mut buf)
                                     .map_err(|e| stage_err("windowing", e))?;
-                                let valid = cal.condition(raw.view(), view).is_ok();
+                                let flaw = if cal.condition(raw.view(), view).is_err() {
+                                    Some("non-finite")
+                                } else if crate::signal::clipped(raw.view(), clip_run) {
+                                    Some("clipped")
+                                } else {
+                                    None
+                                };
+                                let valid = flaw.is_none();
                                 let mav = if valid {
                                     buf.iter().map(|v| v.abs()).sum::<f64>() / buf.len() as f64
                                 } else {
@@ -330,6 +340,7 @@ pub fn run(
                                     segment: seg.clone(),
                                     mav,
                                     valid,
+                                    flaw,
                                     entered,
                                 };
                                 seq += 1;
@@ -348,7 +359,11 @@ pub fn run(
             let (rx, tx, free_back, free) = (rx_win, tx_feat, free_win_tx, free_feat_rx);
             let mut ex: Box<dyn FeatureExtractor> = model.config.features.build(len, ch)?;
             let n = ex.len();
+            let panic_at = injected_panic("features");
             for msg in rx {
+                if panic_at == Some(msg.meta.seq) {
+                    panic!("injected fault: features stage at window {}", msg.meta.seq);
+                }
                 let mut f = free.try_recv().unwrap_or_else(|_| vec![0.0; n]);
                 if msg.meta.valid {
                     let view = ArrayView2::from_shape((ch, len), &msg.data)
@@ -523,7 +538,20 @@ pub fn run(
     if let Some((w, p)) = &mut decisions_out {
         w.flush().map_err(|e| Error::io(p.as_path(), e))?;
     }
+    if result.is_err() {
+        // Whatever stopped the stream, the hand is not left driving towards the last grasp.
+        sink.safe_stop();
+    }
     result
+}
+
+/// Fault injection for the reliability tests: `MYOGRASP_INJECT_PANIC=<stage>:<window>`
+/// makes that stage panic at that window (the `features` stage). Read once per
+/// stream; unset, it costs one comparison per window.
+fn injected_panic(stage: &str) -> Option<u64> {
+    let v = std::env::var("MYOGRASP_INJECT_PANIC").ok()?;
+    let (s, at) = v.split_once(':')?;
+    (s == stage).then(|| at.parse().ok()).flatten()
 }
 
 fn write_decision(
@@ -558,7 +586,14 @@ fn write_decision(
         Outcome::Rejected => "rejected",
         Outcome::Rest => "rest",
     };
-    write!(w, ",\"class\":\"{class}\",\"grasp\":\"{grasp}\",\"smoothing\":\"{what}\",\"mav\":{},\"scores\":[", m.mav)?;
+    write!(
+        w,
+        ",\"class\":\"{class}\",\"grasp\":\"{grasp}\",\"smoothing\":\"{what}\""
+    )?;
+    if let Some(f) = m.flaw {
+        write!(w, ",\"flaw\":\"{f}\"")?;
+    }
+    write!(w, ",\"mav\":{},\"scores\":[", m.mav)?;
     for (i, v) in d.votes[..classes].iter().enumerate() {
         if i > 0 {
             write!(w, ",")?;

@@ -168,7 +168,8 @@ pub fn csv_stream<R: BufRead>(
     mut emit: impl FnMut(SourceEvent) -> Result<()>,
 ) -> Result<SourceStats> {
     let name = Path::new("<stdin>");
-    let mut rd = CsvRecordingReader::new(reader, name)?;
+    // Live samples: a burst of NaN is the device's, rejected window by window downstream.
+    let mut rd = CsvRecordingReader::new(reader, name)?.allow_non_finite();
     if rd.channel_names().len() != channels {
         return Err(Error::format(
             name,

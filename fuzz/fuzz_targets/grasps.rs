@@ -1,0 +1,3 @@
+//! Fuzz target `grasps`: see `myograsp::fuzzing::grasps`.
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| myograsp::fuzzing::grasps(data));
