@@ -58,6 +58,11 @@ pub fn csv(bytes: &[u8]) {
     }
 }
 
+/// Values by their bits (a NaN equals itself).
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
 /// The serial EMG frame decoder, fed in two pieces (a split anywhere must not matter).
 pub fn frame(bytes: &[u8]) {
     let split = bytes.first().map_or(0, |&b| b as usize % (bytes.len() + 1));
@@ -67,7 +72,7 @@ pub fn frame(bytes: &[u8]) {
         bytes,
         |crate::stream::frame::Decoded::Frame { gap, values }| {
             assert_eq!(values.len(), 2);
-            whole.push((gap, values.to_vec()));
+            whole.push((gap, bits(values)));
         },
     );
     let mut pieces = Vec::new();
@@ -75,9 +80,7 @@ pub fn frame(bytes: &[u8]) {
     for part in [&bytes[..split], &bytes[split..]] {
         d2.push(
             part,
-            |crate::stream::frame::Decoded::Frame { gap, values }| {
-                pieces.push((gap, values.to_vec()))
-            },
+            |crate::stream::frame::Decoded::Frame { gap, values }| pieces.push((gap, bits(values))),
         );
     }
     assert_eq!(

@@ -167,11 +167,15 @@ pub fn parse(line: &[u8]) -> Result<Command, ProtocolError> {
             let ok = !text.is_empty()
                 && text.len() <= 6
                 && text.bytes().all(|c| c.is_ascii_digit() || c == b'.')
-                && text.bytes().filter(|&c| c == b'.').count() <= 1;
+                && text.bytes().filter(|&c| c == b'.').count() <= 1
+                // At most two decimals (0.01 N), so that the encoding of what was parsed
+                // parses back to the same command (the fuzzer found `.25334`, whose
+                // encoding `0.25334` is longer than a force may be).
+                && text.split('.').nth(1).is_none_or(|d| d.len() <= 2);
             match text.parse::<f64>() {
                 Ok(n) if ok && n.is_finite() => Ok(Command::Force(f, n)),
                 _ => err(format!(
-                    "force `{text}` is not a number of newtons like 2.5"
+                    "force `{text}` is not a number of newtons like 2.5 (at most two decimals)"
                 )),
             }
         }
@@ -352,6 +356,11 @@ mod tests {
             let line = c.encode();
             assert_eq!(parse(line.as_bytes()), Ok(c.clone()), "{line}");
         }
+        // What a person types parses to a command whose encoding parses back to it.
+        for typed in [&b">>HFd.25Z"[..], b">>HFd3Z", b">>HFd999.99Z", b">>HFd2.Z"] {
+            let c = parse(typed).unwrap();
+            assert_eq!(parse(c.encode().as_bytes()), Ok(c.clone()), "{c:?}");
+        }
         for r in [
             Reply::Ok(">>HCOF".into()),
             Reply::Err("x".into()),
@@ -373,6 +382,7 @@ mod tests {
             (b">>HTd1,,2Z", "not a number"),
             (b">>HFd-1Z", "not a number"),
             (b">>HFdNaNZ", "not a number"),
+            (b">>HFd.25334Z", "at most two decimals"),
             (b">>HGpo wer Z", "grasp name"),
             (b"HCOF", "starts with `>>H`"),
             (b">>HdU0010e", "not supported"),

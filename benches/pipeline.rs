@@ -1,0 +1,155 @@
+//! The stages around the classifier, and the whole decision in-process:
+//! - conditioning + windowing: every 250 ms window of a trial cut, conditioned
+//!   ((x − offset)/MVC) and checked for clipping, as the stream's windowing stage does;
+//! - decision smoothing: one decision through the majority vote / confidence / rest gate;
+//! - end to end: `stream::run` replaying one subject's recording at `--speed max` (hand
+//!   link `none`), reported per decision;
+//! - grid-search kernel: one (C, γ) point cross-validated over 5 grouped folds (scaler and
+//!   PCA fitted per fold, 15 pair SVMs, prediction of the held-out fold).
+//!
+//! UCI DB1 female_1 when ../shared is present, the simulator otherwise.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use myograsp::config::Config;
+use myograsp::io::Dataset;
+use myograsp::model::folds::Folds;
+use myograsp::model::search::{cross_validate, CvProblem};
+use myograsp::model::train::Prepared;
+use myograsp::model::{train, GridConfig, TrainOptions};
+use myograsp::signal::Calibration;
+use myograsp::stream::smoothing::{Smoother, SmoothingConfig};
+use myograsp::stream::{HandTarget, Input, Speed, StreamOptions};
+
+fn data() -> (Dataset, &'static str, Option<&'static Path>) {
+    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
+    if let Ok(d) = Dataset::load(path, Some(500.0)) {
+        return (d, "uci female_1", Some(path));
+    }
+    (
+        myograsp::emgsim::demo_dataset(1).expect("simulated data"),
+        "simulated",
+        None,
+    )
+}
+
+fn bench(c: &mut Criterion) {
+    let (data, source, path) = data();
+    let cfg = Config {
+        grid: GridConfig::point(3.0, -5.0, 2),
+        ..Config::default()
+    };
+    let windowing = cfg.signal.windowing(data.fs).expect("windowing");
+    let trials: Vec<_> = data.trials.iter().collect();
+    let cal = Calibration::from_trials(&trials, windowing.len).expect("calibration");
+    let trial = &data.trials[0];
+    let n_win = windowing.starts(trial.samples.nrows()).count() as u64;
+    let mut buf = cal.buffer(windowing.len);
+    let run = myograsp::signal::clip_run(data.fs);
+    let mut g = c.benchmark_group("pipeline");
+    g.throughput(Throughput::Elements(n_win));
+    g.bench_function(
+        format!("conditioning+windowing per trial ({source}, {n_win} windows)"),
+        |b| {
+            b.iter(|| {
+                let mut clipped = 0;
+                for (_, view) in windowing.windows(trial) {
+                    cal.condition(view, buf.view_mut()).expect("finite");
+                    clipped += usize::from(myograsp::signal::clipped(view, run));
+                }
+                black_box(clipped)
+            })
+        },
+    );
+    g.finish();
+
+    let mut sm = Smoother::new(&SmoothingConfig::default(), 6).expect("smoother");
+    let votes = [5u32, 3, 2, 4, 0, 1];
+    let mut k = 0usize;
+    c.bench_function("decision smoothing (6 classes, default config)", |b| {
+        b.iter(|| {
+            k = (k + 1) % 6;
+            black_box(sm.push(black_box(k), &votes, 0.2))
+        })
+    });
+
+    let model = train(&data, &cfg, &TrainOptions::default()).expect("training");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let input = match path {
+        Some(p) => p.to_path_buf(),
+        None => {
+            let p = dir.path().join("sim.csv");
+            let names: Vec<String> = (1..=data.channels).map(|c| format!("ch{c}")).collect();
+            let f = std::fs::File::create(&p).expect("create");
+            myograsp::io::csv_recording::write_recording(
+                std::io::BufWriter::new(f),
+                data.fs,
+                "sim01",
+                &names,
+                &data.trials,
+            )
+            .expect("write");
+            p
+        }
+    };
+    let opts = StreamOptions {
+        speed: Speed::Max,
+        subject: None,
+        smoothing: model.config.stream.clone(),
+        hand: model.config.hand.clone(),
+        decisions: None,
+        status: false,
+    };
+    let windows: u64 = data
+        .trials
+        .iter()
+        .map(|t| windowing.starts(t.samples.nrows()).count() as u64)
+        .sum();
+    let mut g = c.benchmark_group("end_to_end");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(windows));
+    g.bench_function(
+        format!("stream --speed max, per recording ({source}, {windows} decisions)"),
+        |b| {
+            b.iter(|| {
+                let sink = HandTarget::None.open(0.25).expect("sink");
+                let s = myograsp::stream::run(&model, &Input::Replay(input.clone()), &opts, sink)
+                    .expect("stream");
+                black_box(s.decisions)
+            })
+        },
+    );
+    g.finish();
+
+    let prep = Prepared::new(&data, &cfg).expect("features");
+    let folds = Folds::grouped_stratified(&prep.group, &prep.y, 5, 42).expect("folds");
+    let problem = CvProblem {
+        x: prep.table.values.view(),
+        y: &prep.y,
+        classes: data.classes.len(),
+        matrix_rows: prep.matrix_rows,
+        preprocess: &cfg.model,
+    };
+    let mut g = c.benchmark_group("grid_search_kernel");
+    g.sample_size(10);
+    g.bench_function(
+        format!(
+            "one (C = 8, γ = 2^-5) point × 5 folds ({source}, {} windows)",
+            prep.y.len()
+        ),
+        |b| {
+            b.iter(|| {
+                let out =
+                    cross_validate(&problem, &folds, &[3.0], &[-5.0], 1e-3, &mut |_, _, _| {})
+                        .expect("cv");
+                black_box(out.points[0].cv_accuracy)
+            })
+        },
+    );
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
