@@ -1,5 +1,6 @@
 //! The per-window hot path allocates nothing: a counting global allocator watches
-//! conditioning and feature extraction after the plans are built.
+//! conditioning and feature extraction, and a whole decision (features, scaler, PCA, SVM,
+//! smoothing), after the plans are built.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -11,9 +12,19 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Allocations of this thread only: the tests run in parallel.
+    static MINE: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn mine() -> usize {
+    MINE.with(|m| m.get())
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        let _ = MINE.try_with(|m| m.set(m.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -39,13 +50,13 @@ fn conditioning_and_features_do_not_allocate_per_window() {
         let mut ex = cfg.build(125, 2).unwrap();
         let mut buf = cal.buffer(125);
         let mut out = vec![0.0; ex.len()];
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = mine();
         for w in 0..10 {
             let view = raw.slice(ndarray::s![w * 125..(w + 1) * 125, ..]);
             cal.condition(view, buf.view_mut()).unwrap();
             ex.extract(buf.view(), &mut out).unwrap();
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = mine();
         assert_eq!(
             after - before,
             0,
@@ -54,4 +65,47 @@ fn conditioning_and_features_do_not_allocate_per_window() {
         );
         assert!(out.iter().all(|v| v.is_finite()) && out[0] > 0.0);
     }
+}
+
+#[test]
+fn a_whole_decision_does_not_allocate_per_window() {
+    // Conditioning → features → scaler → PCA → SVM (the stream's features and classifier
+    // stages), then smoothing, on a model trained on simulated data.
+    use myograsp::config::Config;
+    use myograsp::model::{train, GridConfig, Predictor, TrainOptions};
+    use myograsp::stream::{Smoother, SmoothingConfig};
+    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
+        trials_per_class: 3,
+        ..Default::default()
+    })
+    .unwrap();
+    let cfg = Config {
+        grid: GridConfig::point(3.0, -5.0, 2),
+        ..Config::default()
+    };
+    let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
+    let cal = model.calibrations[0].calibration.clone();
+    let mut p = Predictor::new(
+        &model.classifier,
+        &model.config.features,
+        cal,
+        model.windowing.len,
+    )
+    .unwrap();
+    let mut sm = Smoother::new(&SmoothingConfig::default(), model.classes.len()).unwrap();
+    let votes = vec![0u32; model.classes.len()];
+    let trial = &data.trials[4];
+    let mut classes = Vec::with_capacity(20);
+    let before = mine();
+    for w in 0..8 {
+        let view = trial.samples.slice(ndarray::s![w * 125..(w + 1) * 125, ..]);
+        let c = p.predict(view).unwrap();
+        let _ = sm.push(c, &votes, 0.5);
+        classes.push(c);
+    }
+    let after = mine();
+    assert_eq!(after - before, 0, "{} allocations in 8 decisions", after - before);
+    // The decisions are real: most windows of the trial get its class.
+    let want = model.classes.iter().position(|c| *c == trial.label).unwrap();
+    assert!(classes.iter().filter(|&&c| c == want).count() >= 5, "{classes:?}");
 }
