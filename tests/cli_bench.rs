@@ -23,6 +23,7 @@ fn bench_reports_every_stage() {
         "features",
         "scaler+pca+svm",
         "smoothing",
+        "hand planning (SHC+LHC)",
         "all in-process",
     ] {
         for k in ["p50_us", "p99_us", "max_us"] {

@@ -104,8 +104,20 @@ fn a_whole_decision_does_not_allocate_per_window() {
         classes.push(c);
     }
     let after = mine();
-    assert_eq!(after - before, 0, "{} allocations in 8 decisions", after - before);
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 8 decisions",
+        after - before
+    );
     // The decisions are real: most windows of the trial get its class.
-    let want = model.classes.iter().position(|c| *c == trial.label).unwrap();
-    assert!(classes.iter().filter(|&&c| c == want).count() >= 5, "{classes:?}");
+    let want = model
+        .classes
+        .iter()
+        .position(|c| *c == trial.label)
+        .unwrap();
+    assert!(
+        classes.iter().filter(|&&c| c == want).count() >= 5,
+        "{classes:?}"
+    );
 }

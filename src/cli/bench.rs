@@ -127,6 +127,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut reduced = vec![0.0; clf.preprocess.output_len()];
     let mut scratch = clf.svm.scratch();
     let mut smoother = Smoother::new(&model.config.stream, model.classes.len())?;
+    // SHC + LHC: the decision's grasp planned and handed to the five finger controllers
+    // (inline master, as `--hand sim`), for every decision rather than only on a change.
+    let geometry = crate::control::shc::HandGeometry::default();
+    let planner = crate::control::Planner::new(crate::control::GraspLibrary::builtin(), geometry);
+    let mut master =
+        crate::control::Master::inline(&crate::control::ControllerParams::default(), &geometry);
     let mut times: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     let us = |t: Instant| t.elapsed().as_secs_f64() * 1e6;
     for v in &windows {
@@ -139,12 +145,24 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let t3 = Instant::now();
         std::hint::black_box(smoother.push(class, &scratch.votes, 0.5));
         let t4 = Instant::now();
+        let grasp = model.config.hand.grasp_of(&model.classes[class]);
+        let planned = match planner.plan(grasp) {
+            Ok(plan) => master.apply(&plan).is_ok(),
+            Err(_) => false, // a class the grasp library does not know: not timed
+        };
+        let t5 = Instant::now();
         let d = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
         times.entry("1 conditioning").or_default().push(d(t0, t1));
         times.entry("2 features").or_default().push(d(t1, t2));
         times.entry("3 scaler+pca+svm").or_default().push(d(t2, t3));
         times.entry("4 smoothing").or_default().push(d(t3, t4));
-        times.entry("5 all in-process").or_default().push(us(t0));
+        if planned {
+            times
+                .entry("5 hand planning (SHC+LHC)")
+                .or_default()
+                .push(d(t4, t5));
+        }
+        times.entry("6 all in-process").or_default().push(us(t0));
     }
     let opts = StreamOptions {
         speed: Speed::Max,
@@ -210,7 +228,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
         "replay throughput: {:.0} × real time (--speed max, threaded pipeline)",
         report.realtime_factor
     );
-    println!("(hand-control planning is not measured yet: it arrives with the hand-control issue)");
     if let Some(p) = &a.json {
         super::train::write_json(p, &report)?;
     }

@@ -7,6 +7,7 @@ pub mod folds;
 pub mod metrics;
 pub mod pca;
 pub mod preprocess;
+pub mod rbf;
 pub mod report;
 pub mod scaler;
 pub mod search;

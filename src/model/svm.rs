@@ -249,6 +249,7 @@ impl SvmModel {
     /// Scratch space for [`Self::predict`].
     pub fn scratch(&self) -> PredictScratch {
         PredictScratch {
+            blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             kernel: vec![0.0; self.support_count()],
             votes: vec![0; self.classes],
         }
@@ -257,18 +258,22 @@ impl SvmModel {
     /// Predicts the class of `x`; per-class votes are left in `scratch.votes`. Ties go to
     /// the lowest class index (as libsvm). Allocates nothing.
     pub fn predict(&self, x: &[f64], scratch: &mut PredictScratch) -> usize {
-        for (k, sv) in scratch
-            .kernel
-            .iter_mut()
-            .zip(self.support_vectors.chunks_exact(self.dim))
-        {
-            *k = (-self.gamma * sq_dist_fast(x, sv)).exp();
-        }
+        super::rbf::kernel_row(x, &scratch.blocked, self.gamma, &mut scratch.kernel);
         scratch.votes.iter_mut().for_each(|v| *v = 0);
+        let kernel = &scratch.kernel;
         for m in &self.machines {
-            let mut d = -m.rho;
-            for (&s, &c) in m.sv.iter().zip(&m.coef) {
-                d += c * scratch.kernel[s as usize];
+            // Four partial sums: one chain of dependent additions would wait on each.
+            let mut acc = [0.0f64; 4];
+            let (sv4, coef4) = (m.sv.chunks_exact(4), m.coef.chunks_exact(4));
+            let (sv_rest, coef_rest) = (sv4.remainder(), coef4.remainder());
+            for (s, c) in sv4.zip(coef4) {
+                for j in 0..4 {
+                    acc[j] += c[j] * kernel[s[j] as usize];
+                }
+            }
+            let mut d = -m.rho + (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            for (&s, &c) in sv_rest.iter().zip(coef_rest) {
+                d += c * kernel[s as usize];
             }
             if d > 0.0 {
                 scratch.votes[m.pos] += 1;
@@ -286,9 +291,11 @@ impl SvmModel {
     }
 }
 
-/// Buffers reused across predictions.
+/// Buffers reused across predictions, and the support vectors in the SIMD layout of
+/// [`super::rbf::Blocked`] (made once, with the scratch; a scratch belongs to its model).
 #[derive(Clone, Debug)]
 pub struct PredictScratch {
+    blocked: super::rbf::Blocked,
     kernel: Vec<f64>,
     /// Votes per class from the latest prediction.
     pub votes: Vec<u32>,
