@@ -10,8 +10,8 @@
 #[inline(always)]
 fn exp_nonpositive(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     // Adding and subtracting 1.5·2^52 rounds to the nearest integer (ties to even).
     const ROUND: f64 = 6_755_399_441_055_744.0;
     let xc = x.max(-708.0);
@@ -63,7 +63,7 @@ pub struct Blocked {
 impl Blocked {
     /// Rearranges `count` row-major vectors of `dim` values.
     pub fn new(svs: &[f64], dim: usize) -> Self {
-        let count = if dim == 0 { 0 } else { svs.len() / dim };
+        let count = svs.len().checked_div(dim).unwrap_or(0);
         let blocks = count.div_ceil(LANES);
         let mut data = vec![0.0; blocks * LANES * dim];
         for (s, sv) in svs.chunks_exact(dim.max(1)).enumerate() {
