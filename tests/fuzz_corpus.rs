@@ -1,6 +1,7 @@
 //! Replays the fuzz corpus as ordinary tests: every file under `fuzz/seeds/<target>/` (the
-//! seed corpus, written by `write_seed_corpus`), `fuzz/corpus/<target>/` (the minimised corpus
-//! the fuzzer grew) and `fuzz/regressions/<target>/` (inputs that once crashed a target)
+//! seed corpus, written by `write_seed_corpus`), `fuzz/regressions/<target>/` (inputs that
+//! once crashed a target; both committed) and `fuzz/corpus/<target>/` (the corpus a local
+//! fuzzing run grew, not committed)
 //! goes through the same entry point the fuzzer calls (`myograsp::fuzzing`). A crash found
 //! by `scripts/fuzz.sh` is copied into `fuzz/regressions/` and stays a test.
 
