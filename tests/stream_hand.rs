@@ -124,7 +124,10 @@ fn relay(
                     let mut g = l.lock().unwrap();
                     g.0.push_str(&String::from_utf8_lossy(&buf[..n]));
                     if cut_after.is_some_and(|k| g.0.matches(">>HG").count() >= k) {
+                        // Pulled right after this command reached the hand: its answer
+                        // never gets back.
                         c.store(true, Ordering::SeqCst);
+                        break;
                     }
                 }
             }

@@ -171,11 +171,10 @@ impl HandSink {
             }
             Out::Serial(c) => {
                 if changed {
+                    // On failure the stream stops and puts the hand in its safe state
+                    // (`safe_stop`, once).
                     let line = Command::Grasp(grasp.to_string()).encode();
-                    if let Err(e) = c.request(&line) {
-                        c.stop_all();
-                        return Err(e);
-                    }
+                    c.request(&line)?;
                     self.report.commands += 1;
                 }
             }
