@@ -291,6 +291,12 @@ fn a_hand_answering_garbage_or_nothing_is_retried_then_told_to_stop() {
             Duration::from_secs(60),
         );
         let took = t0.elapsed();
+        // The stop is the stream's last write: give the reader (on a loaded machine) up
+        // to 2 s to see it.
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while !heard.lock().unwrap().contains(">>HCOF") && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
         std::thread::sleep(Duration::from_millis(50));
         done.store(true, Ordering::SeqCst);
         t.join().unwrap();
