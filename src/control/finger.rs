@@ -231,7 +231,7 @@ pub struct FingerController {
     /// Ticks in a row the fingertip has read no contact while holding.
     unloaded: u32,
     /// Contact was lost while holding: approach again at the guarded speed.
-    regained: bool,
+    reapproach: bool,
     /// The force set point while it ramps up to the target, N.
     ramp_n: f64,
     pid: Pid,
@@ -262,7 +262,7 @@ impl FingerController {
             start: [0.0; 4],
             lambda: 0.0,
             unloaded: 0,
-            regained: false,
+            reapproach: false,
             ramp_n: 0.0,
             segments: Default::default(),
             setpoints: [0.0; 4],
@@ -359,7 +359,7 @@ impl FingerController {
         self.start = self.last.joints;
         self.lambda = 0.0;
         self.unloaded = 0;
-        self.regained = false;
+        self.reapproach = false;
         self.pid.reset();
         self.tactile_stopped = [false; 4];
         let mut sp = [0.0; 4];
@@ -429,7 +429,7 @@ impl FingerController {
                 self.start = s.joints;
                 self.lambda = 0.0;
                 self.unloaded = 0;
-                self.regained = true;
+                self.reapproach = true;
                 self.pid.reset();
                 return self.pid_mode(s, out);
             }
@@ -478,7 +478,7 @@ impl FingerController {
             .fold(0.0, f64::max);
         let reference: [f64; 3] =
             std::array::from_fn(|j| self.start[j] + self.lambda * (target[j] - self.start[j]));
-        let guarded = self.regained
+        let guarded = self.reapproach
             || match plan.goal.contact {
                 Some(c) if plan.goal.used => {
                     let d1 = target[0] - self.start[0];
