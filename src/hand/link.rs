@@ -205,9 +205,16 @@ impl HandClient {
         )))
     }
 
-    /// Best effort: stop every finger (used when the host gives up on the link).
+    /// Best effort: stop every finger (used when the host gives up on the link), waiting up
+    /// to 100 ms for the acknowledgement so the line is not closed under the command.
     pub fn stop_all(&mut self) {
         let _ = self.port.write_all(b">>HCOF\n");
         let _ = self.port.flush();
+        let deadline = Instant::now() + Duration::from_millis(100);
+        while let Ok(Some(l)) = self.read_line(deadline) {
+            if l == "<<OK >>HCOF" {
+                break;
+            }
+        }
     }
 }

@@ -75,19 +75,8 @@ impl HandTarget {
             return Ok(HandTarget::File(PathBuf::from(p)));
         }
         if let Some(p) = spec.strip_prefix("serial:") {
-            let (path, baud) = match p.rsplit_once(',') {
-                Some((a, b)) => (
-                    a,
-                    b.parse::<u32>().map_err(|_| {
-                        Error::config("--hand", format!("`{b}` is not a baud rate"))
-                    })?,
-                ),
-                None => (p, 115_200),
-            };
-            if path.is_empty() {
-                return Err(Error::config("--hand", "serial: needs a device path"));
-            }
-            return Ok(HandTarget::Serial(path.to_string(), baud));
+            let (path, baud) = super::source::parse_serial(p, "--hand")?;
+            return Ok(HandTarget::Serial(path, baud));
         }
         Err(Error::config(
             "--hand",

@@ -66,25 +66,28 @@ impl Input {
             return Ok(Input::Stdin);
         }
         if let Some(rest) = spec.strip_prefix("serial:") {
-            let (path, baud) = match rest.split_once(',') {
-                Some((p, b)) => (
-                    p,
-                    b.parse::<u32>().map_err(|_| {
-                        Error::config("--input", format!("baud `{b}` is not a number"))
-                    })?,
-                ),
-                None => (rest, 115_200),
-            };
-            if path.is_empty() {
-                return Err(Error::config("--input", "serial: needs a device path"));
-            }
-            return Ok(Input::Serial {
-                path: path.to_string(),
-                baud,
-            });
+            let (path, baud) = parse_serial(rest, "--input")?;
+            return Ok(Input::Serial { path, baud });
         }
         Ok(Input::Replay(PathBuf::from(spec)))
     }
+}
+
+/// Parses the `<path>[,baud]` after `serial:` (default 115 200 baud); `flag` names the
+/// option in errors. Shared by `--input` and `--hand`.
+pub fn parse_serial(rest: &str, flag: &str) -> Result<(String, u32)> {
+    let (path, baud) = match rest.rsplit_once(',') {
+        Some((p, b)) => (
+            p,
+            b.parse::<u32>()
+                .map_err(|_| Error::config(flag, format!("`{b}` is not a baud rate")))?,
+        ),
+        None => (rest, 115_200),
+    };
+    if path.is_empty() {
+        return Err(Error::config(flag, "serial: needs a device path"));
+    }
+    Ok((path.to_string(), baud))
 }
 
 /// Counts a source reports at the end.
