@@ -89,6 +89,26 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
         train_acc > window,
         "training accuracy {train_acc} should exceed CV accuracy {window}"
     );
+
+    // The fast path (f32 support vectors, SIMD kernel row) decides every window as the
+    // direct f64 formula does. A flip is only excusable at a vanishing margin.
+    let prepared = Prepared::new(&data, &cfg).unwrap();
+    let clf = &loaded.classifier;
+    let mut reduced = vec![0.0; clf.preprocess.output_len()];
+    let (mut flips, mut smallest_margin) = (0, f64::INFINITY);
+    for (row, &fast) in prepared.table.values.rows().into_iter().zip(&preds) {
+        let mut x = row.to_vec();
+        clf.preprocess.apply(&mut x, &mut reduced);
+        let d = clf.svm.decision_values(&reduced);
+        let margin = d.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
+        smallest_margin = smallest_margin.min(margin);
+        if clf.svm.vote(&d) != fast {
+            assert!(margin < 1e-6, "fast path flipped a window with margin {margin}");
+            flips += 1;
+        }
+    }
+    eprintln!("fast vs direct: {flips} flips in 4320 windows, smallest margin {smallest_margin:e}");
+    assert!(flips <= 1, "{flips} windows decided differently by the fast path");
 }
 
 #[test]

@@ -48,14 +48,14 @@ fn exp_nonpositive(x: f64) -> f64 {
 }
 
 /// Support vectors per block of the SIMD layout.
-pub const LANES: usize = 8;
+pub const LANES: usize = 64;
 
 /// The support vectors rearranged for [`kernel_row`]: blocks of [`LANES`] vectors,
 /// dimension-major inside a block (`block[j · LANES + l]` = component `j` of vector `l`), the
 /// last block padded with zeros. One distance per lane, no horizontal sums.
 #[derive(Clone, Debug)]
 pub struct Blocked {
-    data: Vec<f64>,
+    data: Vec<f32>,
     dim: usize,
     count: usize,
 }
@@ -69,7 +69,7 @@ impl Blocked {
         for (s, sv) in svs.chunks_exact(dim.max(1)).enumerate() {
             let (b, l) = (s / LANES, s % LANES);
             for (j, v) in sv.iter().enumerate() {
-                data[b * LANES * dim + j * LANES + l] = *v;
+                data[b * LANES * dim + j * LANES + l] = *v as f32;
             }
         }
         Blocked { data, dim, count }
@@ -82,7 +82,7 @@ impl Blocked {
 }
 
 #[inline(always)]
-fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     if FMA {
         a.mul_add(b, c)
     } else {
@@ -90,23 +90,60 @@ fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// Which way [`kernel_row`] walks the support vectors. The values are the same either way;
+/// alternating the direction between calls means each call starts on the blocks the previous
+/// one touched last, which are still in cache when the whole set is larger than it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sweep {
+    /// First block to last.
+    Forward,
+    /// Last block to first.
+    Backward,
+}
+
+impl Sweep {
+    /// The other direction.
+    pub fn reversed(self) -> Self {
+        match self {
+            Sweep::Forward => Sweep::Backward,
+            Sweep::Backward => Sweep::Forward,
+        }
+    }
+}
+
+/// −γ·‖x − sv‖² for the (up to) [`LANES`] vectors of one block into `out`.
 #[inline(always)]
-fn row_generic<const FMA: bool>(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64]) {
-    let dim = svs.dim;
-    for (b, block) in svs.data.chunks_exact(LANES * dim).enumerate() {
-        let mut acc = [0.0f64; LANES];
-        for (j, col) in block.chunks_exact(LANES).enumerate() {
-            let xj = x[j];
-            for l in 0..LANES {
-                let d = xj - col[l];
-                acc[l] = madd::<FMA>(d, d, acc[l]);
-            }
+fn block_exponents<const FMA: bool>(x: &[f64], block: &[f32], gamma: f64, out: &mut [f64]) {
+    let mut acc = [0.0f32; LANES];
+    for (col, &xj) in block.chunks_exact(LANES).zip(x) {
+        let xj = xj as f32;
+        for l in 0..LANES {
+            let d = xj - col[l];
+            acc[l] = madd::<FMA>(d, d, acc[l]);
         }
-        let first = b * LANES;
-        let n = LANES.min(out.len().saturating_sub(first));
-        for l in 0..n {
-            out[first + l] = -gamma * acc[l];
-        }
+    }
+    for (o, a) in out.iter_mut().zip(acc) {
+        *o = -gamma * f64::from(a);
+    }
+}
+
+#[inline(always)]
+fn row_generic<const FMA: bool>(
+    x: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f64],
+    sweep: Sweep,
+) {
+    let blocks = svs
+        .data
+        .chunks_exact(LANES * svs.dim.max(1))
+        .zip(out.chunks_mut(LANES));
+    match sweep {
+        Sweep::Forward => blocks.for_each(|(b, o)| block_exponents::<FMA>(x, b, gamma, o)),
+        Sweep::Backward => blocks
+            .rev()
+            .for_each(|(b, o)| block_exponents::<FMA>(x, b, gamma, o)),
     }
     // A loop of its own, so that the compiler vectorises the exp across the row.
     for k in out.iter_mut() {
@@ -116,20 +153,60 @@ fn row_generic<const FMA: bool>(x: &[f64], svs: &Blocked, gamma: f64, out: &mut 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn row_avx2(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64]) {
-    row_generic::<true>(x, svs, gamma, out)
+unsafe fn row_avx2(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64], sweep: Sweep) {
+    row_generic::<true>(x, svs, gamma, out, sweep)
 }
 
 /// Writes exp(−γ‖x − sv_s‖²) for every support vector `s` into `out` (`svs.count()` long;
-/// `x` is `dim` long). Allocates nothing.
-pub fn kernel_row(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64]) {
+/// `x` is `dim` long), walking the vectors in the direction `sweep`. Allocates nothing.
+///
+/// Distances are accumulated in `f32` from the `f32` support vectors: the relative error
+/// of γ‖x − sv‖² is a few 1e-7 (see the tests), far below what can move a decision.
+pub fn kernel_row(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64], sweep: Sweep) {
     debug_assert!(x.len() == svs.dim && out.len() == svs.count);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU has just been checked for both features the function enables.
-        return unsafe { row_avx2(x, svs, gamma, out) };
+        return unsafe { row_avx2(x, svs, gamma, out, sweep) };
     }
-    row_generic::<false>(x, svs, gamma, out)
+    row_generic::<false>(x, svs, gamma, out, sweep)
+}
+
+/// Σ aᵢbᵢ with eight partial sums (the decision values' dot products over the kernel row).
+#[inline(always)]
+fn dot_generic<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] = if FMA {
+                x[l].mul_add(y[l], acc[l])
+            } else {
+                x[l] * y[l] + acc[l]
+            };
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + tail
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
+    dot_generic::<true>(a, b)
+}
+
+/// Σ aᵢbᵢ over the shorter of the two slices.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for both features the function enables.
+        return unsafe { dot_avx2(a, b) };
+    }
+    dot_generic::<false>(a, b)
 }
 
 #[cfg(test)]
@@ -151,19 +228,36 @@ mod tests {
     }
 
     #[test]
-    fn kernel_row_equals_the_direct_formula() {
-        let dim = 42;
-        let svs: Vec<f64> = (0..dim * 37)
-            .map(|i| ((i * 31 % 97) as f64 - 48.0) / 40.0)
-            .collect();
-        let x: Vec<f64> = (0..dim).map(|i| (i as f64 - 20.0) / 30.0).collect();
-        let gamma = 2f64.powi(-5);
-        let mut out = vec![0.0; 37];
-        kernel_row(&x, &Blocked::new(&svs, dim), gamma, &mut out);
-        for (s, k) in out.iter().enumerate() {
-            let d: f64 = (0..dim).map(|j| (x[j] - svs[s * dim + j]).powi(2)).sum();
-            let want = (-gamma * d).exp();
-            assert!(((k - want) / want).abs() < 1e-13, "sv {s}: {k} vs {want}");
+    fn kernel_row_is_within_the_f32_error_bound_of_the_direct_formula() {
+        // 150 vectors: two full blocks and a partial one.
+        let (dim, count) = (42, 150);
+        let mut rng = crate::rng::Rng::new(11);
+        let svs: Vec<f64> = (0..dim * count).map(|_| 3.0 * rng.normal()).collect();
+        let blocked = Blocked::new(&svs, dim);
+        for gamma in [2f64.powi(-5), 0.5, 4.0] {
+            let x: Vec<f64> = (0..dim).map(|_| 3.0 * rng.normal()).collect();
+            let mut out = vec![0.0; count];
+            kernel_row(&x, &blocked, gamma, &mut out, Sweep::Forward);
+            for (s, k) in out.iter().enumerate() {
+                let sv = &svs[s * dim..(s + 1) * dim];
+                let d: f64 = x.iter().zip(sv).map(|(a, b)| (a - b).powi(2)).sum();
+                let want = (-gamma * d).exp();
+                // Rounding x and sv to f32 and summing dim squares in f32 moves d by at most
+                // 2⁻²⁴ (4 Σ(|x|+|sv|)² + dim·d); exp turns that into a relative error γ·Δd.
+                let spread: f64 = x
+                    .iter()
+                    .zip(sv)
+                    .map(|(a, b)| (a.abs() + b.abs()).powi(2))
+                    .sum();
+                let bound = gamma * 2f64.powi(-24) * (4.0 * spread + dim as f64 * d);
+                assert!(
+                    (k - want).abs() <= want * bound * 1.01 + 1e-300,
+                    "sv {s}, γ {gamma}: {k} vs {want} (bound {bound:e})"
+                );
+            }
+            let mut back = vec![0.0; count];
+            kernel_row(&x, &blocked, gamma, &mut back, Sweep::Backward);
+            assert_eq!(out, back, "the sweep direction changes no value");
         }
     }
 }

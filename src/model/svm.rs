@@ -246,11 +246,115 @@ impl SvmModel {
         Ok(())
     }
 
-    /// Scratch space for [`Self::predict`].
+    /// The pairwise decision values Σ yα·K − ρ of every machine, in [`Self::machines`] order,
+    /// by the direct `f64` formula. Allocates: this is the reference that the fast path
+    /// [`Self::predict`] is checked against, and a way to inspect a decision's margins.
+    pub fn decision_values(&self, x: &[f64]) -> Vec<f64> {
+        let dim = self.dim;
+        let sv = |s: u32| {
+            self.support_vectors
+                .get(s as usize * dim..(s as usize + 1) * dim)
+        };
+        self.machines
+            .iter()
+            .map(|m| {
+                m.sv.iter()
+                    .zip(&m.coef)
+                    .filter_map(|(&s, &c)| sv(s).map(|v| c * (-self.gamma * sq_dist(x, v)).exp()))
+                    .sum::<f64>()
+                    - m.rho
+            })
+            .collect()
+    }
+
+    /// The one-vs-one vote over `decisions` (as from [`Self::decision_values`]): positive
+    /// votes for `pos`, otherwise `neg`; ties go to the lowest class index.
+    pub fn vote(&self, decisions: &[f64]) -> usize {
+        let mut votes = vec![0u32; self.classes];
+        for (m, &d) in self.machines.iter().zip(decisions) {
+            if let Some(v) = votes.get_mut(if d > 0.0 { m.pos } else { m.neg }) {
+                *v += 1;
+            }
+        }
+        let mut best = 0;
+        for (c, &v) in votes.iter().enumerate() {
+            if v > votes[best] {
+                best = c;
+            }
+        }
+        best
+    }
+
+    /// Scratch space for [`Self::predict`]: the support vectors sorted by the class they
+    /// belong to and laid out for SIMD, and each machine's coefficients as dense runs over
+    /// that order (zeros where a vector serves other pairs only), so the decision values are
+    /// contiguous dot products with no gathers.
     pub fn scratch(&self) -> PredictScratch {
+        let (count, dim) = (self.support_count(), self.dim);
+        let in_range = |s: u32| (s as usize) < count;
+        // The class a vector belongs to is the sign of its coefficient (y·α, y = +1 for
+        // `pos`) in any machine that uses it; vectors no machine uses form a last group.
+        let mut owner = vec![self.classes; count];
+        for m in self.machines.iter().rev() {
+            for (&s, &c) in m.sv.iter().zip(&m.coef).filter(|(&s, _)| in_range(s)) {
+                owner[s as usize] = if c > 0.0 { m.pos } else { m.neg }.min(self.classes);
+            }
+        }
+        let mut order: Vec<usize> = (0..count).collect();
+        order.sort_by_key(|&s| owner[s]);
+        let mut position = vec![0; count];
+        let mut group = vec![0..0; self.classes + 1];
+        for (p, &s) in order.iter().enumerate() {
+            position[s] = p;
+            let g = &mut group[owner[s]];
+            if g.start == g.end {
+                *g = p..p;
+            }
+            g.end = p + 1;
+        }
+        let sorted: Vec<f64> = order
+            .iter()
+            .flat_map(|&s| &self.support_vectors[s * dim..(s + 1) * dim])
+            .copied()
+            .collect();
+        let (mut segments, mut coef, mut machine_segments) = (Vec::new(), Vec::new(), Vec::new());
+        for m in &self.machines {
+            let first = segments.len();
+            let mut groups: Vec<usize> =
+                m.sv.iter()
+                    .filter(|&&s| in_range(s))
+                    .map(|&s| owner[s as usize])
+                    .collect();
+            groups.sort_unstable();
+            groups.dedup();
+            for g in groups {
+                let r = group[g].clone();
+                segments.push(Segment {
+                    start: r.start,
+                    len: r.len(),
+                    coef: coef.len(),
+                });
+                coef.resize(coef.len() + r.len(), 0.0);
+            }
+            let mine = &segments[first..];
+            for (&s, &c) in m.sv.iter().zip(&m.coef).filter(|(&s, _)| in_range(s)) {
+                let p = position[s as usize];
+                if let Some(seg) = mine
+                    .iter()
+                    .find(|g| (g.start..g.start + g.len).contains(&p))
+                {
+                    coef[seg.coef + p - seg.start] += c;
+                }
+            }
+            machine_segments.push(first..segments.len());
+        }
         PredictScratch {
-            blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
-            kernel: vec![0.0; self.support_count()],
+            blocked: super::rbf::Blocked::new(&sorted, dim),
+            sweep: super::rbf::Sweep::Forward,
+            kernel: vec![0.0; count],
+            segments,
+            machine_segments,
+            coef,
             votes: vec![0; self.classes],
         }
     }
@@ -258,22 +362,23 @@ impl SvmModel {
     /// Predicts the class of `x`; per-class votes are left in `scratch.votes`. Ties go to
     /// the lowest class index (as libsvm). Allocates nothing.
     pub fn predict(&self, x: &[f64], scratch: &mut PredictScratch) -> usize {
-        super::rbf::kernel_row(x, &scratch.blocked, self.gamma, &mut scratch.kernel);
+        super::rbf::kernel_row(
+            x,
+            &scratch.blocked,
+            self.gamma,
+            &mut scratch.kernel,
+            scratch.sweep,
+        );
+        scratch.sweep = scratch.sweep.reversed();
         scratch.votes.iter_mut().for_each(|v| *v = 0);
-        let kernel = &scratch.kernel;
-        for m in &self.machines {
-            // Four partial sums: one chain of dependent additions would wait on each.
-            let mut acc = [0.0f64; 4];
-            let (sv4, coef4) = (m.sv.chunks_exact(4), m.coef.chunks_exact(4));
-            let (sv_rest, coef_rest) = (sv4.remainder(), coef4.remainder());
-            for (s, c) in sv4.zip(coef4) {
-                for j in 0..4 {
-                    acc[j] += c[j] * kernel[s[j] as usize];
-                }
-            }
-            let mut d = -m.rho + (acc[0] + acc[1]) + (acc[2] + acc[3]);
-            for (&s, &c) in sv_rest.iter().zip(coef_rest) {
-                d += c * kernel[s as usize];
+        let (kernel, coef) = (&scratch.kernel, &scratch.coef);
+        for (m, segs) in self.machines.iter().zip(&scratch.machine_segments) {
+            let mut d = -m.rho;
+            for g in &scratch.segments[segs.clone()] {
+                d += super::rbf::dot(
+                    &kernel[g.start..g.start + g.len],
+                    &coef[g.coef..g.coef + g.len],
+                );
             }
             if d > 0.0 {
                 scratch.votes[m.pos] += 1;
@@ -291,12 +396,115 @@ impl SvmModel {
     }
 }
 
-/// Buffers reused across predictions, and the support vectors in the SIMD layout of
-/// [`super::rbf::Blocked`] (made once, with the scratch; a scratch belongs to its model).
+/// A run of one machine's coefficients over the class-sorted kernel row.
+#[derive(Clone, Debug)]
+struct Segment {
+    /// First kernel-row position.
+    start: usize,
+    /// Length of the run.
+    len: usize,
+    /// Offset of the run's coefficients in [`PredictScratch::coef`].
+    coef: usize,
+}
+
+/// Buffers reused across predictions, the support vectors in the SIMD layout of
+/// [`super::rbf::Blocked`] and the machines' coefficients over it (made once, with the
+/// scratch; a scratch belongs to its model).
 #[derive(Clone, Debug)]
 pub struct PredictScratch {
     blocked: super::rbf::Blocked,
+    sweep: super::rbf::Sweep,
     kernel: Vec<f64>,
+    segments: Vec<Segment>,
+    machine_segments: Vec<std::ops::Range<usize>>,
+    coef: Vec<f64>,
     /// Votes per class from the latest prediction.
     pub votes: Vec<u32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Three Gaussian-ish clusters in 6 dimensions.
+    fn problem(rng: &mut Rng) -> (ndarray::Array2<f64>, Vec<usize>) {
+        let (n, dim) = (150, 6);
+        let y: Vec<usize> = (0..n).map(|i| i % 3).collect();
+        let x = ndarray::Array2::from_shape_fn((n, dim), |(i, j)| {
+            (if j == y[i] { 1.5 } else { 0.0 }) + rng.normal()
+        });
+        (x, y)
+    }
+
+    #[test]
+    fn fast_prediction_agrees_with_the_direct_formula() {
+        let mut rng = Rng::new(7);
+        let (x, y) = problem(&mut rng);
+        let p = FitParams {
+            c: 4.0,
+            gamma: 0.3,
+            eps: 1e-3,
+        };
+        let model = SvmModel::fit(x.view(), &y, 3, p).unwrap();
+        let mut scratch = model.scratch();
+        let mut checked = 0;
+        for _ in 0..500 {
+            let q: Vec<f64> = (0..6).map(|_| 2.0 * rng.normal()).collect();
+            let d = model.decision_values(&q);
+            // f32 distances move a decision value by far less than this.
+            if d.iter().all(|v| v.abs() > 1e-6) {
+                assert_eq!(model.predict(&q, &mut scratch), model.vote(&d), "{q:?}");
+                checked += 1;
+            }
+        }
+        assert!(checked > 490, "only {checked} queries had clear margins");
+    }
+
+    #[test]
+    fn prediction_is_right_for_a_model_whose_vectors_serve_odd_pairs() {
+        // Not what training makes (a vector's class fixes its sign in every pair), but a
+        // model file may say it: the fast layout must still compute the same sums.
+        let mut rng = Rng::new(3);
+        let dim = 4;
+        let model = SvmModel {
+            gamma: 0.5,
+            c: 1.0,
+            classes: 3,
+            dim,
+            support_vectors: (0..6 * dim).map(|_| rng.normal()).collect(), // vector 5 is unused
+            machines: vec![
+                PairMachine {
+                    pos: 0,
+                    neg: 1,
+                    sv: vec![0, 1, 4],
+                    coef: vec![0.7, -0.2, 0.4],
+                    rho: 0.1,
+                },
+                PairMachine {
+                    pos: 0,
+                    neg: 2,
+                    sv: vec![1, 2, 2],
+                    coef: vec![0.5, -0.3, -0.1],
+                    rho: -0.2,
+                },
+                PairMachine {
+                    pos: 1,
+                    neg: 2,
+                    sv: vec![3, 0],
+                    coef: vec![0.9, -0.6],
+                    rho: 0.0,
+                },
+            ],
+        };
+        model.validate().unwrap();
+        let mut scratch = model.scratch();
+        for _ in 0..300 {
+            let q: Vec<f64> = (0..dim).map(|_| rng.normal()).collect();
+            let d = model.decision_values(&q);
+            if d.iter().all(|v| v.abs() > 1e-6) {
+                assert_eq!(model.predict(&q, &mut scratch), model.vote(&d));
+            }
+        }
+    }
 }
