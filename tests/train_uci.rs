@@ -103,12 +103,18 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
         let margin = d.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
         smallest_margin = smallest_margin.min(margin);
         if clf.svm.vote(&d) != fast {
-            assert!(margin < 1e-6, "fast path flipped a window with margin {margin}");
+            assert!(
+                margin < 1e-6,
+                "fast path flipped a window with margin {margin}"
+            );
             flips += 1;
         }
     }
     eprintln!("fast vs direct: {flips} flips in 4320 windows, smallest margin {smallest_margin:e}");
-    assert!(flips <= 1, "{flips} windows decided differently by the fast path");
+    assert!(
+        flips <= 1,
+        "{flips} windows decided differently by the fast path"
+    );
 }
 
 #[test]

@@ -35,6 +35,11 @@ pub use source::{Input, Segment, SourceEvent, SourceStats, Speed};
 pub const BUDGET_US: f64 = 250_000.0;
 /// Capacity of every channel between stages.
 pub const CHANNEL_CAPACITY: usize = 64;
+/// Windows in flight in `--speed max`. Measured on 2 cores (female_1, `myograsp bench`,
+/// 4 runs each): with 2 the stages mostly wait on each other's wake-ups (2 300–3 900 × real
+/// time); 4 gives 5 100–6 200 × with p99 latency 310–390 µs; 8 adds queueing latency (p99
+/// 420–660 µs) for little more throughput.
+pub const MAX_SPEED_IN_FLIGHT: usize = 4;
 /// Most classes a model may have in the stream (votes travel in a fixed array).
 pub const MAX_CLASSES: usize = 32;
 
@@ -221,10 +226,10 @@ pub fn run(
     // Return channels: buffers go back upstream for reuse.
     let (free_win_tx, free_win_rx) = bounded::<Vec<f64>>(CHANNEL_CAPACITY * 3);
     let (free_feat_tx, free_feat_rx) = bounded::<Vec<f64>>(CHANNEL_CAPACITY * 3);
-    // Windows in flight: as fast as possible means one window per stage, not a queue whose
-    // waiting time would pass for latency. Each decision returns its credit.
+    // Windows in flight: as fast as possible means a few windows per stage, not a queue
+    // whose waiting time would pass for latency. Each decision returns its credit.
     let in_flight = if opts.speed == Speed::Max {
-        2
+        MAX_SPEED_IN_FLIGHT
     } else {
         CHANNEL_CAPACITY
     };
