@@ -71,6 +71,8 @@ pub struct SmoSolution {
     pub iterations: usize,
     /// False when `max_iter` stopped the solver before the tolerance was met.
     pub converged: bool,
+    /// Times the working set was compacted to the active samples (a diagnostic).
+    pub compactions: usize,
 }
 
 const TAU: f64 = 1e-12;
@@ -81,7 +83,17 @@ const TAU: f64 = 1e-12;
 ///
 /// Internally the solver tracks yG (y times the dual gradient) rather than G: with
 /// y² = 1 the gradient update becomes yGₜ += Δᵢ Kᵢₜ + Δⱼ Kⱼₜ for every t, and both
-/// working-set scans become branch-free loops over arrays, which the compiler vectorises.
+/// working-set scans become branch-free loops over arrays.
+///
+/// Shrinking (libsvm's heuristic): every `SHRINK_EVERY` iterations, samples at a bound that
+/// cannot be part of a violating pair leave the active set: the scans no longer consider
+/// them. The solver runs on a working set (all samples, or a compacted subset with its own
+/// copy of the kernel) that holds the active samples: once they are fewer than ¾ of it, they
+/// become the working set. Scans and gradient updates run contiguously over the working set
+/// (inactive samples are masked, and their gradients kept exact), and a compacted kernel is
+/// small enough to stay in cache where the full one of a pooled problem is not. Gradients
+/// outside the working set go stale and are rebuilt from the kernel rows before the solution
+/// is declared optimal, so shrinking changes the speed, never the stopping criterion.
 pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> SmoSolution {
     let n = k.len();
     let c = p.c;
@@ -100,52 +112,38 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
             }
         }
     }
-    // The diagonal, read once: reading it through the rows inside the selection loop would
-    // touch a new cache line per candidate.
-    let diag: Vec<f64> = (0..n).map(|t| k.row(t)[t] as f64).collect();
-    // I_up (α can move in the +y direction) and I_low (in the −y direction).
-    let mut up: Vec<bool> = alpha.iter().zip(y).map(|(&a, &y)| in_up(a, y, c)).collect();
-    let mut low: Vec<bool> = alpha
-        .iter()
-        .zip(y)
-        .map(|(&a, &y)| in_low(a, y, c))
-        .collect();
     let mut iterations = 0;
     let mut converged = false;
-    // Shrinking (libsvm's heuristic): every `SHRINK_EVERY` iterations, samples at a bound
-    // that cannot be part of a violating pair are dropped from `active`, so both scans and
-    // the gradient update touch only the active set. Their gradients go stale and are
-    // rebuilt from the kernel rows before the solution is declared optimal, so shrinking
-    // changes the speed, never the stopping criterion.
-    let mut active: Vec<usize> = (0..n).collect();
+    let mut w = Work::full(k, y, &alpha, &yg, c);
+    let mut compactions = 0;
     let mut unshrunk = false;
     let mut counter = SHRINK_EVERY.min(n).max(1);
     while iterations < p.max_iter {
         counter -= 1;
         if counter == 0 && p.shrinking {
             counter = SHRINK_EVERY.min(n).max(1);
-            shrink(
-                &mut active,
-                &mut yg,
-                &alpha,
-                y,
-                k,
-                &up,
-                &low,
-                p.eps,
-                &mut unshrunk,
-            );
+            let (gmax1, gmax2) = w.violation();
+            if !unshrunk && gmax1 + gmax2 <= p.eps * 10.0 {
+                // Near the end: once, restore the whole problem, as libsvm does, so the final
+                // iterations see every sample.
+                unshrunk = true;
+                if w.active < n {
+                    w = w.unshrink(k, y, &mut alpha, &mut yg, c);
+                }
+            }
+            w.shrink(gmax1, gmax2);
+            if w.active * 4 < w.len() * 3 {
+                w = w.compact(&mut alpha, &mut yg);
+                compactions += 1;
+            }
         }
-        let Some((i, j)) = select(&active, &yg, &up, &low, &diag, k, p.eps) else {
-            if active.len() < n {
+        let Some(pair) = w.select(p.eps) else {
+            if w.active < n {
                 // Optimal on the active set: check it on the whole problem.
-                reconstruct(&active, &mut yg, &alpha, y, k);
-                active = (0..n).collect();
+                w = w.unshrink(k, y, &mut alpha, &mut yg, c);
                 counter = 1;
-                if let Some(pair) = select(&active, &yg, &up, &low, &diag, k, p.eps) {
-                    step(
-                        pair, &mut alpha, &mut yg, &mut up, &mut low, y, k, &diag, c, &active,
-                    );
+                if let Some(pair) = w.select(p.eps) {
+                    w.step(pair, c);
                     iterations += 1;
                     continue;
                 }
@@ -154,21 +152,11 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
             break;
         };
         iterations += 1;
-        step(
-            (i, j),
-            &mut alpha,
-            &mut yg,
-            &mut up,
-            &mut low,
-            y,
-            k,
-            &diag,
-            c,
-            &active,
-        );
+        w.step(pair, c);
     }
-    if !converged && active.len() < n {
-        reconstruct(&active, &mut yg, &alpha, y, k);
+    w.write_back(&mut alpha, &mut yg);
+    if w.len() < n {
+        w.rebuild_outside(k, y, &alpha, &mut yg);
     }
     // ρ: the average of yᵢGᵢ over free vectors, else the middle of the feasible interval.
     let (mut ub, mut lb, mut sum_free, mut n_free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
@@ -206,6 +194,7 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
         rho,
         iterations,
         converged,
+        compactions,
     }
 }
 
@@ -228,210 +217,577 @@ fn in_low(a: f64, y: f64, c: f64) -> bool {
     }
 }
 
-/// WSS2 over the active set: i maximises −yGᵢ over I_up; j over I_low maximises the
-/// second-order gain (gmax + yGⱼ)² / ‖φᵢ − φⱼ‖², the curvature Kᵢᵢ + Kⱼⱼ − 2Kᵢⱼ being
-/// independent of the labels. `None` when the maximal violation is below `eps`.
-fn select(
-    active: &[usize],
+/// The first half of WSS2: the largest −yG over I_up (`up`) and its sample, ties to the
+/// later one (`usize::MAX` if I_up is empty).
+fn scan_up(yg: &[f64], up: &[bool]) -> (f64, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has just been checked for the feature the function enables.
+        return unsafe { scan_up_avx2(yg, up) };
+    }
+    scan_up_tail(yg, up, 0, f64::NEG_INFINITY, usize::MAX)
+}
+
+/// [`scan_up`] from sample `first` on, continuing from the best (`gmax`, `i`) so far.
+fn scan_up_tail(
     yg: &[f64],
     up: &[bool],
+    first: usize,
+    mut gmax: f64,
+    mut i: usize,
+) -> (f64, usize) {
+    for (t, (&g, &u)) in yg.iter().zip(up).enumerate().skip(first) {
+        if u && -g >= gmax {
+            gmax = -g;
+            i = t;
+        }
+    }
+    (gmax, i)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn scan_up_avx2(yg: &[f64], up: &[bool]) -> (f64, usize) {
+    use std::arch::x86_64::*;
+    let n = yg.len().min(up.len());
+    let body = n - n % 8;
+    let neg_inf = _mm256_set1_pd(f64::NEG_INFINITY);
+    // Two independent sets of four lanes, so one's blends do not wait on the other's.
+    let (mut best, mut idx) = ([neg_inf; 2], [_mm256_set1_pd(-1.0); 2]);
+    let mut tv = [
+        _mm256_set_pd(3.0, 2.0, 1.0, 0.0),
+        _mm256_set_pd(7.0, 6.0, 5.0, 4.0),
+    ];
+    let step = _mm256_set1_pd(8.0);
+    let sign = _mm256_set1_pd(-0.0);
+    for base in (0..body).step_by(8) {
+        for h in 0..2 {
+            let at = base + 4 * h;
+            // SAFETY: at + 3 < body ≤ both lengths.
+            let g = _mm256_xor_pd(_mm256_loadu_pd(yg.as_ptr().add(at)), sign);
+            let bytes = u32::from_ne_bytes([
+                up[at] as u8,
+                up[at + 1] as u8,
+                up[at + 2] as u8,
+                up[at + 3] as u8,
+            ]);
+            let u = _mm256_castsi256_pd(_mm256_cmpgt_epi64(
+                _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(bytes as i32)),
+                _mm256_setzero_si256(),
+            ));
+            let take = _mm256_and_pd(u, _mm256_cmp_pd::<_CMP_GE_OQ>(g, best[h]));
+            best[h] = _mm256_blendv_pd(best[h], g, take);
+            idx[h] = _mm256_blendv_pd(idx[h], tv[h], take);
+            tv[h] = _mm256_add_pd(tv[h], step);
+        }
+    }
+    let (mut b, mut x) = ([0.0; 8], [0.0; 8]);
+    for h in 0..2 {
+        _mm256_storeu_pd(b[4 * h..].as_mut_ptr(), best[h]);
+        _mm256_storeu_pd(x[4 * h..].as_mut_ptr(), idx[h]);
+    }
+    let (mut gmax, mut i) = (f64::NEG_INFINITY, usize::MAX);
+    for l in 0..8 {
+        if x[l] >= 0.0 && (i == usize::MAX || b[l] > gmax || (b[l] == gmax && x[l] as usize > i)) {
+            (gmax, i) = (b[l], x[l] as usize);
+        }
+    }
+    scan_up_tail(&yg[..n], &up[..n], body, gmax, i)
+}
+
+/// yGₜ += Δᵢ Kᵢₜ + Δⱼ Kⱼₜ over the working set.
+fn update_gradient(yg: &mut [f64], ki: &[f32], kj: &[f32], dai: f64, daj: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for both features the function enables.
+        return unsafe { update_gradient_avx2(yg, ki, kj, dai, daj) };
+    }
+    update_gradient_generic(yg, ki, kj, dai, daj)
+}
+
+#[inline(always)]
+fn update_gradient_generic(yg: &mut [f64], ki: &[f32], kj: &[f32], dai: f64, daj: f64) {
+    for ((g, &a), &b) in yg.iter_mut().zip(ki).zip(kj) {
+        *g += dai * a as f64 + daj * b as f64;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn update_gradient_avx2(yg: &mut [f64], ki: &[f32], kj: &[f32], dai: f64, daj: f64) {
+    update_gradient_generic(yg, ki, kj, dai, daj)
+}
+
+/// Lanes of [`scan_low`].
+const SCAN_LANES: usize = 8;
+
+/// The second half of WSS2: over I_low (`low`), the largest yG, and the sample j with the
+/// largest gain (gmax + yGⱼ)² / (Kᵢᵢ + Kⱼⱼ − 2Kᵢⱼ) among those with gmax + yGⱼ > 0 (ties
+/// to the later j; `usize::MAX` if none). Gains are compared by cross-multiplying, as
+/// num·den' ≥ num'·den, so there is no division per sample, and the loop runs branch-free
+/// in [`SCAN_LANES`] independent lanes that the compiler turns into SIMD.
+fn scan_low(
+    yg: &[f64],
     low: &[bool],
     diag: &[f64],
-    k: &DenseKernel,
-    eps: f64,
-) -> Option<(usize, usize)> {
-    let mut gmax = f64::NEG_INFINITY;
-    let mut i = usize::MAX;
-    if active.len() == yg.len() {
-        // Everything active: a contiguous loop the compiler vectorises.
-        for t in 0..yg.len() {
-            let v = if up[t] { -yg[t] } else { f64::NEG_INFINITY };
-            if v >= gmax && up[t] {
-                gmax = v;
-                i = t;
-            }
-        }
-    } else {
-        for &t in active {
-            if up[t] && -yg[t] >= gmax {
-                gmax = -yg[t];
-                i = t;
-            }
+    ki: &[f32],
+    gmax: f64,
+    kii: f64,
+) -> (f64, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for both features the function enables.
+        return unsafe { scan_low_avx2(yg, low, diag, ki, gmax, kii) };
+    }
+    scan_low_generic(yg, low, diag, ki, gmax, kii)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn scan_low_avx2(
+    yg: &[f64],
+    low: &[bool],
+    diag: &[f64],
+    ki: &[f32],
+    gmax: f64,
+    kii: f64,
+) -> (f64, usize) {
+    use std::arch::x86_64::*;
+    const L: usize = SCAN_LANES;
+    let n = yg.len().min(low.len()).min(diag.len()).min(ki.len());
+    let body = n - n % L;
+    let neg_inf = _mm256_set1_pd(f64::NEG_INFINITY);
+    let (vgmax, vkii, vtau, two) = (
+        _mm256_set1_pd(gmax),
+        _mm256_set1_pd(kii),
+        _mm256_set1_pd(TAU),
+        _mm256_set1_pd(2.0),
+    );
+    let zero = _mm256_setzero_pd();
+    // Two independent sets of four lanes (samples base..base+4 and base+4..base+8), so the
+    // blends of one do not wait on the other's.
+    let mut g2 = [neg_inf; 2];
+    let mut num = [zero; 2];
+    let mut den = [_mm256_set1_pd(1.0); 2];
+    // Indices as f64 (exact below 2⁵³); −1 for none.
+    let mut idx = [_mm256_set1_pd(-1.0); 2];
+    let mut tv = [
+        _mm256_set_pd(3.0, 2.0, 1.0, 0.0),
+        _mm256_set_pd(7.0, 6.0, 5.0, 4.0),
+    ];
+    let step = _mm256_set1_pd(L as f64);
+    for base in (0..body).step_by(L) {
+        for h in 0..2 {
+            let at = base + 4 * h;
+            // SAFETY: at + 3 < body ≤ the length of every slice read.
+            let v = _mm256_loadu_pd(yg.as_ptr().add(at));
+            let d = _mm256_loadu_pd(diag.as_ptr().add(at));
+            let k = _mm256_cvtps_pd(_mm_loadu_ps(ki.as_ptr().add(at)));
+            let bytes = u32::from_ne_bytes([
+                low[at] as u8,
+                low[at + 1] as u8,
+                low[at + 2] as u8,
+                low[at + 3] as u8,
+            ]);
+            let lo = _mm256_castsi256_pd(_mm256_cmpgt_epi64(
+                _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(bytes as i32)),
+                _mm256_setzero_si256(),
+            ));
+            g2[h] = _mm256_max_pd(g2[h], _mm256_blendv_pd(neg_inf, v, lo));
+            let diff = _mm256_add_pd(vgmax, v);
+            let quad = _mm256_max_pd(_mm256_fnmadd_pd(two, k, _mm256_add_pd(vkii, d)), vtau);
+            let sq = _mm256_mul_pd(diff, diff);
+            let better =
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_mul_pd(sq, den[h]), _mm256_mul_pd(num[h], quad));
+            let take = _mm256_and_pd(
+                _mm256_and_pd(lo, _mm256_cmp_pd::<_CMP_GT_OQ>(diff, zero)),
+                better,
+            );
+            num[h] = _mm256_blendv_pd(num[h], sq, take);
+            den[h] = _mm256_blendv_pd(den[h], quad, take);
+            idx[h] = _mm256_blendv_pd(idx[h], tv[h], take);
+            tv[h] = _mm256_add_pd(tv[h], step);
         }
     }
-    if i == usize::MAX {
-        return None;
+    let (mut a_g2, mut a_num, mut a_den, mut a_idx) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+    for h in 0..2 {
+        _mm256_storeu_pd(a_g2[4 * h..].as_mut_ptr(), g2[h]);
+        _mm256_storeu_pd(a_num[4 * h..].as_mut_ptr(), num[h]);
+        _mm256_storeu_pd(a_den[4 * h..].as_mut_ptr(), den[h]);
+        _mm256_storeu_pd(a_idx[4 * h..].as_mut_ptr(), idx[h]);
     }
-    let ki = k.row(i);
-    let kii = diag[i];
-    let mut gmax2 = f64::NEG_INFINITY;
-    let mut best_gain = f64::NEG_INFINITY;
-    let mut j = usize::MAX;
-    for &t in active {
-        if !low[t] {
-            continue;
+    let lanes = LaneBests {
+        g2: a_g2,
+        num: a_num,
+        den: a_den,
+        idx: a_idx.map(|i| if i < 0.0 { usize::MAX } else { i as usize }),
+    };
+    lanes.finish(
+        &yg[body..n],
+        &low[body..n],
+        &diag[body..n],
+        &ki[body..n],
+        body,
+        gmax,
+        kii,
+    )
+}
+
+/// Per-lane bests of [`scan_low`], then the tail and the combination of the lanes.
+struct LaneBests {
+    g2: [f64; SCAN_LANES],
+    num: [f64; SCAN_LANES],
+    den: [f64; SCAN_LANES],
+    idx: [usize; SCAN_LANES],
+}
+
+impl LaneBests {
+    fn new() -> Self {
+        LaneBests {
+            g2: [f64::NEG_INFINITY; SCAN_LANES],
+            num: [0.0; SCAN_LANES],
+            den: [1.0; SCAN_LANES],
+            idx: [usize::MAX; SCAN_LANES],
         }
-        let v = yg[t];
-        gmax2 = gmax2.max(v);
+    }
+
+    /// Sample `t` (its values given) in lane `l`.
+    #[inline(always)]
+    fn push(
+        &mut self,
+        l: usize,
+        t: usize,
+        (lo, v, d, k): (bool, f64, f64, f32),
+        gmax: f64,
+        kii: f64,
+    ) {
+        if lo && v > self.g2[l] {
+            self.g2[l] = v;
+        }
         let diff = gmax + v;
-        if diff > 0.0 {
-            let quad = (kii + diag[t] - 2.0 * ki[t] as f64).max(TAU);
-            let gain = diff * diff / quad;
-            if gain >= best_gain {
-                best_gain = gain;
-                j = t;
-            }
+        let quad = (kii + d - 2.0 * k as f64).max(TAU);
+        let sq = diff * diff;
+        if lo && diff > 0.0 && sq * self.den[l] >= self.num[l] * quad {
+            self.num[l] = sq;
+            self.den[l] = quad;
+            self.idx[l] = t;
         }
     }
-    if gmax + gmax2 < eps || j == usize::MAX {
-        return None;
-    }
-    Some((i, j))
-}
 
-/// One analytic two-variable step on (i, j) and the gradient update over `active`.
-#[allow(clippy::too_many_arguments)]
-fn step(
-    (i, j): (usize, usize),
-    alpha: &mut [f64],
-    yg: &mut [f64],
-    up: &mut [bool],
-    low: &mut [bool],
-    y: &[f64],
-    k: &DenseKernel,
-    diag: &[f64],
-    c: f64,
-    active: &[usize],
-) {
-    let (ki, kj) = (k.row(i), k.row(j));
-    let yi = y[i];
-    let (old_ai, old_aj) = (alpha[i], alpha[j]);
-    let qij = yi * y[j] * ki[j] as f64;
-    let (qii, qjj) = (diag[i], diag[j]);
-    let (gi, gj) = (yg[i] * yi, yg[j] * y[j]);
-    let (mut ai, mut aj) = (old_ai, old_aj);
-    if yi != y[j] {
-        let quad = (qii + qjj + 2.0 * qij).max(TAU);
-        let delta = (-gi - gj) / quad;
-        let diff = ai - aj;
-        ai += delta;
-        aj += delta;
-        if diff > 0.0 {
-            if aj < 0.0 {
-                aj = 0.0;
-                ai = diff;
+    /// Adds the tail samples (`first` is the index of the first), then combines the lanes:
+    /// the largest gain, ties to the later sample.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        mut self,
+        yg: &[f64],
+        low: &[bool],
+        diag: &[f64],
+        ki: &[f32],
+        first: usize,
+        gmax: f64,
+        kii: f64,
+    ) -> (f64, usize) {
+        for (o, (((&v, &lo), &d), &k)) in yg.iter().zip(low).zip(diag).zip(ki).enumerate() {
+            self.push(o % SCAN_LANES, first + o, (lo, v, d, k), gmax, kii);
+        }
+        let (mut gmax2, mut j, mut bn, mut bd) = (f64::NEG_INFINITY, usize::MAX, 0.0, 1.0);
+        for l in 0..SCAN_LANES {
+            gmax2 = gmax2.max(self.g2[l]);
+            if self.idx[l] == usize::MAX {
+                continue;
             }
-        } else if ai < 0.0 {
-            ai = 0.0;
-            aj = -diff;
-        }
-        if diff > 0.0 {
-            if ai > c {
-                ai = c;
-                aj = c - diff;
+            let (a, b) = (self.num[l] * bd, bn * self.den[l]);
+            if j == usize::MAX || a > b || (a == b && self.idx[l] > j) {
+                (j, bn, bd) = (self.idx[l], self.num[l], self.den[l]);
             }
-        } else if aj > c {
-            aj = c;
-            ai = c + diff;
         }
-    } else {
-        let quad = (qii + qjj - 2.0 * qij).max(TAU);
-        let delta = (gi - gj) / quad;
-        let sum = ai + aj;
-        ai -= delta;
-        aj += delta;
-        if sum > c {
-            if ai > c {
-                ai = c;
-                aj = sum - c;
-            }
-        } else if aj < 0.0 {
-            aj = 0.0;
-            ai = sum;
-        }
-        if sum > c {
-            if aj > c {
-                aj = c;
-                ai = sum - c;
-            }
-        } else if ai < 0.0 {
-            ai = 0.0;
-            aj = sum;
-        }
-    }
-    alpha[i] = ai;
-    alpha[j] = aj;
-    up[i] = in_up(ai, yi, c);
-    low[i] = in_low(ai, yi, c);
-    up[j] = in_up(aj, y[j], c);
-    low[j] = in_low(aj, y[j], c);
-    let (dai, daj) = ((ai - old_ai) * yi, (aj - old_aj) * y[j]);
-    if active.len() == yg.len() {
-        for ((g, &a), &b) in yg.iter_mut().zip(ki).zip(kj) {
-            *g += dai * a as f64 + daj * b as f64;
-        }
-    } else {
-        for &t in active {
-            yg[t] += dai * ki[t] as f64 + daj * kj[t] as f64;
-        }
+        (gmax2, j)
     }
 }
 
-/// Drops from `active` the samples at a bound that cannot join a violating pair; once the
-/// violation is within 10·eps, first restores the whole set (once), as libsvm does, so the
-/// final iterations see every sample.
-#[allow(clippy::too_many_arguments)]
-fn shrink(
-    active: &mut Vec<usize>,
-    yg: &mut [f64],
-    alpha: &[f64],
-    y: &[f64],
-    k: &DenseKernel,
-    up: &[bool],
+fn scan_low_generic(
+    yg: &[f64],
     low: &[bool],
-    eps: f64,
-    unshrunk: &mut bool,
-) {
-    let (mut gmax1, mut gmax2) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-    for &t in active.iter() {
-        if up[t] {
-            gmax1 = gmax1.max(-yg[t]);
-        }
-        if low[t] {
-            gmax2 = gmax2.max(yg[t]);
-        }
-    }
-    if !*unshrunk && gmax1 + gmax2 <= eps * 10.0 {
-        *unshrunk = true;
-        if active.len() < yg.len() {
-            reconstruct(active, yg, alpha, y, k);
-            *active = (0..yg.len()).collect();
-        }
-    }
-    // A sample only in I_low can only be j, which needs gmax1 + yGₜ > 0; one only in I_up
-    // can only be i, which needs −yGₜ > −gmax2.
-    active.retain(|&t| match (up[t], low[t]) {
-        (false, true) => -yg[t] <= gmax1,
-        (true, false) => yg[t] <= gmax2,
-        _ => true,
-    });
+    diag: &[f64],
+    ki: &[f32],
+    gmax: f64,
+    kii: f64,
+) -> (f64, usize) {
+    let n = yg.len().min(low.len()).min(diag.len()).min(ki.len());
+    LaneBests::new().finish(&yg[..n], &low[..n], &diag[..n], &ki[..n], 0, gmax, kii)
 }
 
-/// Recomputes yG for the samples outside `active` from the kernel rows:
-/// yGₜ = Σⱼ yⱼαⱼKₜⱼ − yₜ (rows are symmetric, so this is a dot product with row t).
-fn reconstruct(active: &[usize], yg: &mut [f64], alpha: &[f64], y: &[f64], k: &DenseKernel) {
-    let n = yg.len();
-    let mut is_active = vec![false; n];
-    for &t in active {
-        is_active[t] = true;
+/// The kernel the solver iterates on: the caller's, or a compacted copy.
+enum WorkKernel<'k> {
+    Full(&'k DenseKernel),
+    Compact(DenseKernel),
+}
+
+/// The solver's state on its working set: `ids[l]` is the sample at local index `l`, and
+/// every array is indexed locally.
+struct Work<'k> {
+    ids: Vec<usize>,
+    kernel: WorkKernel<'k>,
+    y: Vec<f64>,
+    alpha: Vec<f64>,
+    yg: Vec<f64>,
+    /// The kernel's diagonal, read once: reading it through the rows inside the selection
+    /// loop would touch a new cache line per candidate.
+    diag: Vec<f64>,
+    /// I_up (α can move in the +y direction) and I_low (in the −y direction).
+    up: Vec<bool>,
+    low: Vec<bool>,
+    /// `up` and `low` of the active samples, false for the shrunk ones: what the scans see.
+    sel_up: Vec<bool>,
+    sel_low: Vec<bool>,
+    /// Whether each sample is active, and how many are.
+    is_active: Vec<bool>,
+    active: usize,
+}
+
+impl<'k> Work<'k> {
+    /// Every sample, active, on the caller's kernel.
+    fn full(k: &'k DenseKernel, y: &[f64], alpha: &[f64], yg: &[f64], c: f64) -> Self {
+        let n = k.len();
+        let up: Vec<bool> = alpha.iter().zip(y).map(|(&a, &y)| in_up(a, y, c)).collect();
+        let low: Vec<bool> = alpha
+            .iter()
+            .zip(y)
+            .map(|(&a, &y)| in_low(a, y, c))
+            .collect();
+        Work {
+            ids: (0..n).collect(),
+            kernel: WorkKernel::Full(k),
+            y: y.to_vec(),
+            alpha: alpha.to_vec(),
+            yg: yg.to_vec(),
+            diag: (0..n).map(|t| k.row(t)[t] as f64).collect(),
+            sel_up: up.clone(),
+            sel_low: low.clone(),
+            up,
+            low,
+            is_active: vec![true; n],
+            active: n,
+        }
     }
-    let ay: Vec<f64> = alpha.iter().zip(y).map(|(a, y)| a * y).collect();
-    for t in 0..n {
-        if !is_active[t] {
-            let row = k.row(t);
-            let s: f64 = row.iter().zip(&ay).map(|(&kv, &a)| kv as f64 * a).sum();
+
+    fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    fn kernel(&self) -> &DenseKernel {
+        match &self.kernel {
+            WorkKernel::Full(k) => k,
+            WorkKernel::Compact(k) => k,
+        }
+    }
+
+    /// Copies α and yG of the working set into the problem's arrays.
+    fn write_back(&self, alpha: &mut [f64], yg: &mut [f64]) {
+        for (l, &g) in self.ids.iter().enumerate() {
+            alpha[g] = self.alpha[l];
+            yg[g] = self.yg[l];
+        }
+    }
+
+    /// Rebuilds yG of the samples outside the working set from the rows of `k` (`alpha`
+    /// must be current): yGₜ = Σⱼ yⱼαⱼKₜⱼ − yₜ, rows being symmetric.
+    fn rebuild_outside(&self, k: &DenseKernel, y: &[f64], alpha: &[f64], yg: &mut [f64]) {
+        let n = yg.len();
+        let mut inside = vec![false; n];
+        for &g in &self.ids {
+            inside[g] = true;
+        }
+        let ay: Vec<f64> = alpha.iter().zip(y).map(|(a, y)| a * y).collect();
+        for t in (0..n).filter(|&t| !inside[t]) {
+            let s: f64 = k
+                .row(t)
+                .iter()
+                .zip(&ay)
+                .map(|(&kv, &a)| kv as f64 * a)
+                .sum();
             yg[t] = s - y[t];
         }
+    }
+
+    /// The active samples become the working set, with a copy of their kernel.
+    fn compact(self, alpha: &mut [f64], yg: &mut [f64]) -> Self {
+        self.write_back(alpha, yg);
+        let keep: Vec<usize> = (0..self.len()).filter(|&l| self.is_active[l]).collect();
+        let m = keep.len();
+        let old = self.kernel();
+        let mut data = vec![0f32; m * m];
+        for (row, &a) in data.chunks_exact_mut(m.max(1)).zip(&keep) {
+            let src = old.row(a);
+            for (v, &b) in row.iter_mut().zip(&keep) {
+                *v = src[b];
+            }
+        }
+        let pick = |v: &[f64]| keep.iter().map(|&l| v[l]).collect::<Vec<f64>>();
+        let pick_b = |v: &[bool]| keep.iter().map(|&l| v[l]).collect::<Vec<bool>>();
+        Work {
+            ids: keep.iter().map(|&l| self.ids[l]).collect(),
+            kernel: WorkKernel::Compact(DenseKernel { n: m, data }),
+            y: pick(&self.y),
+            alpha: pick(&self.alpha),
+            yg: pick(&self.yg),
+            diag: pick(&self.diag),
+            up: pick_b(&self.up),
+            low: pick_b(&self.low),
+            sel_up: pick_b(&self.sel_up),
+            sel_low: pick_b(&self.sel_low),
+            is_active: vec![true; m],
+            active: m,
+        }
+    }
+
+    /// Back to every sample, active, on the caller's kernel `k`, with the gradients of the
+    /// samples outside the working set rebuilt.
+    fn unshrink(
+        self,
+        k: &'k DenseKernel,
+        y: &[f64],
+        alpha: &mut [f64],
+        yg: &mut [f64],
+        c: f64,
+    ) -> Self {
+        self.write_back(alpha, yg);
+        self.rebuild_outside(k, y, alpha, yg);
+        Work::full(k, y, alpha, yg, c)
+    }
+
+    /// The maximal violations over the active samples: max −yG over I_up, max yG over I_low.
+    fn violation(&self) -> (f64, f64) {
+        let (mut gmax1, mut gmax2) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for ((&g, &u), &l) in self.yg.iter().zip(&self.sel_up).zip(&self.sel_low) {
+            if u {
+                gmax1 = gmax1.max(-g);
+            }
+            if l {
+                gmax2 = gmax2.max(g);
+            }
+        }
+        (gmax1, gmax2)
+    }
+
+    /// Deactivates the samples at a bound that cannot join a violating pair, given the
+    /// maximal violations.
+    fn shrink(&mut self, gmax1: f64, gmax2: f64) {
+        for t in 0..self.len() {
+            if !self.is_active[t] {
+                continue;
+            }
+            // A sample only in I_low can only be j, which needs gmax1 + yGₜ > 0; one only in
+            // I_up can only be i, which needs −yGₜ > −gmax2.
+            let keep = match (self.up[t], self.low[t]) {
+                (false, true) => -self.yg[t] <= gmax1,
+                (true, false) => self.yg[t] <= gmax2,
+                _ => true,
+            };
+            if !keep {
+                self.is_active[t] = false;
+                self.sel_up[t] = false;
+                self.sel_low[t] = false;
+                self.active -= 1;
+            }
+        }
+    }
+
+    /// WSS2 over the active samples: i maximises −yGᵢ over I_up; j over I_low maximises the
+    /// second-order gain (gmax + yGⱼ)² / ‖φᵢ − φⱼ‖², the curvature Kᵢᵢ + Kⱼⱼ − 2Kᵢⱼ being
+    /// independent of the labels. `None` when the maximal violation is below `eps`. Ties go
+    /// to the later sample.
+    fn select(&self, eps: f64) -> Option<(usize, usize)> {
+        let (yg, up, low, diag) = (&self.yg, &self.sel_up, &self.sel_low, &self.diag);
+        let (gmax, i) = scan_up(yg, up);
+        if i == usize::MAX {
+            return None;
+        }
+        let ki = &self.kernel().row(i)[..yg.len()];
+        let (gmax2, j) = scan_low(yg, low, diag, ki, gmax, diag[i]);
+        if gmax + gmax2 < eps || j == usize::MAX {
+            return None;
+        }
+        Some((i, j))
+    }
+
+    /// One analytic two-variable step on (i, j), and the gradient update over the whole
+    /// working set.
+    fn step(&mut self, (i, j): (usize, usize), c: f64) {
+        let k = match &self.kernel {
+            WorkKernel::Full(k) => *k,
+            WorkKernel::Compact(k) => k,
+        };
+        let (ki, kj) = (k.row(i), k.row(j));
+        let (y, diag) = (&self.y, &self.diag);
+        let alpha = &mut self.alpha;
+        let yg = &mut self.yg;
+        let yi = y[i];
+        let (old_ai, old_aj) = (alpha[i], alpha[j]);
+        let qij = yi * y[j] * ki[j] as f64;
+        let (qii, qjj) = (diag[i], diag[j]);
+        let (gi, gj) = (yg[i] * yi, yg[j] * y[j]);
+        let (mut ai, mut aj) = (old_ai, old_aj);
+        if yi != y[j] {
+            let quad = (qii + qjj + 2.0 * qij).max(TAU);
+            let delta = (-gi - gj) / quad;
+            let diff = ai - aj;
+            ai += delta;
+            aj += delta;
+            if diff > 0.0 {
+                if aj < 0.0 {
+                    aj = 0.0;
+                    ai = diff;
+                }
+            } else if ai < 0.0 {
+                ai = 0.0;
+                aj = -diff;
+            }
+            if diff > 0.0 {
+                if ai > c {
+                    ai = c;
+                    aj = c - diff;
+                }
+            } else if aj > c {
+                aj = c;
+                ai = c + diff;
+            }
+        } else {
+            let quad = (qii + qjj - 2.0 * qij).max(TAU);
+            let delta = (gi - gj) / quad;
+            let sum = ai + aj;
+            ai -= delta;
+            aj += delta;
+            if sum > c {
+                if ai > c {
+                    ai = c;
+                    aj = sum - c;
+                }
+            } else if aj < 0.0 {
+                aj = 0.0;
+                ai = sum;
+            }
+            if sum > c {
+                if aj > c {
+                    aj = c;
+                    ai = sum - c;
+                }
+            } else if ai < 0.0 {
+                ai = 0.0;
+                aj = sum;
+            }
+        }
+        alpha[i] = ai;
+        alpha[j] = aj;
+        for t in [i, j] {
+            self.up[t] = in_up(alpha[t], y[t], c);
+            self.low[t] = in_low(alpha[t], y[t], c);
+            // i and j are active.
+            self.sel_up[t] = self.up[t];
+            self.sel_low[t] = self.low[t];
+        }
+        let (dai, daj) = ((ai - old_ai) * yi, (aj - old_aj) * y[j]);
+        update_gradient(yg, ki, kj, dai, daj);
     }
 }
 
@@ -527,6 +883,13 @@ mod tests {
             };
             let (full, shrunk) = (run(false), run(true));
             assert!(full.converged && shrunk.converged);
+            assert_eq!(full.compactions, 0);
+            if c == 64.0 {
+                assert!(
+                    shrunk.compactions > 0,
+                    "the working set was never compacted"
+                );
+            }
             let (df, ds) = (dual(&full.alpha), dual(&shrunk.alpha));
             assert!(
                 (df - ds).abs() <= 1e-4 * df.abs().max(1.0),
@@ -560,6 +923,46 @@ mod tests {
                 "C={c}: violation {}",
                 m_up + m_low
             );
+        }
+    }
+
+    #[test]
+    fn simd_scans_choose_as_the_scalar_ones_ties_included() {
+        let mut rng = crate::rng::Rng::new(5);
+        for n in [0, 3, 8, 13, 1003] {
+            // Values from a small set, so that ties are common.
+            let yg: Vec<f64> = (0..n).map(|_| (rng.below(7) as f64 - 3.0) * 0.25).collect();
+            let up: Vec<bool> = (0..n).map(|_| rng.below(3) > 0).collect();
+            let low: Vec<bool> = (0..n).map(|_| rng.below(3) > 0).collect();
+            let diag = vec![1.0; n];
+            let ki: Vec<f32> = (0..n).map(|_| rng.below(4) as f32 * 0.25).collect();
+            let scalar_up = scan_up_tail(&yg, &up, 0, f64::NEG_INFINITY, usize::MAX);
+            assert_eq!(scan_up(&yg, &up), scalar_up, "n = {n}");
+            // The plain definition: the last maximum.
+            let mut want = (f64::NEG_INFINITY, usize::MAX);
+            for t in 0..n {
+                if up[t] && -yg[t] >= want.0 {
+                    want = (-yg[t], t);
+                }
+            }
+            assert_eq!(scalar_up, want);
+            for gmax in [0.3, 0.75] {
+                let fast = scan_low(&yg, &low, &diag, &ki, gmax, 1.0);
+                assert_eq!(fast, scan_low_generic(&yg, &low, &diag, &ki, gmax, 1.0));
+                // The plain definition, by division: the last sample of the largest gain.
+                let (mut g2, mut best, mut j) = (f64::NEG_INFINITY, f64::NEG_INFINITY, usize::MAX);
+                for t in (0..n).filter(|&t| low[t]) {
+                    g2 = g2.max(yg[t]);
+                    let diff = gmax + yg[t];
+                    if diff > 0.0 {
+                        let gain = diff * diff / (2.0 - 2.0 * ki[t] as f64).max(TAU);
+                        if gain >= best {
+                            (best, j) = (gain, t);
+                        }
+                    }
+                }
+                assert_eq!(fast, (g2, j), "n = {n}, gmax = {gmax}");
+            }
         }
     }
 }
