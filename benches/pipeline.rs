@@ -141,9 +141,16 @@ fn bench(c: &mut Criterion) {
         ),
         |b| {
             b.iter(|| {
-                let out =
-                    cross_validate(&problem, &folds, &[3.0], &[-5.0], 1e-3, &mut |_, _, _| {})
-                        .expect("cv");
+                let out = cross_validate(
+                    &problem,
+                    &folds,
+                    &[3.0],
+                    &[-5.0],
+                    1e-3,
+                    None,
+                    &mut |_, _, _| {},
+                )
+                .expect("cv");
                 black_box(out.points[0].cv_accuracy)
             })
         },

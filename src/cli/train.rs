@@ -39,6 +39,11 @@ pub struct TrainArgs {
     /// Draw the (10-fold CV) confusion matrix as SVG.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Save the search's progress to this file after every (fold, γ), and resume from it:
+    /// a stopped search started again with the same file, data and settings continues
+    /// where it was, with the same results.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
 }
 
 /// Runs `myograsp train`.
@@ -52,6 +57,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let opts = TrainOptions {
         loso: a.loso,
         progress: std::io::stderr().is_terminal(),
+        checkpoint: a.checkpoint.clone(),
     };
     if a.per_subject {
         if a.loso {

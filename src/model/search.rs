@@ -6,12 +6,14 @@
 //! once, then every C is solved on it in ascending order, each warm-started from the
 //! previous solution. Class pairs run in parallel on all cores.
 
+use std::path::Path;
 use std::time::Instant;
 
 use ndarray::ArrayView2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::checkpoint::{Checkpoint, Fingerprint, Unit};
 use super::folds::Folds;
 use super::preprocess::{PreprocessConfig, Preprocessor};
 use super::smo::{self, DenseKernel, SmoParams};
@@ -158,17 +160,62 @@ pub struct CvProblem<'a> {
     pub preprocess: &'a PreprocessConfig,
 }
 
+/// A fingerprint of everything the results of a cross-validation depend on (for
+/// [`Checkpoint`]s).
+pub fn search_fingerprint(
+    problem: &CvProblem<'_>,
+    folds: &Folds,
+    log2_c: &[f64],
+    log2_gamma: &[f64],
+    eps: f64,
+) -> u64 {
+    let mut h = Fingerprint::default();
+    h.usizes([
+        problem.x.nrows(),
+        problem.x.ncols(),
+        problem.classes,
+        problem.matrix_rows,
+    ])
+    .f64s(problem.x.iter().copied())
+    .usizes(problem.y.iter().copied())
+    .usizes([folds.k()])
+    .usizes(folds.assignment().iter().copied())
+    .usizes([log2_c.len()])
+    .f64s(log2_c.iter().copied())
+    .usizes([log2_gamma.len()])
+    .f64s(log2_gamma.iter().copied())
+    .f64s([eps])
+    .bytes(
+        serde_json::to_string(problem.preprocess)
+            .unwrap_or_default()
+            .as_bytes(),
+    );
+    h.finish()
+}
+
 /// Cross-validates every (C, γ) of the axes over `folds`; `progress(done, total, best)` is
-/// called after each (fold, γ) with the number of (point, fold) units done.
+/// called after each (fold, γ) with the number of (point, fold) units done. With a
+/// `checkpoint` file, every (fold, γ) unit is saved to it as it completes, and the units it
+/// already holds for this search are taken from it instead of computed.
+#[allow(clippy::too_many_arguments)]
 pub fn cross_validate(
     problem: &CvProblem<'_>,
     folds: &Folds,
     log2_c: &[f64],
     log2_gamma: &[f64],
     eps: f64,
+    checkpoint: Option<&Path>,
     progress: &mut dyn FnMut(usize, usize, Option<&GridPoint>),
 ) -> Result<CvOutcome> {
     let t0 = Instant::now();
+    let mut saved = match checkpoint {
+        Some(p) => Some(Checkpoint::open(
+            p,
+            search_fingerprint(problem, folds, log2_c, log2_gamma, eps),
+        )?),
+        None => None,
+    };
+    let earlier_seconds = saved.as_ref().map_or(0.0, |c| c.seconds());
     let n = problem.x.nrows();
     if problem.y.len() != n {
         return Err(Error::data(
@@ -196,6 +243,37 @@ pub fn cross_validate(
                 format!("fold {f} is empty"),
             ));
         }
+        // Units saved by an earlier run: restored, not computed.
+        let mut pending = Vec::new();
+        for gi in 0..log2_gamma.len() {
+            let Some(u) = saved.as_ref().and_then(|c| c.unit(f, gi)) else {
+                pending.push(gi);
+                continue;
+            };
+            if u.correct.len() != log2_c.len()
+                || u.predictions.len() != log2_c.len()
+                || u.predictions.iter().any(|p| p.len() != val.len())
+            {
+                return Err(Error::data(
+                    checkpoint.map_or(String::new(), |p| p.display().to_string()),
+                    format!("checkpoint unit (fold {f}, γ {gi}) has the wrong shape"),
+                ));
+            }
+            for ci in 0..log2_c.len() {
+                let p = gi * log2_c.len() + ci;
+                correct[p][f] = u.correct[ci];
+                for (vi, &w) in val.iter().enumerate() {
+                    predictions[p][w] = u.predictions[ci][vi];
+                }
+            }
+            unconverged += u.unconverged;
+            done += log2_c.len();
+            let partial = points_from(&correct, &fold_sizes, f + 1, log2_c, log2_gamma);
+            progress(done, total_units, select_best(&partial));
+        }
+        if pending.is_empty() {
+            continue;
+        }
         let xt = problem.x.select(ndarray::Axis(0), &train);
         let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
         let zt = pre.transform(xt.view());
@@ -212,8 +290,8 @@ pub fn cross_validate(
         let d_tt = distances(zt.view(), zt.view());
         let d_vt = distances(zv.view(), zt.view());
         let (nt, nv) = (train.len(), val.len());
-        for (gi, &lg) in log2_gamma.iter().enumerate() {
-            let gamma = lg.exp2();
+        for gi in pending {
+            let gamma = log2_gamma[gi].exp2();
             let k_vt: Vec<f32> = d_vt
                 .par_iter()
                 .map(|&d| (-(gamma as f32) * d).exp())
@@ -263,7 +341,8 @@ pub fn cross_validate(
                     (per_c, stuck)
                 })
                 .collect();
-            unconverged += signs.iter().map(|s| s.1).sum::<usize>();
+            let unit_unconverged = signs.iter().map(|s| s.1).sum::<usize>();
+            unconverged += unit_unconverged;
             for ci in 0..log2_c.len() {
                 let p = gi * log2_c.len() + ci;
                 let mut votes = vec![0u32; problem.classes];
@@ -288,6 +367,23 @@ pub fn cross_validate(
                     }
                 }
             }
+            if let Some(c) = saved.as_mut() {
+                let unit = Unit {
+                    fold: f,
+                    gamma_index: gi,
+                    correct: (0..log2_c.len())
+                        .map(|ci| correct[gi * log2_c.len() + ci][f])
+                        .collect(),
+                    predictions: (0..log2_c.len())
+                        .map(|ci| {
+                            let p = &predictions[gi * log2_c.len() + ci];
+                            val.iter().map(|&w| p[w]).collect()
+                        })
+                        .collect(),
+                    unconverged: unit_unconverged,
+                };
+                c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
+            }
             done += log2_c.len();
             let partial = points_from(&correct, &fold_sizes, f + 1, log2_c, log2_gamma);
             progress(done, total_units, select_best(&partial));
@@ -297,7 +393,7 @@ pub fn cross_validate(
         points: points_from(&correct, &fold_sizes, k, log2_c, log2_gamma),
         predictions,
         unconverged,
-        seconds: t0.elapsed().as_secs_f64(),
+        seconds: earlier_seconds + t0.elapsed().as_secs_f64(),
     })
 }
 
@@ -395,5 +491,106 @@ mod tests {
         let (c, gm) = g.axes().unwrap();
         assert_eq!((c[0], c[10]), (-5.0, 5.0));
         assert!((gm[0] - 2.0).abs() < 1e-12 && (gm[9] - 3.8).abs() < 1e-12);
+    }
+
+    /// Three noisy classes in 6 features, 20 trials of 5 windows each.
+    fn small_problem() -> (ndarray::Array2<f64>, Vec<usize>, Vec<usize>) {
+        let mut rng = crate::rng::Rng::new(9);
+        let n = 100;
+        let group: Vec<usize> = (0..n).map(|w| w / 5).collect();
+        let y: Vec<usize> = group.iter().map(|g| g % 3).collect();
+        let x = ndarray::Array2::from_shape_fn((n, 6), |(w, j)| {
+            (if j == y[w] { 1.0 } else { 0.0 }) + rng.normal()
+        });
+        (x, y, group)
+    }
+
+    #[test]
+    fn a_resumed_search_gives_the_results_of_an_uninterrupted_one() {
+        let (x, y, group) = small_problem();
+        let pre = PreprocessConfig {
+            reduction: crate::model::pca::ReductionKind::None,
+            ..PreprocessConfig::default()
+        };
+        let problem = CvProblem {
+            x: x.view(),
+            y: &y,
+            classes: 3,
+            matrix_rows: 1,
+            preprocess: &pre,
+        };
+        let folds = Folds::grouped_stratified(&group, &y, 4, 1).unwrap();
+        let (lc, lg) = ([-1.0, 1.0, 3.0], [-3.0, -1.0]);
+        let run = |ck: Option<&Path>| {
+            cross_validate(&problem, &folds, &lc, &lg, 1e-3, ck, &mut |_, _, _| {}).unwrap()
+        };
+        let plain = run(None);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ck.json");
+        let saved = run(Some(&path));
+        assert_eq!(saved.points, plain.points);
+        assert_eq!(saved.predictions, plain.predictions);
+
+        // Stopped after some units: drop half of them from the file, then resume.
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let search = v["searches"]
+            .as_object_mut()
+            .unwrap()
+            .values_mut()
+            .next()
+            .unwrap();
+        let units = search["units"].as_array_mut().unwrap();
+        assert_eq!(units.len(), 8, "4 folds × 2 γ");
+        units.truncate(3);
+        std::fs::write(&path, v.to_string()).unwrap();
+        let resumed = run(Some(&path));
+        assert_eq!(resumed.points, plain.points);
+        assert_eq!(resumed.predictions, plain.predictions);
+
+        // Saved units are used, not recomputed: a doctored one shows in the results.
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let search = v["searches"]
+            .as_object_mut()
+            .unwrap()
+            .values_mut()
+            .next()
+            .unwrap();
+        let u = &mut search["units"][0];
+        let (f, gi) = (
+            u["fold"].as_u64().unwrap() as usize,
+            u["gamma_index"].as_u64().unwrap(),
+        );
+        u["correct"][0] = serde_json::json!(0);
+        std::fs::write(&path, v.to_string()).unwrap();
+        let doctored = run(Some(&path));
+        let p = gi as usize * lc.len();
+        assert_eq!(doctored.points[p].fold_accuracy[f], 0.0);
+        assert_ne!(plain.points[p].fold_accuracy[f], 0.0);
+
+        // Another grid is another search: nothing of the first is used.
+        let other = cross_validate(
+            &problem,
+            &folds,
+            &lc,
+            &[-2.0],
+            1e-3,
+            Some(&path),
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        assert_eq!(other.points.len(), 3);
+        let fresh = cross_validate(
+            &problem,
+            &folds,
+            &lc,
+            &[-2.0],
+            1e-3,
+            None,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        assert_eq!(other.points, fresh.points);
     }
 }

@@ -25,6 +25,8 @@ pub struct TrainOptions {
     pub loso: bool,
     /// Draw a progress bar on stderr.
     pub progress: bool,
+    /// Save the searches' progress here and resume from it (see [`super::checkpoint`]).
+    pub checkpoint: Option<std::path::PathBuf>,
 }
 
 /// A dataset's feature table with labels and trial groups, ready for training.
@@ -110,6 +112,7 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
         &log2_c,
         &log2_gamma,
         grid.eps,
+        opts.checkpoint.as_deref(),
         &mut |done, _total, best| {
             bar.set_position(done as u64);
             if let Some(b) = best {
@@ -136,6 +139,7 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
         &[best.log2_c],
         &[best.log2_gamma],
         grid.eps,
+        opts.checkpoint.as_deref(),
         &mut |d, _, _| bar.set_position(d as u64),
     )?;
     bar.finish_and_clear();
