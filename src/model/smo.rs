@@ -245,6 +245,24 @@ fn scan_up_tail(
     (gmax, i)
 }
 
+/// Four flags as a lane mask (all ones where true).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn mask4(flags: &[bool]) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let bytes = u32::from_ne_bytes([
+        flags[0] as u8,
+        flags[1] as u8,
+        flags[2] as u8,
+        flags[3] as u8,
+    ]);
+    _mm256_castsi256_pd(_mm256_cmpgt_epi64(
+        _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(bytes as i32)),
+        _mm256_setzero_si256(),
+    ))
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn scan_up_avx2(yg: &[f64], up: &[bool]) -> (f64, usize) {
@@ -265,16 +283,7 @@ unsafe fn scan_up_avx2(yg: &[f64], up: &[bool]) -> (f64, usize) {
             let at = base + 4 * h;
             // SAFETY: at + 3 < body ≤ both lengths.
             let g = _mm256_xor_pd(_mm256_loadu_pd(yg.as_ptr().add(at)), sign);
-            let bytes = u32::from_ne_bytes([
-                up[at] as u8,
-                up[at + 1] as u8,
-                up[at + 2] as u8,
-                up[at + 3] as u8,
-            ]);
-            let u = _mm256_castsi256_pd(_mm256_cmpgt_epi64(
-                _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(bytes as i32)),
-                _mm256_setzero_si256(),
-            ));
+            let u = mask4(&up[at..at + 4]);
             let take = _mm256_and_pd(u, _mm256_cmp_pd::<_CMP_GE_OQ>(g, best[h]));
             best[h] = _mm256_blendv_pd(best[h], g, take);
             idx[h] = _mm256_blendv_pd(idx[h], tv[h], take);
@@ -383,16 +392,7 @@ unsafe fn scan_low_avx2(
             let v = _mm256_loadu_pd(yg.as_ptr().add(at));
             let d = _mm256_loadu_pd(diag.as_ptr().add(at));
             let k = _mm256_cvtps_pd(_mm_loadu_ps(ki.as_ptr().add(at)));
-            let bytes = u32::from_ne_bytes([
-                low[at] as u8,
-                low[at + 1] as u8,
-                low[at + 2] as u8,
-                low[at + 3] as u8,
-            ]);
-            let lo = _mm256_castsi256_pd(_mm256_cmpgt_epi64(
-                _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(bytes as i32)),
-                _mm256_setzero_si256(),
-            ));
+            let lo = mask4(&low[at..at + 4]);
             g2[h] = _mm256_max_pd(g2[h], _mm256_blendv_pd(neg_inf, v, lo));
             let diff = _mm256_add_pd(vgmax, v);
             let quad = _mm256_max_pd(_mm256_fnmadd_pd(two, k, _mm256_add_pd(vkii, d)), vtau);
