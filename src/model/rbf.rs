@@ -172,43 +172,6 @@ pub fn kernel_row(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64], sweep: 
     row_generic::<false>(x, svs, gamma, out, sweep)
 }
 
-/// Σ aᵢbᵢ with eight partial sums (the decision values' dot products over the kernel row).
-#[inline(always)]
-fn dot_generic<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..8 {
-            acc[l] = if FMA {
-                x[l].mul_add(y[l], acc[l])
-            } else {
-                x[l] * y[l] + acc[l]
-            };
-        }
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + tail
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
-    dot_generic::<true>(a, b)
-}
-
-/// Σ aᵢbᵢ over the shorter of the two slices.
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has just been checked for both features the function enables.
-        return unsafe { dot_avx2(a, b) };
-    }
-    dot_generic::<false>(a, b)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

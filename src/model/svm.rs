@@ -276,85 +276,15 @@ impl SvmModel {
                 *v += 1;
             }
         }
-        let mut best = 0;
-        for (c, &v) in votes.iter().enumerate() {
-            if v > votes[best] {
-                best = c;
-            }
-        }
-        best
+        most_votes(&votes)
     }
 
-    /// Scratch space for [`Self::predict`]: the support vectors sorted by the class they
-    /// belong to and laid out for SIMD, and each machine's coefficients as dense runs over
-    /// that order (zeros where a vector serves other pairs only), so the decision values are
-    /// contiguous dot products with no gathers.
+    /// Scratch space for [`Self::predict`], with the support vectors in the SIMD layout.
     pub fn scratch(&self) -> PredictScratch {
-        let (count, dim) = (self.support_count(), self.dim);
-        let in_range = |s: u32| (s as usize) < count;
-        // The class a vector belongs to is the sign of its coefficient (y·α, y = +1 for
-        // `pos`) in any machine that uses it; vectors no machine uses form a last group.
-        let mut owner = vec![self.classes; count];
-        for m in self.machines.iter().rev() {
-            for (&s, &c) in m.sv.iter().zip(&m.coef).filter(|(&s, _)| in_range(s)) {
-                owner[s as usize] = if c > 0.0 { m.pos } else { m.neg }.min(self.classes);
-            }
-        }
-        let mut order: Vec<usize> = (0..count).collect();
-        order.sort_by_key(|&s| owner[s]);
-        let mut position = vec![0; count];
-        let mut group = vec![0..0; self.classes + 1];
-        for (p, &s) in order.iter().enumerate() {
-            position[s] = p;
-            let g = &mut group[owner[s]];
-            if g.start == g.end {
-                *g = p..p;
-            }
-            g.end = p + 1;
-        }
-        let sorted: Vec<f64> = order
-            .iter()
-            .flat_map(|&s| &self.support_vectors[s * dim..(s + 1) * dim])
-            .copied()
-            .collect();
-        let (mut segments, mut coef, mut machine_segments) = (Vec::new(), Vec::new(), Vec::new());
-        for m in &self.machines {
-            let first = segments.len();
-            let mut groups: Vec<usize> =
-                m.sv.iter()
-                    .filter(|&&s| in_range(s))
-                    .map(|&s| owner[s as usize])
-                    .collect();
-            groups.sort_unstable();
-            groups.dedup();
-            for g in groups {
-                let r = group[g].clone();
-                segments.push(Segment {
-                    start: r.start,
-                    len: r.len(),
-                    coef: coef.len(),
-                });
-                coef.resize(coef.len() + r.len(), 0.0);
-            }
-            let mine = &segments[first..];
-            for (&s, &c) in m.sv.iter().zip(&m.coef).filter(|(&s, _)| in_range(s)) {
-                let p = position[s as usize];
-                if let Some(seg) = mine
-                    .iter()
-                    .find(|g| (g.start..g.start + g.len).contains(&p))
-                {
-                    coef[seg.coef + p - seg.start] += c;
-                }
-            }
-            machine_segments.push(first..segments.len());
-        }
         PredictScratch {
-            blocked: super::rbf::Blocked::new(&sorted, dim),
+            blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             sweep: super::rbf::Sweep::Forward,
-            kernel: vec![0.0; count],
-            segments,
-            machine_segments,
-            coef,
+            kernel: vec![0.0; self.support_count()],
             votes: vec![0; self.classes],
         }
     }
@@ -371,14 +301,20 @@ impl SvmModel {
         );
         scratch.sweep = scratch.sweep.reversed();
         scratch.votes.iter_mut().for_each(|v| *v = 0);
-        let (kernel, coef) = (&scratch.kernel, &scratch.coef);
-        for (m, segs) in self.machines.iter().zip(&scratch.machine_segments) {
-            let mut d = -m.rho;
-            for g in &scratch.segments[segs.clone()] {
-                d += super::rbf::dot(
-                    &kernel[g.start..g.start + g.len],
-                    &coef[g.coef..g.coef + g.len],
-                );
+        let kernel = &scratch.kernel;
+        for m in &self.machines {
+            // Four partial sums: one chain of dependent additions would wait on each.
+            let mut acc = [0.0f64; 4];
+            let (sv4, coef4) = (m.sv.chunks_exact(4), m.coef.chunks_exact(4));
+            let (sv_rest, coef_rest) = (sv4.remainder(), coef4.remainder());
+            for (s, c) in sv4.zip(coef4) {
+                for j in 0..4 {
+                    acc[j] += c[j] * kernel[s[j] as usize];
+                }
+            }
+            let mut d = -m.rho + (acc[0] + acc[1]) + (acc[2] + acc[3]);
+            for (&s, &c) in sv_rest.iter().zip(coef_rest) {
+                d += c * kernel[s as usize];
             }
             if d > 0.0 {
                 scratch.votes[m.pos] += 1;
@@ -386,38 +322,28 @@ impl SvmModel {
                 scratch.votes[m.neg] += 1;
             }
         }
-        let mut best = 0;
-        for (c, &v) in scratch.votes.iter().enumerate() {
-            if v > scratch.votes[best] {
-                best = c;
-            }
-        }
-        best
+        most_votes(&scratch.votes)
     }
 }
 
-/// A run of one machine's coefficients over the class-sorted kernel row.
-#[derive(Clone, Debug)]
-struct Segment {
-    /// First kernel-row position.
-    start: usize,
-    /// Length of the run.
-    len: usize,
-    /// Offset of the run's coefficients in [`PredictScratch::coef`].
-    coef: usize,
+/// The class with the most votes, ties to the lowest index.
+fn most_votes(votes: &[u32]) -> usize {
+    let mut best = 0;
+    for (c, &v) in votes.iter().enumerate() {
+        if v > votes[best] {
+            best = c;
+        }
+    }
+    best
 }
 
-/// Buffers reused across predictions, the support vectors in the SIMD layout of
-/// [`super::rbf::Blocked`] and the machines' coefficients over it (made once, with the
-/// scratch; a scratch belongs to its model).
+/// Buffers reused across predictions, and the support vectors in the SIMD layout of
+/// [`super::rbf::Blocked`] (made once, with the scratch; a scratch belongs to its model).
 #[derive(Clone, Debug)]
 pub struct PredictScratch {
     blocked: super::rbf::Blocked,
     sweep: super::rbf::Sweep,
     kernel: Vec<f64>,
-    segments: Vec<Segment>,
-    machine_segments: Vec<std::ops::Range<usize>>,
-    coef: Vec<f64>,
     /// Votes per class from the latest prediction.
     pub votes: Vec<u32>,
 }
@@ -464,7 +390,7 @@ mod tests {
     #[test]
     fn prediction_is_right_for_a_model_whose_vectors_serve_odd_pairs() {
         // Not what training makes (a vector's class fixes its sign in every pair), but a
-        // model file may say it: the fast layout must still compute the same sums.
+        // model file may say it: the fast path must still compute the same sums.
         let mut rng = Rng::new(3);
         let dim = 4;
         let model = SvmModel {
