@@ -531,41 +531,34 @@ mod tests {
         assert_eq!(saved.points, plain.points);
         assert_eq!(saved.predictions, plain.predictions);
 
+        // Edits the saved search in the file.
+        let edit = |f: &mut dyn FnMut(&mut serde_json::Value)| {
+            let mut v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            let search = v["searches"].as_object_mut().unwrap().values_mut().next();
+            f(search.unwrap());
+            std::fs::write(&path, v.to_string()).unwrap();
+        };
         // Stopped after some units: drop half of them from the file, then resume.
-        let mut v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let search = v["searches"]
-            .as_object_mut()
-            .unwrap()
-            .values_mut()
-            .next()
-            .unwrap();
-        let units = search["units"].as_array_mut().unwrap();
-        assert_eq!(units.len(), 8, "4 folds × 2 γ");
-        units.truncate(3);
-        std::fs::write(&path, v.to_string()).unwrap();
+        edit(&mut |search| {
+            let units = search["units"].as_array_mut().unwrap();
+            assert_eq!(units.len(), 8, "4 folds × 2 γ");
+            units.truncate(3);
+        });
         let resumed = run(Some(&path));
         assert_eq!(resumed.points, plain.points);
         assert_eq!(resumed.predictions, plain.predictions);
 
         // Saved units are used, not recomputed: a doctored one shows in the results.
-        let mut v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let search = v["searches"]
-            .as_object_mut()
-            .unwrap()
-            .values_mut()
-            .next()
-            .unwrap();
-        let u = &mut search["units"][0];
-        let (f, gi) = (
-            u["fold"].as_u64().unwrap() as usize,
-            u["gamma_index"].as_u64().unwrap(),
-        );
-        u["correct"][0] = serde_json::json!(0);
-        std::fs::write(&path, v.to_string()).unwrap();
+        let (mut f, mut gi) = (0, 0);
+        edit(&mut |search| {
+            let u = &mut search["units"][0];
+            f = u["fold"].as_u64().unwrap() as usize;
+            gi = u["gamma_index"].as_u64().unwrap() as usize;
+            u["correct"][0] = serde_json::json!(0);
+        });
         let doctored = run(Some(&path));
-        let p = gi as usize * lc.len();
+        let p = gi * lc.len();
         assert_eq!(doctored.points[p].fold_accuracy[f], 0.0);
         assert_ne!(plain.points[p].fold_accuracy[f], 0.0);
 
