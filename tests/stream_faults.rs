@@ -7,33 +7,19 @@
 //! - a stage that panics: the pipeline shuts down, the error names the stage, the exit is
 //!   non-zero, the decisions before it are written, and the hand is told to stop.
 
+mod common;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use myograsp::config::Config;
 use myograsp::emgsim::{simulate, SimConfig};
-use myograsp::model::{train, GridConfig, TrainOptions};
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 const LEN: u64 = 125; // 250 ms at 500 Hz
 
 fn model(dir: &Path) -> PathBuf {
-    let data = simulate(&SimConfig {
-        trials_per_class: 3,
-        ..Default::default()
-    })
-    .unwrap();
-    let cfg = Config {
-        grid: GridConfig::point(3.0, -5.0, 3),
-        ..Config::default()
-    };
-    let p = dir.join("m.json");
-    train(&data, &cfg, &TrainOptions::default())
-        .unwrap()
-        .save(&p)
-        .unwrap();
-    p
+    common::quick_model(dir)
 }
 
 /// A simulated session in the CSV format: metadata and header lines, then one line per

@@ -10,6 +10,8 @@
 //! - a hand that answers garbage or nothing: the command is retried, then the stream gives
 //!   up with the reason, after telling the hand to stop every finger.
 
+mod common;
+
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
@@ -18,9 +20,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use myograsp::config::Config;
-use myograsp::emgsim::{simulate, SimConfig};
-use myograsp::model::{train, GridConfig, TrainOptions};
 use serialport::{SerialPort, TTYPort};
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
@@ -39,18 +38,7 @@ fn pty() -> (TTYPort, String) {
 
 /// A model and a simulated session (CSV) to stream.
 fn model_and_session(dir: &Path) -> (PathBuf, PathBuf) {
-    let data = simulate(&SimConfig {
-        trials_per_class: 3,
-        ..Default::default()
-    })
-    .unwrap();
-    let cfg = Config {
-        grid: GridConfig::point(3.0, -5.0, 3),
-        ..Config::default()
-    };
-    let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
-    let model_path = dir.join("m.json");
-    model.save(&model_path).unwrap();
+    let model_path = common::quick_model(dir);
     let session = dir.join("session.csv");
     let st = Command::new(BIN)
         .args(["simulate-emg", "--trials", "3", "--seed", "9", "--out"])
