@@ -268,8 +268,11 @@ pub fn cross_validate(
             }
             unconverged += u.unconverged;
             done += log2_c.len();
-            let partial = points_from(&correct, &fold_sizes, f + 1, log2_c, log2_gamma);
-            progress(done, total_units, select_best(&partial));
+            progress(
+                done,
+                total_units,
+                best_so_far(&correct, &fold_sizes, f, log2_c, log2_gamma).as_ref(),
+            );
         }
         if pending.is_empty() {
             continue;
@@ -385,8 +388,11 @@ pub fn cross_validate(
                 c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
             }
             done += log2_c.len();
-            let partial = points_from(&correct, &fold_sizes, f + 1, log2_c, log2_gamma);
-            progress(done, total_units, select_best(&partial));
+            progress(
+                done,
+                total_units,
+                best_so_far(&correct, &fold_sizes, f, log2_c, log2_gamma).as_ref(),
+            );
         }
     }
     Ok(CvOutcome {
@@ -395,6 +401,20 @@ pub fn cross_validate(
         unconverged,
         seconds: earlier_seconds + t0.elapsed().as_secs_f64(),
     })
+}
+
+/// The best point over the folds completed before fold `f` (during fold 0: over its γ done
+/// so far), for the progress report: a mean over a fold still running would count its
+/// pending γ as wrong.
+fn best_so_far(
+    correct: &[Vec<usize>],
+    sizes: &[usize],
+    f: usize,
+    log2_c: &[f64],
+    log2_gamma: &[f64],
+) -> Option<GridPoint> {
+    let partial = points_from(correct, sizes, f.max(1), log2_c, log2_gamma);
+    select_best(&partial).cloned()
 }
 
 fn points_from(
@@ -585,5 +605,19 @@ mod tests {
         )
         .unwrap();
         assert_eq!(other.points, fresh.points);
+    }
+
+    #[test]
+    fn best_so_far_ignores_the_fold_still_running() {
+        // 2 γ × 1 C, 2 folds of 10 windows. Fold 0 done: γ index 1 is better. Fold 1 has
+        // only γ index 0 done (and well): counting fold 1 would make γ index 0 look best.
+        let correct = vec![vec![6, 10], vec![8, 0]];
+        let sizes = [10, 10];
+        let b = best_so_far(&correct, &sizes, 1, &[0.0], &[-1.0, 1.0]).unwrap();
+        assert_eq!(b.log2_gamma, 1.0);
+        assert_eq!(b.cv_accuracy, 0.8);
+        // During fold 0, its γ done so far.
+        let b = best_so_far(&[vec![6, 0], vec![0, 0]], &sizes, 0, &[0.0], &[-1.0, 1.0]).unwrap();
+        assert_eq!(b.log2_gamma, -1.0);
     }
 }
