@@ -119,8 +119,11 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
     let mut unshrunk = false;
     let mut counter = SHRINK_EVERY.min(n).max(1);
     while iterations < p.max_iter {
-        counter -= 1;
-        if counter == 0 && p.shrinking {
+        // (Counted only when shrinking: without, the counter would run below zero.)
+        if p.shrinking && counter > 0 {
+            counter -= 1;
+        }
+        if p.shrinking && counter == 0 {
             counter = SHRINK_EVERY.min(n).max(1);
             let (gmax1, gmax2) = w.violation();
             if !unshrunk && gmax1 + gmax2 <= p.eps * 10.0 {
