@@ -526,6 +526,15 @@ enum WorkKernel<'k> {
     Compact(DenseKernel),
 }
 
+impl WorkKernel<'_> {
+    fn get(&self) -> &DenseKernel {
+        match self {
+            WorkKernel::Full(k) => k,
+            WorkKernel::Compact(k) => k,
+        }
+    }
+}
+
 /// The solver's state on its working set: `ids[l]` is the sample at local index `l`, and
 /// every array is indexed locally.
 struct Work<'k> {
@@ -579,10 +588,7 @@ impl<'k> Work<'k> {
     }
 
     fn kernel(&self) -> &DenseKernel {
-        match &self.kernel {
-            WorkKernel::Full(k) => k,
-            WorkKernel::Compact(k) => k,
-        }
+        self.kernel.get()
     }
 
     /// Copies α and yG of the working set into the problem's arrays.
@@ -717,10 +723,8 @@ impl<'k> Work<'k> {
     /// One analytic two-variable step on (i, j), and the gradient update over the whole
     /// working set.
     fn step(&mut self, (i, j): (usize, usize), c: f64) {
-        let k = match &self.kernel {
-            WorkKernel::Full(k) => *k,
-            WorkKernel::Compact(k) => k,
-        };
+        // The field, not `self.kernel()`: the arrays below are borrowed mutably alongside.
+        let k = self.kernel.get();
         let (ki, kj) = (k.row(i), k.row(j));
         let (y, diag) = (&self.y, &self.diag);
         let alpha = &mut self.alpha;
