@@ -55,7 +55,7 @@ fn analysis(x: &[f64], filt: &[f64], n_out: usize) -> Vec<f64> {
 fn synthesis(a: &[f64], d: &[f64], w: &Wavelet, n: usize) -> Vec<f64> {
     let (lo, hi) = (w.dec_lo(), w.dec_hi());
     let f = lo.len();
-    let sign = |k: usize| if k % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = |k: usize| if k.is_multiple_of(2) { 1.0 } else { -1.0 };
     let rec_lo: Vec<f64> = (0..f).map(|k| -sign(k) * hi[k]).collect();
     let rec_hi: Vec<f64> = (0..f).map(|k| sign(k) * lo[k]).collect();
     let up = |c: &[f64]| {

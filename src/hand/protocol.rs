@@ -171,7 +171,7 @@ pub fn parse(line: &[u8]) -> Result<Command, ProtocolError> {
                 // At most two decimals (0.01 N), so that the encoding of what was parsed
                 // parses back to the same command (the fuzzer found `.25334`, whose
                 // encoding `0.25334` is longer than a force may be).
-                && text.split('.').nth(1).map_or(true, |d| d.len() <= 2);
+                && text.split('.').nth(1).is_none_or(|d| d.len() <= 2);
             match text.parse::<f64>() {
                 Ok(n) if ok && n.is_finite() => Ok(Command::Force(f, n)),
                 _ => err(format!(

@@ -307,7 +307,7 @@ pub fn run(
                             ring[slot * ch..(slot + 1) * ch].copy_from_slice(sample);
                             count += 1;
                             global += 1;
-                            if count >= len && (count - len) % inc == 0 {
+                            if count >= len && (count - len).is_multiple_of(inc) {
                                 credits
                                     .recv()
                                     .map_err(|_| stage_err("windowing", STOPPED))?;
