@@ -95,11 +95,16 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
     let prepared = Prepared::new(&data, &cfg).unwrap();
     let clf = &loaded.classifier;
     let mut reduced = vec![0.0; clf.preprocess.output_len()];
-    let (mut flips, mut smallest_margin) = (0, f64::INFINITY);
+    let mut scratch = clf.svm.scratch();
+    let (mut flips, mut smallest_margin, mut worst) = (0, f64::INFINITY, 0.0f64);
     for (row, &fast) in prepared.table.values.rows().into_iter().zip(&preds) {
         let mut x = row.to_vec();
         clf.preprocess.apply(&mut x, &mut reduced);
         let d = clf.svm.decision_values(&reduced);
+        clf.svm.predict(&reduced, &mut scratch);
+        for (f, e) in scratch.decisions.iter().zip(&d) {
+            worst = worst.max((f - e).abs());
+        }
         let margin = d.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
         smallest_margin = smallest_margin.min(margin);
         if clf.svm.vote(&d) != fast {
@@ -110,7 +115,18 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
             flips += 1;
         }
     }
-    eprintln!("fast vs direct: {flips} flips in 4320 windows, smallest margin {smallest_margin:e}");
+    eprintln!(
+        "fast vs direct: {flips} flips in 4320 windows, smallest margin {smallest_margin:e}, \
+         largest decision-value difference {worst:e}"
+    );
+    // The f32 vectors and exp move a decision value by up to 2.4e-5 here (2.0e-5 of it from
+    // the f32 vectors): a fortieth of the solver's own tolerance (eps = 1e-3), so a model
+    // trained again could differ by more. A real defect in the fast path moves them by far
+    // more than 1e-4.
+    assert!(
+        worst < 1e-4,
+        "fast decision values differ by up to {worst:e}"
+    );
     assert!(
         flips <= 1,
         "{flips} windows decided differently by the fast path"

@@ -3,8 +3,10 @@
 
 pub mod checkpoint;
 pub mod classifier;
+pub mod decision;
 pub mod file;
 pub mod folds;
+pub mod isa;
 pub mod metrics;
 pub mod pca;
 pub mod preprocess;

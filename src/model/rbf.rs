@@ -1,32 +1,32 @@
 //! The RBF kernel row of one input against every support vector, the prediction's hot loop:
-//! k_s = exp(−γ‖x − sv_s‖²). The support vectors are interleaved in blocks of eight
-//! ([`Blocked`]) so that eight distances accumulate side by side in SIMD lanes, then a
-//! branch-free exp (range reduction to 2ⁿ·e^r with |r| ≤ ln2/2, a degree-13 Taylor
-//! polynomial, the exponent written into the bits) runs on the eight at once. On x86-64 with
-//! AVX2 and FMA (detected at run time) the same code is compiled a second time for them.
+//! k_s = exp(−γ‖x − sv_s‖²). The support vectors are interleaved in blocks of [`LANES`]
+//! ([`Blocked`]) so that the distances accumulate side by side in SIMD lanes, then a
+//! branch-free `f32` exp runs on the block while it is still in registers. The same code is
+//! compiled once per [`Isa`] and the widest the CPU has is used. With more vectors than the
+//! L2 cache holds, the time is set by how fast they stream in, not by the arithmetic.
 
-/// exp(x) for x ≤ 0, to within 2e-16 relative of `f64::exp` above −708; 0 below −708
-/// (where e^x < 1e-307 and cannot change a decision value).
+use super::isa::Isa;
+
+/// e^x in `f32` for x ≤ 0: within 1.5e-7 relative of the exact value above −87 (see the
+/// tests), 0 below −87, where e^x < 1.7e-38 and cannot change a decision value. (The input
+/// is itself a rounded `f32`, accurate to a few 1e-7 of γ‖x − sv‖²: a wider exp would
+/// compute digits the input does not have.) Range reduction to 2ⁿ·e^r with |r| ≤ ln2/2, a
+/// degree-7 Taylor polynomial (truncation below 6e-9), 2ⁿ written into the exponent bits.
 #[inline(always)]
-fn exp_nonpositive(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 0.693_147_180_369_123_8;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    // Adding and subtracting 1.5·2^52 rounds to the nearest integer (ties to even).
-    const ROUND: f64 = 6_755_399_441_055_744.0;
-    let xc = x.max(-708.0);
-    let t = xc * LOG2E + ROUND;
+fn exp_nonpositive<const FMA: bool>(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 split so that n·LN2_HI is exact for |n| < 2^9.
+    const LN2_HI: f32 = 0.693_145_75; // 0x3f31_7200: nine trailing zero bits
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // Adding and subtracting 1.5·2^23 rounds to the nearest integer (ties to even).
+    const ROUND: f32 = 12_582_912.0;
+    const FLOOR: f32 = -87.0;
+    let xc = x.max(FLOOR);
+    let t = madd::<FMA>(xc, LOG2E, ROUND);
     let n = t - ROUND;
-    let r = (xc - n * LN2_HI) - n * LN2_LO;
-    // e^r by Horner, 1/k! coefficients up to r^13 (truncation below 2e-17 for |r| ≤ 0.347).
-    let mut p = 1.0 / 6_227_020_800.0;
+    let r = madd::<FMA>(-n, LN2_LO, madd::<FMA>(-n, LN2_HI, xc));
+    let mut p: f32 = 1.0 / 5_040.0;
     for c in [
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
         1.0 / 720.0,
         1.0 / 120.0,
         1.0 / 24.0,
@@ -35,12 +35,12 @@ fn exp_nonpositive(x: f64) -> f64 {
         1.0,
         1.0,
     ] {
-        p = p * r + c;
+        p = madd::<FMA>(p, r, c);
     }
     // 2^n: n sits in the low bits of t's mantissa.
-    let n_bits = (t.to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
-    let scale = f64::from_bits(((n_bits + 1023) as u64) << 52);
-    if x < -708.0 {
+    let n_bits = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32);
+    let scale = f32::from_bits(((n_bits + 127) as u32) << 23);
+    if x < FLOOR {
         0.0
     } else {
         p * scale
@@ -111,20 +111,37 @@ impl Sweep {
     }
 }
 
-/// −γ·‖x − sv‖² for the (up to) [`LANES`] vectors of one block into `out`.
+/// exp(−γ‖x − sv‖²) for the (up to) [`LANES`] vectors of one block into `out`.
 #[inline(always)]
-fn block_exponents<const FMA: bool>(x: &[f64], block: &[f32], gamma: f64, out: &mut [f64]) {
-    let mut acc = [0.0f32; LANES];
-    for (col, &xj) in block.chunks_exact(LANES).zip(x) {
-        let xj = xj as f32;
+fn block_kernel<const FMA: bool>(x: &[f64], block: &[f32], gamma: f32, out: &mut [f32]) {
+    // Two accumulators per lane (even and odd components): with one, each lane's chain of
+    // dependent multiply-adds, not the arithmetic, would set the pace.
+    let mut even = [0.0f32; LANES];
+    let mut odd = [0.0f32; LANES];
+    let mut cols = block.chunks_exact(2 * LANES).zip(x.chunks_exact(2));
+    for (pair, xs) in &mut cols {
+        let (c0, c1) = pair.split_at(LANES);
+        let (x0, x1) = (xs[0] as f32, xs[1] as f32);
         for l in 0..LANES {
-            let d = xj - col[l];
-            acc[l] = madd::<FMA>(d, d, acc[l]);
+            let d0 = x0 - c0[l];
+            even[l] = madd::<FMA>(d0, d0, even[l]);
+            let d1 = x1 - c1[l];
+            odd[l] = madd::<FMA>(d1, d1, odd[l]);
         }
     }
-    for (o, a) in out.iter_mut().zip(acc) {
-        *o = -gamma * f64::from(a);
+    if x.len() % 2 == 1 {
+        let (col, xj) = (&block[(x.len() - 1) * LANES..], x[x.len() - 1] as f32);
+        for l in 0..LANES {
+            let d = xj - col[l];
+            even[l] = madd::<FMA>(d, d, even[l]);
+        }
     }
+    // The whole block in lanes (a fixed count vectorises fully), then the used part out.
+    let mut k = [0.0f32; LANES];
+    for l in 0..LANES {
+        k[l] = exp_nonpositive::<FMA>(-gamma * (even[l] + odd[l]));
+    }
+    out.copy_from_slice(&k[..out.len()]);
 }
 
 #[inline(always)]
@@ -132,44 +149,70 @@ fn row_generic<const FMA: bool>(
     x: &[f64],
     svs: &Blocked,
     gamma: f64,
-    out: &mut [f64],
+    out: &mut [f32],
     sweep: Sweep,
 ) {
-    let blocks = svs
-        .data
-        .chunks_exact(LANES * svs.dim.max(1))
-        .zip(out.chunks_mut(LANES));
-    match sweep {
-        Sweep::Forward => blocks.for_each(|(b, o)| block_exponents::<FMA>(x, b, gamma, o)),
-        Sweep::Backward => blocks
-            .rev()
-            .for_each(|(b, o)| block_exponents::<FMA>(x, b, gamma, o)),
-    }
-    // A loop of its own, so that the compiler vectorises the exp across the row.
-    for k in out.iter_mut() {
-        *k = exp_nonpositive(*k);
+    // Plain loops, not iterator adapters: their closures could be compiled out of line,
+    // without the target features of the caller.
+    let per_block = LANES * svs.dim.max(1);
+    let blocks = out.len().div_ceil(LANES);
+    for i in 0..blocks {
+        let b = match sweep {
+            Sweep::Forward => i,
+            Sweep::Backward => blocks - 1 - i,
+        };
+        let end = out.len().min((b + 1) * LANES);
+        block_kernel::<FMA>(
+            x,
+            &svs.data[b * per_block..(b + 1) * per_block],
+            gamma as f32,
+            &mut out[b * LANES..end],
+        );
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn row_avx2(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64], sweep: Sweep) {
+unsafe fn row_avx2(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
+    row_generic::<true>(x, svs, gamma, out, sweep)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+unsafe fn row_avx512(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
     row_generic::<true>(x, svs, gamma, out, sweep)
 }
 
 /// Writes exp(−γ‖x − sv_s‖²) for every support vector `s` into `out` (`svs.count()` long;
-/// `x` is `dim` long), walking the vectors in the direction `sweep`. Allocates nothing.
+/// `x` is `dim` long), walking the vectors in the direction `sweep`, with the widest
+/// instruction set the CPU has. Allocates nothing.
 ///
-/// Distances are accumulated in `f32` from the `f32` support vectors: the relative error
-/// of γ‖x − sv‖² is a few 1e-7 (see the tests), far below what can move a decision.
-pub fn kernel_row(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f64], sweep: Sweep) {
+/// Distances are accumulated in `f32` from the `f32` support vectors, and exp is taken in
+/// `f32`: each value is within a few 1e-7 relative of the exact one (the bound is in the
+/// tests). Summed into decision values, that is up to 2.4e-5 on UCI DB1 female_1, against a
+/// solver tolerance of 1e-3 (`tests/train_uci.rs` measures it).
+pub fn kernel_row(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
+    kernel_row_with(Isa::detect(), x, svs, gamma, out, sweep)
+}
+
+/// [`kernel_row`] compiled for `isa` (the portable variant if the CPU lacks it).
+pub fn kernel_row_with(
+    isa: Isa,
+    x: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f32],
+    sweep: Sweep,
+) {
     debug_assert!(x.len() == svs.dim && out.len() == svs.count);
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has just been checked for both features the function enables.
-        return unsafe { row_avx2(x, svs, gamma, out, sweep) };
+    match isa.or_portable() {
+        // SAFETY (both): `or_portable` has just checked that the CPU has the features.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { row_avx512(x, svs, gamma, out, sweep) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2Fma => unsafe { row_avx2(x, svs, gamma, out, sweep) },
+        _ => row_generic::<false>(x, svs, gamma, out, sweep),
     }
-    row_generic::<false>(x, svs, gamma, out, sweep)
 }
 
 #[cfg(test)]
@@ -177,50 +220,65 @@ mod tests {
     use super::*;
 
     #[test]
-    fn exp_matches_the_library_over_the_whole_range() {
+    fn exp_is_within_its_stated_error_over_the_whole_range() {
         let mut worst = 0.0f64;
-        for i in 0..=2_000_000 {
-            let x = -708.0 * i as f64 / 2_000_000.0;
-            let (a, b) = (exp_nonpositive(x), x.exp());
-            worst = worst.max(((a - b) / b).abs());
+        for i in 0..=4_000_000 {
+            let x = (-87.0 * i as f64 / 4_000_000.0) as f32;
+            let want = f64::from(x).exp();
+            for got in [exp_nonpositive::<false>(x), exp_nonpositive::<true>(x)] {
+                worst = worst.max(((f64::from(got) - want) / want).abs());
+            }
         }
-        assert!(worst < 4e-16, "worst relative error {worst:e}");
-        assert_eq!(exp_nonpositive(0.0), 1.0);
-        assert_eq!(exp_nonpositive(-1000.0), 0.0);
-        assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
+        println!("worst relative error of the f32 exp: {worst:e}");
+        assert!(worst < 1.5e-7, "worst relative error {worst:e}");
+        for exp in [exp_nonpositive::<false>, exp_nonpositive::<true>] {
+            assert_eq!(exp(0.0), 1.0);
+            assert_eq!(exp(-87.5), 0.0);
+            assert_eq!(exp(-1000.0), 0.0);
+            assert_eq!(exp(f32::NEG_INFINITY), 0.0);
+        }
     }
 
     #[test]
     fn kernel_row_is_within_the_f32_error_bound_of_the_direct_formula() {
-        // 150 vectors: two full blocks and a partial one.
-        let (dim, count) = (42, 150);
+        // 150 vectors: two full blocks and a partial one; an even and an odd dimension.
+        let count = 150;
         let mut rng = crate::rng::Rng::new(11);
-        let svs: Vec<f64> = (0..dim * count).map(|_| 3.0 * rng.normal()).collect();
-        let blocked = Blocked::new(&svs, dim);
-        for gamma in [2f64.powi(-5), 0.5, 4.0] {
-            let x: Vec<f64> = (0..dim).map(|_| 3.0 * rng.normal()).collect();
-            let mut out = vec![0.0; count];
-            kernel_row(&x, &blocked, gamma, &mut out, Sweep::Forward);
-            for (s, k) in out.iter().enumerate() {
-                let sv = &svs[s * dim..(s + 1) * dim];
-                let d: f64 = x.iter().zip(sv).map(|(a, b)| (a - b).powi(2)).sum();
-                let want = (-gamma * d).exp();
-                // Rounding x and sv to f32 and summing dim squares in f32 moves d by at most
-                // 2⁻²⁴ (4 Σ(|x|+|sv|)² + dim·d); exp turns that into a relative error γ·Δd.
-                let spread: f64 = x
-                    .iter()
-                    .zip(sv)
-                    .map(|(a, b)| (a.abs() + b.abs()).powi(2))
-                    .sum();
-                let bound = gamma * 2f64.powi(-24) * (4.0 * spread + dim as f64 * d);
-                assert!(
-                    (k - want).abs() <= want * bound * 1.01 + 1e-300,
-                    "sv {s}, γ {gamma}: {k} vs {want} (bound {bound:e})"
-                );
+        for dim in [42, 5] {
+            let svs: Vec<f64> = (0..dim * count).map(|_| 3.0 * rng.normal()).collect();
+            let blocked = Blocked::new(&svs, dim);
+            for gamma in [2f64.powi(-5), 0.5, 4.0] {
+                let x: Vec<f64> = (0..dim).map(|_| 3.0 * rng.normal()).collect();
+                for isa in Isa::available() {
+                    let mut out = vec![0.0f32; count];
+                    kernel_row_with(isa, &x, &blocked, gamma, &mut out, Sweep::Forward);
+                    for (s, &k) in out.iter().enumerate() {
+                        let k = f64::from(k);
+                        let sv = &svs[s * dim..(s + 1) * dim];
+                        let d: f64 = x.iter().zip(sv).map(|(a, b)| (a - b).powi(2)).sum();
+                        let want = (-gamma * d).exp();
+                        // Rounding x and sv to f32 and summing dim squares in f32 moves d by
+                        // at most 2⁻²⁴ (4 Σ(|x|+|sv|)² + dim·d); rounding γ and the product
+                        // add 2⁻²⁴·2γd; exp turns that into a relative error of that size,
+                        // and adds its own 1.5e-7. Below e^−87 the row holds 0.
+                        let spread: f64 = x
+                            .iter()
+                            .zip(sv)
+                            .map(|(a, b)| (a.abs() + b.abs()).powi(2))
+                            .sum();
+                        let bound =
+                            gamma * 2f64.powi(-24) * (4.0 * spread + (dim as f64 + 2.0) * d)
+                                + 1.5e-7;
+                        assert!(
+                            (k - want).abs() <= want * bound * 1.01 + 1.7e-38,
+                            "{isa:?}, dim {dim}, sv {s}, γ {gamma}: {k} vs {want} (bound {bound:e})"
+                        );
+                    }
+                    let mut back = vec![0.0f32; count];
+                    kernel_row_with(isa, &x, &blocked, gamma, &mut back, Sweep::Backward);
+                    assert_eq!(out, back, "{isa:?}: the sweep direction changes no value");
+                }
             }
-            let mut back = vec![0.0; count];
-            kernel_row(&x, &blocked, gamma, &mut back, Sweep::Backward);
-            assert_eq!(out, back, "the sweep direction changes no value");
         }
     }
 }

@@ -5,6 +5,8 @@ use ndarray::ArrayView2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::decision::PairSums;
+use super::isa::Isa;
 use super::smo::{self, DenseKernel, SmoParams};
 use crate::error::{Error, Result};
 
@@ -207,7 +209,7 @@ impl SvmModel {
     /// Checks shapes and indices (used when loading a model file).
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::data("model SVM", m));
-        if self.dim == 0 || self.support_vectors.len() % self.dim != 0 {
+        if self.dim == 0 || !self.support_vectors.len().is_multiple_of(self.dim) {
             return bad(format!(
                 "{} support-vector values for dimension {}",
                 self.support_vectors.len(),
@@ -279,47 +281,48 @@ impl SvmModel {
         most_votes(&votes)
     }
 
-    /// Scratch space for [`Self::predict`], with the support vectors in the SIMD layout.
+    /// Scratch space for [`Self::predict`], with the support vectors and the decision sums
+    /// in the layouts prediction reads ([`super::rbf::Blocked`], [`PairSums`]).
     pub fn scratch(&self) -> PredictScratch {
+        let sums = PairSums::new(&self.machines, self.c, self.support_count());
         PredictScratch {
             blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             sweep: super::rbf::Sweep::Forward,
-            kernel: vec![0.0; self.support_count()],
+            kernel: vec![0.0f32; sums.kernel_len()],
+            decisions: vec![0.0; sums.len()],
+            sums,
             votes: vec![0; self.classes],
         }
     }
 
-    /// Predicts the class of `x`; per-class votes are left in `scratch.votes`. Ties go to
-    /// the lowest class index (as libsvm). Allocates nothing.
+    /// Predicts the class of `x`; per-class votes are left in `scratch.votes` and the
+    /// machines' decision values in `scratch.decisions`. Ties go to the lowest class index
+    /// (as libsvm). Allocates nothing.
     pub fn predict(&self, x: &[f64], scratch: &mut PredictScratch) -> usize {
-        super::rbf::kernel_row(
+        self.predict_with(Isa::detect(), x, scratch)
+    }
+
+    /// [`Self::predict`] with the hot loops compiled for `isa` (the portable variant if the
+    /// CPU lacks it): for tests and benchmarks of each variant.
+    pub fn predict_with(&self, isa: Isa, x: &[f64], scratch: &mut PredictScratch) -> usize {
+        let count = scratch.blocked.count();
+        super::rbf::kernel_row_with(
+            isa,
             x,
             &scratch.blocked,
             self.gamma,
-            &mut scratch.kernel,
+            &mut scratch.kernel[..count],
             scratch.sweep,
         );
         scratch.sweep = scratch.sweep.reversed();
+        scratch
+            .sums
+            .decisions_with(isa, &scratch.kernel, &mut scratch.decisions);
         scratch.votes.iter_mut().for_each(|v| *v = 0);
-        let kernel = &scratch.kernel;
-        for m in &self.machines {
-            // Four partial sums: one chain of dependent additions would wait on each.
-            let mut acc = [0.0f64; 4];
-            let (sv4, coef4) = (m.sv.chunks_exact(4), m.coef.chunks_exact(4));
-            let (sv_rest, coef_rest) = (sv4.remainder(), coef4.remainder());
-            for (s, c) in sv4.zip(coef4) {
-                for j in 0..4 {
-                    acc[j] += c[j] * kernel[s[j] as usize];
-                }
-            }
-            let mut d = -m.rho + (acc[0] + acc[1]) + (acc[2] + acc[3]);
-            for (&s, &c) in sv_rest.iter().zip(coef_rest) {
-                d += c * kernel[s as usize];
-            }
-            if d > 0.0 {
-                scratch.votes[m.pos] += 1;
-            } else {
-                scratch.votes[m.neg] += 1;
+        for (m, &d) in scratch.decisions.iter().enumerate() {
+            let (pos, neg) = scratch.sums.classes_of(m);
+            if let Some(v) = scratch.votes.get_mut(if d > 0.0 { pos } else { neg }) {
+                *v += 1;
             }
         }
         most_votes(&scratch.votes)
@@ -337,13 +340,18 @@ fn most_votes(votes: &[u32]) -> usize {
     best
 }
 
-/// Buffers reused across predictions, and the support vectors in the SIMD layout of
-/// [`super::rbf::Blocked`] (made once, with the scratch; a scratch belongs to its model).
+/// Buffers reused across predictions, and the model in the layouts prediction reads (made
+/// once, with the scratch; a scratch belongs to its model).
 #[derive(Clone, Debug)]
 pub struct PredictScratch {
     blocked: super::rbf::Blocked,
     sweep: super::rbf::Sweep,
-    kernel: Vec<f64>,
+    /// The kernel row, one value per support vector and a trailing zero (`f32`: the values
+    /// are computed in `f32`, so storing them wider would add nothing).
+    kernel: Vec<f32>,
+    sums: PairSums,
+    /// Decision values of the machines from the latest prediction, in machine order.
+    pub decisions: Vec<f64>,
     /// Votes per class from the latest prediction.
     pub votes: Vec<u32>,
 }
@@ -380,7 +388,13 @@ mod tests {
             let d = model.decision_values(&q);
             // f32 distances move a decision value by far less than this.
             if d.iter().all(|v| v.abs() > 1e-6) {
-                assert_eq!(model.predict(&q, &mut scratch), model.vote(&d), "{q:?}");
+                for isa in Isa::available() {
+                    let class = model.predict_with(isa, &q, &mut scratch);
+                    assert_eq!(class, model.vote(&d), "{isa:?}, {q:?}");
+                    for (fast, direct) in scratch.decisions.iter().zip(&d) {
+                        assert!((fast - direct).abs() < 1e-6, "{isa:?}: {fast} vs {direct}");
+                    }
+                }
                 checked += 1;
             }
         }
@@ -429,7 +443,9 @@ mod tests {
             let q: Vec<f64> = (0..dim).map(|_| rng.normal()).collect();
             let d = model.decision_values(&q);
             if d.iter().all(|v| v.abs() > 1e-6) {
-                assert_eq!(model.predict(&q, &mut scratch), model.vote(&d));
+                for isa in Isa::available() {
+                    assert_eq!(model.predict_with(isa, &q, &mut scratch), model.vote(&d));
+                }
             }
         }
     }

@@ -1,0 +1,385 @@
+//! The one-vs-one decision sums Σ yα·K − ρ of every class pair, in the layout prediction
+//! reads: per machine, the support vectors at the box bound (coefficient exactly ±C, about
+//! half of them) as bare index lists, the others as (index, coefficient). Each entry is then
+//! 4 or 12 bytes instead of 12, and these sums stream from memory alongside the support
+//! vectors, so bytes are time. Gathers run in SIMD lanes per [`Isa`].
+
+use super::isa::Isa;
+use super::svm::PairMachine;
+
+/// One machine's slices of [`PairSums`]'s arrays.
+#[derive(Clone, Debug)]
+struct Machine {
+    pos: usize,
+    neg: usize,
+    rho: f64,
+    /// `index[upper.0..upper.1]`: coefficient +C.
+    upper: (usize, usize),
+    /// `index[lower.0..lower.1]`: coefficient −C.
+    lower: (usize, usize),
+    /// `index[free.0..free.1]`, coefficients `coef[free.0 - coef_shift..]`.
+    free: (usize, usize),
+    coef_shift: usize,
+}
+
+/// The decision sums of a set of machines, over a kernel row of `count` values followed by
+/// one zero (see [`PairSums::kernel_len`]).
+#[derive(Clone, Debug)]
+pub struct PairSums {
+    machines: Vec<Machine>,
+    bound: f64,
+    index: Vec<u32>,
+    coef: Vec<f64>,
+    count: usize,
+}
+
+impl PairSums {
+    /// The layout of `machines` over `count` support vectors, for box constraint `c`.
+    ///
+    /// An index at or past `count` (a model that fails `SvmModel::validate`) is pointed at
+    /// the kernel row's trailing zero, so the sums never read out of bounds.
+    pub fn new(machines: &[PairMachine], c: f64, count: usize) -> Self {
+        let clamp = |s: u32| (s as usize).min(count) as u32;
+        let mut index = Vec::new();
+        let mut coef = Vec::new();
+        let mut out = Vec::with_capacity(machines.len());
+        for m in machines {
+            let entries = || m.sv.iter().zip(&m.coef);
+            let start = index.len();
+            index.extend(entries().filter(|(_, &a)| a == c).map(|(&s, _)| clamp(s)));
+            let upper = (start, index.len());
+            index.extend(entries().filter(|(_, &a)| a == -c).map(|(&s, _)| clamp(s)));
+            let lower = (upper.1, index.len());
+            let coef_shift = index.len() - coef.len();
+            for (&s, &a) in entries().filter(|(_, &a)| a != c && a != -c) {
+                index.push(clamp(s));
+                coef.push(a);
+            }
+            out.push(Machine {
+                pos: m.pos,
+                neg: m.neg,
+                rho: m.rho,
+                upper,
+                lower,
+                free: (lower.1, index.len()),
+                coef_shift,
+            });
+        }
+        PairSums {
+            machines: out,
+            bound: c,
+            index,
+            coef,
+            count,
+        }
+    }
+
+    /// Length of the kernel row [`Self::decisions`] reads: `count` values and a zero.
+    pub fn kernel_len(&self) -> usize {
+        self.count + 1
+    }
+
+    /// Number of machines.
+    pub fn len(&self) -> usize {
+        self.machines.len()
+    }
+
+    /// Whether there are no machines.
+    pub fn is_empty(&self) -> bool {
+        self.machines.is_empty()
+    }
+
+    /// The (pos, neg) classes of machine `m`.
+    pub fn classes_of(&self, m: usize) -> (usize, usize) {
+        (self.machines[m].pos, self.machines[m].neg)
+    }
+
+    /// Writes each machine's decision value into `out` (one per machine), from `kernel`
+    /// ([`Self::kernel_len`] long, last value zero), with the widest instruction set the
+    /// CPU has. Allocates nothing.
+    ///
+    /// # Panics
+    /// If `kernel` is shorter than [`Self::kernel_len`] or `out` than [`Self::len`].
+    pub fn decisions(&self, kernel: &[f32], out: &mut [f64]) {
+        self.decisions_with(Isa::detect(), kernel, out)
+    }
+
+    /// [`Self::decisions`] compiled for `isa` (the portable variant if the CPU lacks it).
+    pub fn decisions_with(&self, isa: Isa, kernel: &[f32], out: &mut [f64]) {
+        assert!(kernel.len() >= self.kernel_len() && out.len() >= self.machines.len());
+        let kernel = &kernel[..self.kernel_len()];
+        match isa.or_portable() {
+            // SAFETY (both): the CPU has the features (`or_portable` checked), and every
+            // index is at most `count` (`new` clamps them) < `kernel.len()`.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.run_avx512(kernel, out) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Fma => unsafe { self.run_avx2(kernel, out) },
+            // SAFETY: as above, every index is below `kernel.len()`.
+            _ => unsafe { self.run::<Portable>(kernel, out) },
+        }
+    }
+
+    /// The sums with gathers `G`. Safety: every index < `kernel.len()`.
+    #[inline(always)]
+    unsafe fn run<G: Gather>(&self, kernel: &[f32], out: &mut [f64]) {
+        for (m, o) in self.machines.iter().zip(out.iter_mut()) {
+            let up = G::sum(&self.index[m.upper.0..m.upper.1], kernel);
+            let low = G::sum(&self.index[m.lower.0..m.lower.1], kernel);
+            let free = G::dot(
+                &self.index[m.free.0..m.free.1],
+                &self.coef[m.free.0 - m.coef_shift..m.free.1 - m.coef_shift],
+                kernel,
+            );
+            *o = self.bound * (up - low) + free - m.rho;
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(&self, kernel: &[f32], out: &mut [f64]) {
+        self.run::<Avx2>(kernel, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    unsafe fn run_avx512(&self, kernel: &[f32], out: &mut [f64]) {
+        self.run::<Avx512>(kernel, out)
+    }
+}
+
+/// Indexed sums over a kernel row. Safety of both: every index < `kernel.len()`, and the
+/// caller has the instruction set the implementation uses.
+trait Gather {
+    /// Σ kernel[i] over `idx`.
+    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64;
+    /// Σ coef · kernel[i] over `idx` and `coef` (same length).
+    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64;
+}
+
+/// Scalar loads, four partial sums (one dependent chain would wait on each addition).
+struct Portable;
+
+impl Gather for Portable {
+    #[inline(always)]
+    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64 {
+        let mut acc = [0.0f64; 4];
+        let chunks = idx.chunks_exact(4);
+        let rest = chunks.remainder();
+        for s in chunks {
+            for j in 0..4 {
+                acc[j] += f64::from(*kernel.get_unchecked(s[j] as usize));
+            }
+        }
+        let mut total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for &s in rest {
+            total += f64::from(*kernel.get_unchecked(s as usize));
+        }
+        total
+    }
+
+    #[inline(always)]
+    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
+        let mut acc = [0.0f64; 4];
+        let (chunks, coefs) = (idx.chunks_exact(4), coef.chunks_exact(4));
+        let (rest, coef_rest) = (chunks.remainder(), coefs.remainder());
+        for (s, c) in chunks.zip(coefs) {
+            for j in 0..4 {
+                acc[j] += c[j] * f64::from(*kernel.get_unchecked(s[j] as usize));
+            }
+        }
+        let mut total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        for (&s, &c) in rest.iter().zip(coef_rest) {
+            total += c * f64::from(*kernel.get_unchecked(s as usize));
+        }
+        total
+    }
+}
+
+/// AVX2 gathers, 4 lanes × 2 accumulators.
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Gather for Avx2 {
+    #[inline(always)]
+    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64 {
+        use std::arch::x86_64::*;
+        let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        let body = idx.len() / 8 * 8;
+        let (p, k) = (idx.as_ptr(), kernel.as_ptr());
+        let mut i = 0;
+        while i < body {
+            let i0 = _mm_loadu_si128(p.add(i) as *const __m128i);
+            let i1 = _mm_loadu_si128(p.add(i + 4) as *const __m128i);
+            a0 = _mm256_add_pd(a0, _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i0)));
+            a1 = _mm256_add_pd(a1, _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i1)));
+            i += 8;
+        }
+        let v = _mm256_add_pd(a0, a1);
+        let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
+        let mut total = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+        for &s in &idx[body..] {
+            total += f64::from(*kernel.get_unchecked(s as usize));
+        }
+        total
+    }
+
+    #[inline(always)]
+    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
+        use std::arch::x86_64::*;
+        let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        let body = idx.len() / 8 * 8;
+        let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
+        let mut i = 0;
+        while i < body {
+            let i0 = _mm_loadu_si128(p.add(i) as *const __m128i);
+            let i1 = _mm_loadu_si128(p.add(i + 4) as *const __m128i);
+            let k0 = _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i0));
+            let k1 = _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i1));
+            a0 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(i)), k0, a0);
+            a1 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(i + 4)), k1, a1);
+            i += 8;
+        }
+        let v = _mm256_add_pd(a0, a1);
+        let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
+        let mut total = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+        for (&s, &a) in idx[body..].iter().zip(&coef[body..]) {
+            total += a * f64::from(*kernel.get_unchecked(s as usize));
+        }
+        total
+    }
+}
+
+/// AVX-512 gathers, 8 lanes × 2 accumulators.
+#[cfg(target_arch = "x86_64")]
+struct Avx512;
+
+#[cfg(target_arch = "x86_64")]
+impl Gather for Avx512 {
+    #[inline(always)]
+    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64 {
+        use std::arch::x86_64::*;
+        let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let body = idx.len() / 16 * 16;
+        let (p, k) = (idx.as_ptr(), kernel.as_ptr());
+        let mut i = 0;
+        while i < body {
+            let i0 = _mm256_loadu_si256(p.add(i) as *const __m256i);
+            let i1 = _mm256_loadu_si256(p.add(i + 8) as *const __m256i);
+            a0 = _mm512_add_pd(a0, _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i0)));
+            a1 = _mm512_add_pd(a1, _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i1)));
+            i += 16;
+        }
+        let mut total = _mm512_reduce_add_pd(_mm512_add_pd(a0, a1));
+        for &s in &idx[body..] {
+            total += f64::from(*kernel.get_unchecked(s as usize));
+        }
+        total
+    }
+
+    #[inline(always)]
+    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
+        use std::arch::x86_64::*;
+        let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
+        let body = idx.len() / 16 * 16;
+        let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
+        let mut i = 0;
+        while i < body {
+            let i0 = _mm256_loadu_si256(p.add(i) as *const __m256i);
+            let i1 = _mm256_loadu_si256(p.add(i + 8) as *const __m256i);
+            let k0 = _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i0));
+            let k1 = _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i1));
+            a0 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i)), k0, a0);
+            a1 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i + 8)), k1, a1);
+            i += 16;
+        }
+        let mut total = _mm512_reduce_add_pd(_mm512_add_pd(a0, a1));
+        for (&s, &a) in idx[body..].iter().zip(&coef[body..]) {
+            total += a * f64::from(*kernel.get_unchecked(s as usize));
+        }
+        total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Direct sums in `f64`, in the machines' own order.
+    fn direct(machines: &[PairMachine], kernel: &[f32]) -> Vec<f64> {
+        machines
+            .iter()
+            .map(|m| {
+                m.sv.iter()
+                    .zip(&m.coef)
+                    .map(|(&s, &a)| a * f64::from(kernel.get(s as usize).copied().unwrap_or(0.0)))
+                    .sum::<f64>()
+                    - m.rho
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_variant_gives_the_direct_sums() {
+        let mut rng = Rng::new(5);
+        let (count, c) = (700, 2.0);
+        // Lengths around the SIMD widths, so bodies and tails both run; about half the
+        // coefficients at ±C as in a trained model.
+        let machines: Vec<PairMachine> = (0..12)
+            .map(|m| {
+                let n = [0, 1, 7, 8, 15, 16, 17, 33, 64, 99, 300, 650][m];
+                let sv = (0..n).map(|_| rng.below(count) as u32).collect();
+                let coef = (0..n)
+                    .map(|_| match rng.below(4) {
+                        0 => c,
+                        1 => -c,
+                        _ => c * (2.0 * rng.uniform() - 1.0),
+                    })
+                    .collect();
+                PairMachine {
+                    pos: m % 3,
+                    neg: 3,
+                    sv,
+                    coef,
+                    rho: rng.normal(),
+                }
+            })
+            .collect();
+        let sums = PairSums::new(&machines, c, count);
+        let mut kernel: Vec<f32> = (0..count).map(|_| rng.uniform() as f32).collect();
+        kernel.push(0.0);
+        let want = direct(&machines, &kernel);
+        for isa in Isa::available() {
+            let mut got = vec![f64::NAN; machines.len()];
+            sums.decisions_with(isa, &kernel, &mut got);
+            for (m, (g, w)) in got.iter().zip(&want).enumerate() {
+                let scale: f64 = machines[m].coef.iter().map(|a| a.abs()).sum::<f64>() + 1.0;
+                assert!(
+                    (g - w).abs() <= 1e-14 * scale,
+                    "{isa:?}, machine {m}: {g} vs {w}"
+                );
+            }
+        }
+        assert_eq!(sums.classes_of(4), (1, 3));
+    }
+
+    #[test]
+    fn indices_past_the_vectors_read_the_trailing_zero() {
+        let machines = vec![PairMachine {
+            pos: 0,
+            neg: 1,
+            sv: vec![0, 9, 1, 40],
+            coef: vec![1.0, -1.0, 0.5, 0.25],
+            rho: 0.0,
+        }];
+        let sums = PairSums::new(&machines, 1.0, 2);
+        assert_eq!(sums.kernel_len(), 3);
+        for isa in Isa::available() {
+            let mut out = [0.0];
+            sums.decisions_with(isa, &[0.5, 0.25, 0.0], &mut out);
+            assert_eq!(out[0], 0.5 + 0.5 * 0.25, "{isa:?}");
+        }
+    }
+}

@@ -1,0 +1,89 @@
+//! The instruction sets prediction's hot loops are compiled for, chosen at run time: the
+//! same source compiled once per set, and the widest the CPU has is used. Tests and
+//! benchmarks can ask for each set by name, so every compiled variant is checked on a
+//! machine that has it.
+
+/// One compiled variant of the hot loops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// Whatever the build target guarantees (SSE2 on x86-64; NEON on aarch64).
+    Portable,
+    /// x86-64 AVX2 with FMA: 256-bit lanes.
+    Avx2Fma,
+    /// x86-64 AVX-512 (F and VL) with FMA: 512-bit lanes.
+    Avx512,
+}
+
+impl Isa {
+    /// The widest set this CPU supports.
+    pub fn detect() -> Isa {
+        if Isa::Avx512.supported() {
+            Isa::Avx512
+        } else if Isa::Avx2Fma.supported() {
+            Isa::Avx2Fma
+        } else {
+            Isa::Portable
+        }
+    }
+
+    /// Whether this CPU can run the variant.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Fma => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                    && std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Every variant this CPU can run, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        [Isa::Portable, Isa::Avx2Fma, Isa::Avx512]
+            .into_iter()
+            .filter(|i| i.supported())
+            .collect()
+    }
+
+    /// A short name: `portable`, `avx2+fma`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            Isa::Avx2Fma => "avx2+fma",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// `self` if this CPU supports it, else the portable variant.
+    pub fn or_portable(self) -> Isa {
+        if self.supported() {
+            self
+        } else {
+            Isa::Portable
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_detected_set_is_supported_and_listed() {
+        let isa = Isa::detect();
+        assert!(isa.supported());
+        let all = Isa::available();
+        assert_eq!(all.first(), Some(&Isa::Portable));
+        assert_eq!(all.last(), Some(&isa), "detect picks the widest available");
+    }
+}
