@@ -1,7 +1,8 @@
 //! Predicting one window with a trained model: scaler → PCA → SVM on a feature vector, and
 //! the whole chain from a raw window (conditioning + features + classifier). The model is
 //! trained here on UCI DB1 female_1 (C = 8, γ = 2^-5) when ../shared is present, else on
-//! simulated data.
+//! simulated data. A model of the reference's size is benchmarked once per instruction set
+//! the CPU has.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -9,8 +10,11 @@ use std::path::Path;
 use criterion::{criterion_group, criterion_main, Criterion};
 use myograsp::config::Config;
 use myograsp::io::Dataset;
+use myograsp::model::isa::Isa;
+use myograsp::model::svm::{PairMachine, SvmModel};
 use myograsp::model::train::Prepared;
 use myograsp::model::{train, GridConfig, Predictor, TrainOptions};
+use myograsp::rng::Rng;
 
 fn setup() -> (Dataset, Config, &'static str) {
     let cfg = Config {
@@ -59,5 +63,76 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// A model of the reference's size (about 16 000 support vectors of dimension 42, six
+/// classes), built directly rather than trained so the benchmark starts at once: each vector
+/// serves each of its class's five machines with probability 0.56 and half the coefficients
+/// sit at ±C, as in the 16 233-vector model trained on four UCI DB1 subjects.
+fn reference_size_model() -> SvmModel {
+    let (classes, dim, per_class, c) = (6, 42, 2_705, 8.0);
+    let mut rng = Rng::new(2024);
+    let count = classes * per_class;
+    let support_vectors = (0..count * dim).map(|_| 1.5 * rng.normal()).collect();
+    let class_of = |s: usize| s / per_class;
+    let machines = (0..classes)
+        .flat_map(|a| (a + 1..classes).map(move |b| (a, b)))
+        .map(|(a, b)| {
+            let (mut sv, mut coef) = (Vec::new(), Vec::new());
+            for s in (0..count).filter(|&s| class_of(s) == a || class_of(s) == b) {
+                if rng.uniform() < 0.56 {
+                    let sign = if class_of(s) == a { 1.0 } else { -1.0 };
+                    let alpha = if rng.uniform() < 0.5 {
+                        c
+                    } else {
+                        c * rng.uniform()
+                    };
+                    sv.push(s as u32);
+                    coef.push(sign * alpha);
+                }
+            }
+            PairMachine {
+                pos: a,
+                neg: b,
+                sv,
+                coef,
+                rho: rng.normal(),
+            }
+        })
+        .collect();
+    SvmModel {
+        gamma: 2f64.powi(-5),
+        c,
+        classes,
+        dim,
+        support_vectors,
+        machines,
+    }
+}
+
+fn bench_reference_size(c: &mut Criterion) {
+    let model = reference_size_model();
+    let mut rng = Rng::new(7);
+    let inputs: Vec<Vec<f64>> = (0..64)
+        .map(|_| (0..model.dim).map(|_| 1.5 * rng.normal()).collect())
+        .collect();
+    let mut scratch = model.scratch();
+    for isa in Isa::available() {
+        let mut next = 0;
+        c.bench_function(
+            &format!(
+                "predict svm, reference size ({} SVs, dim {}), {}",
+                model.support_count(),
+                model.dim,
+                isa.name()
+            ),
+            |b| {
+                b.iter(|| {
+                    next = (next + 1) % inputs.len();
+                    black_box(model.predict_with(isa, black_box(&inputs[next]), &mut scratch))
+                })
+            },
+        );
+    }
+}
+
+criterion_group!(benches, bench, bench_reference_size);
 criterion_main!(benches);

@@ -56,6 +56,8 @@ pub struct BenchReport {
     pub windows: usize,
     /// Support vectors of the model.
     pub support_vectors: usize,
+    /// The instruction set prediction's hot loops ran with (`model::isa::Isa::name`).
+    pub isa: String,
     /// Where the windows came from.
     pub data: String,
 }
@@ -195,16 +197,18 @@ pub fn run(a: BenchArgs) -> Result<()> {
         realtime_factor: summary.realtime_factor,
         windows: windows.len(),
         support_vectors: clf.svm.support_count(),
+        isa: crate::model::isa::Isa::detect().name().to_string(),
         data: source,
     };
     println!(
-        "{} windows of {} ({} support vectors, {} threads available)",
+        "{} windows of {} ({} support vectors, {} threads available, prediction compiled for {})",
         report.windows,
         report.data,
         report.support_vectors,
         std::thread::available_parallelism()
             .map(|n| n.get())
-            .unwrap_or(1)
+            .unwrap_or(1),
+        report.isa
     );
     println!(
         "{:<28} {:>10} {:>10} {:>10} {:>14}",
