@@ -1,6 +1,7 @@
 //! The classifier: z-scoring → PCA → one-vs-one RBF-SVM, the grouped grid search and
 //! cross-validation that choose and judge it, and the model file that carries it.
 
+pub mod aligned;
 pub mod checkpoint;
 pub mod classifier;
 pub mod decision;

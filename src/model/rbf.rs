@@ -5,6 +5,7 @@
 //! compiled once per [`Isa`] and the widest the CPU has is used. With more vectors than the
 //! L2 cache holds, the time is set by how fast they stream in, not by the arithmetic.
 
+use super::aligned::AlignedF32;
 use super::isa::Isa;
 
 /// e^x in `f32` for x ≤ 0: within 1.5e-7 relative of the exact value above −87 (see the
@@ -55,7 +56,7 @@ pub const LANES: usize = 64;
 /// last block padded with zeros. One distance per lane, no horizontal sums.
 #[derive(Clone, Debug)]
 pub struct Blocked {
-    data: Vec<f32>,
+    data: AlignedF32,
     dim: usize,
     count: usize,
 }
@@ -65,7 +66,7 @@ impl Blocked {
     pub fn new(svs: &[f64], dim: usize) -> Self {
         let count = svs.len().checked_div(dim).unwrap_or(0);
         let blocks = count.div_ceil(LANES);
-        let mut data = vec![0.0; blocks * LANES * dim];
+        let mut data = AlignedF32::zeroed(blocks * LANES * dim);
         for (s, sv) in svs.chunks_exact(dim.max(1)).enumerate() {
             let (b, l) = (s / LANES, s % LANES);
             for (j, v) in sv.iter().enumerate() {
