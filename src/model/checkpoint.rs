@@ -5,7 +5,8 @@
 //!
 //! One file may hold several searches (the grid search and the evaluation, every subject of
 //! `--per-subject`), each under a fingerprint of everything its results depend on: the
-//! feature values, labels, fold assignment, grid, solver tolerance and front-end settings.
+//! feature values, labels, fold assignment, grid, solver tolerance, front-end settings and
+//! [`RESULTS_REVISION`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -16,6 +17,12 @@ use crate::error::{Error, Result};
 
 /// Format version of the checkpoint file.
 pub const CHECKPOINT_VERSION: u32 = 1;
+
+/// Revision of the code that computes a unit's results: the SMO solver and prediction. Bump
+/// it with any change that can move a single prediction (2: prediction's `f32` exp, session
+/// 5); a search saved by another revision is then started afresh instead of being mixed
+/// with this revision's units.
+pub const RESULTS_REVISION: u32 = 2;
 
 /// The results of one (fold, γ) unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -13,7 +13,7 @@ use ndarray::ArrayView2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::checkpoint::{Checkpoint, Fingerprint, Unit};
+use super::checkpoint::{Checkpoint, Fingerprint, Unit, RESULTS_REVISION};
 use super::folds::Folds;
 use super::preprocess::{PreprocessConfig, Preprocessor};
 use super::smo::{self, DenseKernel, SmoParams};
@@ -171,6 +171,7 @@ pub fn search_fingerprint(
 ) -> u64 {
     let mut h = Fingerprint::default();
     h.usizes([
+        RESULTS_REVISION as usize,
         problem.x.nrows(),
         problem.x.ncols(),
         problem.classes,
