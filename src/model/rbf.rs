@@ -189,8 +189,8 @@ unsafe fn row_avx512(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], swee
 /// instruction set the CPU has. Allocates nothing.
 ///
 /// Distances are accumulated in `f32` from the `f32` support vectors, and exp is taken in
-/// `f32`: each value is within a few 1e-7 relative of the exact one (the bound is in the
-/// tests). Summed into decision values, that is up to 2.4e-5 on UCI DB1 female_1, against a
+/// `f32`: each value is within γ·2⁻²⁴ (4 Σ(|x|+|sv|)² + (dim + 2)·d) + 1.5e-7 relative of
+/// the exact one, d = ‖x − sv‖² (tested). Summed into decision values, that is up to 2.4e-5 on UCI DB1 female_1, against a
 /// solver tolerance of 1e-3 (`tests/train_uci.rs` measures it).
 pub fn kernel_row(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
     kernel_row_with(Isa::detect(), x, svs, gamma, out, sweep)
