@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 /// PID gains and limits. The error is in newtons and the output is a joint torque in
 /// mN·m (on the finger's most loaded joint; the finger controller spreads it over the
 /// others by Jᵀ statics): Kp in mN·m/N, Ki in mN·m/(N·s), and Kd in mN·m per newton of
-/// change per control tick (the embedded form, Kd·(y[n] − y[n−1]); at 1 kHz that is
+/// change per control tick (the embedded form, Kd·(`y[n] − y[n−1]`); at 1 kHz that is
 /// 0.01 mN·m·s/N). docs/control.md has the measurements behind this reading of the
 /// paper's unstated units: as percent of duty, Kp = 200 limit-cycles on a stiff contact;
 /// with Kd = 10 mN·m·s/N the loop is overdamped and settles in 190–245 ms, not 200.

@@ -73,7 +73,7 @@ pub fn turning_points_above(x: &[f64], tol: f64) -> usize {
         .count()
 }
 
-/// Waveform length, Σ |x[i] − x[i−1]|.
+/// Waveform length, Σ `|x[i] − x[i−1]|`.
 pub fn waveform_length(x: &[f64]) -> f64 {
     x.windows(2).map(|w| (w[1] - w[0]).abs()).sum()
 }
