@@ -124,9 +124,9 @@ impl PairSums {
     #[inline(always)]
     unsafe fn run<G: Gather>(&self, kernel: &[f32], out: &mut [f64]) {
         for (m, o) in self.machines.iter().zip(out.iter_mut()) {
-            let up = G::sum(&self.index[m.upper.0..m.upper.1], kernel);
-            let low = G::sum(&self.index[m.lower.0..m.lower.1], kernel);
-            let free = G::dot(
+            let up = G::sum::<false>(&self.index[m.upper.0..m.upper.1], &[], kernel);
+            let low = G::sum::<false>(&self.index[m.lower.0..m.lower.1], &[], kernel);
+            let free = G::sum::<true>(
                 &self.index[m.free.0..m.free.1],
                 &self.coef[m.free.0 - m.coef_shift..m.free.1 - m.coef_shift],
                 kernel,
@@ -148,13 +148,33 @@ impl PairSums {
     }
 }
 
-/// Indexed sums over a kernel row. Safety of both: every index < `kernel.len()`, and the
-/// caller has the instruction set the implementation uses.
+/// Indexed sums over a kernel row: Σ coef · kernel[i] over `idx`, or with `WEIGHTED` false
+/// the bare Σ kernel[i] (`coef` is then not read). Safety: every index < `kernel.len()`,
+/// `coef` is as long as `idx` when weighted, and the caller has the instruction set the
+/// implementation uses.
 trait Gather {
-    /// Σ kernel[i] over `idx`.
-    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64;
-    /// Σ coef · kernel[i] over `idx` and `coef` (same length).
-    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64;
+    unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64;
+}
+
+/// The scalar sum of entries `from..` (the SIMD bodies' remainder, or everything).
+/// Safety: as [`Gather::sum`].
+#[inline(always)]
+unsafe fn scalar_tail<const WEIGHTED: bool>(
+    idx: &[u32],
+    coef: &[f64],
+    kernel: &[f32],
+    from: usize,
+) -> f64 {
+    let mut total = 0.0;
+    for e in from..idx.len() {
+        let k = f64::from(*kernel.get_unchecked(*idx.get_unchecked(e) as usize));
+        total += if WEIGHTED {
+            *coef.get_unchecked(e) * k
+        } else {
+            k
+        };
+    }
+    total
 }
 
 /// Scalar loads, four partial sums (one dependent chain would wait on each addition).
@@ -162,37 +182,20 @@ struct Portable;
 
 impl Gather for Portable {
     #[inline(always)]
-    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64 {
+    unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
         let mut acc = [0.0f64; 4];
-        let chunks = idx.chunks_exact(4);
-        let rest = chunks.remainder();
-        for s in chunks {
+        let body = idx.len() / 4 * 4;
+        for e in (0..body).step_by(4) {
             for j in 0..4 {
-                acc[j] += f64::from(*kernel.get_unchecked(s[j] as usize));
+                let k = f64::from(*kernel.get_unchecked(*idx.get_unchecked(e + j) as usize));
+                acc[j] += if WEIGHTED {
+                    *coef.get_unchecked(e + j) * k
+                } else {
+                    k
+                };
             }
         }
-        let mut total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        for &s in rest {
-            total += f64::from(*kernel.get_unchecked(s as usize));
-        }
-        total
-    }
-
-    #[inline(always)]
-    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
-        let mut acc = [0.0f64; 4];
-        let (chunks, coefs) = (idx.chunks_exact(4), coef.chunks_exact(4));
-        let (rest, coef_rest) = (chunks.remainder(), coefs.remainder());
-        for (s, c) in chunks.zip(coefs) {
-            for j in 0..4 {
-                acc[j] += c[j] * f64::from(*kernel.get_unchecked(s[j] as usize));
-            }
-        }
-        let mut total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        for (&s, &c) in rest.iter().zip(coef_rest) {
-            total += c * f64::from(*kernel.get_unchecked(s as usize));
-        }
-        total
+        (acc[0] + acc[1]) + (acc[2] + acc[3]) + scalar_tail::<WEIGHTED>(idx, coef, kernel, body)
     }
 }
 
@@ -203,51 +206,28 @@ struct Avx2;
 #[cfg(target_arch = "x86_64")]
 impl Gather for Avx2 {
     #[inline(always)]
-    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64 {
-        use std::arch::x86_64::*;
-        let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-        let body = idx.len() / 8 * 8;
-        let (p, k) = (idx.as_ptr(), kernel.as_ptr());
-        let mut i = 0;
-        while i < body {
-            let i0 = _mm_loadu_si128(p.add(i) as *const __m128i);
-            let i1 = _mm_loadu_si128(p.add(i + 4) as *const __m128i);
-            a0 = _mm256_add_pd(a0, _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i0)));
-            a1 = _mm256_add_pd(a1, _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i1)));
-            i += 8;
-        }
-        let v = _mm256_add_pd(a0, a1);
-        let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
-        let mut total = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
-        for &s in &idx[body..] {
-            total += f64::from(*kernel.get_unchecked(s as usize));
-        }
-        total
-    }
-
-    #[inline(always)]
-    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
+    unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
         use std::arch::x86_64::*;
         let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
         let body = idx.len() / 8 * 8;
         let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
-        let mut i = 0;
-        while i < body {
+        for i in (0..body).step_by(8) {
             let i0 = _mm_loadu_si128(p.add(i) as *const __m128i);
             let i1 = _mm_loadu_si128(p.add(i + 4) as *const __m128i);
             let k0 = _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i0));
             let k1 = _mm256_cvtps_pd(_mm_i32gather_ps::<4>(k, i1));
-            a0 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(i)), k0, a0);
-            a1 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(i + 4)), k1, a1);
-            i += 8;
+            if WEIGHTED {
+                a0 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(i)), k0, a0);
+                a1 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(i + 4)), k1, a1);
+            } else {
+                a0 = _mm256_add_pd(a0, k0);
+                a1 = _mm256_add_pd(a1, k1);
+            }
         }
         let v = _mm256_add_pd(a0, a1);
         let h = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
-        let mut total = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
-        for (&s, &a) in idx[body..].iter().zip(&coef[body..]) {
-            total += a * f64::from(*kernel.get_unchecked(s as usize));
-        }
-        total
+        _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)))
+            + scalar_tail::<WEIGHTED>(idx, coef, kernel, body)
     }
 }
 
@@ -258,47 +238,26 @@ struct Avx512;
 #[cfg(target_arch = "x86_64")]
 impl Gather for Avx512 {
     #[inline(always)]
-    unsafe fn sum(idx: &[u32], kernel: &[f32]) -> f64 {
-        use std::arch::x86_64::*;
-        let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-        let body = idx.len() / 16 * 16;
-        let (p, k) = (idx.as_ptr(), kernel.as_ptr());
-        let mut i = 0;
-        while i < body {
-            let i0 = _mm256_loadu_si256(p.add(i) as *const __m256i);
-            let i1 = _mm256_loadu_si256(p.add(i + 8) as *const __m256i);
-            a0 = _mm512_add_pd(a0, _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i0)));
-            a1 = _mm512_add_pd(a1, _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i1)));
-            i += 16;
-        }
-        let mut total = _mm512_reduce_add_pd(_mm512_add_pd(a0, a1));
-        for &s in &idx[body..] {
-            total += f64::from(*kernel.get_unchecked(s as usize));
-        }
-        total
-    }
-
-    #[inline(always)]
-    unsafe fn dot(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
+    unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
         use std::arch::x86_64::*;
         let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
         let body = idx.len() / 16 * 16;
         let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
-        let mut i = 0;
-        while i < body {
+        for i in (0..body).step_by(16) {
             let i0 = _mm256_loadu_si256(p.add(i) as *const __m256i);
             let i1 = _mm256_loadu_si256(p.add(i + 8) as *const __m256i);
             let k0 = _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i0));
             let k1 = _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i1));
-            a0 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i)), k0, a0);
-            a1 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i + 8)), k1, a1);
-            i += 16;
+            if WEIGHTED {
+                a0 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i)), k0, a0);
+                a1 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i + 8)), k1, a1);
+            } else {
+                a0 = _mm512_add_pd(a0, k0);
+                a1 = _mm512_add_pd(a1, k1);
+            }
         }
-        let mut total = _mm512_reduce_add_pd(_mm512_add_pd(a0, a1));
-        for (&s, &a) in idx[body..].iter().zip(&coef[body..]) {
-            total += a * f64::from(*kernel.get_unchecked(s as usize));
-        }
-        total
+        _mm512_reduce_add_pd(_mm512_add_pd(a0, a1))
+            + scalar_tail::<WEIGHTED>(idx, coef, kernel, body)
     }
 }
 
