@@ -5,11 +5,13 @@
 //! caller-owned slice per window without allocating. Input windows are *conditioned*
 //! (see [`crate::signal`]) and laid out channel-major: one contiguous row per channel.
 
+mod amplitude;
 mod hudgins;
 mod stats;
 mod table;
 mod wavelet_features;
 
+pub use amplitude::Amplitude;
 pub use hudgins::Hudgins;
 pub use stats::{
     mav, sum, turning_points, variance, waveform_length, zero_crossings, COUNT_TOLERANCE,
@@ -49,6 +51,8 @@ pub enum FeatureSet {
     Paper,
     /// Hudgins' time-domain set: MAV, ZC, SSC, WL of the conditioned window.
     Hudgins,
+    /// MAV per channel, for recordings that are already amplitude envelopes.
+    Amplitude,
 }
 
 /// Feature settings (TOML section `[features]`).
@@ -109,6 +113,7 @@ impl FeatureConfig {
                 )?)
             }
             FeatureSet::Hudgins => Box::new(Hudgins::new(window_len, channels)),
+            FeatureSet::Amplitude => Box::new(Amplitude::new(window_len, channels)),
         })
     }
 }

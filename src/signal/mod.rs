@@ -23,6 +23,10 @@ pub struct SignalConfig {
     /// A calibration recording of maximal contractions; without one the MVC is derived
     /// from the subject's training trials.
     pub mvc_recording: Option<std::path::PathBuf>,
+    /// Subtract each channel's mean (the DC offset of raw sEMG). Off for recordings that
+    /// are amplitude envelopes (MyoBock electrodes), whose level is the signal: removing
+    /// the mean would fold rest and contraction onto the same |x − mean|.
+    pub remove_offset: bool,
 }
 
 impl Default for SignalConfig {
@@ -33,6 +37,7 @@ impl Default for SignalConfig {
             increment_ms: 250.0,
             mvc_window_ms: 250.0,
             mvc_recording: None,
+            remove_offset: true,
         }
     }
 }
@@ -114,6 +119,14 @@ impl Calibration {
     /// within each trial; a trial shorter than the window contributes its whole RMS).
     pub fn from_trials(trials: &[&Trial], rms_window: usize) -> Result<Self> {
         let offset = channel_means(trials)?;
+        let mvc = peak_moving_rms(trials, &offset, rms_window)?;
+        Ok(Calibration { offset, mvc })
+    }
+
+    /// No offset (amplitude envelopes): MVC = peak of the `rms_window`-sample moving RMS of
+    /// the trials as recorded.
+    pub fn without_offset(trials: &[&Trial], rms_window: usize) -> Result<Self> {
+        let offset = vec![0.0; channel_means(trials)?.len()];
         let mvc = peak_moving_rms(trials, &offset, rms_window)?;
         Ok(Calibration { offset, mvc })
     }
@@ -218,6 +231,7 @@ pub fn calibrate_subjects(
             .filter(|t| t.subject == subject)
             .collect();
         let cal = match &mvc_data {
+            None if !signal.remove_offset => Calibration::without_offset(&trials, window)?,
             None => Calibration::from_trials(&trials, window)?,
             Some(m) => {
                 let mvc: Vec<&Trial> = m.trials.iter().filter(|t| t.subject == subject).collect();
@@ -227,7 +241,15 @@ pub fn calibrate_subjects(
                         format!("the calibration recording holds no trials of subject `{subject}`"),
                     ));
                 }
-                Calibration::with_mvc_recording(&trials, &mvc, window)?
+                let mut c = Calibration::with_mvc_recording(&trials, &mvc, window)?;
+                if !signal.remove_offset {
+                    let zero = vec![0.0; c.offset.len()];
+                    c = Calibration {
+                        mvc: peak_moving_rms(&mvc, &zero, window)?,
+                        offset: zero,
+                    };
+                }
+                c
             }
         };
         out.push((subject, cal));
