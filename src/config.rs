@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::features::FeatureConfig;
+use crate::io::IoConfig;
 use crate::model::{GridConfig, PreprocessConfig};
 use crate::signal::SignalConfig;
 use crate::stream::{HandConfig, SmoothingConfig};
@@ -15,6 +16,8 @@ use crate::stream::{HandConfig, SmoothingConfig};
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    /// Recording layouts (variable names of continuous MAT files, the rest label).
+    pub io: IoConfig,
     /// Sampling, windowing and calibration.
     pub signal: SignalConfig,
     /// The feature set.

@@ -274,6 +274,7 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
         channels: cfg.channels,
         classes,
         trials,
+        rest_label: None,
     })
 }
 

@@ -375,6 +375,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
         channels,
         classes,
         trials,
+        rest_label: None,
     })
 }
 

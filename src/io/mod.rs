@@ -1,6 +1,8 @@
-//! Recordings in: the UCI sEMG layout (MATLAB v5 files) and myograsp's CSV format, both
-//! read into one [`Dataset`] of labelled [`Trial`]s.
+//! Recordings in: the UCI sEMG layout and continuous labelled recordings (NinaPro, UniBo)
+//! in MATLAB v5 files, and myograsp's CSV format, all read into one [`Dataset`] of labelled
+//! [`Trial`]s.
 
+pub mod continuous;
 pub mod csv_recording;
 pub mod mat;
 mod uci;
@@ -11,6 +13,7 @@ use ndarray::Array2;
 
 use crate::error::{Error, Result};
 
+pub use continuous::IoConfig;
 pub use csv_recording::{write_recording, CsvRecordingReader, CsvSample};
 
 /// One continuous recording of one grasp: samples × channels, as read (not conditioned).
@@ -46,6 +49,9 @@ pub struct Dataset {
     pub classes: Vec<String>,
     /// All trials, in file order.
     pub trials: Vec<Trial>,
+    /// The rest class's label: `[io] rest_label`, else the files' layout default (NinaPro
+    /// `0`, UniBo `1`), else `rest` when a class of that name exists.
+    pub rest_label: Option<String>,
 }
 
 impl Dataset {
@@ -53,6 +59,56 @@ impl Dataset {
     /// `fs` gives the sampling rate where the files do not (MAT-files); for CSV files,
     /// which state their rate, a different `fs` is an error.
     pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
+        Self::load_all(&[path.to_path_buf()], fs, &IoConfig::default())
+    }
+
+    /// Loads every path (files or directories, see [`Self::load`]) into one dataset, reading
+    /// continuous MAT recordings with `io`'s variable names.
+    pub fn load_all(paths: &[PathBuf], fs: Option<f64>, io: &IoConfig) -> Result<Dataset> {
+        let mut files = Vec::new();
+        for p in paths {
+            files.extend(Self::files_of(p)?);
+        }
+        let mut parts = Vec::with_capacity(files.len());
+        let mut layout_rest = None;
+        for file in &files {
+            if parts.iter().any(|(f, _): &(PathBuf, Dataset)| f == file) {
+                return Err(Error::format(file, "", "given twice"));
+            }
+            let part = match extension(file).as_deref() {
+                Some("mat") => {
+                    let (arrays, _skipped) = mat::read_mat(file)?;
+                    let fs = fs.unwrap_or(uci::DEFAULT_FS);
+                    if continuous::is_continuous(&arrays, io) {
+                        let (d, rest) = continuous::load(&arrays, file, fs, io)?;
+                        layout_rest.get_or_insert(rest);
+                        d
+                    } else {
+                        uci::load_arrays(&arrays, file, fs)?
+                    }
+                }
+                Some("csv") => csv_recording::load(file, fs)?,
+                _ => {
+                    return Err(Error::format(
+                        file,
+                        "",
+                        "unknown recording layout: expected a .mat (UCI layout) or .csv file",
+                    ))
+                }
+            };
+            parts.push((file.clone(), part));
+        }
+        let mut all = Self::merge(parts)?;
+        all.rest_label = io
+            .rest_label
+            .clone()
+            .or_else(|| layout_rest.map(str::to_string))
+            .or_else(|| all.classes.iter().find(|c| *c == "rest").cloned());
+        Ok(all)
+    }
+
+    /// The recordings a path names: itself, or a directory's .mat and .csv files, sorted.
+    fn files_of(path: &Path) -> Result<Vec<PathBuf>> {
         let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
         let files = if meta.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(path)
@@ -72,22 +128,7 @@ impl Dataset {
         } else {
             vec![path.to_path_buf()]
         };
-        let mut parts = Vec::with_capacity(files.len());
-        for file in &files {
-            let part = match extension(file).as_deref() {
-                Some("mat") => uci::load(file, fs.unwrap_or(uci::DEFAULT_FS))?,
-                Some("csv") => csv_recording::load(file, fs)?,
-                _ => {
-                    return Err(Error::format(
-                        file,
-                        "",
-                        "unknown recording layout: expected a .mat (UCI layout) or .csv file",
-                    ))
-                }
-            };
-            parts.push((file.clone(), part));
-        }
-        Self::merge(parts)
+        Ok(files)
     }
 
     /// Joins per-file datasets, checking that rates and channel counts agree.
@@ -171,6 +212,7 @@ impl Dataset {
             channels: self.channels,
             classes: self.classes.clone(),
             trials: Vec::new(),
+            rest_label: self.rest_label.clone(),
         }
     }
 }

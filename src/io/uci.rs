@@ -5,22 +5,22 @@ use std::path::Path;
 
 use ndarray::Array2;
 
-use super::mat::{read_mat, MatArray};
+use super::mat::MatArray;
 use super::{check_finite, Dataset, Trial};
 use crate::error::{Error, Result};
 
 /// The database's sampling rate; MAT-files do not record it.
 pub const DEFAULT_FS: f64 = 500.0;
 
-/// Loads one subject's MAT-file; the subject is the file stem.
-pub fn load(path: &Path, fs: f64) -> Result<Dataset> {
+/// Reads the UCI layout from the parsed `arrays` of the MAT-file at `path`; the subject is
+/// the file stem.
+pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset> {
     if !(fs.is_finite() && fs > 0.0) {
         return Err(Error::config(
             "signal.fs_hz",
             format!("{fs} is not a sampling rate"),
         ));
     }
-    let (arrays, _skipped) = read_mat(path)?;
     let subject = path
         .file_stem()
         .and_then(|s| s.to_str())
@@ -28,7 +28,7 @@ pub fn load(path: &Path, fs: f64) -> Result<Dataset> {
         .to_string();
     // grasp → channel matrices, in order of first appearance.
     let mut grasps: Vec<(String, Vec<(usize, &MatArray)>)> = Vec::new();
-    for a in &arrays {
+    for a in arrays {
         let Some((grasp, k)) = a.name.rsplit_once("_ch") else {
             continue;
         };
@@ -130,5 +130,6 @@ pub fn load(path: &Path, fs: f64) -> Result<Dataset> {
         channels: channels.unwrap_or(0),
         classes,
         trials,
+        rest_label: None,
     })
 }
