@@ -1,14 +1,12 @@
-//! The trained classifier (front end + SVM) and an allocation-free predictor that runs it
-//! on raw windows.
+//! The trained classifier: front end (z-scoring, PCA) + one-vs-one SVM + pair sigmoids.
 
-use ndarray::{Array2, ArrayView2};
+use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
 use super::preprocess::Preprocessor;
+use super::probability::PairSigmoids;
 use super::svm::{PredictScratch, SvmModel};
 use crate::error::{Error, Result};
-use crate::features::{FeatureConfig, FeatureExtractor};
-use crate::signal::Calibration;
 
 /// Scaler → reduction → SVM.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -17,6 +15,10 @@ pub struct Classifier {
     pub preprocess: Preprocessor,
     /// The one-vs-one SVM.
     pub svm: SvmModel,
+    /// Platt sigmoids of the class pairs, for calibrated confidences (absent in models
+    /// trained before they existed: their confidence is the vote share).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probability: Option<PairSigmoids>,
 }
 
 impl Classifier {
@@ -24,6 +26,9 @@ impl Classifier {
     pub fn validate(&self, features: usize, classes: usize) -> Result<()> {
         self.preprocess.reduction.validate()?;
         self.svm.validate()?;
+        if let Some(p) = &self.probability {
+            p.validate(self.svm.machines.len())?;
+        }
         let p = &self.preprocess;
         let bad = |m: String| Err(Error::data("model classifier", m));
         if p.scaler.len() != features || p.scaler.scale.len() != features {
@@ -87,56 +92,5 @@ impl Classifier {
                 self.predict_features(&mut buf, &mut reduced, &mut scratch)
             })
             .collect()
-    }
-}
-
-/// Everything needed to classify raw windows, with every buffer owned: after `new`,
-/// [`Predictor::predict`] allocates nothing.
-pub struct Predictor<'m> {
-    classifier: &'m Classifier,
-    calibration: Calibration,
-    extractor: Box<dyn FeatureExtractor>,
-    conditioned: Array2<f64>,
-    features: Vec<f64>,
-    reduced: Vec<f64>,
-    scratch: PredictScratch,
-}
-
-impl<'m> Predictor<'m> {
-    /// A predictor for `window_len`-sample windows conditioned with `calibration`.
-    pub fn new(
-        classifier: &'m Classifier,
-        features: &FeatureConfig,
-        calibration: Calibration,
-        window_len: usize,
-    ) -> Result<Self> {
-        let extractor = features.build(window_len, calibration.channels())?;
-        Ok(Predictor {
-            conditioned: calibration.buffer(window_len),
-            features: vec![0.0; extractor.len()],
-            reduced: vec![0.0; classifier.preprocess.output_len()],
-            scratch: classifier.svm.scratch(),
-            classifier,
-            calibration,
-            extractor,
-        })
-    }
-
-    /// Classifies one raw window (samples × channels).
-    pub fn predict(&mut self, raw: ArrayView2<'_, f64>) -> Result<usize> {
-        self.calibration
-            .condition(raw, self.conditioned.view_mut())?;
-        self.extractor
-            .extract(self.conditioned.view(), &mut self.features)?;
-        Ok(self.classifier.predict_features(
-            &mut self.features,
-            &mut self.reduced,
-            &mut self.scratch,
-        ))
-    }
-
-    /// Votes per class of the latest prediction (one-vs-one, out of k(k−1)/2).
-    pub fn votes(&self) -> &[u32] {
-        &self.scratch.votes
     }
 }

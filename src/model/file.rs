@@ -26,6 +26,62 @@ pub struct SubjectCalibration {
     pub calibration: Calibration,
 }
 
+/// Raw feature rows (before scaling and reduction) kept from training, with their classes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainingWindows {
+    /// Values per row (the feature set's width).
+    pub dim: usize,
+    /// Rows, row-major (count × dim).
+    pub features: Vec<f64>,
+    /// Class index of each row.
+    pub classes: Vec<usize>,
+}
+
+impl TrainingWindows {
+    /// The rows `keep` of `x` with their classes from `y`.
+    pub fn from_rows(x: ndarray::ArrayView2<'_, f64>, y: &[usize], keep: &[usize]) -> Self {
+        let mut features = Vec::with_capacity(keep.len() * x.ncols());
+        for &r in keep {
+            features.extend(x.row(r).iter());
+        }
+        TrainingWindows {
+            dim: x.ncols(),
+            features,
+            classes: keep.iter().map(|&r| y[r]).collect(),
+        }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.classes.len()
+    }
+
+    /// Whether no rows are kept.
+    pub fn is_empty(&self) -> bool {
+        self.classes.is_empty()
+    }
+
+    /// Checks shapes and values against a feature width and class count.
+    pub fn validate(&self, dim: usize, classes: usize) -> Result<()> {
+        if self.dim != dim
+            || self.features.len() != self.classes.len() * dim
+            || self.classes.iter().any(|&c| c >= classes)
+            || self.features.iter().any(|v| !v.is_finite())
+        {
+            return Err(Error::data(
+                "model training_windows",
+                format!(
+                    "{} values for {} rows of {} (the feature set gives {dim}), classes below {classes}, all finite",
+                    self.features.len(),
+                    self.classes.len(),
+                    self.dim
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A trained model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Model {
@@ -49,8 +105,15 @@ pub struct Model {
     pub calibrations: Vec<SubjectCalibration>,
     /// The classifier.
     pub classifier: Classifier,
+    /// What the model keeps of its training data for refits (`myograsp adapt`): the raw
+    /// feature rows of its support vectors, with their classes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training_windows: Option<TrainingWindows>,
     /// How it was trained and how well it did.
     pub report: Option<TrainReport>,
+    /// Present when `myograsp adapt` refitted it to a new session: what was used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<super::adapt::AdaptationRecord>,
 }
 
 impl Model {
@@ -142,6 +205,9 @@ impl Model {
             .config
             .features
             .build(self.windowing.len, self.channels)?;
+        if let Some(t) = &self.training_windows {
+            t.validate(extractor.len(), self.classes.len())?;
+        }
         self.classifier
             .validate(extractor.len(), self.classes.len())
     }

@@ -60,6 +60,9 @@ pub struct TrainReport {
     pub classes: Vec<String>,
     /// Subjects whose data trained the model.
     pub subjects: Vec<String>,
+    /// The recording files that trained it.
+    #[serde(default)]
+    pub sources: Vec<String>,
     /// Windows used.
     pub windows: usize,
     /// Trials used.

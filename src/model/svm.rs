@@ -118,6 +118,16 @@ pub fn max_iter(n: usize) -> usize {
 impl SvmModel {
     /// Fits all class pairs on `x` (windows × dim) with labels `y` in 0..classes.
     pub fn fit(x: ArrayView2<'_, f64>, y: &[usize], classes: usize, p: FitParams) -> Result<Self> {
+        Self::fit_with_rows(x, y, classes, p).map(|(m, _)| m)
+    }
+
+    /// As [`Self::fit`], also returning the row of `x` each pooled support vector came from.
+    pub fn fit_with_rows(
+        x: ArrayView2<'_, f64>,
+        y: &[usize],
+        classes: usize,
+        p: FitParams,
+    ) -> Result<(Self, Vec<usize>)> {
         let (n, dim) = x.dim();
         if n != y.len() {
             return Err(Error::data(
@@ -169,6 +179,7 @@ impl SvmModel {
         let mut global = vec![u32::MAX; n];
         let mut support_vectors = Vec::new();
         let mut count = 0u32;
+        let mut sv_rows = Vec::new();
         let mut machines = Vec::with_capacity(solved.len());
         for (a, b, sv, coef, rho) in solved {
             let mut ids = Vec::with_capacity(sv.len());
@@ -176,6 +187,7 @@ impl SvmModel {
                 if global[i] == u32::MAX {
                     global[i] = count;
                     count += 1;
+                    sv_rows.push(i);
                     support_vectors.extend_from_slice(rows[i]);
                 }
                 ids.push(global[i]);
@@ -188,14 +200,17 @@ impl SvmModel {
                 rho,
             });
         }
-        Ok(SvmModel {
-            gamma: p.gamma,
-            c: p.c,
-            classes,
-            dim,
-            support_vectors,
-            machines,
-        })
+        Ok((
+            SvmModel {
+                gamma: p.gamma,
+                c: p.c,
+                classes,
+                dim,
+                support_vectors,
+                machines,
+            },
+            sv_rows,
+        ))
     }
 
     /// Number of pooled support vectors.

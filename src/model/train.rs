@@ -5,11 +5,12 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use super::classifier::Classifier;
-use super::file::{Model, SubjectCalibration, MODEL_FORMAT, MODEL_VERSION};
+use super::file::{Model, SubjectCalibration, TrainingWindows, MODEL_FORMAT, MODEL_VERSION};
 use super::folds::Folds;
 use super::metrics::{score, Metrics};
 use super::pca::ReductionKind;
 use super::preprocess::Preprocessor;
+use super::probability::{fit_sigmoid, PairSigmoids};
 use super::report::{CvReport, GridReport, LosoReport, TrainReport};
 use super::search::{cross_validate, select_best, CvProblem, GridPoint, GridPreset};
 use super::svm::{FitParams, SvmModel};
@@ -146,8 +147,21 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
     let pred: Vec<usize> = cv.predictions[0].iter().map(|&p| p as usize).collect();
     let metrics = score(&prep.y, &pred, &prep.group, classes);
 
-    // 3. The final model on every window.
-    let classifier = fit_classifier(&prep, &cfg.model, None, classes, &best, grid.eps)?;
+    // 3. The final model on every window, its pair sigmoids, and the windows it keeps.
+    let x_all = prep.table.values.view();
+    let spec = FitSpec {
+        matrix_rows: prep.matrix_rows,
+        preprocess: &cfg.model,
+        classes,
+        svm: FitParams {
+            c: best.c,
+            gamma: best.gamma,
+            eps: grid.eps,
+        },
+    };
+    let (mut classifier, sv_rows) = fit_on(x_all, &prep.y, &spec)?;
+    classifier.probability = Some(fit_sigmoids(x_all, &prep.y, &prep.group, &spec, grid.seed)?);
+    let kept = TrainingWindows::from_rows(x_all, &prep.y, &sv_rows);
 
     // 4. Leave-one-subject-out, on request.
     let subjects = data.subjects();
@@ -166,6 +180,16 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
     let report = TrainReport {
         classes: data.classes.clone(),
         subjects: subjects.clone(),
+        sources: {
+            let mut v: Vec<String> = Vec::new();
+            for t in &data.trials {
+                let s = t.source.display().to_string();
+                if !v.contains(&s) {
+                    v.push(s);
+                }
+            }
+            v
+        },
         windows: prep.y.len(),
         trials: data.trials.len(),
         feature_dim: prep.table.values.ncols(),
@@ -209,7 +233,9 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
             })
             .collect(),
         classifier,
+        training_windows: Some(kept),
         report: Some(report),
+        adaptation: None,
     };
     model.validate()?;
     Ok(model)
@@ -234,19 +260,120 @@ fn fit_classifier(
     };
     let x = prep.table.values.select(ndarray::Axis(0), rows);
     let y: Vec<usize> = rows.iter().map(|&w| prep.y[w]).collect();
-    let preprocess = Preprocessor::fit(x.view(), prep.matrix_rows, pre_cfg)?;
-    let z = preprocess.transform(x.view());
-    let svm = SvmModel::fit(
-        z.view(),
-        &y,
+    let spec = FitSpec {
+        matrix_rows: prep.matrix_rows,
+        preprocess: pre_cfg,
         classes,
-        FitParams {
+        svm: FitParams {
             c: point.c,
             gamma: point.gamma,
             eps,
         },
-    )?;
-    Ok(Classifier { preprocess, svm })
+    };
+    fit_on(x.view(), &y, &spec).map(|(c, _)| c)
+}
+
+/// How to fit a classifier: the front end's settings, the class count and the SVM point.
+#[derive(Clone, Copy, Debug)]
+pub struct FitSpec<'a> {
+    /// Rows of the feature matrix (wavelets) for `wavelet` PCA; 1 otherwise.
+    pub matrix_rows: usize,
+    /// Scaling and reduction settings.
+    pub preprocess: &'a super::preprocess::PreprocessConfig,
+    /// Number of classes.
+    pub classes: usize,
+    /// C, γ and the solver tolerance.
+    pub svm: FitParams,
+}
+
+/// Fits scaler, reduction and SVM on raw feature rows `x` with classes `y`; also returns
+/// the rows of `x` that became support vectors.
+pub fn fit_on(
+    x: ndarray::ArrayView2<'_, f64>,
+    y: &[usize],
+    spec: &FitSpec<'_>,
+) -> Result<(Classifier, Vec<usize>)> {
+    let preprocess = Preprocessor::fit(x, spec.matrix_rows, spec.preprocess)?;
+    let z = preprocess.transform(x);
+    let (svm, sv_rows) = SvmModel::fit_with_rows(z.view(), y, spec.classes, spec.svm)?;
+    Ok((
+        Classifier {
+            preprocess,
+            svm,
+            probability: None,
+        },
+        sv_rows,
+    ))
+}
+
+/// Folds for fitting the pair sigmoids: 5, grouped by trial where every class has 5 trials
+/// or more, else by window.
+const SIGMOID_FOLDS: usize = 5;
+
+/// Platt sigmoids for a classifier fitted as `spec` on `x`, `y`: every window's decision
+/// values come from a model that did not see its trial (`group`; its window, where a class
+/// has too few trials for grouped folds), as libsvm does with its internal cross-validation.
+pub fn fit_sigmoids(
+    x: ndarray::ArrayView2<'_, f64>,
+    y: &[usize],
+    group: &[usize],
+    spec: &FitSpec<'_>,
+    seed: u64,
+) -> Result<PairSigmoids> {
+    let classes = spec.classes;
+    let trials_per_class = (0..classes)
+        .map(|k| {
+            let mut g: Vec<usize> = (0..y.len())
+                .filter(|&w| y[w] == k)
+                .map(|w| group[w])
+                .collect();
+            g.sort_unstable();
+            g.dedup();
+            g.len()
+        })
+        .min()
+        .unwrap_or(0);
+    let by_window: Vec<usize> = (0..y.len()).collect();
+    let groups = if trials_per_class >= SIGMOID_FOLDS {
+        group
+    } else {
+        &by_window
+    };
+    let folds = Folds::grouped_stratified(groups, y, SIGMOID_FOLDS, seed)?;
+    let pairs = super::svm::class_pairs(classes);
+    let mut dec = vec![Vec::new(); pairs.len()];
+    let mut pos = vec![Vec::new(); pairs.len()];
+    for f in 0..folds.k() {
+        let (train, val) = folds.split(f);
+        if val.is_empty() {
+            continue;
+        }
+        let xt = x.select(ndarray::Axis(0), &train);
+        let yt: Vec<usize> = train.iter().map(|&w| y[w]).collect();
+        let (clf, _) = fit_on(xt.view(), &yt, spec)?;
+        let mut scratch = clf.svm.scratch();
+        let mut reduced = vec![0.0; clf.preprocess.output_len()];
+        let mut buf = vec![0.0; x.ncols()];
+        let machine_pairs: Vec<(usize, usize)> =
+            clf.svm.machines.iter().map(|m| (m.pos, m.neg)).collect();
+        for &w in &val {
+            buf.iter_mut().zip(x.row(w)).for_each(|(b, v)| *b = *v);
+            clf.predict_features(&mut buf, &mut reduced, &mut scratch);
+            for (m, (&(a, b), &d)) in machine_pairs.iter().zip(&scratch.decisions).enumerate() {
+                if y[w] == a || y[w] == b {
+                    dec[m].push(d);
+                    pos[m].push(y[w] == a);
+                }
+            }
+        }
+    }
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for (d, p) in dec.iter().zip(&pos) {
+        let (pa, pb) = fit_sigmoid(d, p);
+        a.push(pa);
+        b.push(pb);
+    }
+    Ok(PairSigmoids { a, b })
 }
 
 fn leave_one_subject_out(
