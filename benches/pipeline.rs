@@ -66,12 +66,11 @@ fn bench(c: &mut Criterion) {
     g.finish();
 
     let mut sm = Smoother::new(&SmoothingConfig::default(), 6).expect("smoother");
-    let votes = [5u32, 3, 2, 4, 0, 1];
     let mut k = 0usize;
     c.bench_function("decision smoothing (6 classes, default config)", |b| {
         b.iter(|| {
             k = (k + 1) % 6;
-            black_box(sm.push(black_box(k), &votes, 0.2))
+            black_box(sm.push(black_box(k), 0.8, 0.2))
         })
     });
 
@@ -97,6 +96,8 @@ fn bench(c: &mut Criterion) {
     let opts = StreamOptions {
         speed: Speed::Max,
         subject: None,
+        calibration: myograsp::model::decoder::CalibrationSource::Model,
+        adapt: myograsp::model::Adaptation::None,
         smoothing: model.config.stream.clone(),
         hand: model.config.hand.clone(),
         decisions: None,

@@ -13,7 +13,7 @@ use myograsp::io::Dataset;
 use myograsp::model::isa::Isa;
 use myograsp::model::svm::{PairMachine, SvmModel};
 use myograsp::model::train::Prepared;
-use myograsp::model::{train, GridConfig, Predictor, TrainOptions};
+use myograsp::model::{train, Adaptation, Decoder, GridConfig, TrainOptions};
 use myograsp::rng::Rng;
 
 fn setup() -> (Dataset, Config, &'static str) {
@@ -52,14 +52,13 @@ fn bench(c: &mut Criterion) {
         },
     );
     let cal = model.calibrations[0].calibration.clone();
-    let mut predictor =
-        Predictor::new(clf, &model.config.features, cal, model.windowing.len).expect("predictor");
+    let mut decoder = Decoder::new(&model, cal, Adaptation::None).expect("decoder");
     let trial = &data.trials[3];
     let raw = trial
         .samples
         .slice(ndarray::s![250..250 + model.windowing.len, ..]);
     c.bench_function(&format!("predict raw window end to end ({source})"), |b| {
-        b.iter(|| black_box(predictor.predict(black_box(raw)).expect("predict")))
+        b.iter(|| black_box(decoder.decide_window(black_box(raw)).expect("decide")))
     });
 }
 

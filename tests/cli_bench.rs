@@ -21,7 +21,7 @@ fn bench_reports_every_stage() {
     for stage in [
         "conditioning",
         "features",
-        "scaler+pca+svm",
+        "scaler+pca+svm+confidence",
         "smoothing",
         "hand planning (SHC+LHC)",
         "all in-process",

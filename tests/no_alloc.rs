@@ -72,7 +72,7 @@ fn a_whole_decision_does_not_allocate_per_window() {
     // Conditioning → features → scaler → PCA → SVM (the stream's features and classifier
     // stages), then smoothing, on a model trained on simulated data.
     use myograsp::config::Config;
-    use myograsp::model::{train, GridConfig, Predictor, TrainOptions};
+    use myograsp::model::{train, Adaptation, Decoder, GridConfig, TrainOptions};
     use myograsp::stream::{Smoother, SmoothingConfig};
     let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
         trials_per_class: 3,
@@ -85,23 +85,17 @@ fn a_whole_decision_does_not_allocate_per_window() {
     };
     let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
     let cal = model.calibrations[0].calibration.clone();
-    let mut p = Predictor::new(
-        &model.classifier,
-        &model.config.features,
-        cal,
-        model.windowing.len,
-    )
-    .unwrap();
+    // Unsupervised adaptation is the costliest path: tracking, coupling, confidence.
+    let mut p = Decoder::new(&model, cal, Adaptation::Unsupervised).unwrap();
     let mut sm = Smoother::new(&SmoothingConfig::default(), model.classes.len()).unwrap();
-    let votes = vec![0u32; model.classes.len()];
     let trial = &data.trials[4];
     let mut classes = Vec::with_capacity(20);
     let before = mine();
     for w in 0..8 {
         let view = trial.samples.slice(ndarray::s![w * 125..(w + 1) * 125, ..]);
-        let c = p.predict(view).unwrap();
-        let _ = sm.push(c, &votes, 0.5);
-        classes.push(c);
+        let d = p.decide_window(view).unwrap();
+        let _ = sm.push(d.class, d.confidence, 0.5);
+        classes.push(d.class);
     }
     let after = mine();
     assert_eq!(

@@ -122,12 +122,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if windows.is_empty() {
         return Err(Error::data(source, "no complete window"));
     }
-    let mut ex = model.config.features.build(w.len, model.channels)?;
     let clf = &model.classifier;
     let mut buf = cal.buffer(w.len);
-    let mut feat = vec![0.0; ex.len()];
-    let mut reduced = vec![0.0; clf.preprocess.output_len()];
-    let mut scratch = clf.svm.scratch();
+    // The same decoder `eval` and `stream` decide with, timed step by step.
+    let mut decoder = crate::model::Decoder::new(&model, cal, crate::model::Adaptation::None)?;
+    let mut feat = vec![0.0; decoder.feature_len()];
     let mut smoother = Smoother::new(&model.config.stream, model.classes.len())?;
     // SHC + LHC: the decision's grasp planned and handed to the five finger controllers
     // (inline master, as `--hand sim`), for every decision rather than only on a change.
@@ -139,13 +138,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let us = |t: Instant| t.elapsed().as_secs_f64() * 1e6;
     for v in &windows {
         let t0 = Instant::now();
-        cal.condition(*v, buf.view_mut())?;
+        decoder.condition(*v, buf.view_mut())?;
         let t1 = Instant::now();
-        ex.extract(buf.view(), &mut feat)?;
+        decoder.extract(buf.view(), &mut feat)?;
         let t2 = Instant::now();
-        let class = clf.predict_features(&mut feat, &mut reduced, &mut scratch);
+        let decision = decoder.decide_features(&mut feat);
+        let class = decision.class;
         let t3 = Instant::now();
-        std::hint::black_box(smoother.push(class, &scratch.votes, 0.5));
+        std::hint::black_box(smoother.push(class, decision.confidence, 0.5));
         let t4 = Instant::now();
         let grasp = model.config.hand.grasp_of(&model.classes[class]);
         let planned = match planner.plan(grasp) {
@@ -156,7 +156,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let d = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
         times.entry("1 conditioning").or_default().push(d(t0, t1));
         times.entry("2 features").or_default().push(d(t1, t2));
-        times.entry("3 scaler+pca+svm").or_default().push(d(t2, t3));
+        times
+            .entry("3 scaler+pca+svm+confidence")
+            .or_default()
+            .push(d(t2, t3));
         times.entry("4 smoothing").or_default().push(d(t3, t4));
         if planned {
             times
@@ -169,6 +172,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let opts = StreamOptions {
         speed: Speed::Max,
         subject: None,
+        calibration: crate::model::decoder::CalibrationSource::Model,
+        adapt: crate::model::Adaptation::None,
         smoothing: model.config.stream.clone(),
         hand: model.config.hand.clone(),
         decisions: None,

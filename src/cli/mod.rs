@@ -1,6 +1,7 @@
 //! The subcommands. Each parses its arguments here and calls library code; nothing else
 //! lives in `main`.
 
+mod adapt;
 mod bench;
 mod demo;
 mod eval;
@@ -36,8 +37,10 @@ pub enum Command {
     Features(features::FeaturesArgs),
     /// Train a grasp classifier: grid search, grouped cross-validation, model file.
     Train(train::TrainArgs),
-    /// Evaluate a saved model on recordings.
+    /// Evaluate a saved model on recordings (calibration, adaptation, LibEMG metrics).
     Eval(eval::EvalArgs),
+    /// Refit a wearer's model on the first labelled repetitions of a new session.
+    Adapt(adapt::AdaptArgs),
     /// Classify a recorded or live stream window by window and drive the hand.
     Stream(stream::StreamArgs),
     /// Write seeded simulated sEMG recordings in the CSV format.
@@ -58,6 +61,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Features(a) => features::run(a),
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Adapt(a) => adapt::run(a),
         Command::Stream(a) => stream::run(a),
         Command::SimulateEmg(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
@@ -70,9 +74,10 @@ pub fn run(cli: Cli) -> Result<()> {
 /// The recordings and configuration a command reads (`--data`, `--fs`, `--config`).
 #[derive(Debug, Args)]
 pub struct DataArgs {
-    /// A .mat file (UCI layout), a .csv recording, or a directory of them.
-    #[arg(long)]
-    pub data: PathBuf,
+    /// A .mat file (UCI or continuous NinaPro/UniBo layout), a .csv recording, or a
+    /// directory of them; repeat to join several (e.g. the days of one wearer).
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
     /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).
     #[arg(long)]
     pub fs: Option<f64>,
@@ -89,6 +94,6 @@ impl DataArgs {
 
     /// The recordings, at `--fs`, else the configuration's rate, else the files' own.
     pub fn load(&self, cfg: &Config) -> Result<Dataset> {
-        Dataset::load(&self.data, self.fs.or(cfg.signal.fs_hz))
+        Dataset::load_all(&self.data, self.fs.or(cfg.signal.fs_hz), &cfg.io)
     }
 }

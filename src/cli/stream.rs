@@ -34,6 +34,13 @@ pub struct StreamArgs {
     /// Whose calibration to use (default: the recording's subject or the model's only one).
     #[arg(long)]
     pub subject: Option<String>,
+    /// Calibration: the model's (default), or derived from the replayed recording (files only).
+    #[arg(long, value_enum, default_value = "model")]
+    pub calibration: crate::model::decoder::CalibrationSource,
+    /// Adaptation: none, or unsupervised (causal feature tracking). A labelled refit is made
+    /// with `myograsp adapt` and streamed as a model.
+    #[arg(long, default_value = "none")]
+    pub adapt: String,
     /// TOML whose `[stream]` (smoothing) and `[hand]` (labels) sections replace the model's.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -81,11 +88,22 @@ pub fn execute(a: &StreamArgs) -> Result<Summary> {
     let opts = StreamOptions {
         speed,
         subject: a.subject.clone(),
+        calibration: a.calibration,
+        adapt: a.adapt.parse()?,
         smoothing,
         hand,
         decisions: a.decisions.clone(),
         status: stream::status_wanted(),
     };
+    println!(
+        "calibration: {}; adaptation: {}",
+        match a.calibration {
+            crate::model::decoder::CalibrationSource::Model => "model",
+            crate::model::decoder::CalibrationSource::Session =>
+                "session (derived from the recording)",
+        },
+        opts.adapt.kind()
+    );
     let step_s = model.config.signal.increment_ms / 1000.0;
     let sink = HandTarget::parse(&a.hand)?.open(step_s)?;
     stream::run(&model, &Input::parse(&a.input)?, &opts, sink)

@@ -121,6 +121,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
         .ok_or_else(|| Error::data("train", "no report"))?;
     let scope = match &a.subject {
         Some(s) => s.clone(),
+        None if report.subjects.len() == 1 => report.subjects[0].clone(),
         None => format!("pooled ({} subjects)", report.subjects.len()),
     };
     print_summary(&scope, report, &a.out);

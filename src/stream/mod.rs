@@ -23,7 +23,8 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::features::FeatureExtractor;
-use crate::model::Model;
+use crate::model::decoder::CalibrationSource;
+use crate::model::{Adaptation, Decoder, Model};
 use crate::signal::Calibration;
 
 pub use hand_sink::{HandConfig, HandReport, HandSink, HandTarget};
@@ -50,6 +51,10 @@ pub struct StreamOptions {
     pub speed: Speed,
     /// Whose calibration to use; default: the recording's subject, or the model's only one.
     pub subject: Option<String>,
+    /// The model's calibration, or one derived from the replayed recording.
+    pub calibration: CalibrationSource,
+    /// `None` or `Unsupervised` (a labelled refit is made beforehand with `myograsp adapt`).
+    pub adapt: Adaptation,
     /// Decision smoothing.
     pub smoothing: SmoothingConfig,
     /// Class → grasp names.
@@ -117,6 +122,7 @@ struct FeatureMsg {
 struct DecisionMsg {
     meta: WindowMeta,
     class: usize,
+    confidence: f64,
     votes: [u32; MAX_CLASSES],
 }
 
@@ -184,9 +190,39 @@ pub fn run(
             ));
         }
     };
+    if matches!(opts.adapt, Adaptation::Labelled(_)) {
+        return Err(Error::config(
+            "--adapt",
+            "a stream adapts `none` or `unsupervised`; make a labelled refit first with `myograsp adapt`",
+        ));
+    }
+    let session_calibrations = match (opts.calibration, &replay_data) {
+        (CalibrationSource::Model, _) => None,
+        (CalibrationSource::Session, Some(d)) => {
+            Some(crate::signal::calibrate_subjects(d, &model.config.signal)?)
+        }
+        (CalibrationSource::Session, None) => {
+            return Err(Error::config(
+                "--calibration",
+                "`session` derives the calibration from the whole recording: it needs a file input, not a live stream",
+            ))
+        }
+    };
     // A subject named on the command line must be in the model. Otherwise each segment's own
     // subject is used, or the model's only calibration (the wearer's) when it has one.
     let calibration_of = |subject: &str| -> Result<Calibration> {
+        if let Some(cals) = &session_calibrations {
+            return cals
+                .iter()
+                .find(|(s, _)| s == subject)
+                .map(|(_, c)| c.clone())
+                .ok_or_else(|| {
+                    stage_err(
+                        "calibration",
+                        format!("no session calibration for `{subject}`"),
+                    )
+                });
+        }
         let found = match &opts.subject {
             Some(named) => model.calibration_for(Some(named)),
             None => model
@@ -388,22 +424,23 @@ pub fn run(
         // Classifier.
         let classifier = scope.spawn(|| -> Result<()> {
             let (rx, tx, free_back) = (rx_feat, tx_dec, free_feat_tx);
-            let clf = &model.classifier;
-            let mut scratch = clf.svm.scratch();
-            let mut reduced = vec![0.0; clf.preprocess.output_len()];
+            // The decoder's calibration does not matter here: windows arrive conditioned.
+            let cal = model.calibrations[0].calibration.clone();
+            let mut decoder = Decoder::new(model, cal, opts.adapt)?;
             for mut msg in rx {
                 let mut votes = [0u32; MAX_CLASSES];
-                let class = if msg.meta.valid {
-                    let c = clf.predict_features(&mut msg.features, &mut reduced, &mut scratch);
-                    votes[..classes].copy_from_slice(&scratch.votes);
-                    c
+                let (class, confidence) = if msg.meta.valid {
+                    let d = decoder.decide_features(&mut msg.features);
+                    votes[..classes].copy_from_slice(decoder.votes());
+                    (d.class, d.confidence)
                 } else {
-                    0
+                    (0, 0.0)
                 };
                 let _ = free_back.try_send(msg.features);
                 tx.send(DecisionMsg {
                     meta: msg.meta,
                     class,
+                    confidence,
                     votes,
                 })
                 .map_err(|_| stage_err("classifier", STOPPED))?;
@@ -430,7 +467,7 @@ pub fn run(
                 }
                 expected_seq += 1;
                 let outcome = if d.meta.valid {
-                    smoother.push(d.class, &d.votes[..classes], d.meta.mav)
+                    smoother.push(d.class, d.confidence, d.meta.mav)
                 } else {
                     invalid += 1;
                     Outcome::Rejected
@@ -605,7 +642,11 @@ fn write_decision(
         }
         write!(w, "{v}")?;
     }
-    writeln!(w, "],\"latency_us\":{latency:.1}}}")
+    writeln!(
+        w,
+        "],\"confidence\":{:.6},\"latency_us\":{latency:.1}}}",
+        d.confidence
+    )
 }
 
 /// Whether to draw the live status line: only on a terminal.

@@ -12,8 +12,9 @@ use crate::error::{Error, Result};
 pub struct SmoothingConfig {
     /// Majority vote over this many latest decisions (1 = off).
     pub majority_vote: usize,
-    /// Reject a decision whose confidence (winner's one-vs-one votes / (classes − 1)) is below
-    /// this (0 = off).
+    /// Reject a decision whose confidence (the decided class's calibrated probability, see
+    /// `model::probability`; the share of one-vs-one votes for models without sigmoids) is
+    /// below this (0 = off).
     pub reject_below: f64,
     /// Output `rest` when the window's mean absolute value (conditioned, i.e. in MVC units,
     /// averaged over channels) is below this (0 = off).
@@ -76,14 +77,11 @@ impl Smoother {
         })
     }
 
-    /// Smooths one raw decision: `class` with one-vs-one `votes`, window amplitude `mav`.
-    pub fn push(&mut self, class: usize, votes: &[u32], mav: f64) -> Outcome {
+    /// Smooths one raw decision: `class` with its `confidence`, window amplitude `mav`.
+    pub fn push(&mut self, class: usize, confidence: f64, mav: f64) -> Outcome {
         if self.cfg.rest_mav > 0.0 && mav < self.cfg.rest_mav {
             return Outcome::Rest;
         }
-        let classes = self.counts.len();
-        let confidence =
-            votes.get(class).copied().unwrap_or(0) as f64 / (classes.max(2) - 1) as f64;
         if self.cfg.reject_below > 0.0 && confidence < self.cfg.reject_below {
             return Outcome::Rejected;
         }
@@ -125,22 +123,13 @@ mod tests {
             rest_mav: 0.05,
         };
         let mut s = Smoother::new(&cfg, 3).unwrap();
-        let sure = [2, 0, 0];
-        assert_eq!(s.push(0, &sure, 1.0), Outcome::Class(0));
-        assert_eq!(
-            s.push(1, &[0, 2, 0], 1.0),
-            Outcome::Class(1),
-            "tie → newest"
-        );
-        assert_eq!(s.push(0, &sure, 1.0), Outcome::Class(0));
-        assert_eq!(
-            s.push(1, &[0, 2, 0], 1.0),
-            Outcome::Class(1),
-            "window [1, 0, 1]"
-        );
-        assert_eq!(s.push(2, &[0, 0, 0], 1.0), Outcome::Rejected);
-        assert_eq!(s.push(2, &[0, 0, 2], 0.01), Outcome::Rest);
+        assert_eq!(s.push(0, 1.0, 1.0), Outcome::Class(0));
+        assert_eq!(s.push(1, 1.0, 1.0), Outcome::Class(1), "tie → newest");
+        assert_eq!(s.push(0, 1.0, 1.0), Outcome::Class(0));
+        assert_eq!(s.push(1, 1.0, 1.0), Outcome::Class(1), "window [1, 0, 1]");
+        assert_eq!(s.push(2, 0.49, 1.0), Outcome::Rejected);
+        assert_eq!(s.push(2, 1.0, 0.01), Outcome::Rest);
         let mut off = Smoother::new(&SmoothingConfig::default(), 3).unwrap();
-        assert_eq!(off.push(2, &[0, 0, 0], 0.0), Outcome::Class(2));
+        assert_eq!(off.push(2, 0.0, 0.0), Outcome::Class(2));
     }
 }

@@ -1,0 +1,101 @@
+//! `myograsp adapt`: refit a wearer's model on the first repetitions of a new session (the
+//! minute of recalibration after donning) and write it for streaming.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::error::{Error, Result};
+use crate::features::FeatureTable;
+use crate::io::Dataset;
+use crate::model::adapt::{adapt_labelled, labelled_windows, LabelledSession};
+use crate::model::decoder::{calibrations_for, CalibrationSource};
+use crate::model::{KeepTraining, Model};
+
+/// Arguments of `myograsp adapt`.
+#[derive(Debug, Args)]
+pub struct AdaptArgs {
+    /// The wearer's model.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The new session's labelled recording.
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
+    /// Repetitions of each class to use (the first ones of the session).
+    #[arg(long, default_value_t = 1)]
+    pub reps: usize,
+    /// Calibration of the new windows: the model's (default) or derived from the session.
+    #[arg(long, value_enum, default_value = "model")]
+    pub calibration: CalibrationSource,
+    /// Which of the model's calibrations to use (for a model of several subjects).
+    #[arg(long)]
+    pub subject: Option<String>,
+    /// Keep the model's training windows beside the session's: auto, always, never.
+    #[arg(long, default_value = "auto")]
+    pub keep_training: String,
+    /// Where to write the adapted model.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs `myograsp adapt`.
+pub fn run(a: AdaptArgs) -> Result<()> {
+    if a.data.contains(&a.out) || a.out == a.model {
+        return Err(Error::config(
+            "--out",
+            "would overwrite an input; name another file",
+        ));
+    }
+    let keep: KeepTraining = a.keep_training.parse()?;
+    if !(1..=1000).contains(&a.reps) {
+        return Err(Error::config(
+            "--reps",
+            "takes a repetition count from 1 to 1000",
+        ));
+    }
+    let model = Model::load(&a.model)?;
+    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &model.config.io)?;
+    if data.channels != model.channels || (data.fs - model.fs_hz).abs() > 1e-9 {
+        return Err(Error::data(
+            "adapt",
+            format!(
+                "the session has {} channels at {} Hz, the model {} at {} Hz",
+                data.channels, data.fs, model.channels, model.fs_hz
+            ),
+        ));
+    }
+    let cals = calibrations_for(&model, &data, a.calibration, a.subject.as_deref())?;
+    if cals.len() != 1 {
+        return Err(Error::data(
+            "adapt",
+            "the session holds several subjects; adapt one wearer at a time",
+        ));
+    }
+    let (subject, cal, from) = &cals[0];
+    let pairs = vec![(subject.clone(), cal.clone())];
+    let table =
+        FeatureTable::compute_with(&data, &model.config.signal, &model.config.features, &pairs)?;
+    let mask = labelled_windows(&data, &table, a.reps);
+    let session = LabelledSession {
+        data: &data,
+        table: &table,
+        labelled: &mask,
+        calibration: cal,
+        subject,
+        repetitions: a.reps,
+    };
+    let adapted = adapt_labelled(&model, &session, keep)?;
+    adapted.save(&a.out)?;
+    if let Some(r) = &adapted.adaptation {
+        println!(
+            "{subject}: calibration {from}; {} labelled windows ({} repetition(s) per class), stored model {:.1} % right on them; {} training windows kept; {} support vectors; model {}",
+            r.labelled_windows,
+            r.repetitions,
+            100.0 * r.stored_accuracy_on_labelled,
+            r.kept_training_windows,
+            adapted.classifier.svm.support_count(),
+            a.out.display()
+        );
+    }
+    Ok(())
+}
