@@ -1,0 +1,237 @@
+//! Cross-session use on real multi-day recordings (`../shared/datasets`): one wearer of each
+//! set, the README's commands, figures asserted against floors a little under what the full
+//! protocol measures (docs/cross-session.md).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
+const UNIBO: &str = "../shared/datasets/unibo-inail";
+const MYO: &str = "../shared/datasets/myo-armband";
+
+fn myograsp(args: &[&str]) -> String {
+    let out = Command::new(BIN).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "myograsp {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn report(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn unibo(day: u32) -> String {
+    format!("{UNIBO}/user_4_day_{day}_posture_1.mat")
+}
+
+/// Trains user 4 on day 1 with the envelope configuration.
+fn unibo_model(dir: &Path) -> PathBuf {
+    let model = dir.join("u4.json");
+    let out = myograsp(&[
+        "train",
+        "--data",
+        &unibo(1),
+        "--config",
+        "docs/configs/envelope.toml",
+        "--out",
+        s(&model),
+    ]);
+    assert!(out.contains("user_4: "), "one subject named as such: {out}");
+    model
+}
+
+fn eval(model: &Path, data: &str, adapt: &str, out: &Path) -> serde_json::Value {
+    let stdout = myograsp(&[
+        "eval",
+        "--model",
+        s(model),
+        "--data",
+        data,
+        "--calibration",
+        "model",
+        "--adapt",
+        adapt,
+        "--report",
+        s(out),
+    ]);
+    assert!(
+        stdout.contains("calibration of user_4: model") || data.contains("myo"),
+        "{stdout}"
+    );
+    report(out)
+}
+
+#[test]
+fn unibo_day1_to_day2_with_each_adaptation() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = unibo_model(dir.path());
+    let r = dir.path().join("r.json");
+    // The continuous layout: runs of relabel × gestureCounter are trials, class 1 is rest.
+    let none = eval(&model, &unibo(2), "none", &r);
+    assert_eq!(none["adaptation"]["kind"], "none");
+    assert_eq!(none["adaptation"]["labelled_windows"], 0);
+    let acc_none = none["accuracy_window"].as_f64().unwrap();
+    assert!(acc_none > 0.70, "none: {acc_none}");
+    assert_eq!(
+        none["scored_windows"].as_u64().unwrap(),
+        none["scores"]["windows"].as_u64().unwrap()
+    );
+    let aer = none["metrics"]["aer"].as_f64().unwrap();
+    assert!(aer > 0.0 && aer < 1.0, "rest class 1 found: AER {aer}");
+    assert!(none["metrics"]["ins"].as_f64().unwrap() >= 0.0);
+    assert_eq!(none["metrics"]["f1"].as_array().unwrap().len(), 6);
+    // Rejecting the least confident 10 % removes a share of the errors.
+    let curve = none["rejection_curve"].as_array().unwrap();
+    let (e0, e10) = (
+        curve[0]["error_accepted"].as_f64().unwrap(),
+        curve[2]["error_accepted"].as_f64().unwrap(),
+    );
+    assert!(e10 < 0.9 * e0, "error {e0} → {e10} at 10 % rejection");
+
+    let unsup = eval(&model, &unibo(2), "unsupervised", &r);
+    assert_eq!(unsup["adaptation"]["kind"], "unsupervised");
+    assert!(unsup["accuracy_window"].as_f64().unwrap() > 0.65);
+
+    let lab = eval(&model, &unibo(2), "labelled:1", &r);
+    assert_eq!(lab["adaptation"]["kind"], "labelled");
+    let labelled = lab["adaptation"]["labelled_windows"].as_u64().unwrap();
+    assert!(labelled > 50, "one repetition of six classes: {labelled}");
+    assert_eq!(
+        lab["scored_windows"].as_u64().unwrap() + labelled,
+        none["scored_windows"].as_u64().unwrap(),
+        "the labelled windows are not scored"
+    );
+    let acc_lab = lab["accuracy_window"].as_f64().unwrap();
+    assert!(
+        acc_lab > 0.85 && acc_lab > acc_none + 0.05,
+        "labelled:1 {acc_lab}, none {acc_none}"
+    );
+}
+
+#[test]
+fn adapt_writes_a_model_that_eval_and_stream_use() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = unibo_model(dir.path());
+    let adapted = dir.path().join("u4_day3.json");
+    let out = myograsp(&[
+        "adapt",
+        "--model",
+        s(&model),
+        "--data",
+        &unibo(3),
+        "--reps",
+        "1",
+        "--out",
+        s(&adapted),
+    ]);
+    assert!(out.contains("labelled windows"), "{out}");
+    let m = report(&adapted);
+    assert_eq!(m["adaptation"]["kind"], "labelled");
+    assert!(
+        m["classifier"]["probability"]["a"]
+            .as_array()
+            .unwrap()
+            .len()
+            == 15
+    );
+    // The adapted model decides the rest of day 3 far better than the stored one.
+    let r = dir.path().join("r.json");
+    let before = eval(&model, &unibo(3), "none", &r)["accuracy_window"]
+        .as_f64()
+        .unwrap();
+    let after = eval(&adapted, &unibo(3), "none", &r)["accuracy_window"]
+        .as_f64()
+        .unwrap();
+    assert!(after > before + 0.05, "{before} → {after}");
+    // It streams, with its confidence in every decision record.
+    let decisions = dir.path().join("d.jsonl");
+    let out = myograsp(&[
+        "stream",
+        "--model",
+        s(&adapted),
+        "--input",
+        &unibo(3),
+        "--speed",
+        "max",
+        "--adapt",
+        "unsupervised",
+        "--decisions",
+        s(&decisions),
+    ]);
+    assert!(out.contains("adaptation: unsupervised"), "{out}");
+    let text = std::fs::read_to_string(&decisions).unwrap();
+    let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let c = first["confidence"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&c), "{c}");
+    // A live stream cannot calibrate on a recording it has not seen whole.
+    let err = Command::new(BIN)
+        .args([
+            "stream",
+            "--model",
+            s(&adapted),
+            "--input",
+            "-",
+            "--calibration",
+            "session",
+        ])
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    assert_eq!(err.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&err.stderr).contains("needs a file input"));
+}
+
+#[test]
+fn two_days_train_one_model_of_one_wearer() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("u4_d12.json");
+    myograsp(&[
+        "train",
+        "--data",
+        &unibo(1),
+        "--data",
+        &unibo(2),
+        "--config",
+        "docs/configs/envelope.toml",
+        "--out",
+        s(&model),
+    ]);
+    let m = report(&model);
+    assert_eq!(m["calibrations"].as_array().unwrap().len(), 1);
+    assert_eq!(m["report"]["sources"].as_array().unwrap().len(), 2);
+    // Evaluating on a training day says the figures are in-sample.
+    let out = myograsp(&["eval", "--model", s(&model), "--data", &unibo(2)]);
+    assert!(out.contains("in-sample"), "{out}");
+}
+
+#[test]
+fn myo_armband_training0_to_test0_labelled() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.json");
+    myograsp(&[
+        "train",
+        "--data",
+        &format!("{MYO}/Male2/training0.csv"),
+        "--config",
+        "docs/configs/recommended.toml",
+        "--out",
+        s(&model),
+    ]);
+    let r = dir.path().join("r.json");
+    let test0 = format!("{MYO}/Male2/Test0.csv");
+    let none = eval(&model, &test0, "none", &r)["accuracy_window"]
+        .as_f64()
+        .unwrap();
+    let lab = eval(&model, &test0, "labelled:1", &r)["accuracy_window"]
+        .as_f64()
+        .unwrap();
+    assert!(none > 0.9, "none {none}");
+    assert!(lab > 0.96, "labelled:1 {lab}");
+}
