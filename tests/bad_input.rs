@@ -197,10 +197,13 @@ fn csv_and_mat_channel_counts_must_agree_in_a_directory() {
 #[test]
 fn config_errors_name_file_and_line() {
     let dir = tempfile::tempdir().unwrap();
+    // Out of range: refused at load, naming the file, the line and the field.
     let p = write(dir.path(), "cfg.toml", b"[signal]\nwindow_ms = -5\n");
-    let cfg = Config::load(&p).unwrap();
-    let err = cfg.signal.windowing(500.0).unwrap_err().to_string();
-    assert!(err.contains("signal.window_ms"), "{err}");
+    let err = Config::load(&p).unwrap_err().to_string();
+    assert!(
+        err.contains("cfg.toml: line 2") && err.contains("signal.window_ms"),
+        "{err}"
+    );
     let p = write(dir.path(), "typo.toml", b"[signal]\nwindow = 5\n");
     let err = Config::load(&p).unwrap_err().to_string();
     assert!(err.contains("typo.toml: line 2"), "{err}");

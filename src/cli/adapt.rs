@@ -40,12 +40,9 @@ pub struct AdaptArgs {
 
 /// Runs `myograsp adapt`.
 pub fn run(a: AdaptArgs) -> Result<()> {
-    if a.data.contains(&a.out) || a.out == a.model {
-        return Err(Error::config(
-            "--out",
-            "would overwrite an input; name another file",
-        ));
-    }
+    let mut ins: Vec<&std::path::Path> = a.data.iter().map(PathBuf::as_path).collect();
+    ins.push(&a.model);
+    super::refuse_overwrite(&ins, &[("--out", &a.out)])?;
     let keep: KeepTraining = a.keep_training.parse()?;
     if !(1..=1000).contains(&a.reps) {
         return Err(Error::config(

@@ -98,6 +98,13 @@ pub struct EvalReport {
 
 /// Runs `myograsp eval`.
 pub fn run(a: EvalArgs) -> Result<()> {
+    let mut ins: Vec<&std::path::Path> = a.data.iter().map(PathBuf::as_path).collect();
+    ins.push(&a.model);
+    let mut outs = Vec::new();
+    outs.extend(a.report.as_deref().map(|p| ("--report", p)));
+    outs.extend(a.predictions.as_deref().map(|p| ("--predictions", p)));
+    outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
+    super::refuse_overwrite(&ins, &outs)?;
     let model = Model::load(&a.model)?;
     let adapt: Adaptation = a.adapt.parse()?;
     let keep: KeepTraining = a.keep_training.parse()?;

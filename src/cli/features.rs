@@ -22,6 +22,9 @@ pub struct FeaturesArgs {
 /// Runs `myograsp features`.
 pub fn run(a: FeaturesArgs) -> Result<()> {
     let t0 = Instant::now();
+    if a.out.as_os_str() != "-" {
+        super::refuse_overwrite(&a.input.inputs(), &[("--out", &a.out)])?;
+    }
     let cfg = a.input.config()?;
     let data = a.input.load(&cfg)?;
     let table = FeatureTable::compute(&data, &cfg.signal, &cfg.features)?;

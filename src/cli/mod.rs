@@ -87,6 +87,13 @@ pub struct DataArgs {
 }
 
 impl DataArgs {
+    /// The input files (recordings and configuration), for [`refuse_overwrite`].
+    pub fn inputs(&self) -> Vec<&std::path::Path> {
+        let mut v: Vec<&std::path::Path> = self.data.iter().map(PathBuf::as_path).collect();
+        v.extend(self.config.as_deref());
+        v
+    }
+
     /// The configuration (defaults without `--config`).
     pub fn config(&self) -> Result<Config> {
         Config::load_or_default(self.config.as_deref())
@@ -96,4 +103,42 @@ impl DataArgs {
     pub fn load(&self, cfg: &Config) -> Result<Dataset> {
         Dataset::load_all(&self.data, self.fs.or(cfg.signal.fs_hz), &cfg.io)
     }
+}
+
+/// Refuses an output path that names one of the inputs (a recording, model or configuration
+/// would be overwritten). Paths are compared as the files they name, so `./a.csv` and
+/// `a.csv` are the same.
+pub fn refuse_overwrite(
+    inputs: &[&std::path::Path],
+    outputs: &[(&str, &std::path::Path)],
+) -> Result<()> {
+    fn resolve(p: &std::path::Path) -> Option<PathBuf> {
+        if let Ok(c) = p.canonicalize() {
+            return Some(c);
+        }
+        let parent = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.canonicalize().ok()?,
+            _ => std::env::current_dir().ok()?,
+        };
+        Some(parent.join(p.file_name()?))
+    }
+    let ins: Vec<PathBuf> = inputs.iter().filter_map(|p| resolve(p)).collect();
+    for (flag, out) in outputs {
+        if let Some(o) = resolve(out) {
+            // An input directory holds recordings: an output inside it is refused too.
+            if ins
+                .iter()
+                .any(|i| *i == o || (i.is_dir() && o.starts_with(i)))
+            {
+                return Err(crate::Error::config(
+                    *flag,
+                    format!(
+                        "{} is one of this command's inputs (or inside one); name another file",
+                        out.display()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }

@@ -67,6 +67,18 @@ pub fn run(a: StreamArgs) -> Result<()> {
 
 /// Runs the stream and returns its summary (used by `demo` too).
 pub fn execute(a: &StreamArgs) -> Result<Summary> {
+    let mut ins = vec![a.model.as_path()];
+    ins.extend(a.config.as_deref());
+    if !(a.input == "-" || a.input.starts_with("serial:")) {
+        ins.push(std::path::Path::new(&a.input));
+    }
+    let mut outs = Vec::new();
+    outs.extend(a.decisions.as_deref().map(|p| ("--decisions", p)));
+    outs.extend(a.summary.as_deref().map(|p| ("--summary", p)));
+    if let Some(f) = a.hand.strip_prefix("file:") {
+        outs.push(("--hand", std::path::Path::new(f)));
+    }
+    super::refuse_overwrite(&ins, &outs)?;
     let model = crate::model::Model::load(&a.model)?;
     let (smoothing, hand) = match &a.config {
         Some(p) => {

@@ -49,6 +49,11 @@ pub struct TrainArgs {
 /// Runs `myograsp train`.
 pub fn run(a: TrainArgs) -> Result<()> {
     let t0 = Instant::now();
+    // Checked before the search, so a bad path does not cost its minutes.
+    let mut outs = vec![("--out", a.out.as_path())];
+    outs.extend(a.report.as_deref().map(|p| ("--report", p)));
+    outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
+    super::refuse_overwrite(&a.input.inputs(), &outs)?;
     let mut cfg = a.input.config()?;
     if let Some(g) = &a.grid {
         cfg.grid.preset = parse_preset(g)?;

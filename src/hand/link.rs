@@ -77,7 +77,8 @@ pub fn serve_on(
                     "line longer than {} bytes, ignored",
                     super::protocol::MAX_LINE
                 )),
-                Line::Text(t) if t.is_empty() => continue,
+                // One answer per line, an empty one too (the protocol's promise).
+                Line::Text(t) if t.is_empty() => Reply::Err("empty line".into()),
                 Line::Text(t) => match parse(&t) {
                     Ok(cmd) => hand.execute(&cmd),
                     Err(e) => Reply::Err(e.0),
@@ -178,6 +179,7 @@ impl HandClient {
     /// is an error with the hand's reason, and no answer (or garbage) within the timeout is
     /// retried, then an error.
     pub fn request(&mut self, line: &str) -> Result<Reply> {
+        let mut other: Option<String> = None;
         for attempt in 0..=self.retries {
             let out = format!("{line}\n");
             self.port
@@ -189,7 +191,10 @@ impl HandClient {
                 match Reply::parse(&l) {
                     Ok(Reply::Err(r)) => return Err(self.err(format!("`{line}` refused: {r}"))),
                     // A late answer to an earlier try or command: not this one's.
-                    Ok(Reply::Ok(echo)) if echo != line => continue,
+                    Ok(Reply::Ok(echo)) if echo != line => {
+                        other = Some(echo);
+                        continue;
+                    }
                     Ok(r) => return Ok(r),
                     Err(_) => continue, // garbage: keep listening until the deadline
                 }
@@ -198,11 +203,18 @@ impl HandClient {
                 break;
             }
         }
-        Err(self.err(format!(
-            "no answer to `{line}` after {} tries of {} ms",
+        let tries = format!(
+            "after {} tries of {} ms",
             self.retries + 1,
             self.timeout.as_millis()
-        )))
+        );
+        Err(self.err(match other {
+            Some(echo) => format!(
+                "`{line}` was not acknowledged {tries}: the hand answered `<<OK {}` (a wrong echo)",
+                echo.escape_debug()
+            ),
+            None => format!("no answer to `{line}` {tries}"),
+        }))
     }
 
     /// Best effort: stop every finger (used when the host gives up on the link), waiting up

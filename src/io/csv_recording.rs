@@ -64,10 +64,14 @@ impl<R: BufRead> CsvRecordingReader<R> {
         let mut line = String::new();
         let header = loop {
             line.clear();
-            let n = reader
-                .read_line(&mut line)
-                .map_err(|e| Error::io(path, e))?;
             line_no += 1;
+            let n = reader.read_line(&mut line).map_err(|e| {
+                if e.kind() == std::io::ErrorKind::InvalidData {
+                    Error::format(path, format!("line {line_no}"), "not valid UTF-8 text")
+                } else {
+                    Error::io(path, e)
+                }
+            })?;
             if n == 0 {
                 return Err(Error::format(
                     path,
@@ -75,10 +79,22 @@ impl<R: BufRead> CsvRecordingReader<R> {
                     "empty recording: no header line",
                 ));
             }
-            let text = line.trim_end_matches(['\n', '\r']);
+            let mut text = line.trim_end_matches(['\n', '\r']);
+            if line_no == 1 {
+                // A byte-order mark some editors write: not part of the first line's text.
+                text = text.strip_prefix('\u{feff}').unwrap_or(text);
+            }
             if let Some(meta) = text.strip_prefix('#') {
                 if let Some((k, v)) = meta.split_once(':') {
-                    match k.trim() {
+                    let key = k.trim();
+                    if (key == "fs_hz" && fs.is_some()) || (key == "subject" && subject.is_some()) {
+                        return Err(Error::format(
+                            path,
+                            format!("line {line_no}"),
+                            format!("metadata `{key}` is given twice"),
+                        ));
+                    }
+                    match key {
                         "fs_hz" => {
                             let v = v.trim();
                             let rate: f64 = v
@@ -105,7 +121,17 @@ impl<R: BufRead> CsvRecordingReader<R> {
             }
             break text.to_string();
         };
-        let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
+        // The header is a CSV record like the rows: quotes are honoured.
+        let names: Vec<String> = {
+            let mut rd = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(header.as_bytes());
+            let mut rec = csv::StringRecord::new();
+            rd.read_record(&mut rec).map_err(|e| {
+                Error::format(path, format!("line {line_no}"), format!("header: {e}"))
+            })?;
+            rec.iter().map(|s| s.trim().to_string()).collect()
+        };
         let mut seen = HashSet::new();
         let (mut label_col, mut trial_col, mut channel_cols, mut channel_names) =
             (None, None, Vec::new(), Vec::new());

@@ -35,8 +35,18 @@ impl MatArray {
     }
 }
 
-/// Decompressed size limit for one compressed element (protects against zip bombs).
-const MAX_INFLATED: u64 = 1 << 31;
+/// What one file may make the reader hold, inflated bytes and decoded values together:
+/// at least this much, whatever the file's size.
+pub const BUDGET_FLOOR: u64 = 96 << 20;
+/// ... and otherwise this many times the file's size. With the decoded arrays copied once
+/// into trials, a command stays within max(256 MB, 20 × the file's size)
+/// (`docs/reliability.md`).
+pub const BUDGET_PER_FILE_BYTE: u64 = 6;
+
+/// The allocation budget of a file of `len` bytes.
+pub fn budget_for(len: usize) -> u64 {
+    BUDGET_FLOOR.max(BUDGET_PER_FILE_BYTE.saturating_mul(len as u64))
+}
 
 const MI_INT8: u32 = 1;
 const MI_UINT8: u32 = 2;
@@ -85,6 +95,8 @@ pub fn parse_mat(bytes: &[u8], path: &Path) -> Result<(Vec<MatArray>, Vec<String
         little,
         arrays: Vec::new(),
         skipped: Vec::new(),
+        budget: budget_for(bytes.len()),
+        limit: budget_for(bytes.len()),
     };
     p.elements(bytes, 128, 0)?;
     Ok((p.arrays, p.skipped))
@@ -95,6 +107,11 @@ struct Parser<'a> {
     little: bool,
     arrays: Vec<MatArray>,
     skipped: Vec<String>,
+    /// Bytes the file may still make us hold (inflated elements, decoded values), shared
+    /// by every element however deeply compressed elements nest.
+    budget: u64,
+    /// The budget the file started with.
+    limit: u64,
 }
 
 /// One data element: its type, payload, and the offset just past it.
@@ -112,6 +129,25 @@ impl<'a> Parser<'a> {
             format!("byte {at}")
         };
         Error::format(self.path, loc, msg)
+    }
+
+    /// Takes `bytes` from the file's budget, or fails naming the element.
+    fn spend(&mut self, bytes: u64, at: usize, inflated: usize, what: &str) -> Result<()> {
+        if bytes > self.budget {
+            return Err(self.err(
+                at,
+                inflated,
+                format!(
+                    "{what} would take the file past its allocation budget of {} MiB \
+                     (max({} MiB, {} × the file's size)): a decompression bomb or a corrupt size",
+                    self.limit >> 20,
+                    BUDGET_FLOOR >> 20,
+                    BUDGET_PER_FILE_BYTE
+                ),
+            ));
+        }
+        self.budget -= bytes;
+        Ok(())
     }
 
     fn u32_at(&self, buf: &[u8], at: usize) -> u32 {
@@ -182,17 +218,11 @@ impl<'a> Parser<'a> {
                 MI_MATRIX => self.matrix(el.data, at + 8, inflated)?,
                 MI_COMPRESSED => {
                     let mut out = Vec::new();
-                    let mut z = flate2::read::ZlibDecoder::new(el.data).take(MAX_INFLATED + 1);
+                    let mut z = flate2::read::ZlibDecoder::new(el.data).take(self.budget + 1);
                     z.read_to_end(&mut out).map_err(|e| {
                         self.err(at, inflated, format!("corrupt compressed element: {e}"))
                     })?;
-                    if out.len() as u64 > MAX_INFLATED {
-                        return Err(self.err(
-                            at,
-                            inflated,
-                            "compressed element inflates past 2 GiB",
-                        ));
-                    }
+                    self.spend(out.len() as u64, at, inflated, "compressed element")?;
                     let base = if inflated > 0 { inflated } else { at };
                     self.elements(&out, 0, base)?;
                     // Compressed elements are not padded to 8 bytes.
@@ -254,6 +284,8 @@ impl<'a> Parser<'a> {
                 )
             })?;
         let real = self.element(m, name_el.next, inflated, true)?;
+        let decoded = (count as u64).saturating_mul(8);
+        self.spend(decoded, base, inflated, &format!("array `{name}`"))?;
         let data = self.numbers(real.kind, real.data, count).map_err(|msg| {
             self.err(
                 base + name_el.next,
@@ -280,7 +312,7 @@ impl<'a> Parser<'a> {
             MI_DOUBLE | MI_INT64 | MI_UINT64 => 8,
             other => return Err(format!("unsupported data type {other} for numeric values")),
         };
-        if d.len() != count * width {
+        if count.checked_mul(width) != Some(d.len()) {
             return Err(format!(
                 "{} bytes of values for {count} elements of {width} bytes",
                 d.len()
@@ -416,6 +448,71 @@ mod tests {
         bytes.extend_from_slice(&packed);
         let (arrays, _) = parse_mat(&bytes, Path::new("z.mat")).unwrap();
         assert_eq!(arrays, sample());
+    }
+
+    /// A matrix element whose dimensions multiply past usize: an error, not a panic.
+    #[test]
+    fn dimensions_whose_product_overflows_are_refused() {
+        let mut m = Vec::new();
+        push_el(&mut m, MI_UINT32, &[6u8, 0, 0, 0, 0, 0, 0, 0]);
+        let dims: Vec<u8> = [1_824_726_041i32, 1_263_665_316, 8]
+            .iter()
+            .flat_map(|d| d.to_le_bytes())
+            .collect();
+        push_el(&mut m, MI_INT32, &dims);
+        push_el(&mut m, MI_INT8, b"x");
+        push_el(&mut m, MI_DOUBLE, &[0u8; 32]);
+        let mut bytes = write_mat(&[]);
+        push_el(&mut bytes, MI_MATRIX, &m);
+        let err = parse_mat(&bytes, Path::new("o.mat"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("o.mat") && err.contains("`x`"), "{err}");
+    }
+
+    fn compress(data: &[u8]) -> Vec<u8> {
+        use flate2::write::ZlibEncoder;
+        use std::io::Write;
+        let mut z = ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+        z.write_all(data).unwrap();
+        z.finish().unwrap()
+    }
+
+    /// Compressed zeros, and compressed elements nested in each other, share one budget.
+    #[test]
+    fn decompression_bombs_stop_at_the_file_budget() {
+        // 200 MiB of zeros in one element: past the 96 MiB floor.
+        let zeros = vec![0u8; 200 << 20];
+        let packed = compress(&zeros);
+        let mut bytes = write_mat(&[]);
+        bytes.extend_from_slice(&MI_COMPRESSED.to_le_bytes());
+        bytes.extend_from_slice(&(packed.len() as u32).to_le_bytes());
+        bytes.extend_from_slice(&packed);
+        let err = parse_mat(&bytes, Path::new("z.mat"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("allocation budget"), "{err}");
+        // Nested: each level holds 8 copies of the level below, 40 MiB at the fourth.
+        let mut inner = vec![0u8; 10 << 20];
+        inner[..8].copy_from_slice(&[0u8; 8]);
+        let mut level = Vec::new();
+        level.extend_from_slice(&99u32.to_le_bytes()); // an element type that carries no array
+        level.extend_from_slice(&((10u32 << 20) - 8).to_le_bytes());
+        level.extend_from_slice(&inner[8..]);
+        for _ in 0..4 {
+            let packed = compress(&level);
+            let mut el = Vec::new();
+            el.extend_from_slice(&MI_COMPRESSED.to_le_bytes());
+            el.extend_from_slice(&(packed.len() as u32).to_le_bytes());
+            el.extend_from_slice(&packed);
+            level = el.repeat(8);
+        }
+        let mut bytes = write_mat(&[]);
+        bytes.extend_from_slice(&level);
+        let err = parse_mat(&bytes, Path::new("n.mat"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("allocation budget"), "{err}");
     }
 
     #[test]

@@ -223,10 +223,20 @@ fn extension(p: &Path) -> Option<String> {
         .map(|e| e.to_ascii_lowercase())
 }
 
-/// Rejects a non-finite sample, naming where it is.
+/// Rejects a non-finite sample, or one beyond [`crate::signal::MAX_SAMPLE_MAGNITUDE`],
+/// naming where it is.
 pub(crate) fn check_finite(v: f64, path: &Path, location: impl FnOnce() -> String) -> Result<()> {
-    if v.is_finite() {
+    if crate::signal::sample_in_range(v) {
         Ok(())
+    } else if v.is_finite() {
+        Err(Error::format(
+            path,
+            location(),
+            format!(
+                "sample is {v:e}, beyond ±{:e}, which no amplifier gives",
+                crate::signal::MAX_SAMPLE_MAGNITUDE
+            ),
+        ))
     } else {
         Err(Error::format(path, location(), format!("sample is {v}")))
     }

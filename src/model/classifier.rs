@@ -42,7 +42,12 @@ impl Classifier {
             .iter()
             .chain(&p.scaler.scale)
             .any(|v| !v.is_finite())
-            || p.scaler.scale.iter().any(|&s| s <= 0.0)
+            || p.scaler.scale.iter().any(|&s| s <= 1e-300)
+            || p.scaler
+                .mean
+                .iter()
+                .chain(&p.scaler.scale)
+                .any(|v| v.abs() > 1e30)
         {
             return bad("scaler holds non-finite or non-positive values".into());
         }

@@ -175,7 +175,8 @@ impl Model {
 
     /// Checks that every part agrees with every other.
     pub fn validate(&self) -> Result<()> {
-        if !(self.fs_hz.is_finite() && self.fs_hz > 0.0) || self.channels == 0 {
+        self.config.check()?;
+        if !(self.fs_hz >= 1.0 && self.fs_hz <= 1e6) || self.channels == 0 || self.channels > 1024 {
             return Err(Error::data(
                 "model",
                 format!("fs {} Hz, {} channels", self.fs_hz, self.channels),

@@ -32,10 +32,15 @@ impl PairSigmoids {
                 ),
             ));
         }
-        if self.a.iter().chain(&self.b).any(|v| !v.is_finite()) {
+        if self
+            .a
+            .iter()
+            .chain(&self.b)
+            .any(|v| !v.is_finite() || v.abs() > 1e6)
+        {
             return Err(Error::data(
                 "model probability",
-                "non-finite sigmoid parameter",
+                "a sigmoid parameter is not finite or beyond ±1e6",
             ));
         }
         Ok(())

@@ -231,8 +231,13 @@ impl SvmModel {
                 self.dim
             ));
         }
-        if !(self.gamma.is_finite() && self.gamma > 0.0) {
-            return bad(format!("gamma {} is not positive", self.gamma));
+        // A trained γ or C outside these ranges is corruption: γ > 1e6 makes every kernel
+        // value of a z-scored input 0, C > 1e12 is no box at all.
+        if !(self.gamma > 1e-12 && self.gamma <= 1e6) {
+            return bad(format!("gamma {} is outside 1e-12..=1e6", self.gamma));
+        }
+        if !(self.c > 1e-12 && self.c <= 1e12) {
+            return bad(format!("C {} is outside 1e-12..=1e12", self.c));
         }
         let want = self.classes * self.classes.saturating_sub(1) / 2;
         if self.classes < 2 || self.machines.len() != want {
@@ -241,6 +246,16 @@ impl SvmModel {
                 self.machines.len(),
                 self.classes
             ));
+        }
+        // Exactly one machine per class pair, in libsvm's order: a duplicated pair would
+        // leave another unjudged and bias the vote.
+        for (m, (a, b)) in self.machines.iter().zip(class_pairs(self.classes)) {
+            if (m.pos, m.neg) != (a, b) {
+                return bad(format!(
+                    "machine {}/{} where class pair {a}/{b} belongs (one machine per pair, in order)",
+                    m.pos, m.neg
+                ));
+            }
         }
         let count = self.support_count() as u32;
         for m in &self.machines {

@@ -8,6 +8,21 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::io::{Dataset, Trial};
 
+/// The largest sample magnitude accepted, in the recording's units. It is far above any
+/// amplifier's range (a 24-bit converter counts to 8.4e6; microvolts of sEMG stay below 1e5),
+/// and far enough below f64's range that squares and sums of a window stay finite. Files
+/// with a larger sample are refused, and stream windows holding one are marked invalid.
+pub const MAX_SAMPLE_MAGNITUDE: f64 = 1e12;
+
+/// Whether `v` is a usable sample: finite and within [`MAX_SAMPLE_MAGNITUDE`].
+#[inline]
+pub fn sample_in_range(v: f64) -> bool {
+    v.abs() <= MAX_SAMPLE_MAGNITUDE
+}
+
+/// Smallest and largest MVC and offset magnitudes a calibration may hold.
+const MVC_RANGE: (f64, f64) = (1e-12, MAX_SAMPLE_MAGNITUDE);
+
 /// Signal settings (TOML section `[signal]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -161,10 +176,13 @@ impl Calibration {
             ));
         }
         for (c, (&o, &m)) in self.offset.iter().zip(&self.mvc).enumerate() {
-            if !(o.is_finite() && m.is_finite() && m > 0.0) {
+            if !(sample_in_range(o) && m >= MVC_RANGE.0 && m <= MVC_RANGE.1) {
                 return Err(Error::data(
                     format!("calibration, channel {}", c + 1),
-                    format!("offset {o}, MVC {m}: MVC must be positive and both finite"),
+                    format!(
+                        "offset {o}, MVC {m}: the MVC must be within {:e}..={:e} and the offset within ±{:e}",
+                        MVC_RANGE.0, MVC_RANGE.1, MAX_SAMPLE_MAGNITUDE
+                    ),
                 ));
             }
         }
@@ -194,10 +212,10 @@ impl Calibration {
             let src = raw.column(c);
             let mut dst = out.row_mut(c);
             for (d, &x) in dst.iter_mut().zip(src.iter()) {
-                if !x.is_finite() {
+                if !sample_in_range(x) {
                     return Err(Error::data(
                         format!("conditioning, channel {}", c + 1),
-                        format!("sample is {x}"),
+                        format!("sample is {x}: not finite or beyond ±{MAX_SAMPLE_MAGNITUDE:e}"),
                     ));
                 }
                 *d = (x - o) * inv;

@@ -142,6 +142,22 @@ impl HandSink {
     /// (and, on a serial link, acknowledged) when this returns. The file sink writes every
     /// decision; the hands get a command only when the grasp changes.
     pub fn send(&mut self, grasp: &str) -> Result<()> {
+        // The name goes inside a command line: nothing but a plain token may, whatever the
+        // configuration said (the stream also resolves every class to a library grasp).
+        if grasp.is_empty()
+            || grasp.len() > 64
+            || !grasp
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_' || b == b'.')
+        {
+            return Err(Error::data(
+                "hand command",
+                format!(
+                    "grasp name {} is not a plain token; refused",
+                    serde_json::Value::from(grasp)
+                ),
+            ));
+        }
         let changed = self.last.as_deref() != Some(grasp);
         if changed {
             self.last = Some(grasp.to_string());
@@ -169,6 +185,11 @@ impl HandSink {
             }
         }
         Ok(())
+    }
+
+    /// Whether grasps reach a hand (simulated, serial or a command file).
+    pub fn drives_a_hand(&self) -> bool {
+        !matches!(self.out, Out::None)
     }
 
     /// Lets the simulated hand run for the time one decision stands for (after the

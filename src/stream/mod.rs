@@ -147,6 +147,25 @@ pub fn run(
         ));
     }
     let mut smoother = Smoother::new(&opts.smoothing, classes)?;
+    // Every class resolved to its grasp before the stream starts: a class that the grasp
+    // library does not know is an error now, not a command the hand would be sent later.
+    if sink.drives_a_hand() {
+        let library = crate::control::GraspLibrary::builtin();
+        for c in &model.classes {
+            let g = opts.hand.grasp_of(c);
+            if g != "rest" && library.grasp(g).is_none() {
+                return Err(Error::config(
+                    "hand.labels",
+                    format!(
+                        "class {} maps to {}, which is not a grasp of the library (rest, {}); map it in [hand.labels]",
+                        serde_json::Value::from(c.as_str()),
+                        serde_json::Value::from(g),
+                        library.names()
+                    ),
+                ));
+            }
+        }
+    }
     let (len, inc) = (model.windowing.len, model.windowing.inc);
     let clip_run = crate::signal::clip_run(model.fs_hz);
     let ch = model.channels;
@@ -307,7 +326,7 @@ pub fn run(
                     source::replay(d, opts.speed, fs, emit)
                 }
                 Input::Stdin => {
-                    source::csv_stream(std::io::stdin().lock(), ch, &default_subject, emit)
+                    source::csv_stream(std::io::stdin().lock(), ch, fs, &default_subject, emit)
                 }
                 Input::Serial { path, baud } => {
                     source::serial(path, *baud, ch, &default_subject, emit)
@@ -362,7 +381,11 @@ pub fn run(
                                 let view = ndarray::ArrayViewMut2::from_shape((ch, len), &mut buf)
                                     .map_err(|e| stage_err("windowing", e))?;
                                 let flaw = if cal.condition(raw.view(), view).is_err() {
-                                    Some("non-finite")
+                                    if raw.iter().any(|v| !v.is_finite()) {
+                                        Some("non-finite")
+                                    } else {
+                                        Some("out of range")
+                                    }
                                 } else if crate::signal::clipped(raw.view(), clip_run) {
                                     Some("clipped")
                                 } else {
@@ -630,12 +653,19 @@ fn write_decision(
     };
     write!(
         w,
-        ",\"class\":\"{class}\",\"grasp\":\"{grasp}\",\"smoothing\":\"{what}\""
+        ",\"class\":{},\"grasp\":{},\"smoothing\":\"{what}\"",
+        serde_json::Value::from(class),
+        serde_json::Value::from(grasp)
     )?;
     if let Some(f) = m.flaw {
         write!(w, ",\"flaw\":\"{f}\"")?;
     }
-    write!(w, ",\"mav\":{},\"scores\":[", m.mav)?;
+    // Through serde_json, so a number can never be written as `inf` or `NaN`.
+    write!(
+        w,
+        ",\"mav\":{},\"scores\":[",
+        serde_json::Value::from(m.mav)
+    )?;
     for (i, v) in d.votes[..classes].iter().enumerate() {
         if i > 0 {
             write!(w, ",")?;

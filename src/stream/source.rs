@@ -167,12 +167,22 @@ pub fn replay(
 pub fn csv_stream<R: BufRead>(
     reader: R,
     channels: usize,
+    fs: f64,
     default_subject: &str,
     mut emit: impl FnMut(SourceEvent) -> Result<()>,
 ) -> Result<SourceStats> {
     let name = Path::new("<stdin>");
     // Live samples: a burst of NaN is the device's, rejected window by window downstream.
     let mut rd = CsvRecordingReader::new(reader, name)?.allow_non_finite();
+    if let Some(stated) = rd.fs() {
+        if (stated - fs).abs() > 1e-9 {
+            return Err(Error::format(
+                name,
+                "metadata",
+                format!("sampled at {stated} Hz (`# fs_hz`), the model at {fs} Hz"),
+            ));
+        }
+    }
     if rd.channel_names().len() != channels {
         return Err(Error::format(
             name,
