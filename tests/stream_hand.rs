@@ -239,6 +239,15 @@ fn the_link_vanishing_mid_stream_stops_both_ends_safely_with_the_decisions_writt
     assert!(decisions.iter().enumerate().all(|(i, d)| d.0 == i as u64));
     let c = changes(&decisions);
     assert_eq!(c.len(), 3, "{c:?}");
+    // The summary of what the stream did before the link failed is written all the same.
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("s.json")).expect("--summary written"),
+    )
+    .unwrap();
+    assert_eq!(
+        summary["decisions"].as_u64().unwrap(),
+        decisions.len() as u64
+    );
     let sent = log.lock().unwrap().0.clone();
     assert!(
         sent.starts_with(&format!(

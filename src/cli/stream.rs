@@ -48,7 +48,16 @@ pub struct StreamArgs {
 
 /// Runs `myograsp stream`.
 pub fn run(a: StreamArgs) -> Result<()> {
-    let summary = execute(&a)?;
+    let summary = match execute_reporting(&a) {
+        Ok(s) => s,
+        Err(f) => {
+            // What the stream did before it stopped is still reported.
+            if let (Some(s), Some(p)) = (&f.summary, &a.summary) {
+                super::train::write_json(p, s)?;
+            }
+            return Err(f.error);
+        }
+    };
     print_summary(&summary);
     if let Some(p) = &a.summary {
         super::train::write_json(p, &summary)?;
@@ -67,6 +76,11 @@ pub fn run(a: StreamArgs) -> Result<()> {
 
 /// Runs the stream and returns its summary (used by `demo` too).
 pub fn execute(a: &StreamArgs) -> Result<Summary> {
+    execute_reporting(a).map_err(|f| f.error)
+}
+
+/// As [`execute`], keeping the summary of a stream that failed.
+fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Failed> {
     let mut ins = vec![a.model.as_path()];
     ins.extend(a.config.as_deref());
     if !(a.input == "-" || a.input.starts_with("serial:")) {
@@ -91,10 +105,7 @@ pub fn execute(a: &StreamArgs) -> Result<Summary> {
         "realtime" => Speed::Realtime,
         "max" => Speed::Max,
         other => {
-            return Err(Error::config(
-                "--speed",
-                format!("`{other}`: realtime or max"),
-            ))
+            return Err(Error::config("--speed", format!("`{other}`: realtime or max")).into())
         }
     };
     let opts = StreamOptions {
@@ -118,7 +129,7 @@ pub fn execute(a: &StreamArgs) -> Result<Summary> {
     );
     let step_s = model.config.signal.increment_ms / 1000.0;
     let sink = HandTarget::parse(&a.hand)?.open(step_s)?;
-    stream::run(&model, &Input::parse(&a.input)?, &opts, sink)
+    stream::run_reporting(&model, &Input::parse(&a.input)?, &opts, sink)
 }
 
 /// Prints the summary table.

@@ -230,3 +230,30 @@ impl HandClient {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every line gets one answer, an empty one included; the link ends when input does.
+    #[test]
+    fn every_line_is_answered_an_empty_one_too() {
+        let mut input: &[u8] = b">>HQZ\n\n\r\n>>HXZ\n";
+        let mut output = Vec::new();
+        let r = serve_on(
+            &mut input,
+            &mut output,
+            "test",
+            HandSetup::default(),
+            &mut |_| false,
+        );
+        assert!(r.is_err(), "the input's end is a lost link");
+        let text = String::from_utf8(output).unwrap();
+        let answers: Vec<&str> = text.lines().collect();
+        assert_eq!(answers.len(), 4, "{text}");
+        assert!(answers[0].starts_with("<<ST"), "{text}");
+        assert_eq!(answers[1], "<<ERR empty line");
+        assert_eq!(answers[2], "<<ERR empty line");
+        assert!(answers[3].starts_with("<<ERR"), "{text}");
+    }
+}

@@ -132,19 +132,44 @@ fn stage_err(stage: &str, e: impl std::fmt::Display) -> Error {
     Error::data(format!("stream stage `{stage}`"), e.to_string())
 }
 
+/// A stream that stopped on an error, with the summary of what it did until then (absent
+/// when it failed before starting).
+#[derive(Debug)]
+pub struct Failed {
+    /// Why it stopped.
+    pub error: Error,
+    /// Decisions, latencies and the hand's report up to the failure.
+    pub summary: Option<Box<Summary>>,
+}
+
+impl From<Error> for Failed {
+    fn from(error: Error) -> Self {
+        Failed {
+            error,
+            summary: None,
+        }
+    }
+}
+
 /// Streams `input` through `model` to `sink`.
-pub fn run(
+pub fn run(model: &Model, input: &Input, opts: &StreamOptions, sink: HandSink) -> Result<Summary> {
+    run_reporting(model, input, opts, sink).map_err(|f| f.error)
+}
+
+/// As [`run`], keeping the summary of a stream that failed (`--summary` is written then too).
+pub fn run_reporting(
     model: &Model,
     input: &Input,
     opts: &StreamOptions,
     mut sink: HandSink,
-) -> Result<Summary> {
+) -> std::result::Result<Summary, Failed> {
     let classes = model.classes.len();
     if classes > MAX_CLASSES {
         return Err(Error::data(
             "stream",
             format!("{classes} classes; the stream carries at most {MAX_CLASSES}"),
-        ));
+        )
+        .into());
     }
     let mut smoother = Smoother::new(&opts.smoothing, classes)?;
     // Every class resolved to its grasp before the stream starts: a class that the grasp
@@ -162,7 +187,7 @@ pub fn run(
                         serde_json::Value::from(g),
                         library.names()
                     ),
-                ));
+                ).into());
             }
         }
     }
@@ -177,13 +202,15 @@ pub fn run(
                 return Err(Error::data(
                     p.display().to_string(),
                     format!("{} channels, the model needs {ch}", d.channels),
-                ));
+                )
+                .into());
             }
             if (d.fs - fs).abs() > 1e-9 {
                 return Err(Error::data(
                     p.display().to_string(),
                     format!("sampled at {} Hz, the model at {fs} Hz", d.fs),
-                ));
+                )
+                .into());
             }
             Some(d)
         }
@@ -206,14 +233,15 @@ pub fn run(
                     "the model holds several calibrations ({}); name one",
                     names.join(", ")
                 ),
-            ));
+            )
+            .into());
         }
     };
     if matches!(opts.adapt, Adaptation::Labelled(_)) {
         return Err(Error::config(
             "--adapt",
             "a stream adapts `none` or `unsupervised`; make a labelled refit first with `myograsp adapt`",
-        ));
+        ).into());
     }
     let session_calibrations = match (opts.calibration, &replay_data) {
         (CalibrationSource::Model, _) => None,
@@ -224,7 +252,7 @@ pub fn run(
             return Err(Error::config(
                 "--calibration",
                 "`session` derives the calibration from the whole recording: it needs a file input, not a live stream",
-            ))
+            ).into())
         }
     };
     // A subject named on the command line must be in the model. Otherwise each segment's own
@@ -242,11 +270,11 @@ pub fn run(
                     )
                 });
         }
+        // A subject the input names (`# subject:`, a file's stem) must be in the model, as
+        // one named with --subject must: no silent fallback to another wearer's calibration.
         let found = match &opts.subject {
             Some(named) => model.calibration_for(Some(named)),
-            None => model
-                .calibration_for(Some(subject))
-                .or_else(|| model.calibration_for(None)),
+            None => model.calibration_for(Some(subject)),
         };
         found.map(|c| c.calibration.clone()).ok_or_else(|| {
             let wanted = opts.subject.as_deref().unwrap_or(subject);
@@ -254,7 +282,7 @@ pub fn run(
             Error::config(
                 "--subject",
                 format!(
-                    "the model has no calibration for `{wanted}` (it has: {}); a stream never calibrates on itself",
+                    "the model has no calibration for `{wanted}` (it has: {}); name one with --subject, or use --calibration session on a file; a live stream never calibrates on itself",
                     names.join(", ")
                 ),
             )
@@ -296,7 +324,7 @@ pub fn run(
     let realtime = opts.speed == Speed::Realtime;
     let t0 = Instant::now();
 
-    let result = std::thread::scope(|scope| -> Result<Summary> {
+    let result = std::thread::scope(|scope| -> std::result::Result<Summary, Failed> {
         let credit_tx = credit_tx; // owned here, so it can be dropped when deciding ends
                                    // Source.
         let source = scope.spawn(|| -> Result<SourceStats> {
@@ -478,6 +506,9 @@ pub fn run(
         let (mut labelled, mut correct, mut invalid) = (0u64, 0u64, 0u64);
         let (mut judged, mut right) = (0u64, 0u64);
         let mut expected_seq = 0u64;
+        // Decisions carried through to the hand and the outputs (a decision whose hand
+        // command failed is not one of them).
+        let mut completed = 0u64;
         let mut last_status = Instant::now();
         let mut current_grasp = String::from("rest");
         let decide = (|| -> Result<()> {
@@ -535,6 +566,7 @@ pub fn run(
                     write_decision(w, &d, model, &current_grasp, outcome, latency, classes)
                         .map_err(|e| Error::io(p.as_path(), e))?;
                 }
+                completed += 1;
                 if opts.status && last_status.elapsed().as_millis() >= 200 {
                     last_status = Instant::now();
                     let rate = expected_seq as f64 / t0.elapsed().as_secs_f64().max(1e-9);
@@ -570,22 +602,27 @@ pub fn run(
                 Ok(Ok(None)) => {}
             }
         }
-        decide?;
         // Report the cause, not the stages that merely saw the pipeline stop after it.
-        if let Some(i) = errors
-            .iter()
-            .position(|e| !e.to_string().ends_with(STOPPED))
-        {
-            return Err(errors.swap_remove(i));
-        }
-        if let Some(e) = errors.pop() {
-            return Err(e);
-        }
-        let source = stats.ok_or_else(|| stage_err("source", "no statistics"))?;
+        let failure = match decide {
+            Err(e) => Some(e),
+            Ok(()) => match errors
+                .iter()
+                .position(|e| !e.to_string().ends_with(STOPPED))
+            {
+                Some(i) => Some(errors.swap_remove(i)),
+                None => errors.pop(),
+            },
+        };
+        let failure = failure.or_else(|| {
+            stats
+                .is_none()
+                .then(|| stage_err("source", "no statistics"))
+        });
+        let source = stats.unwrap_or_default();
         let wall = t0.elapsed().as_secs_f64();
         let stream_seconds = source.samples as f64 / fs;
-        Ok(Summary {
-            decisions: expected_seq,
+        let summary = Summary {
+            decisions: completed,
             latency_us: hist.summary(),
             over_budget: over,
             realtime_factor: stream_seconds / wall.max(1e-9),
@@ -598,7 +635,14 @@ pub fn run(
             grasps,
             source,
             hand: sink.report().clone(),
-        })
+        };
+        match failure {
+            Some(e) => Err(Failed {
+                error: e,
+                summary: Some(Box::new(summary)),
+            }),
+            None => Ok(summary),
+        }
     });
     if let Some((w, p)) = &mut decisions_out {
         w.flush().map_err(|e| Error::io(p.as_path(), e))?;

@@ -1,0 +1,4 @@
+//! AFL++ target `model`: see `myograsp::fuzzing::model`.
+fn main() {
+    afl::fuzz!(|data: &[u8]| myograsp::fuzzing::model(data));
+}
