@@ -22,6 +22,18 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+fn train(data: &Path, cfg: &Path, out: &Path) -> Output {
+    run(&[
+        "train",
+        "--data",
+        s(data),
+        "--config",
+        s(cfg),
+        "--out",
+        s(out),
+    ])
+}
+
 /// A small two-class CSV recording: `prefix`, then `# fs_hz: 500` unless the prefix ends
 /// in a header marker `|`, then `header`, then rows (one of them holding `sample`).
 fn csv(dir: &Path, name: &str, prefix: &str, header: &str, sample: &str) -> PathBuf {
@@ -121,18 +133,7 @@ fn bad_configuration_values_are_refused_at_load() {
         let cfg = dir.path().join("c.toml");
         std::fs::write(&cfg, text).unwrap();
         let out = dir.path().join("m.json");
-        refused(
-            &run(&[
-                "train",
-                "--data",
-                s(&data),
-                "--config",
-                s(&cfg),
-                "--out",
-                s(&out),
-            ]),
-            &["c.toml", field],
-        );
+        refused(&train(&data, &cfg, &out), &["c.toml", field]);
     }
 }
 
@@ -147,15 +148,7 @@ fn absurd_model_values_and_duplicated_machines_are_refused() {
     )
     .unwrap();
     let model = dir.path().join("m.json");
-    let o = run(&[
-        "train",
-        "--data",
-        s(&data),
-        "--config",
-        s(&cfg),
-        "--out",
-        s(&model),
-    ]);
+    let o = train(&data, &cfg, &model);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&model).unwrap();
     let base: serde_json::Value = serde_json::from_str(&text).unwrap();

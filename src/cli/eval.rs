@@ -369,23 +369,7 @@ fn truth_of(model: &Model, data: &Dataset, table: &FeatureTable) -> Result<Vec<u
     table
         .windows
         .iter()
-        .map(|w| {
-            let t = &data.trials[w.trial_index];
-            model
-                .classes
-                .iter()
-                .position(|c| *c == t.label)
-                .ok_or_else(|| {
-                    Error::data(
-                        t.source.display().to_string(),
-                        format!(
-                            "label `{}` is not one of the model's classes ({})",
-                            t.label,
-                            model.classes.join(", ")
-                        ),
-                    )
-                })
-        })
+        .map(|w| model.class_of(&data.trials[w.trial_index]))
         .collect()
 }
 

@@ -1,4 +1,6 @@
-//! Hudgins' time-domain feature set (MAV, ZC, SSC, WL) of the conditioned window.
+//! Time-domain sets of the conditioned window, per channel: Hudgins' (MAV, ZC, SSC, WL) and
+//! the amplitude set (MAV alone, for recordings that are already amplitude envelopes, where
+//! the window's level per channel is the whole signal).
 
 use ndarray::ArrayView2;
 
@@ -9,32 +11,52 @@ use crate::error::{Error, Result};
 /// Names of the Hudgins features per channel, in output order.
 pub const HUDGINS_FEATURES: [&str; 4] = ["mav", "zc", "ssc", "wl"];
 
-/// Hudgins' set, channel-major: `hudgins.ch<k>.<mav|zc|ssc|wl>`. ZC and SSC use no
-/// amplitude threshold (the same definitions as the paper's `zc` and `tp`).
+/// A time-domain set: the first `per_channel` of [`HUDGINS_FEATURES`] for each channel,
+/// channel-major, named `<set>.ch<k>.<feature>`. ZC and SSC use no amplitude threshold (the
+/// same definitions as the paper's `zc` and `tp`).
 #[derive(Clone, Debug)]
-pub struct Hudgins {
+pub struct TimeDomain {
+    set: &'static str,
+    per_channel: usize,
     window_len: usize,
     channels: usize,
 }
 
-impl Hudgins {
-    /// An extractor for `window_len`-sample windows of `channels` channels.
-    pub fn new(window_len: usize, channels: usize) -> Self {
-        Hudgins {
+impl TimeDomain {
+    /// Hudgins' set, `hudgins.ch<k>.<mav|zc|ssc|wl>`, for `window_len`-sample windows of
+    /// `channels` channels.
+    pub fn hudgins(window_len: usize, channels: usize) -> Self {
+        TimeDomain {
+            set: "hudgins",
+            per_channel: 4,
+            window_len,
+            channels,
+        }
+    }
+
+    /// The amplitude set, `amplitude.ch<k>.mav`.
+    pub fn amplitude(window_len: usize, channels: usize) -> Self {
+        TimeDomain {
+            set: "amplitude",
+            per_channel: 1,
             window_len,
             channels,
         }
     }
 }
 
-impl FeatureExtractor for Hudgins {
+impl FeatureExtractor for TimeDomain {
     fn len(&self) -> usize {
-        self.channels * HUDGINS_FEATURES.len()
+        self.channels * self.per_channel
     }
 
     fn names(&self) -> Vec<String> {
         (1..=self.channels)
-            .flat_map(|ch| HUDGINS_FEATURES.map(|f| format!("hudgins.ch{ch}.{f}")))
+            .flat_map(|ch| {
+                HUDGINS_FEATURES[..self.per_channel]
+                    .iter()
+                    .map(move |f| format!("{}.ch{ch}.{f}", self.set))
+            })
             .collect()
     }
 
@@ -54,16 +76,39 @@ impl FeatureExtractor for Hudgins {
             out.len(),
             self.len(),
         )?;
+        let k = self.per_channel;
         for (c, row) in window.rows().into_iter().enumerate() {
             let x = row.as_slice().ok_or_else(|| {
                 Error::data("feature extraction", "window rows must be contiguous")
             })?;
-            let o = &mut out[c * 4..c * 4 + 4];
+            let o = &mut out[c * k..c * k + k];
             o[0] = stats::mav(x);
-            o[1] = stats::zero_crossings(x) as f64;
-            o[2] = stats::turning_points(x) as f64;
-            o[3] = stats::waveform_length(x);
+            if k == 4 {
+                o[1] = stats::zero_crossings(x) as f64;
+                o[2] = stats::turning_points(x) as f64;
+                o[3] = stats::waveform_length(x);
+            }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn amplitude_is_the_mav_of_each_channel() {
+        let w = ndarray::arr2(&[[1.0, -3.0, 2.0, 0.0], [0.5, 0.5, -0.5, -0.5]]);
+        let mut a = TimeDomain::amplitude(4, 2);
+        let mut out = [0.0; 2];
+        a.extract(w.view(), &mut out).unwrap();
+        assert_eq!(out, [1.5, 0.5]);
+        assert_eq!(a.names(), ["amplitude.ch1.mav", "amplitude.ch2.mav"]);
+        let mut h = TimeDomain::hudgins(4, 2);
+        let mut all = [0.0; 8];
+        h.extract(w.view(), &mut all).unwrap();
+        assert_eq!((all[0], all[4]), (1.5, 0.5), "the same MAV in Hudgins' set");
+        assert_eq!(h.names()[5], "hudgins.ch2.zc");
     }
 }

@@ -5,14 +5,12 @@
 //! caller-owned slice per window without allocating. Input windows are *conditioned*
 //! (see [`crate::signal`]) and laid out channel-major: one contiguous row per channel.
 
-mod amplitude;
 mod hudgins;
 mod stats;
 mod table;
 mod wavelet_features;
 
-pub use amplitude::Amplitude;
-pub use hudgins::Hudgins;
+pub use hudgins::TimeDomain;
 pub use stats::{
     mav, sum, turning_points, variance, waveform_length, zero_crossings, COUNT_TOLERANCE,
 };
@@ -112,8 +110,8 @@ impl FeatureConfig {
                     channels,
                 )?)
             }
-            FeatureSet::Hudgins => Box::new(Hudgins::new(window_len, channels)),
-            FeatureSet::Amplitude => Box::new(Amplitude::new(window_len, channels)),
+            FeatureSet::Hudgins => Box::new(TimeDomain::hudgins(window_len, channels)),
+            FeatureSet::Amplitude => Box::new(TimeDomain::amplitude(window_len, channels)),
         })
     }
 }

@@ -230,7 +230,6 @@ pub fn adapt_labelled(
         subject,
         repetitions,
     } = *session;
-    let class_of = |label: &str| model.classes.iter().position(|c| c == label);
     let mut rows = Vec::new();
     let mut y = Vec::new();
     let mut group = Vec::new();
@@ -239,16 +238,7 @@ pub fn adapt_labelled(
             continue;
         }
         let t = &data.trials[meta.trial_index];
-        let c = class_of(&t.label).ok_or_else(|| {
-            Error::data(
-                t.source.display().to_string(),
-                format!(
-                    "label `{}` is not one of the model's classes ({})",
-                    t.label,
-                    model.classes.join(", ")
-                ),
-            )
-        })?;
+        let c = model.class_of(t)?;
         rows.push(w);
         y.push(c);
         group.push(meta.trial_index);

@@ -213,6 +213,23 @@ impl Model {
             .validate(extractor.len(), self.classes.len())
     }
 
+    /// The class index of `trial`'s label, or an error naming its file.
+    pub fn class_of(&self, trial: &crate::io::Trial) -> Result<usize> {
+        self.classes
+            .iter()
+            .position(|c| *c == trial.label)
+            .ok_or_else(|| {
+                Error::data(
+                    trial.source.display().to_string(),
+                    format!(
+                        "label `{}` is not one of the model's classes ({})",
+                        trial.label,
+                        self.classes.join(", ")
+                    ),
+                )
+            })
+    }
+
     /// The calibration to use for `subject`: its own if the model has it; with no subject
     /// given, the only one when the model holds a single subject.
     pub fn calibration_for(&self, subject: Option<&str>) -> Option<&SubjectCalibration> {
