@@ -87,6 +87,11 @@ impl Prepared {
 /// Trains a model on `data` (all of it: select a subject beforehand for a per-subject model).
 pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model> {
     let t0 = Instant::now();
+    // The offset decision is made once, on the training data, and stored with the model,
+    // so that a session calibration later conditions new data the same way.
+    let mut resolved = cfg.clone();
+    resolved.signal.remove_offset = Some(crate::signal::resolve_offset(&cfg.signal, data));
+    let cfg = &resolved;
     let prep = Prepared::new(data, cfg)?;
     let classes = data.classes.len();
     let x = prep.table.values.view();

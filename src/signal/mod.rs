@@ -40,8 +40,9 @@ pub struct SignalConfig {
     pub mvc_recording: Option<std::path::PathBuf>,
     /// Subtract each channel's mean (the DC offset of raw sEMG). Off for recordings that
     /// are amplitude envelopes (MyoBock electrodes), whose level is the signal: removing
-    /// the mean would fold rest and contraction onto the same |x − mean|.
-    pub remove_offset: bool,
+    /// the mean would fold rest and contraction onto the same |x − mean|. Unset: decided
+    /// from the training data ([`resolve_offset`]) and stored with the model.
+    pub remove_offset: Option<bool>,
 }
 
 impl Default for SignalConfig {
@@ -52,7 +53,7 @@ impl Default for SignalConfig {
             increment_ms: 250.0,
             mvc_window_ms: 250.0,
             mvc_recording: None,
-            remove_offset: true,
+            remove_offset: None,
         }
     }
 }
@@ -230,6 +231,18 @@ impl Calibration {
     }
 }
 
+/// Whether to remove the channel offset: `[signal] remove_offset` when set, otherwise
+/// whether `data` holds a negative sample. Raw sEMG is bipolar around its offset; a
+/// recording with no negative sample anywhere is already rectified or an amplitude
+/// envelope, whose level is the information the offset removal would destroy.
+pub fn resolve_offset(signal: &SignalConfig, data: &Dataset) -> bool {
+    signal.remove_offset.unwrap_or_else(|| {
+        data.trials
+            .iter()
+            .any(|t| t.samples.iter().any(|&v| v < 0.0))
+    })
+}
+
 /// One calibration per subject of `data`, each from all of that subject's trials (or, when
 /// `signal.mvc_recording` is set, the MVC from that recording's trials of the same subject).
 pub fn calibrate_subjects(
@@ -241,6 +254,7 @@ pub fn calibrate_subjects(
         Some(path) => Some(Dataset::load(path, Some(data.fs))?),
         None => None,
     };
+    let remove = resolve_offset(signal, data);
     let mut out = Vec::new();
     for subject in data.subjects() {
         let trials: Vec<&Trial> = data
@@ -249,7 +263,7 @@ pub fn calibrate_subjects(
             .filter(|t| t.subject == subject)
             .collect();
         let cal = match &mvc_data {
-            None if !signal.remove_offset => Calibration::without_offset(&trials, window)?,
+            None if !remove => Calibration::without_offset(&trials, window)?,
             None => Calibration::from_trials(&trials, window)?,
             Some(m) => {
                 let mvc: Vec<&Trial> = m.trials.iter().filter(|t| t.subject == subject).collect();
@@ -260,7 +274,7 @@ pub fn calibrate_subjects(
                     ));
                 }
                 let mut c = Calibration::with_mvc_recording(&trials, &mvc, window)?;
-                if !signal.remove_offset {
+                if !remove {
                     let zero = vec![0.0; c.offset.len()];
                     c = Calibration {
                         mvc: peak_moving_rms(&mvc, &zero, window)?,
@@ -386,6 +400,35 @@ mod tests {
             source: PathBuf::from("x"),
             samples,
         }
+    }
+
+    #[test]
+    fn envelopes_keep_their_level_and_bipolar_signals_lose_their_offset() {
+        let data = |samples: Array2<f64>| Dataset {
+            fs: 500.0,
+            channels: 1,
+            classes: vec!["a".into()],
+            trials: vec![trial(samples)],
+            rest_label: None,
+        };
+        let envelope = data(Array2::from_shape_fn((500, 1), |(i, _)| {
+            2.0 + (i % 50) as f64
+        }));
+        let bipolar = data(Array2::from_shape_fn((500, 1), |(i, _)| {
+            0.1 + ((i as f64) * 0.7).sin()
+        }));
+        let auto = SignalConfig::default();
+        assert!(!resolve_offset(&auto, &envelope));
+        assert!(resolve_offset(&auto, &bipolar));
+        let cal = &calibrate_subjects(&envelope, &auto).unwrap()[0].1;
+        assert_eq!(cal.offset, vec![0.0]);
+        // The MVC is the peak moving RMS of the envelope itself, not of its deviation.
+        assert!(cal.mvc[0] > 25.0, "{:?}", cal.mvc);
+        let forced = SignalConfig {
+            remove_offset: Some(true),
+            ..SignalConfig::default()
+        };
+        assert!(calibrate_subjects(&envelope, &forced).unwrap()[0].1.offset[0] > 20.0);
     }
 
     #[test]
