@@ -1,7 +1,8 @@
 //! Replays the fuzz corpus as ordinary tests: every file under `fuzz/seeds/<target>/` (the
 //! seed corpus, written by `write_seed_corpus`), `fuzz/regressions/<target>/` (inputs that
-//! once crashed a target; both committed) and `fuzz/corpus/<target>/` (the corpus a local
-//! fuzzing run grew, not committed)
+//! once crashed a target; both committed) and the corpus a local fuzzing run grew, not
+//! committed (`fuzz/corpus/<target>/` from cargo-fuzz, `fuzz/afl/out/<target>/default/queue/`
+//! from AFL++)
 //! goes through the same entry point the fuzzer calls (`myograsp::fuzzing`). A crash found
 //! by `scripts/fuzz.sh` is copied into `fuzz/regressions/` and stays a test.
 
@@ -26,8 +27,12 @@ fn every_corpus_input_is_handled_without_a_panic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
     for t in TARGETS {
         let mut n = 0;
-        for kind in ["seeds", "corpus", "regressions"] {
-            for f in files(&root.join(kind).join(t)) {
+        let dirs = ["seeds", "corpus", "regressions"]
+            .map(|kind| root.join(kind).join(t))
+            .into_iter()
+            .chain([root.join("afl/out").join(t).join("default/queue")]);
+        for dir in dirs {
+            for f in files(&dir) {
                 let bytes = std::fs::read(&f).unwrap();
                 let r = std::panic::catch_unwind(|| run(t, &bytes));
                 assert!(matches!(r, Ok(true)), "{t}: {} panicked", f.display());
