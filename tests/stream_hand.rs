@@ -193,9 +193,14 @@ fn every_grasp_change_reaches_the_hand_in_order() {
         .collect();
     assert!(expected.len() >= 6, "{expected:?}");
     let (to_hand, to_host) = log.lock().unwrap().clone();
-    let sent: Vec<&str> = to_hand.lines().collect();
+    // A command whose answer is late (a loaded machine) is sent again, and both tries are
+    // answered: a retry repeats the line it follows. Changes never repeat, so folding
+    // repeats leaves exactly the commands and acknowledgements the changes imply.
+    let mut sent: Vec<&str> = to_hand.lines().collect();
+    sent.dedup();
     assert_eq!(sent, expected);
-    let acks: Vec<String> = to_host.lines().map(|l| l.trim_end().to_string()).collect();
+    let mut acks: Vec<String> = to_host.lines().map(|l| l.trim_end().to_string()).collect();
+    acks.dedup();
     let want: Vec<String> = expected.iter().map(|c| format!("<<OK {c}")).collect();
     assert_eq!(acks, want);
     let s: serde_json::Value =

@@ -64,9 +64,13 @@ impl FromStr for Adaptation {
     }
 }
 
-/// Prior weight of the training statistics, in windows (10 s of 250 ms windows): the first
-/// windows of a session move the estimate only a little.
-pub const TRACKER_PRIOR_WINDOWS: f64 = 40.0;
+/// Prior weight of the training statistics, in windows (100 s of 250 ms windows): the
+/// session's statistics take over gradually. Chosen by measurement on both multi-day sets
+/// (docs/cross-session.md): a prior of 40 windows followed each session too eagerly and lost
+/// accuracy on unibo-inail; a prior of 1 000 or more helped unibo-inail a little more and
+/// myo-armband less. At 400 it decided better than `none` on both sets, with both
+/// configurations measured.
+pub const TRACKER_PRIOR_WINDOWS: f64 = 400.0;
 /// Memory of the tracker, in windows (10 min of 250 ms windows): older windows fade, so the
 /// estimate follows a slow drift within a long session.
 pub const TRACKER_MEMORY_WINDOWS: f64 = 2400.0;
@@ -370,7 +374,7 @@ mod tests {
         assert_eq!(x, [1.0, 10.0], "untrained, the map is the identity");
         // A session whose features are doubled and offset.
         let mut rng = crate::rng::Rng::new(5);
-        for _ in 0..5000 {
+        for _ in 0..20_000 {
             let v = [
                 2.0 * (1.0 + 0.5 * rng.normal()) + 3.0,
                 2.0 * (10.0 + 2.0 * rng.normal()) + 3.0,
