@@ -231,6 +231,35 @@ fn absurd_model_values_and_duplicated_machines_are_refused() {
     }
     let out = child.wait_with_output().unwrap();
     refused(&out, &["<stdin>", "1000 Hz"]);
+    // A subject the input names and the model does not hold is refused, as --subject is.
+    let text = std::fs::read_to_string(&data).unwrap().replacen(
+        "# fs_hz: 500",
+        "# fs_hz: 500\n# subject: nobody",
+        1,
+    );
+    let mut child = Command::new(BIN)
+        .args([
+            "stream",
+            "--model",
+            s(&model),
+            "--input",
+            "-",
+            "--speed",
+            "max",
+        ])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    {
+        use std::io::Write;
+        let _ = child.stdin.take().unwrap().write_all(text.as_bytes());
+    }
+    refused(
+        &child.wait_with_output().unwrap(),
+        &["`nobody`", "--subject"],
+    );
 }
 
 #[test]
