@@ -31,8 +31,8 @@ pub struct AdaptArgs {
     #[arg(long)]
     pub subject: Option<String>,
     /// Keep the model's training windows beside the session's: auto, always, never.
-    #[arg(long, default_value = "auto")]
-    pub keep_training: String,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub keep_training: KeepTraining,
     /// Where to write the adapted model.
     #[arg(long)]
     pub out: PathBuf,
@@ -43,7 +43,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
     let mut ins: Vec<&std::path::Path> = a.data.iter().map(PathBuf::as_path).collect();
     ins.push(&a.model);
     super::refuse_overwrite(&ins, &[("--out", &a.out)])?;
-    let keep: KeepTraining = a.keep_training.parse()?;
+    let keep = a.keep_training;
     if !(1..=1000).contains(&a.reps) {
         return Err(Error::config(
             "--reps",

@@ -78,7 +78,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let commands = a.dir.join("hand_commands.log");
     let args = super::stream::StreamArgs {
         calibration: crate::model::decoder::CalibrationSource::Model,
-        adapt: "none".into(),
+        adapt: crate::model::Adaptation::None,
         model: model_path,
         input: test_path.display().to_string(),
         speed: "max".into(),

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::Serialize;
 
+use super::parse_adaptation;
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
 use crate::io::Dataset;
@@ -34,12 +35,12 @@ pub struct EvalArgs {
     pub subject: Option<String>,
     /// Adaptation to this session: none, unsupervised, or labelled:<k> (the first k
     /// repetitions of each class are used with their labels and not scored).
-    #[arg(long, default_value = "none")]
-    pub adapt: String,
+    #[arg(long, default_value = "none", value_parser = parse_adaptation)]
+    pub adapt: Adaptation,
     /// With labelled:<k>: keep the model's training windows beside the session's: auto
     /// (when the stored model still gets 80 % of the labelled windows right), always, never.
-    #[arg(long, default_value = "auto")]
-    pub keep_training: String,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub keep_training: KeepTraining,
     /// Reject decisions whose confidence is below this (default: the model's
     /// `stream.reject_below`).
     #[arg(long)]
@@ -106,8 +107,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     super::refuse_overwrite(&ins, &outs)?;
     let model = Model::load(&a.model)?;
-    let adapt: Adaptation = a.adapt.parse()?;
-    let keep: KeepTraining = a.keep_training.parse()?;
+    let adapt = a.adapt;
+    let keep = a.keep_training;
     let reject_below = a.reject_below.unwrap_or(model.config.stream.reject_below);
     if !(0.0..=1.0).contains(&reject_below) {
         return Err(Error::config("--reject-below", "must be within 0..=1"));

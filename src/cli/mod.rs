@@ -105,6 +105,11 @@ impl DataArgs {
     }
 }
 
+/// Parses `--adapt` (`none`, `unsupervised`, `labelled:<k>`) for clap.
+pub fn parse_adaptation(s: &str) -> std::result::Result<crate::model::Adaptation, String> {
+    s.parse().map_err(|e: crate::Error| e.to_string())
+}
+
 /// Refuses an output path that names one of the inputs (a recording, model or configuration
 /// would be overwritten). Paths are compared as the files they name, so `./a.csv` and
 /// `a.csv` are the same.

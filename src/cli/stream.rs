@@ -4,8 +4,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use super::parse_adaptation;
 use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::model::Adaptation;
 use crate::stream::{self, HandTarget, Input, Speed, StreamOptions, Summary};
 
 /// Arguments of `myograsp stream`.
@@ -39,8 +41,8 @@ pub struct StreamArgs {
     pub calibration: crate::model::decoder::CalibrationSource,
     /// Adaptation: none, or unsupervised (causal feature tracking). A labelled refit is made
     /// with `myograsp adapt` and streamed as a model.
-    #[arg(long, default_value = "none")]
-    pub adapt: String,
+    #[arg(long, default_value = "none", value_parser = parse_adaptation)]
+    pub adapt: Adaptation,
     /// TOML whose `[stream]` (smoothing) and `[hand]` (labels) sections replace the model's.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -112,7 +114,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         speed,
         subject: a.subject.clone(),
         calibration: a.calibration,
-        adapt: a.adapt.parse()?,
+        adapt: a.adapt,
         smoothing,
         hand,
         decisions: a.decisions.clone(),

@@ -125,7 +125,7 @@ impl FeatureTracker {
 }
 
 /// Whether a labelled refit keeps the model's training windows beside the session's.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum KeepTraining {
     /// Keep them when the stored model still decides the session's labelled windows at
@@ -136,21 +136,6 @@ pub enum KeepTraining {
     Always,
     /// Never: the session's windows alone.
     Never,
-}
-
-impl FromStr for KeepTraining {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "auto" => Ok(KeepTraining::Auto),
-            "always" => Ok(KeepTraining::Always),
-            "never" => Ok(KeepTraining::Never),
-            _ => Err(Error::config(
-                "--keep-training",
-                format!("`{s}`: expected auto, always or never"),
-            )),
-        }
-    }
 }
 
 /// The stored model's accuracy on a session's labelled windows above which `auto` keeps

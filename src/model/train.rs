@@ -87,6 +87,8 @@ impl Prepared {
 /// Trains a model on `data` (all of it: select a subject beforehand for a per-subject model).
 pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model> {
     let t0 = Instant::now();
+    // Checked here as well as at load: a caller may have changed a field since (`--grid`).
+    cfg.check()?;
     // The offset decision is made once, on the training data, and stored with the model,
     // so that a session calibration later conditions new data the same way.
     let mut resolved = cfg.clone();
