@@ -22,6 +22,29 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `myograsp stream --input -` with `text` on its standard input.
+fn stream_stdin(model: &Path, text: &str) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(BIN)
+        .args([
+            "stream",
+            "--model",
+            s(model),
+            "--input",
+            "-",
+            "--speed",
+            "max",
+        ])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The stream may refuse before reading it all: a broken pipe is its answer, not ours.
+    let _ = child.stdin.take().unwrap().write_all(text.as_bytes());
+    child.wait_with_output().unwrap()
+}
+
 fn train(data: &Path, cfg: &Path, out: &Path) -> Output {
     run(&[
         "train",
@@ -206,60 +229,15 @@ fn absurd_model_values_and_duplicated_machines_are_refused() {
         &["hand.labels", "not a grasp"],
     );
     // Standard input states its rate; a stream at another rate is refused.
-    let mut child = Command::new(BIN)
-        .args([
-            "stream",
-            "--model",
-            s(&model),
-            "--input",
-            "-",
-            "--speed",
-            "max",
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    {
-        use std::io::Write;
-        let mut stdin = child.stdin.take().unwrap();
-        let text = std::fs::read_to_string(&data)
-            .unwrap()
-            .replacen("fs_hz: 500", "fs_hz: 1000", 1);
-        let _ = stdin.write_all(text.as_bytes());
-    }
-    let out = child.wait_with_output().unwrap();
+    let text = std::fs::read_to_string(&data).unwrap();
+    let out = stream_stdin(&model, &text.replacen("fs_hz: 500", "fs_hz: 1000", 1));
     refused(&out, &["<stdin>", "1000 Hz"]);
     // A subject the input names and the model does not hold is refused, as --subject is.
-    let text = std::fs::read_to_string(&data).unwrap().replacen(
-        "# fs_hz: 500",
-        "# fs_hz: 500\n# subject: nobody",
-        1,
+    let out = stream_stdin(
+        &model,
+        &text.replacen("# fs_hz: 500", "# fs_hz: 500\n# subject: nobody", 1),
     );
-    let mut child = Command::new(BIN)
-        .args([
-            "stream",
-            "--model",
-            s(&model),
-            "--input",
-            "-",
-            "--speed",
-            "max",
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    {
-        use std::io::Write;
-        let _ = child.stdin.take().unwrap().write_all(text.as_bytes());
-    }
-    refused(
-        &child.wait_with_output().unwrap(),
-        &["`nobody`", "--subject"],
-    );
+    refused(&out, &["`nobody`", "--subject"]);
 }
 
 #[test]
