@@ -100,6 +100,7 @@ fn bench(c: &mut Criterion) {
         adapt: myograsp::model::Adaptation::None,
         smoothing: model.config.stream.clone(),
         hand: model.config.hand.clone(),
+        grasps: None,
         decisions: None,
         status: false,
     };

@@ -106,15 +106,15 @@ impl Config {
         range("stream.majority_vote", st.majority_vote as f64, 1.0, 1000.0)?;
         range("stream.reject_below", st.reject_below, 0.0, 1.0)?;
         range("stream.rest_mav", st.rest_mav, 0.0, 1e12)?;
-        let library = crate::control::GraspLibrary::builtin();
+        // A grasp name travels inside a hand command: nothing but a plain token. Whether the
+        // library knows it is checked when a stream starts, against the library it drives.
         for (class, grasp) in &self.hand.labels {
-            if grasp != "rest" && library.grasp(grasp).is_none() {
+            if !crate::stream::is_grasp_token(grasp) {
                 return Err(Error::config(
                     format!("hand.labels.{}", serde_json::Value::from(class.as_str())),
                     format!(
-                        "{} is not a grasp of the library (rest, {})",
-                        serde_json::Value::from(grasp.as_str()),
-                        library.names()
+                        "{} is not a grasp name (letters, digits, `-`, `_`, `.`; at most 64)",
+                        serde_json::Value::from(grasp.as_str())
                     ),
                 ));
             }

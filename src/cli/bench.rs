@@ -176,6 +176,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         adapt: crate::model::Adaptation::None,
         smoothing: model.config.stream.clone(),
         hand: model.config.hand.clone(),
+        grasps: None,
         decisions: None,
         status: false,
     };

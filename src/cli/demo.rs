@@ -79,6 +79,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let args = super::stream::StreamArgs {
         calibration: crate::model::decoder::CalibrationSource::Model,
         adapt: crate::model::Adaptation::None,
+        grasps: None,
         model: model_path,
         input: test_path.display().to_string(),
         speed: "max".into(),

@@ -43,6 +43,10 @@ pub struct StreamArgs {
     /// with `myograsp adapt` and streamed as a model.
     #[arg(long, default_value = "none", value_parser = parse_adaptation)]
     pub adapt: Adaptation,
+    /// The grasp library the hand knows (as `myograsp hand --grasps`); every class must map
+    /// to one of its grasps. Default: the built-in library.
+    #[arg(long)]
+    pub grasps: Option<PathBuf>,
     /// TOML whose `[stream]` (smoothing) and `[hand]` (labels) sections replace the model's.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -85,6 +89,7 @@ pub fn execute(a: &StreamArgs) -> Result<Summary> {
 fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Failed> {
     let mut ins = vec![a.model.as_path()];
     ins.extend(a.config.as_deref());
+    ins.extend(a.grasps.as_deref());
     if !(a.input == "-" || a.input.starts_with("serial:")) {
         ins.push(std::path::Path::new(&a.input));
     }
@@ -117,6 +122,10 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         adapt: a.adapt,
         smoothing,
         hand,
+        grasps: match &a.grasps {
+            Some(p) => Some(crate::control::GraspLibrary::load(p)?),
+            None => None,
+        },
         decisions: a.decisions.clone(),
         status: stream::status_wanted(),
     };

@@ -40,6 +40,15 @@ impl Default for HandConfig {
     }
 }
 
+/// Whether `name` may travel in a hand command: 1–64 bytes of letters, digits, `-`, `_`, `.`.
+pub fn is_grasp_token(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 64
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_' || b == b'.')
+}
+
 impl HandConfig {
     /// The grasp of a class name.
     pub fn grasp_of<'a>(&'a self, class: &'a str) -> &'a str {
@@ -144,12 +153,7 @@ impl HandSink {
     pub fn send(&mut self, grasp: &str) -> Result<()> {
         // The name goes inside a command line: nothing but a plain token may, whatever the
         // configuration said (the stream also resolves every class to a library grasp).
-        if grasp.is_empty()
-            || grasp.len() > 64
-            || !grasp
-                .bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_' || b == b'.')
-        {
+        if !is_grasp_token(grasp) {
             return Err(Error::data(
                 "hand command",
                 format!(

@@ -27,7 +27,7 @@ use crate::model::decoder::CalibrationSource;
 use crate::model::{Adaptation, Decoder, Model};
 use crate::signal::Calibration;
 
-pub use hand_sink::{HandConfig, HandReport, HandSink, HandTarget};
+pub use hand_sink::{is_grasp_token, HandConfig, HandReport, HandSink, HandTarget};
 pub use latency::{LatencyHistogram, LatencySummary};
 pub use smoothing::{Outcome, Smoother, SmoothingConfig};
 pub use source::{Input, Segment, SourceEvent, SourceStats, Speed};
@@ -59,6 +59,9 @@ pub struct StreamOptions {
     pub smoothing: SmoothingConfig,
     /// Class → grasp names.
     pub hand: HandConfig,
+    /// The grasp library the hand knows (`--grasps`; the built-in one when `None`): every
+    /// class must map to one of its grasps before the stream drives a hand.
+    pub grasps: Option<crate::control::GraspLibrary>,
     /// One JSON object per decision.
     pub decisions: Option<PathBuf>,
     /// A live status line on stderr.
@@ -175,7 +178,14 @@ pub fn run_reporting(
     // Every class resolved to its grasp before the stream starts: a class that the grasp
     // library does not know is an error now, not a command the hand would be sent later.
     if sink.drives_a_hand() {
-        let library = crate::control::GraspLibrary::builtin();
+        let builtin;
+        let library = match &opts.grasps {
+            Some(l) => l,
+            None => {
+                builtin = crate::control::GraspLibrary::builtin();
+                &builtin
+            }
+        };
         for c in &model.classes {
             let g = opts.hand.grasp_of(c);
             if g != "rest" && library.grasp(g).is_none() {
