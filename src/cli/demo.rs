@@ -82,7 +82,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         grasps: None,
         model: model_path,
         input: test_path.display().to_string(),
-        speed: "max".into(),
+        speed: crate::stream::Speed::Max,
         hand: format!("file:{}", commands.display()),
         decisions: Some(a.dir.join("decisions.jsonl")),
         summary: None,

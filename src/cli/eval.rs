@@ -245,8 +245,11 @@ pub fn run(a: EvalArgs) -> Result<()> {
     let mut notes = Vec::new();
     if let Some(files) = training_files(&model) {
         for t in &data.trials {
+            let file = t.source.canonicalize().unwrap_or_else(|_| t.source.clone());
             let s = t.source.display().to_string();
-            if files.contains(&s) && !notes.iter().any(|n: &String| n.contains(&s)) {
+            if files.contains(&file.display().to_string())
+                && !notes.iter().any(|n: &String| n.contains(&s))
+            {
                 notes.push(format!(
                     "{s} is one of the model's training recordings: these figures are in-sample"
                 ));

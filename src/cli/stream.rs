@@ -21,8 +21,8 @@ pub struct StreamArgs {
     #[arg(long)]
     pub input: String,
     /// Replay pace: `realtime` (paced by the sampling rate) or `max`.
-    #[arg(long, default_value = "realtime")]
-    pub speed: String,
+    #[arg(long, value_enum, default_value = "realtime")]
+    pub speed: Speed,
     /// Where grasp commands go: `none`, `file:<path>`, `sim` (the simulated hand in-process)
     /// or `serial:<path>[,baud]` (a hand, or `myograsp hand`, on a serial link).
     #[arg(long, default_value = "none")]
@@ -108,13 +108,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         }
         None => (model.config.stream.clone(), model.config.hand.clone()),
     };
-    let speed = match a.speed.as_str() {
-        "realtime" => Speed::Realtime,
-        "max" => Speed::Max,
-        other => {
-            return Err(Error::config("--speed", format!("`{other}`: realtime or max")).into())
-        }
-    };
+    let speed = a.speed;
     let opts = StreamOptions {
         speed,
         subject: a.subject.clone(),

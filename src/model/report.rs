@@ -60,7 +60,7 @@ pub struct TrainReport {
     pub classes: Vec<String>,
     /// Subjects whose data trained the model.
     pub subjects: Vec<String>,
-    /// The recording files that trained it.
+    /// The recording files that trained it (canonical paths).
     #[serde(default)]
     pub sources: Vec<String>,
     /// Windows used.

@@ -190,7 +190,9 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
         sources: {
             let mut v: Vec<String> = Vec::new();
             for t in &data.trials {
-                let s = t.source.display().to_string();
+                // The file itself, whatever path named it, so `eval` can recognise it.
+                let file = t.source.canonicalize().unwrap_or_else(|_| t.source.clone());
+                let s = file.display().to_string();
                 if !v.contains(&s) {
                     v.push(s);
                 }

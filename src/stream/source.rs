@@ -34,8 +34,8 @@ pub enum SourceEvent {
     Samples(Vec<f64>),
 }
 
-/// How fast a replay runs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How fast a replay runs (`--speed`).
+#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum)]
 pub enum Speed {
     /// Paced by the sampling rate.
     Realtime,
