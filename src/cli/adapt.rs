@@ -52,15 +52,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
     }
     let model = Model::load(&a.model)?;
     let data = Dataset::load_all(&a.data, Some(model.fs_hz), &model.config.io)?;
-    if data.channels != model.channels || (data.fs - model.fs_hz).abs() > 1e-9 {
-        return Err(Error::data(
-            "adapt",
-            format!(
-                "the session has {} channels at {} Hz, the model {} at {} Hz",
-                data.channels, data.fs, model.channels, model.fs_hz
-            ),
-        ));
-    }
+    model.check_fits(&data, &super::eval::paths_of(&a.data))?;
     let cals = calibrations_for(&model, &data, a.calibration, a.subject.as_deref())?;
     if cals.len() != 1 {
         return Err(Error::data(

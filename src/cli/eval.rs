@@ -114,7 +114,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         return Err(Error::config("--reject-below", "must be within 0..=1"));
     }
     let data = Dataset::load_all(&a.data, Some(model.fs_hz), &model.config.io)?;
-    check_fits(&model, &data, &a)?;
+    model.check_fits(&data, &paths_of(&a.data))?;
     let cals = calibrations_for(&model, &data, a.calibration, a.subject.as_deref())?;
     let mut source = BTreeMap::new();
     for (s, _, from) in &cals {
@@ -201,12 +201,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 .find(|(s, _)| *s == t.subject)
                 .map(|(_, c)| c.clone())
                 .ok_or_else(|| Error::data(t.describe(), "no calibration"))?;
-            let mode = if adapt == Adaptation::Unsupervised {
-                Adaptation::Unsupervised
-            } else {
-                Adaptation::None
-            };
-            decoder = Some((t.source.clone(), Decoder::new(&decider, cal, mode)?));
+            // A labelled refit is already in `decider`; the decoder adds only tracking.
+            decoder = Some((t.source.clone(), Decoder::new(&decider, cal, adapt)?));
         }
         let Some((_, dec)) = decoder.as_mut() else {
             continue;
@@ -341,31 +337,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-fn check_fits(model: &Model, data: &Dataset, a: &EvalArgs) -> Result<()> {
-    let name = a
-        .data
+/// The recordings' paths, for messages.
+pub(super) fn paths_of(paths: &[PathBuf]) -> String {
+    paths
         .iter()
         .map(|p| p.display().to_string())
         .collect::<Vec<_>>()
-        .join(", ");
-    if data.channels != model.channels {
-        return Err(Error::data(
-            name,
-            format!(
-                "{} channels, but the model {} is for {}",
-                data.channels,
-                a.model.display(),
-                model.channels
-            ),
-        ));
-    }
-    if (data.fs - model.fs_hz).abs() > 1e-9 {
-        return Err(Error::data(
-            name,
-            format!("sampled at {} Hz, the model at {} Hz", data.fs, model.fs_hz),
-        ));
-    }
-    Ok(())
+        .join(", ")
 }
 
 /// The class index of every window's trial label.

@@ -31,7 +31,6 @@ pub struct IoConfig {
 
 /// A detected continuous layout: which variables hold what.
 struct Layout<'a> {
-    name: &'static str,
     emg: &'a MatArray,
     labels: &'a MatArray,
     repetitions: Option<&'a MatArray>,
@@ -102,15 +101,16 @@ fn detect<'a>(arrays: &'a [MatArray], io: &IoConfig, path: &Path) -> Result<Layo
         &io.repetition_variable,
         &["rerepetition", "repetition", "gestureCounter"],
     );
-    let (name, rest) = if labels.name == "relabel" {
-        ("UniBo", "1")
+    // The rest label by layout: UniBo's `relabel` counts from 1 (rest), NinaPro's stimuli
+    // from 0 (rest).
+    let rest = if labels.name == "relabel" {
+        "1"
     } else if labels.name == "restimulus" || labels.name == "stimulus" {
-        ("NinaPro", "0")
+        "0"
     } else {
-        ("custom", "rest")
+        "rest"
     };
     Ok(Layout {
-        name,
         emg,
         labels,
         repetitions,
@@ -236,7 +236,6 @@ pub fn load(
         });
         start = end;
     }
-    let _ = layout.name;
     Ok((
         Dataset {
             fs,

@@ -67,16 +67,6 @@ impl<'m> Decoder<'m> {
         })
     }
 
-    /// The model decided with.
-    pub fn model(&self) -> &Model {
-        self.model
-    }
-
-    /// The calibration windows are conditioned with.
-    pub fn calibration(&self) -> &Calibration {
-        &self.calibration
-    }
-
     /// Number of feature values per window.
     pub fn feature_len(&self) -> usize {
         self.features.len()
@@ -138,11 +128,6 @@ impl<'m> Decoder<'m> {
     /// One-vs-one votes per class of the latest decision.
     pub fn votes(&self) -> &[u32] {
         &self.scratch.votes
-    }
-
-    /// Class probabilities of the latest decision (meaningful with pair sigmoids).
-    pub fn probabilities(&self) -> &[f64] {
-        &self.coupling.p
     }
 }
 

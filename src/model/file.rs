@@ -213,6 +213,26 @@ impl Model {
             .validate(extractor.len(), self.classes.len())
     }
 
+    /// Checks that recordings (`name` in messages) have this model's channel count and rate.
+    pub fn check_fits(&self, data: &crate::io::Dataset, name: &str) -> Result<()> {
+        if data.channels != self.channels {
+            return Err(Error::data(
+                name,
+                format!(
+                    "{} channels, but the model is for {}",
+                    data.channels, self.channels
+                ),
+            ));
+        }
+        if (data.fs - self.fs_hz).abs() > 1e-9 {
+            return Err(Error::data(
+                name,
+                format!("sampled at {} Hz, the model at {} Hz", data.fs, self.fs_hz),
+            ));
+        }
+        Ok(())
+    }
+
     /// The class index of `trial`'s label, or an error naming its file.
     pub fn class_of(&self, trial: &crate::io::Trial) -> Result<usize> {
         self.classes

@@ -208,20 +208,7 @@ pub fn run_reporting(
     let replay_data = match input {
         Input::Replay(p) => {
             let d = crate::io::Dataset::load(p, Some(fs))?;
-            if d.channels != ch {
-                return Err(Error::data(
-                    p.display().to_string(),
-                    format!("{} channels, the model needs {ch}", d.channels),
-                )
-                .into());
-            }
-            if (d.fs - fs).abs() > 1e-9 {
-                return Err(Error::data(
-                    p.display().to_string(),
-                    format!("sampled at {} Hz, the model at {fs} Hz", d.fs),
-                )
-                .into());
-            }
+            model.check_fits(&d, &p.display().to_string())?;
             Some(d)
         }
         _ => None,
