@@ -15,13 +15,13 @@ use std::path::Path;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use myograsp::config::Config;
 use myograsp::io::Dataset;
-use myograsp::model::folds::Folds;
-use myograsp::model::search::{cross_validate, CvProblem};
-use myograsp::model::train::Prepared;
-use myograsp::model::{train, GridConfig, TrainOptions};
+use myograsp::model::{HandConfig, Smoother, SmoothingConfig};
 use myograsp::signal::Calibration;
-use myograsp::stream::smoothing::{Smoother, SmoothingConfig};
 use myograsp::stream::{HandTarget, Input, Speed, StreamOptions};
+use myograsp::train::folds::Folds;
+use myograsp::train::search::{cross_validate, CvProblem};
+use myograsp::train::Prepared;
+use myograsp::train::{train, GridConfig, TrainOptions};
 
 fn data() -> (Dataset, &'static str, Option<&'static Path>) {
     let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
@@ -96,10 +96,10 @@ fn bench(c: &mut Criterion) {
     let opts = StreamOptions {
         speed: Speed::Max,
         subject: None,
-        calibration: myograsp::model::decoder::CalibrationSource::Model,
+        calibration: myograsp::model::CalibrationSource::Model,
         adapt: myograsp::model::Adaptation::None,
-        smoothing: model.config.stream.clone(),
-        hand: model.config.hand.clone(),
+        smoothing: SmoothingConfig::default(),
+        hand: HandConfig::default(),
         grasps: None,
         decisions: None,
         status: false,

@@ -12,9 +12,9 @@ use myograsp::config::Config;
 use myograsp::io::Dataset;
 use myograsp::model::isa::Isa;
 use myograsp::model::svm::{PairMachine, SvmModel};
-use myograsp::model::train::Prepared;
-use myograsp::model::{train, Adaptation, Decoder, GridConfig, TrainOptions};
+use myograsp::model::{Adaptation, Decoder};
 use myograsp::rng::Rng;
+use myograsp::train::{train, GridConfig, Prepared, TrainOptions};
 
 fn setup() -> (Dataset, Config, &'static str) {
     let cfg = Config {
@@ -37,28 +37,32 @@ fn bench(c: &mut Criterion) {
     let sv = clf.svm.support_count();
     let row: Vec<f64> = prep.table.values.row(100).to_vec();
     let mut buf = row.clone();
-    let mut reduced = vec![0.0; clf.preprocess.output_len()];
-    let mut scratch = clf.svm.scratch();
+    let mut compiled = clf.compile();
     c.bench_function(
         &format!(
-            "predict scaler+pca+svm ({source}, {sv} SVs, dim {})",
+            "predict scaler+pca+svm+confidence ({source}, {sv} SVs, dim {})",
             clf.svm.dim
         ),
         |b| {
             b.iter(|| {
                 buf.copy_from_slice(&row);
-                black_box(clf.predict_features(black_box(&mut buf), &mut reduced, &mut scratch))
+                black_box(compiled.decide(black_box(&mut buf)))
             })
         },
     );
-    let cal = model.calibrations[0].calibration.clone();
-    let mut decoder = Decoder::new(&model, cal, Adaptation::None).expect("decoder");
+    let mut decoder = Decoder::plan_default(&model, Adaptation::None).expect("decoder");
     let trial = &data.trials[3];
     let raw = trial
         .samples
         .slice(ndarray::s![250..250 + model.windowing.len, ..]);
     c.bench_function(&format!("predict raw window end to end ({source})"), |b| {
-        b.iter(|| black_box(decoder.decide_window(black_box(raw)).expect("decide")))
+        b.iter(|| {
+            black_box(
+                decoder
+                    .decide_window(&trial.subject, black_box(raw))
+                    .expect("decide"),
+            )
+        })
     });
 }
 
@@ -113,8 +117,8 @@ fn bench_reference_size(c: &mut Criterion) {
     let inputs: Vec<Vec<f64>> = (0..64)
         .map(|_| (0..model.dim).map(|_| 1.5 * rng.normal()).collect())
         .collect();
-    let mut scratch = model.scratch();
     for isa in Isa::available() {
+        let mut compiled = model.compile_for(isa);
         let mut next = 0;
         c.bench_function(
             &format!(
@@ -126,7 +130,7 @@ fn bench_reference_size(c: &mut Criterion) {
             |b| {
                 b.iter(|| {
                     next = (next + 1) % inputs.len();
-                    black_box(model.predict_with(isa, black_box(&inputs[next]), &mut scratch))
+                    black_box(compiled.predict(black_box(&inputs[next])))
                 })
             },
         );

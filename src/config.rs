@@ -1,5 +1,7 @@
 //! The one TOML configuration file: every setting has a built-in default, and unknown keys
-//! are rejected so a typo cannot pass silently.
+//! are rejected so a typo cannot pass silently. This is the top layer of settings: each
+//! section is defined by the module it configures, and only `cli` and `train` read the
+//! whole file (a model stores the sections it needs, a stream is handed its own).
 
 use std::path::Path;
 
@@ -8,9 +10,10 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::features::FeatureConfig;
 use crate::io::IoConfig;
-use crate::model::{GridConfig, PreprocessConfig};
+use crate::model::PreprocessConfig;
 use crate::signal::SignalConfig;
 use crate::stream::{HandConfig, SmoothingConfig};
+use crate::train::GridConfig;
 
 /// The whole configuration (see `docs/` for every field).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -61,65 +64,12 @@ impl Config {
     /// run for hours, allocate without bound, or send the hand anything but a known grasp.
     /// Errors name the field.
     pub fn check(&self) -> Result<()> {
-        let range = |field: &str, v: f64, lo: f64, hi: f64| -> Result<()> {
-            if v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err(Error::config(field, format!("{v} is outside {lo}..={hi}")))
-            }
-        };
-        let s = &self.signal;
-        if let Some(fs) = s.fs_hz {
-            range("signal.fs_hz", fs, 1.0, 1e6)?;
-        }
-        range("signal.window_ms", s.window_ms, 1.0, 60_000.0)?;
-        range("signal.increment_ms", s.increment_ms, 1.0, 60_000.0)?;
-        range("signal.mvc_window_ms", s.mvc_window_ms, 1.0, 60_000.0)?;
-        let f = &self.features;
-        range("features.level", f.level as f64, 1.0, 8.0)?;
-        if f.wavelets.len() > 32 {
-            return Err(Error::config("features.wavelets", "at most 32 wavelets"));
-        }
-        let m = &self.model;
-        range("model.components", m.components as f64, 1.0, 10_000.0)?;
-        if let Some(v) = m.explained_variance {
-            range("model.explained_variance", v, 1e-6, 1.0)?;
-        }
-        let g = &self.grid;
-        range("grid.folds", g.folds as f64, 2.0, 100.0)?;
-        range("grid.eval_folds", g.eval_folds as f64, 2.0, 100.0)?;
-        // The solver's tolerance: 0, negative or NaN would run every solve to the iteration
-        // cap (hours); above 1 stops before learning anything.
-        range("grid.eps", g.eps, 1e-9, 1.0)?;
-        if g.log2_c.len() > 1000 || g.log2_gamma.len() > 1000 {
-            return Err(Error::config("grid", "at most 1000 values per axis"));
-        }
-        for (field, vals) in [
-            ("grid.log2_c", &g.log2_c),
-            ("grid.log2_gamma", &g.log2_gamma),
-        ] {
-            for &v in vals.iter() {
-                range(field, v, -40.0, 40.0)?;
-            }
-        }
-        let st = &self.stream;
-        range("stream.majority_vote", st.majority_vote as f64, 1.0, 1000.0)?;
-        range("stream.reject_below", st.reject_below, 0.0, 1.0)?;
-        range("stream.rest_mav", st.rest_mav, 0.0, 1e12)?;
-        // A grasp name travels inside a hand command: nothing but a plain token. Whether the
-        // library knows it is checked when a stream starts, against the library it drives.
-        for (class, grasp) in &self.hand.labels {
-            if !crate::stream::is_grasp_token(grasp) {
-                return Err(Error::config(
-                    format!("hand.labels.{}", serde_json::Value::from(class.as_str())),
-                    format!(
-                        "{} is not a grasp name (letters, digits, `-`, `_`, `.`; at most 64)",
-                        serde_json::Value::from(grasp.as_str())
-                    ),
-                ));
-            }
-        }
-        Ok(())
+        self.signal.check()?;
+        self.features.check()?;
+        self.model.check()?;
+        self.grid.check()?;
+        self.stream.check()?;
+        self.hand.check()
     }
 
     /// Parses TOML `text` without [`Self::check`].

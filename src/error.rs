@@ -32,6 +32,9 @@ pub enum Error {
         /// What is wrong with it.
         message: String,
     },
+    /// A stage of a stream found its neighbour gone: the stream is stopping for a reason
+    /// reported by another stage (or its input ended).
+    Stopped,
     /// A configuration value is invalid; `field` is its dotted TOML path.
     Config {
         /// The setting, e.g. `signal.window_ms`.
@@ -80,6 +83,16 @@ impl Error {
     }
 }
 
+/// `Ok` when `v` lies within `lo..=hi` (NaN never does), else a [`Error::Config`] naming
+/// `field`: the range check of every configuration section.
+pub fn check_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(Error::config(field, format!("{v} is outside {lo}..={hi}")))
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -97,6 +110,7 @@ impl fmt::Display for Error {
             }
             Error::Data { context, message } => write!(f, "{context}: {message}"),
             Error::Config { field, message } => write!(f, "config `{field}`: {message}"),
+            Error::Stopped => f.write_str("the stream stopped"),
         }
     }
 }

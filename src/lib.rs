@@ -18,10 +18,12 @@ pub mod features;
 pub mod fuzzing;
 pub mod hand;
 pub mod io;
+pub mod metrics;
 pub mod model;
 pub mod rng;
 pub mod signal;
 pub mod stream;
+pub mod train;
 pub mod wavelet;
 
 pub use error::{Error, Result};

@@ -146,7 +146,9 @@ fn train_then_eval_and_bad_models() {
 
     // Unknown version.
     let v99 = dir.path().join("v99.json");
-    std::fs::write(&v99, text.replacen("\"version\":1", "\"version\":99", 1)).unwrap();
+    let current = format!("\"version\":{}", myograsp::model::MODEL_VERSION);
+    assert!(text.contains(&current));
+    std::fs::write(&v99, text.replacen(&current, "\"version\":99", 1)).unwrap();
     let out = run(&[os("eval"), os("--model"), os(&v99), os("--data"), os(&data)]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);

@@ -150,7 +150,7 @@ fn write_seed_corpus() {
         ..Default::default()
     })
     .unwrap();
-    let model = myograsp::model::train(&train_data, &cfg, &Default::default()).unwrap();
+    let model = myograsp::train::train(&train_data, &cfg, &Default::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("m.json");
     model.save(&p).unwrap();

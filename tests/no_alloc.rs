@@ -69,11 +69,12 @@ fn conditioning_and_features_do_not_allocate_per_window() {
 
 #[test]
 fn a_whole_decision_does_not_allocate_per_window() {
-    // Conditioning → features → scaler → PCA → SVM (the stream's features and classifier
-    // stages), then smoothing, on a model trained on simulated data.
+    // The decoder's every step: conditioning and its check → features → scaler → PCA →
+    // SVM → confidence → smoothing → grasp (the steps the stream's stages run), on a model
+    // trained on simulated data.
     use myograsp::config::Config;
-    use myograsp::model::{train, Adaptation, Decoder, GridConfig, TrainOptions};
-    use myograsp::stream::{Smoother, SmoothingConfig};
+    use myograsp::model::{Adaptation, Decoder};
+    use myograsp::train::{train, GridConfig, TrainOptions};
     let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
         trials_per_class: 3,
         ..Default::default()
@@ -84,18 +85,21 @@ fn a_whole_decision_does_not_allocate_per_window() {
         ..Config::default()
     };
     let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
-    let cal = model.calibrations[0].calibration.clone();
     // Unsupervised adaptation is the costliest path: tracking, coupling, confidence.
-    let mut p = Decoder::new(&model, cal, Adaptation::Unsupervised).unwrap();
-    let mut sm = Smoother::new(&SmoothingConfig::default(), model.classes.len()).unwrap();
+    let mut p = Decoder::plan_default(&model, Adaptation::Unsupervised).unwrap();
     let trial = &data.trials[4];
+    let window = |w: usize| trial.samples.slice(ndarray::s![w * 125..(w + 1) * 125, ..]);
+    // The first decision resolves the subject's calibration (once per subject, not per
+    // window): it is made on another trial of the same subject.
+    let other = &data.trials[3];
+    assert_eq!(other.subject, trial.subject);
+    p.decide_window(&other.subject, other.samples.slice(ndarray::s![..125, ..]))
+        .unwrap();
     let mut classes = Vec::with_capacity(20);
     let before = mine();
     for w in 0..8 {
-        let view = trial.samples.slice(ndarray::s![w * 125..(w + 1) * 125, ..]);
-        let d = p.decide_window(view).unwrap();
-        let _ = sm.push(d.class, d.confidence, 0.5);
-        classes.push(d.class);
+        let d = p.decide_window(&trial.subject, window(w)).unwrap();
+        classes.push(d.decision.expect("a clean window is decided").class);
     }
     let after = mine();
     assert_eq!(

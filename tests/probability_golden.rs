@@ -2,7 +2,8 @@
 //! Platt sigmoids against scikit-learn's `_sigmoid_calibration`, pairwise coupling against a
 //! direct solve of Wu, Lin & Weng's method-2 system.
 
-use myograsp::model::probability::{fit_sigmoid, Coupling, PairSigmoids};
+use myograsp::model::probability::{Coupling, PairSigmoids};
+use myograsp::train::fit::fit_sigmoid;
 
 fn golden() -> serde_json::Value {
     serde_json::from_str(include_str!("golden/probability.json")).unwrap()

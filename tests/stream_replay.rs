@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 
 use myograsp::config::Config;
 use myograsp::io::Dataset;
-use myograsp::model::{train, GridConfig, TrainOptions};
+use myograsp::train::{train, GridConfig, TrainOptions};
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 const FEMALE_2: &str = "../shared/datasets/uci-semg-db1/female_2.mat";

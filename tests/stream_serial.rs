@@ -7,8 +7,8 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use myograsp::config::Config;
-use myograsp::model::{train, GridConfig, TrainOptions};
 use myograsp::stream::frame::encode;
+use myograsp::train::{train, GridConfig, TrainOptions};
 use serialport::SerialPort;
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");

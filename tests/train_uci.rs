@@ -10,8 +10,8 @@ use myograsp::config::Config;
 use myograsp::io::Dataset;
 use myograsp::model::preprocess::Preprocessor;
 use myograsp::model::svm::{FitParams, SvmModel};
-use myograsp::model::train::Prepared;
-use myograsp::model::{train, GridConfig, GridPreset, TrainOptions};
+use myograsp::train::Prepared;
+use myograsp::train::{train, GridConfig, GridPreset, TrainOptions};
 use ndarray::Array1;
 use serde_json::Value;
 
@@ -78,6 +78,7 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
     assert_eq!(loaded.classifier, model.classifier);
     let preds = loaded
         .classifier
+        .compile()
         .predict_rows(Prepared::new(&data, &cfg).unwrap().table.values.view());
     let train_acc = preds
         .iter()
@@ -95,14 +96,14 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
     let prepared = Prepared::new(&data, &cfg).unwrap();
     let clf = &loaded.classifier;
     let mut reduced = vec![0.0; clf.preprocess.output_len()];
-    let mut scratch = clf.svm.scratch();
+    let mut svm = clf.svm.compile();
     let (mut flips, mut smallest_margin, mut worst) = (0, f64::INFINITY, 0.0f64);
     for (row, &fast) in prepared.table.values.rows().into_iter().zip(&preds) {
         let mut x = row.to_vec();
         clf.preprocess.apply(&mut x, &mut reduced);
         let d = clf.svm.decision_values(&reduced);
-        clf.svm.predict(&reduced, &mut scratch);
-        for (f, e) in scratch.decisions.iter().zip(&d) {
+        svm.predict(&reduced);
+        for (f, e) in svm.decisions().iter().zip(&d) {
             worst = worst.max((f - e).abs());
         }
         let margin = d.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));

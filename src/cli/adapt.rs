@@ -8,9 +8,10 @@ use clap::Args;
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
 use crate::io::Dataset;
-use crate::model::adapt::{adapt_labelled, labelled_windows, LabelledSession};
-use crate::model::decoder::{calibrations_for, CalibrationSource};
-use crate::model::{KeepTraining, Model};
+use crate::model::calibrations::{Calibrations, UnknownSubject};
+use crate::model::{CalibrationSource, Model};
+use crate::train::adapt::{adapt_labelled, labelled_windows, LabelledSession};
+use crate::train::KeepTraining;
 
 /// Arguments of `myograsp adapt`.
 #[derive(Debug, Args)]
@@ -36,12 +37,16 @@ pub struct AdaptArgs {
     /// Where to write the adapted model.
     #[arg(long)]
     pub out: PathBuf,
+    /// TOML whose `[io]` section (recording layout) applies to the session's files.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Runs `myograsp adapt`.
 pub fn run(a: AdaptArgs) -> Result<()> {
     let mut ins: Vec<&std::path::Path> = a.data.iter().map(PathBuf::as_path).collect();
     ins.push(&a.model);
+    ins.extend(a.config.as_deref());
     super::refuse_overwrite(&ins, &[("--out", &a.out)])?;
     let keep = a.keep_training;
     if !(1..=1000).contains(&a.reps) {
@@ -51,19 +56,25 @@ pub fn run(a: AdaptArgs) -> Result<()> {
         ));
     }
     let model = Model::load(&a.model)?;
-    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &model.config.io)?;
+    let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
+    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &run_cfg.io)?;
     model.check_fits(&data, &super::eval::paths_of(&a.data))?;
-    let cals = calibrations_for(&model, &data, a.calibration, a.subject.as_deref())?;
-    if cals.len() != 1 {
+    let cals = Calibrations::resolve(
+        &model,
+        a.calibration,
+        a.subject.as_deref(),
+        Some(&data),
+        UnknownSubject::UseOnly,
+    )?;
+    let [r] = cals.resolved() else {
         return Err(Error::data(
             "adapt",
             "the session holds several subjects; adapt one wearer at a time",
         ));
-    }
-    let (subject, cal, from) = &cals[0];
+    };
+    let (subject, cal, from) = (&r.subject, &r.calibration, &r.origin);
     let pairs = vec![(subject.clone(), cal.clone())];
-    let table =
-        FeatureTable::compute_with(&data, &model.config.signal, &model.config.features, &pairs)?;
+    let table = FeatureTable::compute_with(&data, &model.signal, &model.features, &pairs)?;
     let mask = labelled_windows(&data, &table, a.reps);
     let session = LabelledSession {
         data: &data,

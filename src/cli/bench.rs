@@ -10,8 +10,10 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::io::Dataset;
-use crate::model::{train, GridConfig, Model, TrainOptions};
-use crate::stream::{self, HandTarget, Input, Smoother, Speed, StreamOptions, BUDGET_US};
+use crate::model::calibrations::{Calibrations, UnknownSubject};
+use crate::model::{CalibrationSource, Decoder, GraspTable, Model, RunPlan};
+use crate::stream::{self, HandTarget, Input, Speed, StreamOptions, BUDGET_US};
+use crate::train::{train, GridConfig, TrainOptions};
 
 /// Arguments of `myograsp bench`.
 #[derive(Debug, Args)]
@@ -28,6 +30,10 @@ pub struct BenchArgs {
     /// Windows to time per stage (at most the data holds).
     #[arg(long, default_value_t = 5000)]
     pub windows: usize,
+    /// TOML whose `[stream]` (smoothing) and `[hand]` (labels) sections apply, as for
+    /// `stream --config`.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Percentiles of one stage, µs.
@@ -105,50 +111,58 @@ pub fn run(a: BenchArgs) -> Result<()> {
             ),
         ));
     }
-    let cal = model
-        .calibration_for(data.trials.first().map(|t| t.subject.as_str()))
-        .or_else(|| model.calibration_for(None))
-        .or(model.calibrations.first())
-        .map(|c| c.calibration.clone())
-        .ok_or_else(|| Error::data("bench", "model has no calibration"))?;
+    let run_cfg = Config::load_or_default(a.config.as_deref())?;
+    let library = crate::control::GraspLibrary::builtin();
+    // The decoder `eval` and `stream` decide with, planned as a stream plans it (the
+    // recording's subject, the model's calibration), and timed step by step.
+    let mut decoder = Decoder::plan(
+        &model,
+        RunPlan {
+            calibrations: Calibrations::resolve(
+                &model,
+                CalibrationSource::Model,
+                None,
+                Some(&data),
+                UnknownSubject::UseOnly,
+            )?,
+            adapt: crate::model::Adaptation::None,
+            smoothing: &run_cfg.stream,
+            grasps: GraspTable::resolve(&model.classes, &run_cfg.hand, None)?,
+        },
+    )?;
     let w = model.windowing;
     let windows: Vec<_> = data
         .trials
         .iter()
-        .flat_map(|t| w.windows(t))
+        .flat_map(|t| w.windows(t).map(move |(_, v)| (t.subject.as_str(), v)))
         .take(a.windows)
-        .map(|(_, v)| v)
         .collect();
     if windows.is_empty() {
         return Err(Error::data(source, "no complete window"));
     }
-    let clf = &model.classifier;
-    let mut buf = cal.buffer(w.len);
-    // The same decoder `eval` and `stream` decide with, timed step by step.
-    let mut decoder = crate::model::Decoder::new(&model, cal, crate::model::Adaptation::None)?;
-    let mut feat = vec![0.0; decoder.feature_len()];
-    let mut smoother = Smoother::new(&model.config.stream, model.classes.len())?;
+    let steps = decoder.steps_mut();
+    let mut buf = ndarray::Array2::<f64>::zeros((model.channels, w.len));
+    let mut feat = vec![0.0; steps.features.len()];
     // SHC + LHC: the decision's grasp planned and handed to the five finger controllers
     // (inline master, as `--hand sim`), for every decision rather than only on a change.
     let geometry = crate::control::shc::HandGeometry::default();
-    let planner = crate::control::Planner::new(crate::control::GraspLibrary::builtin(), geometry);
+    let planner = crate::control::Planner::new(library, geometry);
     let mut master =
         crate::control::Master::inline(&crate::control::ControllerParams::default(), &geometry);
     let mut times: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     let us = |t: Instant| t.elapsed().as_secs_f64() * 1e6;
-    for v in &windows {
+    for (subject, v) in &windows {
+        let cal = steps.conditioner.calibration(subject)?.clone();
         let t0 = Instant::now();
-        decoder.condition(*v, buf.view_mut())?;
+        let checked = steps.conditioner.condition(&cal, *v, buf.view_mut());
         let t1 = Instant::now();
-        decoder.extract(buf.view(), &mut feat)?;
+        steps.features.extract(buf.view(), &mut feat)?;
         let t2 = Instant::now();
-        let decision = decoder.decide_features(&mut feat);
-        let class = decision.class;
+        let decision = steps.classify.decide(&mut feat);
         let t3 = Instant::now();
-        std::hint::black_box(smoother.push(class, decision.confidence, 0.5));
+        let (_, grasp) = steps.grasping.push(Some(decision), checked.mav);
         let t4 = Instant::now();
-        let grasp = model.config.hand.grasp_of(&model.classes[class]);
-        let planned = match planner.plan(grasp) {
+        let planned = match planner.plan(steps.grasping.table().name(grasp)) {
             Ok(plan) => master.apply(&plan).is_ok(),
             Err(_) => false, // a class the grasp library does not know: not timed
         };
@@ -169,13 +183,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         }
         times.entry("6 all in-process").or_default().push(us(t0));
     }
+    let isa = steps.classify.classifier().isa();
     let opts = StreamOptions {
         speed: Speed::Max,
         subject: None,
-        calibration: crate::model::decoder::CalibrationSource::Model,
+        calibration: CalibrationSource::Model,
         adapt: crate::model::Adaptation::None,
-        smoothing: model.config.stream.clone(),
-        hand: model.config.hand.clone(),
+        smoothing: run_cfg.stream.clone(),
+        hand: run_cfg.hand.clone(),
         grasps: None,
         decisions: None,
         status: false,
@@ -202,8 +217,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         },
         realtime_factor: summary.realtime_factor,
         windows: windows.len(),
-        support_vectors: clf.svm.support_count(),
-        isa: crate::model::isa::Isa::detect().name().to_string(),
+        support_vectors: model.classifier.svm.support_count(),
+        isa: isa.name().to_string(),
         data: source,
     };
     println!(

@@ -10,7 +10,7 @@ use clap::Args;
 use crate::config::Config;
 use crate::emgsim::{simulate, SimConfig};
 use crate::error::{Error, Result};
-use crate::model::{train, GridPreset, TrainOptions};
+use crate::train::{train, GridPreset, TrainOptions};
 
 /// Arguments of `myograsp demo`.
 #[derive(Debug, Args)]
@@ -59,13 +59,19 @@ pub fn run(a: DemoArgs) -> Result<()> {
     cfg.grid.log2_c = vec![1.0, 3.0, 5.0];
     cfg.grid.log2_gamma = vec![-7.0, -5.0, -3.0];
     let data = crate::io::Dataset::load(&train_path, None)?;
-    let mut model = train(&data, &cfg, &TrainOptions::default())?;
+    let model = train(&data, &cfg, &TrainOptions::default())?;
     // Calibrate the rest gate: half the quietest training window (in MVC units), so relaxed
-    // muscle opens the hand instead of being forced into a grasp.
+    // muscle opens the hand instead of being forced into a grasp. It is a setting of the
+    // run, so it goes in the stream's configuration, not the model.
     let rest_mav = 0.5 * quietest_window_mav(&data, &model)?;
-    model.config.stream.rest_mav = rest_mav;
     let model_path = a.dir.join("model.json");
     model.save(&model_path)?;
+    let stream_cfg = a.dir.join("stream.toml");
+    std::fs::write(
+        &stream_cfg,
+        format!("# The demo's rest gate: half the quietest training window.\n[stream]\nrest_mav = {rest_mav:?}\n"),
+    )
+    .map_err(|e| Error::io(&stream_cfg, e))?;
     let r = model
         .report
         .as_ref()
@@ -77,7 +83,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
 
     let commands = a.dir.join("hand_commands.log");
     let args = super::stream::StreamArgs {
-        calibration: crate::model::decoder::CalibrationSource::Model,
+        calibration: crate::model::CalibrationSource::Model,
         adapt: crate::model::Adaptation::None,
         grasps: None,
         model: model_path,
@@ -87,7 +93,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         decisions: Some(a.dir.join("decisions.jsonl")),
         summary: None,
         subject: None,
-        config: None,
+        config: Some(stream_cfg),
     };
     let s = super::stream::execute(&args)?;
     println!("3. streamed the unseen session through the live pipeline (--speed max):");

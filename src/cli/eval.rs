@@ -11,12 +11,15 @@ use super::parse_adaptation;
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
 use crate::io::Dataset;
-use crate::model::adapt::{adapt_labelled, labelled_windows, LabelledSession};
-use crate::model::decoder::{calibrations_for, CalibrationSource};
-use crate::model::metrics::{
+use crate::metrics::{
     decision_metrics, rejection_curve, score, DecisionMetrics, Metrics, RejectionPoint,
 };
-use crate::model::{Adaptation, Decoder, KeepTraining, Model};
+use crate::model::calibrations::{Calibrations, UnknownSubject};
+use crate::model::{
+    Adaptation, CalibrationSource, Decoder, GraspTable, HandConfig, Model, RunPlan, SmoothingConfig,
+};
+use crate::train::adapt::{adapt_labelled, labelled_trials, LabelledSession};
+use crate::train::KeepTraining;
 
 /// Arguments of `myograsp eval`.
 #[derive(Debug, Args)]
@@ -41,10 +44,14 @@ pub struct EvalArgs {
     /// (when the stored model still gets 80 % of the labelled windows right), always, never.
     #[arg(long, value_enum, default_value = "auto")]
     pub keep_training: KeepTraining,
-    /// Reject decisions whose confidence is below this (default: the model's
-    /// `stream.reject_below`).
+    /// Reject decisions whose confidence is below this (default: `[stream] reject_below` of
+    /// --config, else 0).
     #[arg(long)]
     pub reject_below: Option<f64>,
+    /// TOML whose `[io]` (recording layout) and `[stream]` (rejection) sections apply to this
+    /// run; the model brings its own windowing, features and classifier.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Where to write the report as JSON.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -101,57 +108,81 @@ pub struct EvalReport {
 pub fn run(a: EvalArgs) -> Result<()> {
     let mut ins: Vec<&std::path::Path> = a.data.iter().map(PathBuf::as_path).collect();
     ins.push(&a.model);
+    ins.extend(a.config.as_deref());
     let mut outs = Vec::new();
     outs.extend(a.report.as_deref().map(|p| ("--report", p)));
     outs.extend(a.predictions.as_deref().map(|p| ("--predictions", p)));
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     super::refuse_overwrite(&ins, &outs)?;
     let model = Model::load(&a.model)?;
+    let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
     let adapt = a.adapt;
     let keep = a.keep_training;
-    let reject_below = a.reject_below.unwrap_or(model.config.stream.reject_below);
+    let reject_below = a.reject_below.unwrap_or(run_cfg.stream.reject_below);
     if !(0.0..=1.0).contains(&reject_below) {
         return Err(Error::config("--reject-below", "must be within 0..=1"));
     }
-    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &model.config.io)?;
+    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &run_cfg.io)?;
     model.check_fits(&data, &paths_of(&a.data))?;
-    let cals = calibrations_for(&model, &data, a.calibration, a.subject.as_deref())?;
+    let cals = Calibrations::resolve(
+        &model,
+        a.calibration,
+        a.subject.as_deref(),
+        Some(&data),
+        UnknownSubject::UseOnly,
+    )?;
     let mut source = BTreeMap::new();
-    for (s, _, from) in &cals {
-        println!("calibration of {s}: {from}");
+    for r in cals.resolved() {
+        println!("calibration of {}: {}", r.subject, r.origin);
         let kind = match a.calibration {
             CalibrationSource::Model => "model",
             CalibrationSource::Session => "session",
         };
-        source.insert(s.clone(), kind.to_string());
+        source.insert(r.subject.clone(), kind.to_string());
     }
-    let pairs: Vec<(String, crate::signal::Calibration)> = cals
+    // Every window of the recordings, in recording order: (trial, start).
+    let windows: Vec<(usize, usize)> = data
+        .trials
         .iter()
-        .map(|(s, c, _)| (s.clone(), c.clone()))
+        .enumerate()
+        .flat_map(|(i, t)| {
+            model
+                .windowing
+                .starts(t.samples.nrows())
+                .map(move |s| (i, s))
+        })
         .collect();
-    let table =
-        FeatureTable::compute_with(&data, &model.config.signal, &model.config.features, &pairs)?;
-    let truth = truth_of(&model, &data, &table)?;
+    let truth = windows
+        .iter()
+        .map(|&(t, _)| model.class_of(&data.trials[t]))
+        .collect::<Result<Vec<usize>>>()?;
 
     // The model that decides, and the windows it may not be scored on.
     let (decider, labelled, adaptation) = match adapt {
         Adaptation::Labelled(k) => {
-            if cals.len() != 1 {
+            let [r] = cals.resolved() else {
                 return Err(Error::data(
                     "labelled adaptation",
                     "the recordings hold several subjects; adapt one wearer at a time",
                 ));
-            }
-            let mask = labelled_windows(&data, &table, k);
-            let (s, cal, _) = &cals[0];
+            };
+            let pairs = vec![(r.subject.clone(), r.calibration.clone())];
+            let table = FeatureTable::compute_with(&data, &model.signal, &model.features, &pairs)?;
+            let trials = labelled_trials(&data, k);
+            let session_mask: Vec<bool> = table
+                .windows
+                .iter()
+                .map(|w| trials[w.trial_index])
+                .collect();
             let session = LabelledSession {
                 data: &data,
                 table: &table,
-                labelled: &mask,
-                calibration: cal,
-                subject: s,
+                labelled: &session_mask,
+                calibration: &r.calibration,
+                subject: &r.subject,
                 repetitions: k,
             };
+            let mask: Vec<bool> = windows.iter().map(|&(t, _)| trials[t]).collect();
             let adapted = adapt_labelled(&model, &session, keep)?;
             let rec = adapted.adaptation.clone();
             let report = AdaptationReport {
@@ -165,7 +196,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         }
         other => (
             model.clone(),
-            vec![false; table.windows.len()],
+            vec![false; windows.len()],
             AdaptationReport {
                 kind: other.kind().into(),
                 repetitions: 0,
@@ -188,29 +219,34 @@ pub fn run(a: EvalArgs) -> Result<()> {
         }
     );
 
-    // Decide every window in recording order; one decoder (and tracker) per session file.
-    let mut pred = vec![0usize; table.windows.len()];
-    let mut confidence = vec![0.0f64; table.windows.len()];
-    let mut buf = vec![0.0; table.values.ncols()];
-    let mut decoder: Option<(PathBuf, Decoder)> = None;
-    for (w, meta) in table.windows.iter().enumerate() {
-        let t = &data.trials[meta.trial_index];
-        if decoder.as_ref().is_none_or(|(p, _)| *p != t.source) {
-            let cal = pairs
-                .iter()
-                .find(|(s, _)| *s == t.subject)
-                .map(|(_, c)| c.clone())
-                .ok_or_else(|| Error::data(t.describe(), "no calibration"))?;
-            // A labelled refit is already in `decider`; the decoder adds only tracking.
-            decoder = Some((t.source.clone(), Decoder::new(&decider, cal, adapt)?));
+    // Decide every window in recording order through the decoder the stream runs; a new
+    // session (file) restarts adaptation. A labelled refit is already in `decider`: the
+    // decoder then only conditions and decides.
+    let mut decoder = Decoder::plan(
+        &decider,
+        RunPlan {
+            calibrations: cals,
+            adapt: match adapt {
+                Adaptation::Labelled(_) => Adaptation::None,
+                other => other,
+            },
+            smoothing: &SmoothingConfig::default(),
+            grasps: GraspTable::resolve(&decider.classes, &HandConfig::default(), None)?,
+        },
+    )?;
+    let mut pred = vec![0usize; windows.len()];
+    let mut confidence = vec![0.0f64; windows.len()];
+    let mut session: Option<&std::path::Path> = None;
+    for (w, &(ti, start)) in windows.iter().enumerate() {
+        let t = &data.trials[ti];
+        if session != Some(t.source.as_path()) {
+            decoder.new_session();
+            session = Some(t.source.as_path());
         }
-        let Some((_, dec)) = decoder.as_mut() else {
-            continue;
-        };
-        buf.iter_mut()
-            .zip(table.values.row(w))
-            .for_each(|(b, v)| *b = *v);
-        let d = dec.decide_features(&mut buf);
+        let raw = t
+            .samples
+            .slice(ndarray::s![start..start + decider.windowing.len, ..]);
+        let d = decoder.decide(&t.subject, raw)?;
         pred[w] = d.class;
         confidence[w] = d.confidence;
     }
@@ -222,10 +258,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     let st: Vec<usize> = scored.iter().map(|&w| truth[w]).collect();
     let sp: Vec<usize> = scored.iter().map(|&w| pred[w]).collect();
     let sc: Vec<f64> = scored.iter().map(|&w| confidence[w]).collect();
-    let sg: Vec<usize> = scored
-        .iter()
-        .map(|&w| table.windows[w].trial_index)
-        .collect();
+    let sg: Vec<usize> = scored.iter().map(|&w| windows[w].0).collect();
     let scores = score(&st, &sp, &sg, model.classes.len());
     let rest = data
         .rest_label
@@ -299,13 +332,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
             "scored",
         ])
         .map_err(err)?;
-        for (i, m) in table.windows.iter().enumerate() {
-            let t = &data.trials[m.trial_index];
+        for (i, &(ti, start)) in windows.iter().enumerate() {
+            let t = &data.trials[ti];
             w.write_record([
                 t.subject.as_str(),
                 &t.trial.to_string(),
                 t.label.as_str(),
-                &m.start.to_string(),
+                &start.to_string(),
                 model.classes[pred[i]].as_str(),
                 &format!("{:.6}", confidence[i]),
                 if labelled[i] { "false" } else { "true" },
@@ -344,15 +377,6 @@ pub(super) fn paths_of(paths: &[PathBuf]) -> String {
         .map(|p| p.display().to_string())
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// The class index of every window's trial label.
-fn truth_of(model: &Model, data: &Dataset, table: &FeatureTable) -> Result<Vec<usize>> {
-    table
-        .windows
-        .iter()
-        .map(|w| model.class_of(&data.trials[w.trial_index]))
-        .collect()
 }
 
 /// The recordings the model was trained on, when its report names them.

@@ -38,7 +38,7 @@ pub struct StreamArgs {
     pub subject: Option<String>,
     /// Calibration: the model's (default), or derived from the replayed recording (files only).
     #[arg(long, value_enum, default_value = "model")]
-    pub calibration: crate::model::decoder::CalibrationSource,
+    pub calibration: crate::model::CalibrationSource,
     /// Adaptation: none, or unsupervised (causal feature tracking). A labelled refit is made
     /// with `myograsp adapt` and streamed as a model.
     #[arg(long, default_value = "none", value_parser = parse_adaptation)]
@@ -47,7 +47,8 @@ pub struct StreamArgs {
     /// to one of its grasps. Default: the built-in library.
     #[arg(long)]
     pub grasps: Option<PathBuf>,
-    /// TOML whose `[stream]` (smoothing) and `[hand]` (labels) sections replace the model's.
+    /// TOML whose `[stream]` (smoothing) and `[hand]` (class → grasp labels) sections apply
+    /// to this run (default: no smoothing, the built-in UCI labels).
     #[arg(long)]
     pub config: Option<PathBuf>,
 }
@@ -68,7 +69,7 @@ pub fn run(a: StreamArgs) -> Result<()> {
     if let Some(p) = &a.summary {
         super::train::write_json(p, &summary)?;
     }
-    if summary.source.ended.starts_with("link lost") {
+    if let stream::SourceEnd::LinkLost(_) = summary.source.ended {
         return Err(Error::data(
             "stream input",
             format!(
@@ -101,13 +102,8 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     }
     super::refuse_overwrite(&ins, &outs)?;
     let model = crate::model::Model::load(&a.model)?;
-    let (smoothing, hand) = match &a.config {
-        Some(p) => {
-            let c = Config::load(p)?;
-            (c.stream, c.hand)
-        }
-        None => (model.config.stream.clone(), model.config.hand.clone()),
-    };
+    let run_cfg = Config::load_or_default(a.config.as_deref())?;
+    let (smoothing, hand) = (run_cfg.stream, run_cfg.hand);
     let speed = a.speed;
     let opts = StreamOptions {
         speed,
@@ -126,13 +122,12 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     println!(
         "calibration: {}; adaptation: {}",
         match a.calibration {
-            crate::model::decoder::CalibrationSource::Model => "model",
-            crate::model::decoder::CalibrationSource::Session =>
-                "session (derived from the recording)",
+            crate::model::CalibrationSource::Model => "model",
+            crate::model::CalibrationSource::Session => "session (derived from the recording)",
         },
         opts.adapt.kind()
     );
-    let step_s = model.config.signal.increment_ms / 1000.0;
+    let step_s = model.windowing.inc as f64 / model.fs_hz;
     let sink = HandTarget::parse(&a.hand)?.open(step_s)?;
     stream::run_reporting(&model, &Input::parse(&a.input)?, &opts, sink)
 }

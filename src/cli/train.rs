@@ -9,8 +9,7 @@ use clap::Args;
 
 use crate::error::{Error, Result};
 use crate::model::report::{MeanFigures, PerSubjectReport, TrainReport};
-use crate::model::train::parse_preset;
-use crate::model::{train, TrainOptions};
+use crate::train::{train, GridPreset, TrainOptions};
 
 /// Arguments of `myograsp train`.
 #[derive(Debug, Args)]
@@ -33,9 +32,9 @@ pub struct TrainArgs {
     /// Also evaluate leave-one-subject-out (pooled training only).
     #[arg(long)]
     pub loso: bool,
-    /// Grid preset, overriding the configuration: `libsvm`, `paper` or `custom`.
-    #[arg(long)]
-    pub grid: Option<String>,
+    /// Grid preset, overriding the configuration's `[grid] preset`.
+    #[arg(long, value_enum)]
+    pub grid: Option<GridPreset>,
     /// Draw the (10-fold CV) confusion matrix as SVG.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -55,8 +54,8 @@ pub fn run(a: TrainArgs) -> Result<()> {
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     super::refuse_overwrite(&a.input.inputs(), &outs)?;
     let mut cfg = a.input.config()?;
-    if let Some(g) = &a.grid {
-        cfg.grid.preset = parse_preset(g)?;
+    if let Some(g) = a.grid {
+        cfg.grid.preset = g;
     }
     let data = a.input.load(&cfg)?;
     let opts = TrainOptions {

@@ -333,6 +333,11 @@ impl GraspLibrary {
         self.tasks.iter().find(|t| t.code == code)
     }
 
+    /// Every grasp name, in library order.
+    pub fn grasp_names(&self) -> Vec<String> {
+        self.grasps.iter().map(|g| g.name.clone()).collect()
+    }
+
     /// Every grasp name, for error messages.
     pub fn names(&self) -> String {
         self.grasps

@@ -78,6 +78,15 @@ impl Default for FeatureConfig {
 }
 
 impl FeatureConfig {
+    /// Checks every value's range; errors name the field.
+    pub fn check(&self) -> Result<()> {
+        crate::error::check_range("features.level", self.level as f64, 1.0, 8.0)?;
+        if self.wavelets.len() > 32 {
+            return Err(Error::config("features.wavelets", "at most 32 wavelets"));
+        }
+        Ok(())
+    }
+
     /// Checks the settings and builds the extractor for `window_len` samples × `channels`.
     pub fn build(&self, window_len: usize, channels: usize) -> Result<Box<dyn FeatureExtractor>> {
         if channels == 0 {

@@ -1,22 +1,14 @@
-//! Adapting a wearer's model to a new session (`--adapt`): `none` keeps it as stored;
-//! `unsupervised` tracks the session's feature statistics causally (a window is decided
-//! before it is learnt from); `labelled:k` refits the classifier on the first k repetitions
-//! of each class of the session (a clinician's minute of recalibration after donning), with
-//! what the model kept of its training data. See `docs/cross-session.md`.
+//! How a model meets a new session (`--adapt`): `none` keeps it as stored; `unsupervised`
+//! tracks the session's feature statistics causally (a window is decided before it is learnt
+//! from), here; `labelled:k` refits the classifier on the first k repetitions of each class
+//! ([`crate::train::adapt`]). See `docs/cross-session.md`.
 
 use std::str::FromStr;
 
-use ndarray::{Array2, Axis};
 use serde::{Deserialize, Serialize};
 
-use super::file::{Model, SubjectCalibration, TrainingWindows};
 use super::scaler::Scaler;
-use super::svm::FitParams;
-use super::train::{fit_on, fit_sigmoids, FitSpec};
 use crate::error::{Error, Result};
-use crate::features::{FeatureSet, FeatureTable};
-use crate::io::Dataset;
-use crate::signal::Calibration;
 
 /// How a model meets a new session.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -124,24 +116,6 @@ impl FeatureTracker {
     }
 }
 
-/// Whether a labelled refit keeps the model's training windows beside the session's.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum KeepTraining {
-    /// Keep them when the stored model still decides the session's labelled windows at
-    /// least [`KEEP_IF_ACCURACY`] right (the old data still describe the wearer today);
-    /// otherwise the session's windows alone.
-    Auto,
-    /// Always keep them.
-    Always,
-    /// Never: the session's windows alone.
-    Never,
-}
-
-/// The stored model's accuracy on a session's labelled windows above which `auto` keeps
-/// the training windows.
-pub const KEEP_IF_ACCURACY: f64 = 0.8;
-
 /// What a labelled refit did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AdaptationRecord {
@@ -157,177 +131,6 @@ pub struct AdaptationRecord {
     pub kept_training_windows: usize,
     /// The session's files.
     pub sessions: Vec<String>,
-}
-
-/// The windows of `table` that belong to the first `k` trials of each class, counted per
-/// session (source file) in recording order.
-pub fn labelled_windows(data: &Dataset, table: &FeatureTable, k: usize) -> Vec<bool> {
-    let mut chosen = vec![false; data.trials.len()];
-    let mut seen: Vec<(&std::path::Path, &str, usize)> = Vec::new();
-    for (i, t) in data.trials.iter().enumerate() {
-        let entry = seen
-            .iter_mut()
-            .find(|(p, l, _)| *p == t.source.as_path() && *l == t.label);
-        match entry {
-            Some(e) if e.2 < k => {
-                e.2 += 1;
-                chosen[i] = true;
-            }
-            Some(_) => {}
-            None => {
-                seen.push((t.source.as_path(), t.label.as_str(), 1));
-                chosen[i] = true;
-            }
-        }
-    }
-    table
-        .windows
-        .iter()
-        .map(|w| chosen[w.trial_index])
-        .collect()
-}
-
-/// A new session of one wearer, ready for a labelled refit.
-pub struct LabelledSession<'a> {
-    /// The session's recordings.
-    pub data: &'a Dataset,
-    /// Their feature table, conditioned with `calibration`.
-    pub table: &'a FeatureTable,
-    /// Which windows of `table` are used with their labels ([`labelled_windows`]).
-    pub labelled: &'a [bool],
-    /// The calibration the adapted model stores for `subject`.
-    pub calibration: &'a Calibration,
-    /// The wearer.
-    pub subject: &'a str,
-    /// Repetitions per class that `labelled` holds (for the record).
-    pub repetitions: usize,
-}
-
-/// Refits `model` with the labelled windows of `session`. The classifier keeps the model's
-/// feature set, preprocessing and (C, γ); `keep` decides whether the model's training
-/// windows join the session's.
-pub fn adapt_labelled(
-    model: &Model,
-    session: &LabelledSession<'_>,
-    keep: KeepTraining,
-) -> Result<Model> {
-    let LabelledSession {
-        data,
-        table,
-        labelled,
-        calibration,
-        subject,
-        repetitions,
-    } = *session;
-    let mut rows = Vec::new();
-    let mut y = Vec::new();
-    let mut group = Vec::new();
-    for (w, meta) in table.windows.iter().enumerate() {
-        if !labelled[w] {
-            continue;
-        }
-        let t = &data.trials[meta.trial_index];
-        let c = model.class_of(t)?;
-        rows.push(w);
-        y.push(c);
-        group.push(meta.trial_index);
-    }
-    if rows.is_empty() {
-        return Err(Error::data(
-            "labelled adaptation",
-            "no labelled windows in the session",
-        ));
-    }
-    let new_x = table.values.select(Axis(0), &rows);
-    // How well the stored model still decides them.
-    let stored = model.classifier.predict_rows(new_x.view());
-    let stored_accuracy =
-        stored.iter().zip(&y).filter(|(p, t)| p == t).count() as f64 / y.len() as f64;
-    let classes = model.classes.len();
-    let missing: Vec<usize> = (0..classes).filter(|c| !y.contains(c)).collect();
-    let keep_all = match keep {
-        KeepTraining::Always => true,
-        KeepTraining::Never => false,
-        KeepTraining::Auto => stored_accuracy >= KEEP_IF_ACCURACY,
-    };
-    let empty = TrainingWindows {
-        dim: new_x.ncols(),
-        features: Vec::new(),
-        classes: Vec::new(),
-    };
-    let old = model.training_windows.as_ref().unwrap_or(&empty);
-    // Old windows kept: all of them, or only those of classes the session did not label.
-    let old_rows: Vec<usize> = (0..old.len())
-        .filter(|&r| keep_all || missing.contains(&old.classes[r]))
-        .collect();
-    let still_missing: Vec<&str> = missing
-        .iter()
-        .filter(|&&c| !old_rows.iter().any(|&r| old.classes[r] == c))
-        .map(|&c| model.classes[c].as_str())
-        .collect();
-    if !still_missing.is_empty() {
-        return Err(Error::data(
-            "labelled adaptation",
-            format!(
-                "the session labels no window of class(es) {} and the model keeps none",
-                still_missing.join(", ")
-            ),
-        ));
-    }
-    let dim = new_x.ncols();
-    let n = rows.len() + old_rows.len();
-    let mut x = Array2::<f64>::zeros((n, dim));
-    x.slice_mut(ndarray::s![..rows.len(), ..]).assign(&new_x);
-    let first_old_group = data.trials.len();
-    for (i, &r) in old_rows.iter().enumerate() {
-        x.row_mut(rows.len() + i)
-            .iter_mut()
-            .zip(&old.features[r * dim..(r + 1) * dim])
-            .for_each(|(d, s)| *d = *s);
-        y.push(old.classes[r]);
-        group.push(first_old_group + i);
-    }
-    let cfg = &model.config;
-    let matrix_rows = match cfg.features.set {
-        FeatureSet::Paper => cfg.features.wavelets.len(),
-        _ => 1,
-    };
-    let spec = FitSpec {
-        matrix_rows,
-        preprocess: &cfg.model,
-        classes,
-        svm: FitParams {
-            c: model.classifier.svm.c,
-            gamma: model.classifier.svm.gamma,
-            eps: cfg.grid.eps,
-        },
-    };
-    let (mut classifier, sv_rows) = fit_on(x.view(), &y, &spec)?;
-    classifier.probability = Some(fit_sigmoids(x.view(), &y, &group, &spec, cfg.grid.seed)?);
-    let mut sessions: Vec<String> = Vec::new();
-    for t in &data.trials {
-        let s = t.source.display().to_string();
-        if !sessions.contains(&s) {
-            sessions.push(s);
-        }
-    }
-    let mut out = model.clone();
-    out.training_windows = Some(TrainingWindows::from_rows(x.view(), &y, &sv_rows));
-    out.classifier = classifier;
-    out.calibrations = vec![SubjectCalibration {
-        subject: subject.to_string(),
-        calibration: calibration.clone(),
-    }];
-    out.adaptation = Some(AdaptationRecord {
-        kind: "labelled".into(),
-        repetitions,
-        labelled_windows: rows.len(),
-        stored_accuracy_on_labelled: stored_accuracy,
-        kept_training_windows: old_rows.len(),
-        sessions,
-    });
-    out.validate()?;
-    Ok(out)
 }
 
 #[cfg(test)]

@@ -1,11 +1,13 @@
-//! The trained classifier: front end (z-scoring, PCA) + one-vs-one SVM + pair sigmoids.
+//! The trained classifier: front end (z-scoring, PCA) + one-vs-one SVM + pair sigmoids, and
+//! its compiled form that predicts.
 
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
+use super::isa::Isa;
 use super::preprocess::Preprocessor;
-use super::probability::PairSigmoids;
-use super::svm::{PredictScratch, SvmModel};
+use super::probability::{Coupling, PairSigmoids};
+use super::svm::{CompiledSvm, SvmModel};
 use crate::error::{Error, Result};
 
 /// Scaler → reduction → SVM.
@@ -73,29 +75,122 @@ impl Classifier {
         Ok(())
     }
 
-    /// Predicts the class of a raw feature vector `features` (overwritten by its scaled
-    /// form); `reduced` must hold the reduction's output length.
-    pub fn predict_features(
-        &self,
-        features: &mut [f64],
-        reduced: &mut [f64],
-        scratch: &mut PredictScratch,
-    ) -> usize {
-        self.preprocess.apply(features, reduced);
-        self.svm.predict(reduced, scratch)
+    /// Compiles the classifier for prediction on this CPU.
+    pub fn compile(&self) -> CompiledClassifier {
+        self.compile_for(Isa::detect())
     }
 
-    /// Predicts every row of a raw feature matrix.
-    pub fn predict_rows(&self, x: ArrayView2<'_, f64>) -> Vec<usize> {
-        let mut scratch = self.svm.scratch();
-        let mut reduced = vec![0.0; self.preprocess.output_len()];
-        let mut buf = vec![0.0; x.ncols()];
+    /// Compiles the classifier with the SVM's hot loops for `isa` (for tests and benchmarks
+    /// of each variant).
+    pub fn compile_for(&self, isa: Isa) -> CompiledClassifier {
+        let classes = self.svm.classes;
+        CompiledClassifier {
+            preprocess: self.preprocess.clone(),
+            svm: self.svm.compile_for(isa),
+            probability: self.probability.clone(),
+            pairs: self.svm.machines.iter().map(|m| (m.pos, m.neg)).collect(),
+            coupling: Coupling::new(classes),
+            reduced: vec![0.0; self.preprocess.output_len()],
+            scratch: vec![0.0; self.preprocess.scaler.len()],
+            classes,
+        }
+    }
+}
+
+/// One window's decision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    /// The class decided (one-vs-one vote, as libsvm).
+    pub class: usize,
+    /// Its confidence in [0, 1]: the coupled Platt probability of `class` when the model has
+    /// pair sigmoids, else the share of one-vs-one votes it won.
+    pub confidence: f64,
+}
+
+/// A [`Classifier`] compiled for prediction: the front end, the [`CompiledSvm`] and the
+/// confidence coupling, with every buffer owned. Nothing it does after
+/// [`Classifier::compile`] allocates. Training's cross-validation scores its folds with
+/// this same type, so the search's figures come from the code that ships.
+#[derive(Clone, Debug)]
+pub struct CompiledClassifier {
+    preprocess: Preprocessor,
+    svm: CompiledSvm,
+    probability: Option<PairSigmoids>,
+    pairs: Vec<(usize, usize)>,
+    coupling: Coupling,
+    reduced: Vec<f64>,
+    scratch: Vec<f64>,
+    classes: usize,
+}
+
+impl CompiledClassifier {
+    /// Number of raw feature values it takes.
+    pub fn input_len(&self) -> usize {
+        self.scratch.len()
+    }
+
+    /// The class of a raw feature vector (overwritten by its scaled form).
+    pub fn predict(&mut self, features: &mut [f64]) -> usize {
+        self.preprocess.apply(features, &mut self.reduced);
+        self.svm.predict(&self.reduced)
+    }
+
+    /// The class of a raw feature vector (left unchanged).
+    pub fn predict_row(&mut self, features: &[f64]) -> usize {
+        let mut buf = std::mem::take(&mut self.scratch);
+        buf.copy_from_slice(features);
+        let class = self.predict(&mut buf);
+        self.scratch = buf;
+        class
+    }
+
+    /// The class and its confidence for a raw feature vector (overwritten by its scaled
+    /// form).
+    pub fn decide(&mut self, features: &mut [f64]) -> Decision {
+        let class = self.predict(features);
+        let confidence = match &self.probability {
+            Some(s) => self
+                .coupling
+                .couple(s, &self.pairs, self.svm.decisions())
+                .get(class)
+                .copied()
+                .unwrap_or(0.0),
+            None => {
+                let k = self.classes.max(2) - 1;
+                self.svm.votes().get(class).copied().unwrap_or(0) as f64 / k as f64
+            }
+        };
+        Decision { class, confidence }
+    }
+
+    /// The class of every row of a raw feature matrix.
+    pub fn predict_rows(&mut self, x: ArrayView2<'_, f64>) -> Vec<usize> {
         x.rows()
             .into_iter()
-            .map(|r| {
-                buf.iter_mut().zip(r).for_each(|(b, v)| *b = *v);
-                self.predict_features(&mut buf, &mut reduced, &mut scratch)
+            .map(|r| match r.as_slice() {
+                Some(s) => self.predict_row(s),
+                None => self.predict_row(&r.to_vec()),
             })
             .collect()
+    }
+
+    /// Machine decision values of the latest prediction, in machine order.
+    pub fn decisions(&self) -> &[f64] {
+        self.svm.decisions()
+    }
+
+    /// Votes per class of the latest prediction.
+    pub fn votes(&self) -> &[u32] {
+        self.svm.votes()
+    }
+
+    /// The class pair (pos, neg) of each machine.
+    pub fn pairs(&self) -> &[(usize, usize)] {
+        &self.pairs
+    }
+
+    /// The instruction set of the SVM's hot loops.
+    pub fn isa(&self) -> Isa {
+        self.svm.isa()
     }
 }

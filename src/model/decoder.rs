@@ -1,202 +1,370 @@
-//! The decision path of one wearer, planned once: calibration → features → (adaptation) →
-//! scaler → PCA → SVM → calibrated confidence. `eval`, `stream` and `bench` all decide
-//! through it; after [`Decoder::new`] no step allocates.
+//! The decision path of one run, planned once from a validated model: conditioning (the
+//! run's [`Calibrations`]) → features → (adaptation) → scaler → PCA → SVM → calibrated
+//! confidence → smoothing → grasp. `eval`, `stream` and `bench` all decide through it, and
+//! training's cross-validation scores its folds with its classifier step
+//! ([`CompiledClassifier`]). After [`Decoder::plan`] no step allocates.
+//!
+//! The steps are public fields so that the stream can run each on its own thread
+//! ([`Decoder::into_steps`]) and the benchmark can time each; [`Decoder::decide_window`]
+//! runs them in turn.
 
-use ndarray::{Array2, ArrayView2};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 
 use super::adapt::{Adaptation, FeatureTracker};
+use super::calibrations::Calibrations;
+use super::classifier::{CompiledClassifier, Decision};
 use super::file::Model;
-use super::probability::Coupling;
-use super::svm::PredictScratch;
-use crate::error::Result;
+use super::grasps::{GraspId, GraspTable};
+use super::smoothing::{Outcome, Smoother, SmoothingConfig};
+use crate::error::{Error, Result};
 use crate::features::FeatureExtractor;
-use crate::signal::Calibration;
+use crate::signal::{Calibration, Windowing};
 
-/// One window's decision.
+/// What a run adds to the model: whose calibrations, how to adapt, how to smooth, and the
+/// grasp of every class.
+pub struct RunPlan<'a> {
+    /// The calibrations of the run's subjects.
+    pub calibrations: Calibrations,
+    /// `None` or `Unsupervised` (a labelled refit is a new model, made beforehand).
+    pub adapt: Adaptation,
+    /// Decision smoothing.
+    pub smoothing: &'a SmoothingConfig,
+    /// Class → grasp, resolved.
+    pub grasps: GraspTable,
+}
+
+/// Why a window was not decided.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flaw {
+    /// A sample is NaN or infinite.
+    NonFinite,
+    /// A sample is beyond the recording range, or the calibration cannot condition it.
+    OutOfRange,
+    /// A channel sits at its peak for a run of samples (amplifier saturation).
+    Clipped,
+}
+
+impl Flaw {
+    /// The name written in decision records.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Flaw::NonFinite => "non-finite",
+            Flaw::OutOfRange => "out of range",
+            Flaw::Clipped => "clipped",
+        }
+    }
+}
+
+/// A conditioned window's check: a flaw, or its amplitude.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Decision {
-    /// The class decided (one-vs-one vote, as libsvm).
-    pub class: usize,
-    /// Its confidence in [0, 1]: the coupled Platt probability of `class` when the model has
-    /// pair sigmoids, else the share of one-vs-one votes it won.
-    pub confidence: f64,
+pub struct Conditioned {
+    /// Why the window must not be decided, if it must not.
+    pub flaw: Option<Flaw>,
+    /// Mean absolute conditioned value (MVC units, all channels); 0 for a flawed window.
+    pub mav: f64,
 }
 
-/// A model planned for one calibration and adaptation.
-pub struct Decoder<'m> {
-    model: &'m Model,
-    calibration: Calibration,
-    extractor: Box<dyn FeatureExtractor>,
-    conditioned: Array2<f64>,
-    features: Vec<f64>,
-    raw_features: Vec<f64>,
-    reduced: Vec<f64>,
-    scratch: PredictScratch,
-    pairs: Vec<(usize, usize)>,
-    coupling: Coupling,
-    tracker: Option<FeatureTracker>,
+/// Step 1: raw samples → conditioned window, with the run's calibrations.
+pub struct Conditioner {
+    calibrations: Calibrations,
+    windowing: Windowing,
+    channels: usize,
+    clip_run: usize,
 }
 
-impl<'m> Decoder<'m> {
-    /// Plans `model` for windows conditioned with `calibration`, adapting as `adapt` says
-    /// (`Labelled` adaptation happens before, in [`super::adapt::adapt_labelled`]; here it
-    /// is the same as `None`).
-    pub fn new(model: &'m Model, calibration: Calibration, adapt: Adaptation) -> Result<Self> {
-        calibration.validate(model.channels)?;
-        let extractor = model
-            .config
-            .features
-            .build(model.windowing.len, model.channels)?;
-        let clf = &model.classifier;
-        let tracker = match adapt {
-            Adaptation::Unsupervised => Some(FeatureTracker::new(&clf.preprocess.scaler)),
-            _ => None,
-        };
-        Ok(Decoder {
-            conditioned: calibration.buffer(model.windowing.len),
-            features: vec![0.0; extractor.len()],
-            raw_features: vec![0.0; extractor.len()],
-            reduced: vec![0.0; clf.preprocess.output_len()],
-            scratch: clf.svm.scratch(),
-            pairs: clf.svm.machines.iter().map(|m| (m.pos, m.neg)).collect(),
-            coupling: Coupling::new(model.classes.len()),
-            model,
-            calibration,
-            extractor,
-            tracker,
-        })
+impl Conditioner {
+    /// The calibration of `subject` (its first use resolves it; an unknown subject is an
+    /// error under the run's policy).
+    pub fn calibration(&mut self, subject: &str) -> Result<&Calibration> {
+        self.calibrations.of(subject)
     }
 
-    /// Number of feature values per window.
-    pub fn feature_len(&self) -> usize {
-        self.features.len()
+    /// The run's calibrations.
+    pub fn calibrations(&self) -> &Calibrations {
+        &self.calibrations
     }
 
-    /// Conditions a raw window (samples × channels) into `out` (channels × samples).
+    /// The window geometry.
+    pub fn windowing(&self) -> Windowing {
+        self.windowing
+    }
+
+    /// Channel count.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Conditions a raw window (samples × channels) into `out` (channels × samples) and
+    /// checks it: a non-finite, out-of-range or clipped window is flawed, and its `out`
+    /// must not be used.
     pub fn condition(
         &self,
+        cal: &Calibration,
         raw: ArrayView2<'_, f64>,
-        out: ndarray::ArrayViewMut2<'_, f64>,
-    ) -> Result<()> {
-        self.calibration.condition(raw, out)
+        out: ArrayViewMut2<'_, f64>,
+    ) -> Conditioned {
+        Self::check(self.clip_run, cal, raw, out)
     }
 
-    /// Extracts the features of a conditioned window into `out`.
-    pub fn extract(&mut self, conditioned: ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()> {
-        self.extractor.extract(conditioned, out)
+    fn check(
+        clip_run: usize,
+        cal: &Calibration,
+        raw: ArrayView2<'_, f64>,
+        mut out: ArrayViewMut2<'_, f64>,
+    ) -> Conditioned {
+        let flaw = if cal.condition(raw, out.view_mut()).is_err() {
+            if raw.iter().any(|v| !v.is_finite()) {
+                Some(Flaw::NonFinite)
+            } else {
+                Some(Flaw::OutOfRange)
+            }
+        } else if crate::signal::clipped(raw, clip_run) {
+            Some(Flaw::Clipped)
+        } else {
+            None
+        };
+        let mav = if flaw.is_none() {
+            out.iter().map(|v| v.abs()).sum::<f64>() / out.len().max(1) as f64
+        } else {
+            0.0
+        };
+        Conditioned { flaw, mav }
     }
+}
 
-    /// Decides a raw window: condition, extract, decide.
-    pub fn decide_window(&mut self, raw: ArrayView2<'_, f64>) -> Result<Decision> {
-        self.calibration
-            .condition(raw, self.conditioned.view_mut())?;
-        self.extractor
-            .extract(self.conditioned.view(), &mut self.features)?;
-        let mut f = std::mem::take(&mut self.features);
-        let d = self.decide_features(&mut f);
-        self.features = f;
-        Ok(d)
-    }
+/// Step 3: features → class and confidence, with unsupervised adaptation when planned.
+pub struct Classify {
+    classifier: CompiledClassifier,
+    tracker: Option<FeatureTracker>,
+    fresh: Option<FeatureTracker>,
+    raw: Vec<f64>,
+}
 
+impl Classify {
     /// Decides from a window's raw feature vector (overwritten by its scaled form). With
     /// unsupervised adaptation the window is decided first and learnt from afterwards.
-    pub fn decide_features(&mut self, features: &mut [f64]) -> Decision {
+    pub fn decide(&mut self, features: &mut [f64]) -> Decision {
         if let Some(t) = &self.tracker {
-            self.raw_features.copy_from_slice(features);
+            self.raw.copy_from_slice(features);
             t.map(features);
         }
-        let clf = &self.model.classifier;
-        let class = clf.predict_features(features, &mut self.reduced, &mut self.scratch);
-        let confidence = match &clf.probability {
-            Some(s) => self
-                .coupling
-                .couple(s, &self.pairs, &self.scratch.decisions)
-                .get(class)
-                .copied()
-                .unwrap_or(0.0),
-            None => {
-                let k = self.model.classes.len().max(2) - 1;
-                self.scratch.votes.get(class).copied().unwrap_or(0) as f64 / k as f64
-            }
-        };
+        let d = self.classifier.decide(features);
         if let Some(t) = &mut self.tracker {
-            t.learn(&self.raw_features);
+            t.learn(&self.raw);
         }
-        Decision { class, confidence }
+        d
     }
 
     /// One-vs-one votes per class of the latest decision.
     pub fn votes(&self) -> &[u32] {
-        &self.scratch.votes
+        self.classifier.votes()
+    }
+
+    /// Starts a new session: adaptation forgets what it learnt.
+    pub fn new_session(&mut self) {
+        self.tracker.clone_from(&self.fresh);
+    }
+
+    /// The compiled classifier.
+    pub fn classifier(&self) -> &CompiledClassifier {
+        &self.classifier
     }
 }
 
-/// Where a run's calibration comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum CalibrationSource {
-    /// The calibration stored in the model (the wearer's, from training).
-    Model,
-    /// Derived from the session's own recording (offset and MVC of all its samples): needs
-    /// the whole recording first, so it is for files, not live streams.
-    Session,
+/// Step 4: smoothing and the grasp the hand is sent.
+pub struct Grasping {
+    smoother: Smoother,
+    table: GraspTable,
+    current: GraspId,
 }
 
-/// The calibration of each subject of `data` under `source`. `subject` names the model's
-/// calibration to use for every one of them; without it each uses its own stored calibration,
-/// or the model's only one. Returns (subject, calibration, where it came from).
-pub fn calibrations_for(
-    model: &Model,
-    data: &crate::io::Dataset,
-    source: CalibrationSource,
-    subject: Option<&str>,
-) -> Result<Vec<(String, Calibration, String)>> {
-    use crate::error::Error;
-    let names = || {
-        model
-            .calibrations
-            .iter()
-            .map(|c| c.subject.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    if let Some(s) = subject {
-        if model.calibration_for(Some(s)).is_none() {
+impl Grasping {
+    /// Smooths one window's decision (`None`: the window was flawed and is rejected) and
+    /// returns the outcome with the grasp the hand holds after it: a rejected window keeps
+    /// the current grasp.
+    pub fn push(&mut self, decision: Option<Decision>, mav: f64) -> (Outcome, GraspId) {
+        let outcome = match decision {
+            Some(d) => self.smoother.push(d.class, d.confidence, mav),
+            None => Outcome::Rejected,
+        };
+        match outcome {
+            Outcome::Class(c) => self.current = self.table.of_class(c),
+            Outcome::Rest => self.current = GraspId::REST,
+            Outcome::Rejected => {}
+        }
+        (outcome, self.current)
+    }
+
+    /// The grasp table.
+    pub fn table(&self) -> &GraspTable {
+        &self.table
+    }
+}
+
+/// The steps of a [`Decoder`], each owned, for one thread each.
+pub struct Steps {
+    /// Raw → conditioned.
+    pub conditioner: Conditioner,
+    /// Conditioned → features.
+    pub features: Box<dyn FeatureExtractor>,
+    /// Features → decision.
+    pub classify: Classify,
+    /// Decision → grasp.
+    pub grasping: Grasping,
+}
+
+/// One run's decision path, planned.
+pub struct Decoder {
+    steps: Steps,
+    classes: Vec<String>,
+    conditioned: Array2<f64>,
+    features: Vec<f64>,
+}
+
+/// A decided window.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WindowDecision {
+    /// The classifier's decision; `None` for a flawed window.
+    pub decision: Option<Decision>,
+    /// Its check.
+    pub conditioned: Conditioned,
+    /// What smoothing made of it.
+    pub outcome: Outcome,
+    /// The grasp the hand holds after it.
+    pub grasp: GraspId,
+}
+
+impl Decoder {
+    /// Plans `model` for a run: compiles the classifier for this CPU, builds the feature
+    /// plan, and takes the run's calibrations, smoothing and grasp table.
+    pub fn plan(model: &Model, run: RunPlan<'_>) -> Result<Decoder> {
+        if matches!(run.adapt, Adaptation::Labelled(_)) {
             return Err(Error::config(
-                "--subject",
-                format!(
-                    "the model has no calibration for `{s}` (it has: {})",
-                    names()
-                ),
+                "--adapt",
+                "a decoder adapts `none` or `unsupervised`; a labelled refit is a new model (`myograsp adapt`)",
             ));
         }
+        for r in run.calibrations.resolved() {
+            r.calibration.validate(model.channels)?;
+        }
+        let windowing = model.windowing;
+        let features = model.features.build(windowing.len, model.channels)?;
+        let n = features.len();
+        let fresh = match run.adapt {
+            Adaptation::Unsupervised => {
+                Some(FeatureTracker::new(&model.classifier.preprocess.scaler))
+            }
+            _ => None,
+        };
+        Ok(Decoder {
+            steps: Steps {
+                conditioner: Conditioner {
+                    calibrations: run.calibrations,
+                    windowing,
+                    channels: model.channels,
+                    clip_run: crate::signal::clip_run(model.fs_hz),
+                },
+                features,
+                classify: Classify {
+                    classifier: model.classifier.compile(),
+                    tracker: fresh.clone(),
+                    fresh,
+                    raw: vec![0.0; n],
+                },
+                grasping: Grasping {
+                    smoother: Smoother::new(run.smoothing, model.classes.len())?,
+                    table: run.grasps,
+                    current: GraspId::REST,
+                },
+            },
+            classes: model.classes.clone(),
+            conditioned: Array2::zeros((model.channels, windowing.len)),
+            features: vec![0.0; n],
+        })
     }
-    match source {
-        CalibrationSource::Session => Ok(crate::signal::calibrate_subjects(data, &model.config.signal)?
-            .into_iter()
-            .map(|(s, c)| (s, c, "session (derived from this recording)".to_string()))
-            .collect()),
-        CalibrationSource::Model => data
-            .subjects()
-            .into_iter()
-            .map(|s| {
-                let found = match subject {
-                    Some(named) => model.calibration_for(Some(named)),
-                    None => model
-                        .calibration_for(Some(&s))
-                        .or_else(|| model.calibration_for(None)),
-                };
-                let c = found.ok_or_else(|| {
-                    Error::config(
-                        "--subject",
-                        format!(
-                            "the model has no calibration for `{s}` and holds several ({}): name one with --subject, or use --calibration session",
-                            names()
-                        ),
-                    )
-                })?;
-                Ok((s, c.calibration.clone(), format!("model (`{}`)", c.subject)))
-            })
-            .collect(),
+
+    /// Plans `model` with its stored calibrations (any subject gets the model's only one),
+    /// adaptation `adapt`, no smoothing and the default labels: for tests, benchmarks and
+    /// offline use.
+    pub fn plan_default(model: &Model, adapt: Adaptation) -> Result<Decoder> {
+        let calibrations = Calibrations::resolve(
+            model,
+            super::calibrations::CalibrationSource::Model,
+            None,
+            None,
+            super::calibrations::UnknownSubject::UseOnly,
+        )?;
+        Self::plan(
+            model,
+            RunPlan {
+                calibrations,
+                adapt,
+                smoothing: &SmoothingConfig::default(),
+                grasps: GraspTable::resolve(
+                    &model.classes,
+                    &super::grasps::HandConfig::default(),
+                    None,
+                )?,
+            },
+        )
+    }
+
+    /// Decides one raw window (samples × channels) of `subject`: every step in turn.
+    pub fn decide_window(
+        &mut self,
+        subject: &str,
+        raw: ArrayView2<'_, f64>,
+    ) -> Result<WindowDecision> {
+        let s = &mut self.steps;
+        let c = &mut s.conditioner;
+        let cal = c.calibrations.of(subject)?;
+        let conditioned = Conditioner::check(c.clip_run, cal, raw, self.conditioned.view_mut());
+        let decision = match conditioned.flaw {
+            Some(_) => None,
+            None => {
+                s.features
+                    .extract(self.conditioned.view(), &mut self.features)?;
+                Some(s.classify.decide(&mut self.features))
+            }
+        };
+        let (outcome, grasp) = s.grasping.push(decision, conditioned.mav);
+        Ok(WindowDecision {
+            decision,
+            conditioned,
+            outcome,
+            grasp,
+        })
+    }
+
+    /// Decides one raw window of `subject` through conditioning, features and the
+    /// classifier, without the flaw check and smoothing: every window gets a class (a window
+    /// the calibration cannot condition is an error). Offline evaluation scores this.
+    pub fn decide(&mut self, subject: &str, raw: ArrayView2<'_, f64>) -> Result<Decision> {
+        let s = &mut self.steps;
+        let cal = s.conditioner.calibrations.of(subject)?;
+        cal.condition(raw, self.conditioned.view_mut())?;
+        s.features
+            .extract(self.conditioned.view(), &mut self.features)?;
+        Ok(s.classify.decide(&mut self.features))
+    }
+
+    /// Starts a new session (a new recording): adaptation forgets what it learnt.
+    pub fn new_session(&mut self) {
+        self.steps.classify.new_session();
+    }
+
+    /// The model's class names.
+    pub fn classes(&self) -> &[String] {
+        &self.classes
+    }
+
+    /// The steps, borrowed (to time each).
+    pub fn steps_mut(&mut self) -> &mut Steps {
+        &mut self.steps
+    }
+
+    /// The steps, owned (to run each on its own thread).
+    pub fn into_steps(self) -> Steps {
+        self.steps
     }
 }

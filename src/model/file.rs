@@ -1,20 +1,33 @@
-//! The model file: versioned JSON holding everything a stream needs to reproduce training's
-//! numbers (configuration, classes, calibration, front end, SVM) and the training report.
+//! The model file: versioned JSON holding what the model needs to reproduce training's
+//! numbers (windowing, conditioning, features, front end, SVM, calibrations) and where it
+//! came from (the training report). Run-time settings (smoothing, grasp labels, the hand)
+//! are not in it: they come from each run's configuration.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::classifier::Classifier;
+use super::preprocess::PreprocessConfig;
 use super::report::TrainReport;
-use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::signal::{Calibration, Windowing};
+use crate::features::FeatureConfig;
+use crate::signal::{Calibration, SignalConfig, Windowing};
 
 /// The `format` field of every model file.
 pub const MODEL_FORMAT: &str = "myograsp-model";
-/// The model file version this build reads and writes.
-pub const MODEL_VERSION: u32 = 1;
+/// The model file version this build writes. It also reads version 1, which stored the
+/// whole training configuration in one `config` field (its run-time sections are ignored).
+pub const MODEL_VERSION: u32 = 2;
+
+/// How the model's SVM was solved, so a refit ([`crate::train::adapt`]) solves the same way.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverSettings {
+    /// SMO stopping tolerance.
+    pub eps: f64,
+    /// Seed of the fold assignments (the sigmoids' folds).
+    pub seed: u64,
+}
 
 /// One subject's calibration, stored by name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -99,8 +112,14 @@ pub struct Model {
     pub channels: usize,
     /// Window geometry in samples.
     pub windowing: Windowing,
-    /// The full configuration used for training.
-    pub config: Config,
+    /// Conditioning and windowing settings (offset, MVC, window and increment).
+    pub signal: SignalConfig,
+    /// The feature set.
+    pub features: FeatureConfig,
+    /// Scaling and reduction settings the classifier's front end was fitted with.
+    pub preprocess: PreprocessConfig,
+    /// How the SVM was solved.
+    pub solver: SolverSettings,
     /// Calibration of every training subject.
     pub calibrations: Vec<SubjectCalibration>,
     /// The classifier.
@@ -148,14 +167,16 @@ impl Model {
                 format!("not a myograsp model (format {format:?})"),
             ));
         }
+        let mut value = value;
         match value.get("version").and_then(|v| v.as_u64()) {
             Some(v) if v == MODEL_VERSION as u64 => {}
+            Some(1) => upgrade_v1(&mut value).map_err(|m| Error::format(path, "", m))?,
             other => {
                 return Err(Error::format(
                     path,
                     "field `version`",
                     format!(
-                        "unknown model version {other:?}; this build reads version {MODEL_VERSION}"
+                        "unknown model version {other:?}; this build reads versions 1 and {MODEL_VERSION}"
                     ),
                 ))
             }
@@ -175,7 +196,15 @@ impl Model {
 
     /// Checks that every part agrees with every other.
     pub fn validate(&self) -> Result<()> {
-        self.config.check()?;
+        self.signal.check()?;
+        self.features.check()?;
+        self.preprocess.check()?;
+        if !(self.solver.eps >= 1e-9 && self.solver.eps <= 1.0) {
+            return Err(Error::data(
+                "model solver",
+                format!("eps {} is outside 1e-9..=1", self.solver.eps),
+            ));
+        }
         if !(self.fs_hz >= 1.0 && self.fs_hz <= 1e6) || self.channels == 0 || self.channels > 1024 {
             return Err(Error::data(
                 "model",
@@ -185,7 +214,7 @@ impl Model {
         if self.classes.len() < 2 {
             return Err(Error::data("model", "fewer than two classes"));
         }
-        if self.windowing != self.config.signal.windowing(self.fs_hz)? {
+        if self.windowing != self.signal.windowing(self.fs_hz)? {
             return Err(Error::data(
                 "model",
                 "stored windowing disagrees with its configuration",
@@ -202,10 +231,7 @@ impl Model {
                 )
             })?;
         }
-        let extractor = self
-            .config
-            .features
-            .build(self.windowing.len, self.channels)?;
+        let extractor = self.features.build(self.windowing.len, self.channels)?;
         if let Some(t) = &self.training_windows {
             t.validate(extractor.len(), self.classes.len())?;
         }
@@ -258,5 +284,86 @@ impl Model {
             None if self.calibrations.len() == 1 => self.calibrations.first(),
             None => None,
         }
+    }
+}
+
+/// Rewrites a version-1 model (one `config` field with every section) as version 2: the
+/// sections the model needs become its own fields; `stream`, `hand`, `io` and the grid's
+/// axes were run-time or search settings and are dropped.
+fn upgrade_v1(value: &mut serde_json::Value) -> std::result::Result<(), String> {
+    let obj = value
+        .as_object_mut()
+        .ok_or("a version-1 model must be a JSON object")?;
+    let config = obj
+        .remove("config")
+        .ok_or("a version-1 model needs its `config` field")?;
+    let section = |name: &str| config.get(name).cloned().unwrap_or(serde_json::json!({}));
+    let grid = section("grid");
+    let defaults = SolverSettings {
+        eps: 1e-3,
+        seed: 42,
+    };
+    let solver = SolverSettings {
+        eps: grid
+            .get("eps")
+            .and_then(|v| v.as_f64())
+            .unwrap_or(defaults.eps),
+        seed: grid
+            .get("seed")
+            .and_then(|v| v.as_u64())
+            .unwrap_or(defaults.seed),
+    };
+    obj.insert("signal".into(), section("signal"));
+    obj.insert("features".into(), section("features"));
+    obj.insert("preprocess".into(), section("model"));
+    obj.insert(
+        "solver".into(),
+        serde_json::to_value(solver).map_err(|e| e.to_string())?,
+    );
+    obj.insert("version".into(), MODEL_VERSION.into());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A version-1 file: the sections the model needs inside one `config` with every other.
+    fn as_version_1(m: &Model) -> serde_json::Value {
+        let mut v = serde_json::to_value(m).unwrap();
+        let o = v.as_object_mut().unwrap();
+        let signal = o.remove("signal").unwrap();
+        let features = o.remove("features").unwrap();
+        let model = o.remove("preprocess").unwrap();
+        let solver = o.remove("solver").unwrap();
+        o.insert("version".into(), 1.into());
+        o.insert(
+            "config".into(),
+            serde_json::json!({
+                "io": {}, "signal": signal, "features": features, "model": model,
+                "grid": {"preset": "libsvm", "eps": solver["eps"], "seed": solver["seed"]},
+                "stream": {"majority_vote": 3}, "hand": {"labels": {}}
+            }),
+        );
+        v
+    }
+
+    #[test]
+    fn a_version_1_file_reads_as_the_same_model() {
+        let data = crate::emgsim::demo_dataset(3).unwrap();
+        let cfg = crate::config::Config {
+            grid: crate::train::GridConfig::point(3.0, -5.0, 2),
+            ..Default::default()
+        };
+        let m = crate::train::train(&data, &cfg, &Default::default()).unwrap();
+        let v1 = as_version_1(&m).to_string();
+        let read = Model::from_json(&v1, Path::new("old.json")).unwrap();
+        assert_eq!(read, m);
+        let mut broken = as_version_1(&m);
+        broken.as_object_mut().unwrap().remove("config");
+        let e = Model::from_json(&broken.to_string(), Path::new("old.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("old.json") && e.contains("`config`"), "{e}");
     }
 }

@@ -1,5 +1,6 @@
-//! The instruction sets prediction's hot loops are compiled for, chosen at run time: the
-//! same source compiled once per set, and the widest the CPU has is used. Tests and
+//! The instruction sets the hot loops (prediction's kernel row and sums, the training
+//! solver's scans) are compiled for, chosen at run time: the same source compiled once per
+//! set, and the widest the CPU has is used. This is the one place the CPU is asked. Tests and
 //! benchmarks can ask for each set by name, so every compiled variant is checked on a
 //! machine that has it.
 
@@ -62,6 +63,11 @@ impl Isa {
             Isa::Avx2Fma => "avx2+fma",
             Isa::Avx512 => "avx512",
         }
+    }
+
+    /// Whether the variant includes AVX2 and FMA (the training solver's SIMD scans).
+    pub fn has_avx2_fma(self) -> bool {
+        matches!(self, Isa::Avx2Fma | Isa::Avx512)
     }
 
     /// `self` if this CPU supports it, else the portable variant.

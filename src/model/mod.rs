@@ -1,31 +1,30 @@
-//! The classifier: z-scoring → PCA → one-vs-one RBF-SVM, the grouped grid search and
-//! cross-validation that choose and judge it, and the model file that carries it.
+//! Inference and the model file: z-scoring → PCA → one-vs-one RBF-SVM compiled for this CPU,
+//! calibrated confidence, and the [`Decoder`] that runs one wearer's whole decision path.
+//! Fitting lives in [`crate::train`].
 
 pub mod adapt;
 pub mod aligned;
-pub mod checkpoint;
+pub mod calibrations;
 pub mod classifier;
 pub mod decision;
 pub mod decoder;
 pub mod file;
-pub mod folds;
+pub mod grasps;
 pub mod isa;
-pub mod metrics;
 pub mod pca;
 pub mod preprocess;
 pub mod probability;
 pub mod rbf;
 pub mod report;
 pub mod scaler;
-pub mod search;
-pub mod smo;
+pub mod smoothing;
 pub mod svm;
-pub mod train;
 
-pub use adapt::{Adaptation, KeepTraining};
-pub use classifier::Classifier;
-pub use decoder::{Decision, Decoder};
+pub use adapt::Adaptation;
+pub use calibrations::{CalibrationSource, Calibrations};
+pub use classifier::{Classifier, CompiledClassifier, Decision};
+pub use decoder::{Decoder, RunPlan};
 pub use file::{Model, MODEL_FORMAT, MODEL_VERSION};
+pub use grasps::{GraspId, GraspTable, HandConfig};
 pub use preprocess::PreprocessConfig;
-pub use search::{GridConfig, GridPreset};
-pub use train::{train, TrainOptions};
+pub use smoothing::{Outcome, Smoother, SmoothingConfig};

@@ -29,6 +29,18 @@ impl Default for PreprocessConfig {
     }
 }
 
+impl PreprocessConfig {
+    /// Checks every value's range; errors name the field.
+    pub fn check(&self) -> Result<()> {
+        use crate::error::check_range as range;
+        range("model.components", self.components as f64, 1.0, 10_000.0)?;
+        if let Some(v) = self.explained_variance {
+            range("model.explained_variance", v, 1e-6, 1.0)?;
+        }
+        Ok(())
+    }
+}
+
 /// A fitted scaler followed by a fitted reduction.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Preprocessor {

@@ -61,71 +61,6 @@ fn sigmoid(f: f64, a: f64, b: f64) -> f64 {
     }
 }
 
-/// Fits one Platt sigmoid to decision values `dec` with labels `pos` (true = the positive
-/// class), as libsvm's `sigmoid_train`. Returns (A, B).
-pub fn fit_sigmoid(dec: &[f64], pos: &[bool]) -> (f64, f64) {
-    let prior1 = pos.iter().filter(|&&p| p).count() as f64;
-    let prior0 = pos.len() as f64 - prior1;
-    let (max_iter, min_step, sigma, eps) = (100, 1e-10, 1e-12, 1e-5);
-    let hi = (prior1 + 1.0) / (prior1 + 2.0);
-    let lo = 1.0 / (prior0 + 2.0);
-    let t: Vec<f64> = pos.iter().map(|&p| if p { hi } else { lo }).collect();
-    let objective = |a: f64, b: f64| -> f64 {
-        dec.iter()
-            .zip(&t)
-            .map(|(&f, &ti)| {
-                let x = f * a + b;
-                if x >= 0.0 {
-                    ti * x + (-x).exp().ln_1p()
-                } else {
-                    (ti - 1.0) * x + x.exp().ln_1p()
-                }
-            })
-            .sum()
-    };
-    let (mut a, mut b) = (0.0, ((prior0 + 1.0) / (prior1 + 1.0)).ln());
-    let mut fval = objective(a, b);
-    for _ in 0..max_iter {
-        let (mut h11, mut h22, mut h21, mut g1, mut g2) = (sigma, sigma, 0.0, 0.0, 0.0);
-        for (&f, &ti) in dec.iter().zip(&t) {
-            let x = f * a + b;
-            let (p, q) = if x >= 0.0 {
-                ((-x).exp() / (1.0 + (-x).exp()), 1.0 / (1.0 + (-x).exp()))
-            } else {
-                (1.0 / (1.0 + x.exp()), x.exp() / (1.0 + x.exp()))
-            };
-            let d2 = p * q;
-            h11 += f * f * d2;
-            h22 += d2;
-            h21 += f * d2;
-            let d1 = ti - p;
-            g1 += f * d1;
-            g2 += d1;
-        }
-        if g1.abs() < eps && g2.abs() < eps {
-            break;
-        }
-        let det = h11 * h22 - h21 * h21;
-        let da = -(h22 * g1 - h21 * g2) / det;
-        let db = -(-h21 * g1 + h11 * g2) / det;
-        let gd = g1 * da + g2 * db;
-        let mut step = 1.0;
-        while step >= min_step {
-            let (na, nb) = (a + step * da, b + step * db);
-            let nf = objective(na, nb);
-            if nf < fval + 1e-4 * step * gd {
-                (a, b, fval) = (na, nb, nf);
-                break;
-            }
-            step /= 2.0;
-        }
-        if step < min_step {
-            break;
-        }
-    }
-    (a, b)
-}
-
 /// Couples pairwise probabilities into class probabilities (libsvm's
 /// `multiclass_probability`), with every buffer owned: [`Coupling::couple`] allocates nothing.
 #[derive(Clone, Debug)]
@@ -202,28 +137,6 @@ impl Coupling {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_sigmoid_fits_separable_and_noisy_values() {
-        // Decision values whose sign agrees with the label 80 % of the time.
-        let dec: Vec<f64> = (0..200).map(|i| (i as f64 - 100.0) / 50.0).collect();
-        let pos: Vec<bool> = (0..200)
-            .map(|i| if i % 5 == 0 { i < 100 } else { i >= 100 })
-            .collect();
-        let (a, b) = fit_sigmoid(&dec, &pos);
-        assert!(
-            a < 0.0,
-            "a positive decision means the positive class: A = {a}"
-        );
-        assert!(b.abs() < 0.3, "balanced classes: B = {b}");
-        let s = PairSigmoids {
-            a: vec![a],
-            b: vec![b],
-        };
-        let far = s.pair_probability(0, 2.0);
-        assert!(far > 0.8 && far < 0.999, "{far}");
-        assert!((s.pair_probability(0, 0.0) - 0.5).abs() < 0.08);
-    }
 
     #[test]
     fn coupling_matches_the_pairwise_values_when_they_agree() {

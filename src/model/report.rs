@@ -4,8 +4,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::metrics::Metrics;
-use super::search::GridPoint;
+use crate::metrics::Metrics;
 
 /// How the grid search went.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -103,4 +102,21 @@ pub struct PerSubjectReport {
     pub mean: MeanFigures,
     /// Wall time.
     pub seconds: f64,
+}
+
+/// One evaluated grid point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GridPoint {
+    /// log₂ C.
+    pub log2_c: f64,
+    /// log₂ γ.
+    pub log2_gamma: f64,
+    /// C.
+    pub c: f64,
+    /// γ.
+    pub gamma: f64,
+    /// Mean over folds of the window accuracy.
+    pub cv_accuracy: f64,
+    /// Window accuracy of each fold.
+    pub fold_accuracy: Vec<f64>,
 }

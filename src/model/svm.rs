@@ -1,13 +1,10 @@
 //! Multi-class RBF-SVM: one-vs-one over all class pairs (as libsvm), each pair solved by
 //! [`super::smo`]; support vectors pooled so prediction evaluates each kernel value once.
 
-use ndarray::ArrayView2;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::decision::PairSums;
 use super::isa::Isa;
-use super::smo::{self, DenseKernel, SmoParams};
 use crate::error::{Error, Result};
 
 /// One binary machine: class `pos` (decision > 0) against class `neg`.
@@ -42,10 +39,6 @@ pub struct SvmModel {
     pub machines: Vec<PairMachine>,
 }
 
-/// One solved class pair before its support vectors are pooled: (pos, neg, training rows
-/// of the support vectors, their yα, ρ).
-type SolvedPair = (usize, usize, Vec<usize>, Vec<f64>, f64);
-
 /// Solver settings for fitting.
 #[derive(Clone, Copy, Debug)]
 pub struct FitParams {
@@ -63,26 +56,6 @@ pub fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
-/// Squared distance with four independent partial sums, so the loop vectorises (the sum is
-/// reassociated, so it can differ from [`sq_dist`] in the last bits). Prediction's hot loop.
-#[inline]
-pub fn sq_dist_fast(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
-            let d = x[k] - y[k];
-            acc[k] += d * d;
-        }
-    }
-    let mut tail = 0.0;
-    for (x, y) in ra.iter().zip(rb) {
-        tail += (x - y) * (x - y);
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
 /// Every class pair (a, b) with a < b, in libsvm's order: (0,1), (0,2), …, (k−2,k−1).
 pub fn class_pairs(classes: usize) -> Vec<(usize, usize)> {
     (0..classes)
@@ -90,129 +63,7 @@ pub fn class_pairs(classes: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// The binary problem of classes `a` (+1) and `b` (−1): positions in `y` and their signs.
-pub fn pair_problem(y: &[usize], a: usize, b: usize) -> (Vec<usize>, Vec<f64>) {
-    let idx: Vec<usize> = (0..y.len()).filter(|&i| y[i] == a || y[i] == b).collect();
-    let sign = idx
-        .iter()
-        .map(|&i| if y[i] == a { 1.0 } else { -1.0 })
-        .collect();
-    (idx, sign)
-}
-
-/// The support vectors of a solution over `idx`: (position in `y`, yα) where α > 0.
-pub fn support_of(alpha: &[f64], idx: &[usize], sign: &[f64]) -> Vec<(usize, f64)> {
-    alpha
-        .iter()
-        .enumerate()
-        .filter(|(_, &a)| a > 0.0)
-        .map(|(s, &a)| (idx[s], a * sign[s]))
-        .collect()
-}
-
-/// Iteration cap of one binary fit: generous, so it only stops pathological cases.
-pub fn max_iter(n: usize) -> usize {
-    (100 * n).max(10_000_000)
-}
-
 impl SvmModel {
-    /// Fits all class pairs on `x` (windows × dim) with labels `y` in 0..classes.
-    pub fn fit(x: ArrayView2<'_, f64>, y: &[usize], classes: usize, p: FitParams) -> Result<Self> {
-        Self::fit_with_rows(x, y, classes, p).map(|(m, _)| m)
-    }
-
-    /// As [`Self::fit`], also returning the row of `x` each pooled support vector came from.
-    pub fn fit_with_rows(
-        x: ArrayView2<'_, f64>,
-        y: &[usize],
-        classes: usize,
-        p: FitParams,
-    ) -> Result<(Self, Vec<usize>)> {
-        let (n, dim) = x.dim();
-        if n != y.len() {
-            return Err(Error::data(
-                "SVM fit",
-                format!("{n} windows but {} labels", y.len()),
-            ));
-        }
-        for c in 0..classes {
-            if !y.contains(&c) {
-                return Err(Error::data(
-                    "SVM fit",
-                    format!("class {c} has no training windows"),
-                ));
-            }
-        }
-        let rows: Vec<&[f64]> = x
-            .rows()
-            .into_iter()
-            .map(|r| {
-                r.to_slice()
-                    .ok_or_else(|| Error::data("SVM fit", "rows not contiguous"))
-            })
-            .collect::<Result<_>>()?;
-        let pairs = class_pairs(classes);
-        let solved: Vec<SolvedPair> = pairs
-            .par_iter()
-            .map(|&(a, b)| {
-                let (idx, sign) = pair_problem(y, a, b);
-                let k = DenseKernel::from_fn(idx.len(), |s, t| {
-                    (-p.gamma * sq_dist(rows[idx[s]], rows[idx[t]])).exp()
-                });
-                let sol = smo::solve(
-                    &k,
-                    &sign,
-                    SmoParams {
-                        c: p.c,
-                        eps: p.eps,
-                        max_iter: max_iter(idx.len()),
-                        shrinking: true,
-                    },
-                    None,
-                );
-                let (sv, coef): (Vec<usize>, Vec<f64>) =
-                    support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
-                (a, b, sv, coef, sol.rho)
-            })
-            .collect();
-        // Pool the support vectors: a window is one class, so it may serve several pairs.
-        let mut global = vec![u32::MAX; n];
-        let mut support_vectors = Vec::new();
-        let mut count = 0u32;
-        let mut sv_rows = Vec::new();
-        let mut machines = Vec::with_capacity(solved.len());
-        for (a, b, sv, coef, rho) in solved {
-            let mut ids = Vec::with_capacity(sv.len());
-            for i in sv {
-                if global[i] == u32::MAX {
-                    global[i] = count;
-                    count += 1;
-                    sv_rows.push(i);
-                    support_vectors.extend_from_slice(rows[i]);
-                }
-                ids.push(global[i]);
-            }
-            machines.push(PairMachine {
-                pos: a,
-                neg: b,
-                sv: ids,
-                coef,
-                rho,
-            });
-        }
-        Ok((
-            SvmModel {
-                gamma: p.gamma,
-                c: p.c,
-                classes,
-                dim,
-                support_vectors,
-                machines,
-            },
-            sv_rows,
-        ))
-    }
-
     /// Number of pooled support vectors.
     pub fn support_count(&self) -> usize {
         self.support_vectors
@@ -280,7 +131,7 @@ impl SvmModel {
 
     /// The pairwise decision values Σ yα·K − ρ of every machine, in [`Self::machines`] order,
     /// by the direct `f64` formula. Allocates: this is the reference that the fast path
-    /// [`Self::predict`] is checked against, and a way to inspect a decision's margins.
+    /// [`CompiledSvm::predict`] is checked against, and a way to inspect a decision's margins.
     pub fn decision_values(&self, x: &[f64]) -> Vec<f64> {
         let dim = self.dim;
         let sv = |s: u32| {
@@ -311,11 +162,18 @@ impl SvmModel {
         most_votes(&votes)
     }
 
-    /// Scratch space for [`Self::predict`], with the support vectors and the decision sums
-    /// in the layouts prediction reads ([`super::rbf::Blocked`], [`PairSums`]).
-    pub fn scratch(&self) -> PredictScratch {
+    /// Compiles the model for prediction on this CPU (the widest [`Isa`] it has).
+    pub fn compile(&self) -> CompiledSvm {
+        self.compile_for(Isa::detect())
+    }
+
+    /// Compiles the model with the hot loops for `isa` (the portable variant if the CPU
+    /// lacks it): for tests and benchmarks of each variant.
+    pub fn compile_for(&self, isa: Isa) -> CompiledSvm {
         let sums = PairSums::new(&self.machines, self.c, self.support_count());
-        PredictScratch {
+        CompiledSvm {
+            isa: isa.or_portable(),
+            gamma: self.gamma,
             blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             sweep: super::rbf::Sweep::Forward,
             kernel: vec![0.0f32; sums.kernel_len()],
@@ -323,39 +181,6 @@ impl SvmModel {
             sums,
             votes: vec![0; self.classes],
         }
-    }
-
-    /// Predicts the class of `x`; per-class votes are left in `scratch.votes` and the
-    /// machines' decision values in `scratch.decisions`. Ties go to the lowest class index
-    /// (as libsvm). Allocates nothing.
-    pub fn predict(&self, x: &[f64], scratch: &mut PredictScratch) -> usize {
-        self.predict_with(Isa::detect(), x, scratch)
-    }
-
-    /// [`Self::predict`] with the hot loops compiled for `isa` (the portable variant if the
-    /// CPU lacks it): for tests and benchmarks of each variant.
-    pub fn predict_with(&self, isa: Isa, x: &[f64], scratch: &mut PredictScratch) -> usize {
-        let count = scratch.blocked.count();
-        super::rbf::kernel_row_with(
-            isa,
-            x,
-            &scratch.blocked,
-            self.gamma,
-            &mut scratch.kernel[..count],
-            scratch.sweep,
-        );
-        scratch.sweep = scratch.sweep.reversed();
-        scratch
-            .sums
-            .decisions_with(isa, &scratch.kernel, &mut scratch.decisions);
-        scratch.votes.iter_mut().for_each(|v| *v = 0);
-        for (m, &d) in scratch.decisions.iter().enumerate() {
-            let (pos, neg) = scratch.sums.classes_of(m);
-            if let Some(v) = scratch.votes.get_mut(if d > 0.0 { pos } else { neg }) {
-                *v += 1;
-            }
-        }
-        most_votes(&scratch.votes)
     }
 }
 
@@ -370,20 +195,65 @@ fn most_votes(votes: &[u32]) -> usize {
     best
 }
 
-/// Buffers reused across predictions, and the model in the layouts prediction reads (made
-/// once, with the scratch; a scratch belongs to its model).
+/// An [`SvmModel`] compiled for prediction: its support vectors and decision sums in the
+/// layouts the hot loops read ([`super::rbf::Blocked`], [`PairSums`]), the instruction set
+/// chosen once, and the buffers every prediction reuses. It carries its model's γ, so it
+/// cannot be run with another model's.
 #[derive(Clone, Debug)]
-pub struct PredictScratch {
+pub struct CompiledSvm {
+    isa: Isa,
+    gamma: f64,
     blocked: super::rbf::Blocked,
     sweep: super::rbf::Sweep,
     /// The kernel row, one value per support vector and a trailing zero (`f32`: the values
     /// are computed in `f32`, so storing them wider would add nothing).
     kernel: Vec<f32>,
     sums: PairSums,
+    decisions: Vec<f64>,
+    votes: Vec<u32>,
+}
+
+impl CompiledSvm {
+    /// Predicts the class of `x`: the one-vs-one vote, ties to the lowest class index (as
+    /// libsvm). Per-class votes and the machines' decision values are kept for
+    /// [`Self::votes`] and [`Self::decisions`]. Allocates nothing.
+    pub fn predict(&mut self, x: &[f64]) -> usize {
+        let count = self.blocked.count();
+        super::rbf::kernel_row_with(
+            self.isa,
+            x,
+            &self.blocked,
+            self.gamma,
+            &mut self.kernel[..count],
+            self.sweep,
+        );
+        self.sweep = self.sweep.reversed();
+        self.sums
+            .decisions_with(self.isa, &self.kernel, &mut self.decisions);
+        self.votes.iter_mut().for_each(|v| *v = 0);
+        for (m, &d) in self.decisions.iter().enumerate() {
+            let (pos, neg) = self.sums.classes_of(m);
+            if let Some(v) = self.votes.get_mut(if d > 0.0 { pos } else { neg }) {
+                *v += 1;
+            }
+        }
+        most_votes(&self.votes)
+    }
+
     /// Decision values of the machines from the latest prediction, in machine order.
-    pub decisions: Vec<f64>,
+    pub fn decisions(&self) -> &[f64] {
+        &self.decisions
+    }
+
     /// Votes per class from the latest prediction.
-    pub votes: Vec<u32>,
+    pub fn votes(&self) -> &[u32] {
+        &self.votes
+    }
+
+    /// The instruction set the hot loops run with.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
 }
 
 #[cfg(test)]
@@ -411,7 +281,6 @@ mod tests {
             eps: 1e-3,
         };
         let model = SvmModel::fit(x.view(), &y, 3, p).unwrap();
-        let mut scratch = model.scratch();
         let mut checked = 0;
         for _ in 0..500 {
             let q: Vec<f64> = (0..6).map(|_| 2.0 * rng.normal()).collect();
@@ -419,9 +288,10 @@ mod tests {
             // f32 distances move a decision value by far less than this.
             if d.iter().all(|v| v.abs() > 1e-6) {
                 for isa in Isa::available() {
-                    let class = model.predict_with(isa, &q, &mut scratch);
+                    let mut compiled = model.compile_for(isa);
+                    let class = compiled.predict(&q);
                     assert_eq!(class, model.vote(&d), "{isa:?}, {q:?}");
-                    for (fast, direct) in scratch.decisions.iter().zip(&d) {
+                    for (fast, direct) in compiled.decisions().iter().zip(&d) {
                         assert!((fast - direct).abs() < 1e-6, "{isa:?}: {fast} vs {direct}");
                     }
                 }
@@ -468,13 +338,12 @@ mod tests {
             ],
         };
         model.validate().unwrap();
-        let mut scratch = model.scratch();
         for _ in 0..300 {
             let q: Vec<f64> = (0..dim).map(|_| rng.normal()).collect();
             let d = model.decision_values(&q);
             if d.iter().all(|v| v.abs() > 1e-6) {
                 for isa in Isa::available() {
-                    assert_eq!(model.predict_with(isa, &q, &mut scratch), model.vote(&d));
+                    assert_eq!(model.compile_for(isa).predict(&q), model.vote(&d));
                 }
             }
         }

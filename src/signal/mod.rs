@@ -59,6 +59,17 @@ impl Default for SignalConfig {
 }
 
 impl SignalConfig {
+    /// Checks every value's range; errors name the field.
+    pub fn check(&self) -> Result<()> {
+        use crate::error::check_range as range;
+        if let Some(fs) = self.fs_hz {
+            range("signal.fs_hz", fs, 1.0, 1e6)?;
+        }
+        range("signal.window_ms", self.window_ms, 1.0, 60_000.0)?;
+        range("signal.increment_ms", self.increment_ms, 1.0, 60_000.0)?;
+        range("signal.mvc_window_ms", self.mvc_window_ms, 1.0, 60_000.0)
+    }
+
     /// The window geometry in samples at `fs` Hz.
     pub fn windowing(&self, fs: f64) -> Result<Windowing> {
         let len = ms_to_samples(self.window_ms, fs, "signal.window_ms")?;

@@ -2,59 +2,16 @@
 //! `>>HG<grasp>Z` (see docs/protocol.md), written to a file, sent over a serial link to a
 //! hand, or given to the simulated hand in-process.
 
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::hand::link::HandClient;
 use crate::hand::protocol::Command;
 use crate::hand::system::{HandSetup, HandSystem};
-
-/// Class name → grasp name (TOML `[hand.labels]`); unmapped classes keep their own name.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct HandConfig {
-    /// The label mapping.
-    pub labels: BTreeMap<String, String>,
-}
-
-impl Default for HandConfig {
-    fn default() -> Self {
-        let pairs = [
-            ("cyl", "power"),
-            ("tip", "precision"),
-            ("hook", "hook"),
-            ("lat", "pinch"),
-            ("palm", "palm-up"),
-            ("spher", "oblique"),
-        ];
-        HandConfig {
-            labels: pairs
-                .iter()
-                .map(|(a, b)| (a.to_string(), b.to_string()))
-                .collect(),
-        }
-    }
-}
-
-/// Whether `name` may travel in a hand command: 1–64 bytes of letters, digits, `-`, `_`, `.`.
-pub fn is_grasp_token(name: &str) -> bool {
-    !name.is_empty()
-        && name.len() <= 64
-        && name
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_' || b == b'.')
-}
-
-impl HandConfig {
-    /// The grasp of a class name.
-    pub fn grasp_of<'a>(&'a self, class: &'a str) -> &'a str {
-        self.labels.get(class).map(String::as_str).unwrap_or(class)
-    }
-}
+use crate::model::grasps::is_grasp_token;
 
 /// Which sink `--hand` names.
 #[derive(Clone, Debug, PartialEq)]

@@ -97,8 +97,40 @@ pub struct SourceStats {
     pub samples: u64,
     /// Frame decoder counts (serial sources).
     pub frames: Option<FrameStats>,
-    /// Why the source ended (`end of input`, a disconnect, …).
-    pub ended: String,
+    /// Why the source ended.
+    pub ended: SourceEnd,
+}
+
+/// Why a source stopped delivering samples.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum SourceEnd {
+    /// A replayed recording's last sample was delivered.
+    EndOfRecording,
+    /// Standard input ended.
+    #[default]
+    EndOfInput,
+    /// The serial port reported end of input.
+    PortClosed,
+    /// The serial link failed (the device vanished, a read error): the stream stopped
+    /// early, and the decisions so far were all written.
+    LinkLost(String),
+}
+
+impl std::fmt::Display for SourceEnd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SourceEnd::EndOfRecording => f.write_str("end of recording"),
+            SourceEnd::EndOfInput => f.write_str("end of input"),
+            SourceEnd::PortClosed => f.write_str("end of input (port closed)"),
+            SourceEnd::LinkLost(why) => write!(f, "link lost: {why}"),
+        }
+    }
+}
+
+impl serde::Serialize for SourceEnd {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 /// Samples per message from replay and stdin sources.
@@ -158,7 +190,7 @@ pub fn replay(
     Ok(SourceStats {
         samples: global,
         frames: None,
-        ended: "end of recording".into(),
+        ended: SourceEnd::EndOfRecording,
     })
 }
 
@@ -225,7 +257,7 @@ pub fn csv_stream<R: BufRead>(
     Ok(SourceStats {
         samples: global,
         frames: None,
-        ended: "end of input".into(),
+        ended: SourceEnd::EndOfInput,
     })
 }
 
@@ -260,7 +292,7 @@ pub fn read_frames(
     let mut events: Vec<SourceEvent> = Vec::new();
     let ended = loop {
         let n = match port.read(&mut bytes) {
-            Ok(0) => break "end of input (port closed)".to_string(),
+            Ok(0) => break SourceEnd::PortClosed,
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
                 if let Some(ev) = take_chunk(&mut buf) {
@@ -269,7 +301,7 @@ pub fn read_frames(
                 continue;
             }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => break format!("link lost: {e}"),
+            Err(e) => break SourceEnd::LinkLost(e.to_string()),
         };
         dec.push(&bytes[..n], |Decoded::Frame { gap, values }| {
             if !started || gap > 0 {

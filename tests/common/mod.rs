@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use myograsp::config::Config;
 use myograsp::emgsim::{simulate, SimConfig};
-use myograsp::model::{train, GridConfig, TrainOptions};
+use myograsp::train::{train, GridConfig, TrainOptions};
 
 /// Trains on 3 simulated trials per class at C = 8, γ = 2^−5 (3 folds) and saves the model
 /// as `m.json` in `dir`.

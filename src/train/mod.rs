@@ -1,23 +1,38 @@
 //! Training: feature table → grouped grid search → grouped cross-validation at the chosen
-//! point → final fit on everything → [`Model`].
+//! point → final fit on everything → [`Model`]. The solver, the search, its folds and
+//! checkpoints, and the labelled refit live here; what a model does once trained lives in
+//! [`crate::model`].
+
+pub mod adapt;
+pub mod checkpoint;
+pub mod fit;
+pub mod folds;
+pub mod grid;
+pub mod search;
+pub mod smo;
+
+pub use adapt::KeepTraining;
+pub use grid::{GridConfig, GridPreset};
 
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use super::classifier::Classifier;
-use super::file::{Model, SubjectCalibration, TrainingWindows, MODEL_FORMAT, MODEL_VERSION};
-use super::folds::Folds;
-use super::metrics::{score, Metrics};
-use super::pca::ReductionKind;
-use super::preprocess::Preprocessor;
-use super::probability::{fit_sigmoid, PairSigmoids};
-use super::report::{CvReport, GridReport, LosoReport, TrainReport};
-use super::search::{cross_validate, select_best, CvProblem, GridPoint, GridPreset};
-use super::svm::{FitParams, SvmModel};
+use fit::{fit_classifier, fit_on, fit_sigmoids, FitSpec};
+use folds::Folds;
+use grid::select_best;
+use search::{cross_validate, CvProblem};
+
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::features::{FeatureSet, FeatureTable};
 use crate::io::Dataset;
+use crate::metrics::{score, Metrics};
+use crate::model::file::{
+    Model, SolverSettings, SubjectCalibration, TrainingWindows, MODEL_FORMAT, MODEL_VERSION,
+};
+use crate::model::pca::ReductionKind;
+use crate::model::report::{CvReport, GridPoint, GridReport, LosoReport, TrainReport};
+use crate::model::svm::FitParams;
 
 /// Training switches that are not part of the model's configuration.
 #[derive(Clone, Debug, Default)]
@@ -231,7 +246,13 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
         fs_hz: data.fs,
         channels: data.channels,
         windowing: prep.table.windowing,
-        config: cfg.clone(),
+        signal: cfg.signal.clone(),
+        features: cfg.features.clone(),
+        preprocess: cfg.model.clone(),
+        solver: SolverSettings {
+            eps: grid.eps,
+            seed: grid.seed,
+        },
         calibrations: prep
             .table
             .calibrations
@@ -250,141 +271,6 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
     Ok(model)
 }
 
-/// Fits scaler, reduction and SVM at `point` on the windows in `rows` (all when `None`).
-fn fit_classifier(
-    prep: &Prepared,
-    pre_cfg: &super::preprocess::PreprocessConfig,
-    rows: Option<&[usize]>,
-    classes: usize,
-    point: &GridPoint,
-    eps: f64,
-) -> Result<Classifier> {
-    let all: Vec<usize>;
-    let rows = match rows {
-        Some(r) => r,
-        None => {
-            all = (0..prep.y.len()).collect();
-            &all
-        }
-    };
-    let x = prep.table.values.select(ndarray::Axis(0), rows);
-    let y: Vec<usize> = rows.iter().map(|&w| prep.y[w]).collect();
-    let spec = FitSpec {
-        matrix_rows: prep.matrix_rows,
-        preprocess: pre_cfg,
-        classes,
-        svm: FitParams {
-            c: point.c,
-            gamma: point.gamma,
-            eps,
-        },
-    };
-    fit_on(x.view(), &y, &spec).map(|(c, _)| c)
-}
-
-/// How to fit a classifier: the front end's settings, the class count and the SVM point.
-#[derive(Clone, Copy, Debug)]
-pub struct FitSpec<'a> {
-    /// Rows of the feature matrix (wavelets) for `wavelet` PCA; 1 otherwise.
-    pub matrix_rows: usize,
-    /// Scaling and reduction settings.
-    pub preprocess: &'a super::preprocess::PreprocessConfig,
-    /// Number of classes.
-    pub classes: usize,
-    /// C, γ and the solver tolerance.
-    pub svm: FitParams,
-}
-
-/// Fits scaler, reduction and SVM on raw feature rows `x` with classes `y`; also returns
-/// the rows of `x` that became support vectors.
-pub fn fit_on(
-    x: ndarray::ArrayView2<'_, f64>,
-    y: &[usize],
-    spec: &FitSpec<'_>,
-) -> Result<(Classifier, Vec<usize>)> {
-    let preprocess = Preprocessor::fit(x, spec.matrix_rows, spec.preprocess)?;
-    let z = preprocess.transform(x);
-    let (svm, sv_rows) = SvmModel::fit_with_rows(z.view(), y, spec.classes, spec.svm)?;
-    Ok((
-        Classifier {
-            preprocess,
-            svm,
-            probability: None,
-        },
-        sv_rows,
-    ))
-}
-
-/// Folds for fitting the pair sigmoids: 5, grouped by trial where every class has 5 trials
-/// or more, else by window.
-const SIGMOID_FOLDS: usize = 5;
-
-/// Platt sigmoids for a classifier fitted as `spec` on `x`, `y`: every window's decision
-/// values come from a model that did not see its trial (`group`; its window, where a class
-/// has too few trials for grouped folds), as libsvm does with its internal cross-validation.
-pub fn fit_sigmoids(
-    x: ndarray::ArrayView2<'_, f64>,
-    y: &[usize],
-    group: &[usize],
-    spec: &FitSpec<'_>,
-    seed: u64,
-) -> Result<PairSigmoids> {
-    let classes = spec.classes;
-    let trials_per_class = (0..classes)
-        .map(|k| {
-            let mut g: Vec<usize> = (0..y.len())
-                .filter(|&w| y[w] == k)
-                .map(|w| group[w])
-                .collect();
-            g.sort_unstable();
-            g.dedup();
-            g.len()
-        })
-        .min()
-        .unwrap_or(0);
-    let by_window: Vec<usize> = (0..y.len()).collect();
-    let groups = if trials_per_class >= SIGMOID_FOLDS {
-        group
-    } else {
-        &by_window
-    };
-    let folds = Folds::grouped_stratified(groups, y, SIGMOID_FOLDS, seed)?;
-    let pairs = super::svm::class_pairs(classes);
-    let mut dec = vec![Vec::new(); pairs.len()];
-    let mut pos = vec![Vec::new(); pairs.len()];
-    for f in 0..folds.k() {
-        let (train, val) = folds.split(f);
-        if val.is_empty() {
-            continue;
-        }
-        let xt = x.select(ndarray::Axis(0), &train);
-        let yt: Vec<usize> = train.iter().map(|&w| y[w]).collect();
-        let (clf, _) = fit_on(xt.view(), &yt, spec)?;
-        let mut scratch = clf.svm.scratch();
-        let mut reduced = vec![0.0; clf.preprocess.output_len()];
-        let mut buf = vec![0.0; x.ncols()];
-        let machine_pairs: Vec<(usize, usize)> =
-            clf.svm.machines.iter().map(|m| (m.pos, m.neg)).collect();
-        for &w in &val {
-            buf.iter_mut().zip(x.row(w)).for_each(|(b, v)| *b = *v);
-            clf.predict_features(&mut buf, &mut reduced, &mut scratch);
-            for (m, (&(a, b), &d)) in machine_pairs.iter().zip(&scratch.decisions).enumerate() {
-                if y[w] == a || y[w] == b {
-                    dec[m].push(d);
-                    pos[m].push(y[w] == a);
-                }
-            }
-        }
-    }
-    let (mut a, mut b) = (Vec::new(), Vec::new());
-    for (d, p) in dec.iter().zip(&pos) {
-        let (pa, pb) = fit_sigmoid(d, p);
-        a.push(pa);
-        b.push(pb);
-    }
-    Ok(PairSigmoids { a, b })
-}
-
 fn leave_one_subject_out(
     data: &Dataset,
     prep: &Prepared,
@@ -397,7 +283,9 @@ fn leave_one_subject_out(
         let of = |w: &usize| data.trials[prep.table.windows[*w].trial_index].subject == s;
         let (test, train): (Vec<usize>, Vec<usize>) = (0..prep.y.len()).partition(of);
         let clf = fit_classifier(prep, &cfg.model, Some(&train), classes, point, cfg.grid.eps)?;
-        let pred = clf.predict_rows(prep.table.values.select(ndarray::Axis(0), &test).view());
+        let pred = clf
+            .compile()
+            .predict_rows(prep.table.values.select(ndarray::Axis(0), &test).view());
         let truth: Vec<usize> = test.iter().map(|&w| prep.y[w]).collect();
         let group: Vec<usize> = test.iter().map(|&w| prep.group[w]).collect();
         subjects.insert(s, score(&truth, &pred, &group, classes));
@@ -422,17 +310,4 @@ fn progress_bar(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
-}
-
-/// Whether a preset name is the paper's (used by the CLI's `--grid`).
-pub fn parse_preset(name: &str) -> Result<GridPreset> {
-    match name {
-        "paper" => Ok(GridPreset::Paper),
-        "libsvm" => Ok(GridPreset::Libsvm),
-        "custom" => Ok(GridPreset::Custom),
-        other => Err(Error::config(
-            "grid.preset",
-            format!("unknown grid `{other}`: paper, libsvm or custom"),
-        )),
-    }
 }

@@ -31,6 +31,21 @@ impl Default for SmoothingConfig {
     }
 }
 
+impl SmoothingConfig {
+    /// Checks every value's range; errors name the field.
+    pub fn check(&self) -> crate::error::Result<()> {
+        use crate::error::check_range as range;
+        range(
+            "stream.majority_vote",
+            self.majority_vote as f64,
+            1.0,
+            1000.0,
+        )?;
+        range("stream.reject_below", self.reject_below, 0.0, 1.0)?;
+        range("stream.rest_mav", self.rest_mav, 0.0, 1e12)
+    }
+}
+
 /// What smoothing did to one decision.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

@@ -19,10 +19,10 @@ use crate::error::{Error, Result};
 pub const CHECKPOINT_VERSION: u32 = 1;
 
 /// Revision of the code that computes a unit's results: the SMO solver and prediction. Bump
-/// it with any change that can move a single prediction (2: prediction's `f32` exp, session
-/// 5); a search saved by another revision is then started afresh instead of being mixed
-/// with this revision's units.
-pub const RESULTS_REVISION: u32 = 2;
+/// it with any change that can move a single prediction (3: folds are decided by the
+/// shipped compiled classifier); a search saved by another revision is then started afresh
+/// instead of being mixed with this revision's units.
+pub const RESULTS_REVISION: u32 = 3;
 
 /// The results of one (fold, γ) unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

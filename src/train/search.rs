@@ -2,123 +2,28 @@
 //!
 //! For each fold the scaler and PCA are fitted on that fold's training windows only. The
 //! expensive parts are shared: squared distances are computed once per fold; for each γ the
-//! validation × training kernel is computed once and the training kernel of each class pair
-//! once, then every C is solved on it in ascending order, each warm-started from the
-//! previous solution. Class pairs run in parallel on all cores.
+//! training kernel of each class pair is computed once, then every C is solved on it in
+//! ascending order, each warm-started from the previous solution. Class pairs run in
+//! parallel on all cores. Each (C, γ) of a fold is then pooled and compiled into the
+//! classifier a trained model ships ([`crate::model::CompiledClassifier`]), which decides
+//! the fold's validation windows: the search's figures come from the shipped prediction.
 
 use std::path::Path;
 use std::time::Instant;
 
 use ndarray::ArrayView2;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::checkpoint::{Checkpoint, Fingerprint, Unit, RESULTS_REVISION};
+use super::fit::{max_iter, pair_problem, pool, support_of, SolvedPair};
 use super::folds::Folds;
-use super::preprocess::{PreprocessConfig, Preprocessor};
+use super::grid::select_best;
 use super::smo::{self, DenseKernel, SmoParams};
-use super::svm::{class_pairs, max_iter, pair_problem, sq_dist, support_of};
 use crate::error::{Error, Result};
-
-/// Named grids, or an explicit one (TOML `[grid]`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct GridConfig {
-    /// `libsvm` (default), `paper`, or `custom` (then `log2_c` and `log2_gamma` are used).
-    pub preset: GridPreset,
-    /// log₂ C values for `custom`.
-    pub log2_c: Vec<f64>,
-    /// log₂ γ values for `custom`.
-    pub log2_gamma: Vec<f64>,
-    /// Folds of the search.
-    pub folds: usize,
-    /// Folds of the evaluation with the chosen (C, γ).
-    pub eval_folds: usize,
-    /// Seed of the fold assignment.
-    pub seed: u64,
-    /// SMO stopping tolerance.
-    pub eps: f64,
-}
-
-/// The built-in grids.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum GridPreset {
-    /// log₂ C = −5, −3, …, 15; log₂ γ = −15, −13, …, 3 (the libsvm guide's; 110 points).
-    Libsvm,
-    /// log₂ C = −5 … 5 step 1; log₂ γ = 2.0 … 3.8 step 0.2 (Kakoty & Hazarika; 110 points).
-    Paper,
-    /// `log2_c` × `log2_gamma` as given.
-    Custom,
-}
-
-impl Default for GridConfig {
-    fn default() -> Self {
-        GridConfig {
-            preset: GridPreset::Libsvm,
-            log2_c: Vec::new(),
-            log2_gamma: Vec::new(),
-            folds: 5,
-            eval_folds: 10,
-            seed: 42,
-            eps: 1e-3,
-        }
-    }
-}
-
-impl GridConfig {
-    /// A one-point grid at (2^`log2_c`, 2^`log2_gamma`), searched and evaluated with `folds`
-    /// folds: for a known-good point (benchmarks, demos, tests).
-    pub fn point(log2_c: f64, log2_gamma: f64, folds: usize) -> Self {
-        GridConfig {
-            preset: GridPreset::Custom,
-            log2_c: vec![log2_c],
-            log2_gamma: vec![log2_gamma],
-            folds,
-            eval_folds: folds,
-            ..GridConfig::default()
-        }
-    }
-
-    /// The (log₂ C, log₂ γ) axes of the grid.
-    pub fn axes(&self) -> Result<(Vec<f64>, Vec<f64>)> {
-        let (c, g) = match self.preset {
-            GridPreset::Libsvm => (
-                (0..11).map(|i| -5.0 + 2.0 * i as f64).collect(),
-                (0..10).map(|i| -15.0 + 2.0 * i as f64).collect(),
-            ),
-            GridPreset::Paper => (
-                (0..11).map(|i| -5.0 + i as f64).collect(),
-                (0..10).map(|i| 2.0 + 0.2 * i as f64).collect(),
-            ),
-            GridPreset::Custom => (self.log2_c.clone(), self.log2_gamma.clone()),
-        };
-        if c.is_empty() || g.is_empty() || c.iter().chain(&g).any(|v| !v.is_finite()) {
-            return Err(Error::config(
-                "grid",
-                "log2_c and log2_gamma must be non-empty lists of numbers",
-            ));
-        }
-        Ok((c, g))
-    }
-}
-
-/// One evaluated grid point.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GridPoint {
-    /// log₂ C.
-    pub log2_c: f64,
-    /// log₂ γ.
-    pub log2_gamma: f64,
-    /// C.
-    pub c: f64,
-    /// γ.
-    pub gamma: f64,
-    /// Mean over folds of the window accuracy.
-    pub cv_accuracy: f64,
-    /// Window accuracy of each fold.
-    pub fold_accuracy: Vec<f64>,
-}
+use crate::model::classifier::Classifier;
+use crate::model::preprocess::{PreprocessConfig, Preprocessor};
+use crate::model::report::GridPoint;
+use crate::model::svm::{class_pairs, sq_dist};
 
 /// Everything a cross-validation run produced.
 #[derive(Clone, Debug)]
@@ -131,19 +36,6 @@ pub struct CvOutcome {
     pub unconverged: usize,
     /// Wall time.
     pub seconds: f64,
-}
-
-/// The winner: the highest mean CV accuracy; ties (within 1e-12) go to the lowest γ, then
-/// the lowest C (the paper's rule against over-fitting).
-pub fn select_best(points: &[GridPoint]) -> Option<&GridPoint> {
-    let top = points
-        .iter()
-        .map(|p| p.cv_accuracy)
-        .fold(f64::NEG_INFINITY, f64::max);
-    points
-        .iter()
-        .filter(|p| p.cv_accuracy >= top - 1e-12)
-        .min_by(|a, b| a.gamma.total_cmp(&b.gamma).then(a.c.total_cmp(&b.c)))
 }
 
 /// Inputs shared by every fold.
@@ -281,7 +173,6 @@ pub fn cross_validate(
         let xt = problem.x.select(ndarray::Axis(0), &train);
         let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
         let zt = pre.transform(xt.view());
-        let zv = pre.transform(problem.x.select(ndarray::Axis(0), &val).view());
         let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
         for c in 0..problem.classes {
             if !yt.contains(&c) {
@@ -292,16 +183,20 @@ pub fn cross_validate(
             }
         }
         let d_tt = distances(zt.view(), zt.view());
-        let d_vt = distances(zv.view(), zt.view());
-        let (nt, nv) = (train.len(), val.len());
+        let nt = train.len();
+        let z_rows: Vec<&[f64]> = zt
+            .rows()
+            .into_iter()
+            .map(|r| {
+                r.to_slice()
+                    .ok_or_else(|| Error::data("cross-validation", "rows not contiguous"))
+            })
+            .collect::<Result<_>>()?;
         for gi in pending {
             let gamma = log2_gamma[gi].exp2();
-            let k_vt: Vec<f32> = d_vt
-                .par_iter()
-                .map(|&d| (-(gamma as f32) * d).exp())
-                .collect();
-            // For each pair: for each C (in c_order), the sign of the decision per val window.
-            let signs: Vec<(Vec<Vec<bool>>, usize)> = pairs
+            // For each pair: its solution at each C (in c_order, each warm-started from the
+            // previous), over the fold's training rows.
+            let solved: Vec<(Vec<SolvedPair>, usize)> = pairs
                 .par_iter()
                 .map(|&(a, b)| {
                     let (idx, sign) = pair_problem(&yt, a, b);
@@ -315,7 +210,7 @@ pub fn cross_validate(
                     }
                     let kern = DenseKernel::from_vec(m, data).expect("m × m data");
                     let mut alpha: Option<Vec<f64>> = None;
-                    let mut per_c = vec![Vec::new(); log2_c.len()];
+                    let mut per_c = vec![(a, b, Vec::new(), Vec::new(), 0.0); log2_c.len()];
                     let mut stuck = 0;
                     for &ci in &c_order {
                         let sol = smo::solve(
@@ -332,41 +227,54 @@ pub fn cross_validate(
                         if !sol.converged {
                             stuck += 1;
                         }
-                        let sv = support_of(&sol.alpha, &idx, &sign);
-                        per_c[ci] = (0..nv)
-                            .map(|v| {
-                                let krow = &k_vt[v * nt..(v + 1) * nt];
-                                let d: f64 = sv.iter().map(|&(t, c)| c * krow[t] as f64).sum();
-                                d - sol.rho > 0.0
-                            })
-                            .collect();
+                        let (sv, coef): (Vec<usize>, Vec<f64>) =
+                            support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
+                        per_c[ci] = (a, b, sv, coef, sol.rho);
                         alpha = Some(sol.alpha);
                     }
                     (per_c, stuck)
                 })
                 .collect();
-            let unit_unconverged = signs.iter().map(|s| s.1).sum::<usize>();
+            let unit_unconverged = solved.iter().map(|s| s.1).sum::<usize>();
             unconverged += unit_unconverged;
-            for ci in 0..log2_c.len() {
+            // Each C's model, pooled and compiled as a trained model is, decides the fold's
+            // validation windows from their raw features: the figures come from the
+            // prediction code that ships.
+            let mut by_c: Vec<Vec<SolvedPair>> =
+                vec![Vec::with_capacity(pairs.len()); log2_c.len()];
+            for (per_c, _) in solved {
+                for (ci, s) in per_c.into_iter().enumerate() {
+                    by_c[ci].push(s);
+                }
+            }
+            let decided: Vec<Vec<u8>> = by_c
+                .into_par_iter()
+                .enumerate()
+                .map(|(ci, s)| {
+                    let (svm, _) = pool(s, &z_rows, problem.classes, log2_c[ci].exp2(), gamma);
+                    let mut clf = Classifier {
+                        preprocess: pre.clone(),
+                        svm,
+                        probability: None,
+                    }
+                    .compile();
+                    val.iter()
+                        .map(|&w| {
+                            let row = problem.x.row(w);
+                            let class = match row.as_slice() {
+                                Some(r) => clf.predict_row(r),
+                                None => clf.predict_row(&row.to_vec()),
+                            };
+                            class as u8
+                        })
+                        .collect()
+                })
+                .collect();
+            for (ci, classes_of) in decided.iter().enumerate() {
                 let p = gi * log2_c.len() + ci;
-                let mut votes = vec![0u32; problem.classes];
                 for (vi, &w) in val.iter().enumerate() {
-                    votes.iter_mut().for_each(|v| *v = 0);
-                    for (pi, &(a, b)) in pairs.iter().enumerate() {
-                        if signs[pi].0[ci][vi] {
-                            votes[a] += 1;
-                        } else {
-                            votes[b] += 1;
-                        }
-                    }
-                    let mut best = 0;
-                    for (c, &v) in votes.iter().enumerate() {
-                        if v > votes[best] {
-                            best = c;
-                        }
-                    }
-                    predictions[p][w] = best as u8;
-                    if best == problem.y[w] {
+                    predictions[p][w] = classes_of[vi];
+                    if classes_of[vi] as usize == problem.y[w] {
                         correct[p][f] += 1;
                     }
                 }
@@ -464,55 +372,6 @@ fn distances(a: ArrayView2<'_, f64>, b: ArrayView2<'_, f64>) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn pt(log2_c: f64, log2_gamma: f64, acc: f64) -> GridPoint {
-        GridPoint {
-            log2_c,
-            log2_gamma,
-            c: log2_c.exp2(),
-            gamma: log2_gamma.exp2(),
-            cv_accuracy: acc,
-            fold_accuracy: vec![acc],
-        }
-    }
-
-    #[test]
-    fn ties_go_to_lowest_gamma_then_lowest_c() {
-        let grid = vec![
-            pt(3.0, 1.0, 0.80),
-            pt(1.0, 2.0, 0.80),
-            pt(5.0, -1.0, 0.80 - 1e-13), // within 1e-12: still a tie, and the lowest γ
-            pt(-1.0, -1.0, 0.80),        // same γ, lower C: wins
-            pt(0.0, -3.0, 0.79),         // lower γ but worse
-        ];
-        let best = select_best(&grid).unwrap();
-        assert_eq!((best.log2_c, best.log2_gamma), (-1.0, -1.0));
-        let grid = vec![pt(0.0, 0.0, 0.5), pt(0.0, 1.0, 0.5 + 2e-12)];
-        assert_eq!(
-            select_best(&grid).unwrap().log2_gamma,
-            1.0,
-            "beyond 1e-12 is not a tie"
-        );
-    }
-
-    #[test]
-    fn presets_have_110_points() {
-        for preset in [GridPreset::Libsvm, GridPreset::Paper] {
-            let g = GridConfig {
-                preset,
-                ..GridConfig::default()
-            };
-            let (c, gm) = g.axes().unwrap();
-            assert_eq!(c.len() * gm.len(), 110);
-        }
-        let g = GridConfig {
-            preset: GridPreset::Paper,
-            ..GridConfig::default()
-        };
-        let (c, gm) = g.axes().unwrap();
-        assert_eq!((c[0], c[10]), (-5.0, 5.0));
-        assert!((gm[0] - 2.0).abs() < 1e-12 && (gm[9] - 3.8).abs() < 1e-12);
-    }
 
     /// Three noisy classes in 6 features, 20 trials of 5 windows each.
     fn small_problem() -> (ndarray::Array2<f64>, Vec<usize>, Vec<usize>) {

@@ -4,6 +4,11 @@
 //! γ and fold and reuse it for every C and class pair, and accepting a starting α is what
 //! lets C be walked upwards with warm starts (α feasible for C is feasible for any C' ≥ C).
 
+mod scan;
+
+use crate::model::isa::Isa;
+use scan::{scan_low, scan_up, update_gradient};
+
 /// A dense symmetric kernel matrix over the training set, row-major, stored in `f32` to
 /// halve memory (the solver accumulates in `f64`).
 #[derive(Clone, Debug)]
@@ -220,306 +225,6 @@ fn in_low(a: f64, y: f64, c: f64) -> bool {
     }
 }
 
-/// The first half of WSS2: the largest −yG over I_up (`up`) and its sample, ties to the
-/// later one (`usize::MAX` if I_up is empty).
-fn scan_up(yg: &[f64], up: &[bool]) -> (f64, usize) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has just been checked for the feature the function enables.
-        return unsafe { scan_up_avx2(yg, up) };
-    }
-    scan_up_tail(yg, up, 0, f64::NEG_INFINITY, usize::MAX)
-}
-
-/// [`scan_up`] from sample `first` on, continuing from the best (`gmax`, `i`) so far.
-fn scan_up_tail(
-    yg: &[f64],
-    up: &[bool],
-    first: usize,
-    mut gmax: f64,
-    mut i: usize,
-) -> (f64, usize) {
-    for (t, (&g, &u)) in yg.iter().zip(up).enumerate().skip(first) {
-        if u && -g >= gmax {
-            gmax = -g;
-            i = t;
-        }
-    }
-    (gmax, i)
-}
-
-/// Four flags as a lane mask (all ones where true).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn mask4(flags: &[bool]) -> std::arch::x86_64::__m256d {
-    use std::arch::x86_64::*;
-    let bytes = u32::from_ne_bytes([
-        flags[0] as u8,
-        flags[1] as u8,
-        flags[2] as u8,
-        flags[3] as u8,
-    ]);
-    _mm256_castsi256_pd(_mm256_cmpgt_epi64(
-        _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(bytes as i32)),
-        _mm256_setzero_si256(),
-    ))
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn scan_up_avx2(yg: &[f64], up: &[bool]) -> (f64, usize) {
-    use std::arch::x86_64::*;
-    let n = yg.len().min(up.len());
-    let body = n - n % 8;
-    let neg_inf = _mm256_set1_pd(f64::NEG_INFINITY);
-    // Two independent sets of four lanes, so one's blends do not wait on the other's.
-    let (mut best, mut idx) = ([neg_inf; 2], [_mm256_set1_pd(-1.0); 2]);
-    let mut tv = [
-        _mm256_set_pd(3.0, 2.0, 1.0, 0.0),
-        _mm256_set_pd(7.0, 6.0, 5.0, 4.0),
-    ];
-    let step = _mm256_set1_pd(8.0);
-    let sign = _mm256_set1_pd(-0.0);
-    for base in (0..body).step_by(8) {
-        for h in 0..2 {
-            let at = base + 4 * h;
-            // SAFETY: at + 3 < body ≤ both lengths.
-            let g = _mm256_xor_pd(_mm256_loadu_pd(yg.as_ptr().add(at)), sign);
-            let u = mask4(&up[at..at + 4]);
-            let take = _mm256_and_pd(u, _mm256_cmp_pd::<_CMP_GE_OQ>(g, best[h]));
-            best[h] = _mm256_blendv_pd(best[h], g, take);
-            idx[h] = _mm256_blendv_pd(idx[h], tv[h], take);
-            tv[h] = _mm256_add_pd(tv[h], step);
-        }
-    }
-    let (mut b, mut x) = ([0.0; 8], [0.0; 8]);
-    for h in 0..2 {
-        _mm256_storeu_pd(b[4 * h..].as_mut_ptr(), best[h]);
-        _mm256_storeu_pd(x[4 * h..].as_mut_ptr(), idx[h]);
-    }
-    let (mut gmax, mut i) = (f64::NEG_INFINITY, usize::MAX);
-    for l in 0..8 {
-        if x[l] >= 0.0 && (i == usize::MAX || b[l] > gmax || (b[l] == gmax && x[l] as usize > i)) {
-            (gmax, i) = (b[l], x[l] as usize);
-        }
-    }
-    scan_up_tail(&yg[..n], &up[..n], body, gmax, i)
-}
-
-/// yGₜ += Δᵢ Kᵢₜ + Δⱼ Kⱼₜ over the working set.
-fn update_gradient(yg: &mut [f64], ki: &[f32], kj: &[f32], dai: f64, daj: f64) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has just been checked for both features the function enables.
-        return unsafe { update_gradient_avx2(yg, ki, kj, dai, daj) };
-    }
-    update_gradient_generic(yg, ki, kj, dai, daj)
-}
-
-#[inline(always)]
-fn update_gradient_generic(yg: &mut [f64], ki: &[f32], kj: &[f32], dai: f64, daj: f64) {
-    for ((g, &a), &b) in yg.iter_mut().zip(ki).zip(kj) {
-        *g += dai * a as f64 + daj * b as f64;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn update_gradient_avx2(yg: &mut [f64], ki: &[f32], kj: &[f32], dai: f64, daj: f64) {
-    update_gradient_generic(yg, ki, kj, dai, daj)
-}
-
-/// Lanes of [`scan_low`].
-const SCAN_LANES: usize = 8;
-
-/// The second half of WSS2: over I_low (`low`), the largest yG, and the sample j with the
-/// largest gain (gmax + yGⱼ)² / (Kᵢᵢ + Kⱼⱼ − 2Kᵢⱼ) among those with gmax + yGⱼ > 0 (ties
-/// to the later j; `usize::MAX` if none). Gains are compared by cross-multiplying, as
-/// num·den' ≥ num'·den, so there is no division per sample, and the loop runs branch-free
-/// in [`SCAN_LANES`] independent lanes that the compiler turns into SIMD.
-fn scan_low(
-    yg: &[f64],
-    low: &[bool],
-    diag: &[f64],
-    ki: &[f32],
-    gmax: f64,
-    kii: f64,
-) -> (f64, usize) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has just been checked for both features the function enables.
-        return unsafe { scan_low_avx2(yg, low, diag, ki, gmax, kii) };
-    }
-    scan_low_generic(yg, low, diag, ki, gmax, kii)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn scan_low_avx2(
-    yg: &[f64],
-    low: &[bool],
-    diag: &[f64],
-    ki: &[f32],
-    gmax: f64,
-    kii: f64,
-) -> (f64, usize) {
-    use std::arch::x86_64::*;
-    const L: usize = SCAN_LANES;
-    let n = yg.len().min(low.len()).min(diag.len()).min(ki.len());
-    let body = n - n % L;
-    let neg_inf = _mm256_set1_pd(f64::NEG_INFINITY);
-    let (vgmax, vkii, vtau, two) = (
-        _mm256_set1_pd(gmax),
-        _mm256_set1_pd(kii),
-        _mm256_set1_pd(TAU),
-        _mm256_set1_pd(2.0),
-    );
-    let zero = _mm256_setzero_pd();
-    // Two independent sets of four lanes (samples base..base+4 and base+4..base+8), so the
-    // blends of one do not wait on the other's.
-    let mut g2 = [neg_inf; 2];
-    let mut num = [zero; 2];
-    let mut den = [_mm256_set1_pd(1.0); 2];
-    // Indices as f64 (exact below 2⁵³); −1 for none.
-    let mut idx = [_mm256_set1_pd(-1.0); 2];
-    let mut tv = [
-        _mm256_set_pd(3.0, 2.0, 1.0, 0.0),
-        _mm256_set_pd(7.0, 6.0, 5.0, 4.0),
-    ];
-    let step = _mm256_set1_pd(L as f64);
-    for base in (0..body).step_by(L) {
-        for h in 0..2 {
-            let at = base + 4 * h;
-            // SAFETY: at + 3 < body ≤ the length of every slice read.
-            let v = _mm256_loadu_pd(yg.as_ptr().add(at));
-            let d = _mm256_loadu_pd(diag.as_ptr().add(at));
-            let k = _mm256_cvtps_pd(_mm_loadu_ps(ki.as_ptr().add(at)));
-            let lo = mask4(&low[at..at + 4]);
-            g2[h] = _mm256_max_pd(g2[h], _mm256_blendv_pd(neg_inf, v, lo));
-            let diff = _mm256_add_pd(vgmax, v);
-            let quad = _mm256_max_pd(_mm256_fnmadd_pd(two, k, _mm256_add_pd(vkii, d)), vtau);
-            let sq = _mm256_mul_pd(diff, diff);
-            let better =
-                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_mul_pd(sq, den[h]), _mm256_mul_pd(num[h], quad));
-            let take = _mm256_and_pd(
-                _mm256_and_pd(lo, _mm256_cmp_pd::<_CMP_GT_OQ>(diff, zero)),
-                better,
-            );
-            num[h] = _mm256_blendv_pd(num[h], sq, take);
-            den[h] = _mm256_blendv_pd(den[h], quad, take);
-            idx[h] = _mm256_blendv_pd(idx[h], tv[h], take);
-            tv[h] = _mm256_add_pd(tv[h], step);
-        }
-    }
-    let (mut a_g2, mut a_num, mut a_den, mut a_idx) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
-    for h in 0..2 {
-        _mm256_storeu_pd(a_g2[4 * h..].as_mut_ptr(), g2[h]);
-        _mm256_storeu_pd(a_num[4 * h..].as_mut_ptr(), num[h]);
-        _mm256_storeu_pd(a_den[4 * h..].as_mut_ptr(), den[h]);
-        _mm256_storeu_pd(a_idx[4 * h..].as_mut_ptr(), idx[h]);
-    }
-    let lanes = LaneBests {
-        g2: a_g2,
-        num: a_num,
-        den: a_den,
-        idx: a_idx.map(|i| if i < 0.0 { usize::MAX } else { i as usize }),
-    };
-    lanes.finish(
-        &yg[body..n],
-        &low[body..n],
-        &diag[body..n],
-        &ki[body..n],
-        body,
-        gmax,
-        kii,
-    )
-}
-
-/// Per-lane bests of [`scan_low`], then the tail and the combination of the lanes.
-struct LaneBests {
-    g2: [f64; SCAN_LANES],
-    num: [f64; SCAN_LANES],
-    den: [f64; SCAN_LANES],
-    idx: [usize; SCAN_LANES],
-}
-
-impl LaneBests {
-    fn new() -> Self {
-        LaneBests {
-            g2: [f64::NEG_INFINITY; SCAN_LANES],
-            num: [0.0; SCAN_LANES],
-            den: [1.0; SCAN_LANES],
-            idx: [usize::MAX; SCAN_LANES],
-        }
-    }
-
-    /// Sample `t` (its values given) in lane `l`.
-    #[inline(always)]
-    fn push(
-        &mut self,
-        l: usize,
-        t: usize,
-        (lo, v, d, k): (bool, f64, f64, f32),
-        gmax: f64,
-        kii: f64,
-    ) {
-        if lo && v > self.g2[l] {
-            self.g2[l] = v;
-        }
-        let diff = gmax + v;
-        let quad = (kii + d - 2.0 * k as f64).max(TAU);
-        let sq = diff * diff;
-        if lo && diff > 0.0 && sq * self.den[l] >= self.num[l] * quad {
-            self.num[l] = sq;
-            self.den[l] = quad;
-            self.idx[l] = t;
-        }
-    }
-
-    /// Adds the tail samples (`first` is the index of the first), then combines the lanes:
-    /// the largest gain, ties to the later sample.
-    #[allow(clippy::too_many_arguments)]
-    fn finish(
-        mut self,
-        yg: &[f64],
-        low: &[bool],
-        diag: &[f64],
-        ki: &[f32],
-        first: usize,
-        gmax: f64,
-        kii: f64,
-    ) -> (f64, usize) {
-        for (o, (((&v, &lo), &d), &k)) in yg.iter().zip(low).zip(diag).zip(ki).enumerate() {
-            self.push(o % SCAN_LANES, first + o, (lo, v, d, k), gmax, kii);
-        }
-        let (mut gmax2, mut j, mut bn, mut bd) = (f64::NEG_INFINITY, usize::MAX, 0.0, 1.0);
-        for l in 0..SCAN_LANES {
-            gmax2 = gmax2.max(self.g2[l]);
-            if self.idx[l] == usize::MAX {
-                continue;
-            }
-            let (a, b) = (self.num[l] * bd, bn * self.den[l]);
-            if j == usize::MAX || a > b || (a == b && self.idx[l] > j) {
-                (j, bn, bd) = (self.idx[l], self.num[l], self.den[l]);
-            }
-        }
-        (gmax2, j)
-    }
-}
-
-fn scan_low_generic(
-    yg: &[f64],
-    low: &[bool],
-    diag: &[f64],
-    ki: &[f32],
-    gmax: f64,
-    kii: f64,
-) -> (f64, usize) {
-    let n = yg.len().min(low.len()).min(diag.len()).min(ki.len());
-    LaneBests::new().finish(&yg[..n], &low[..n], &diag[..n], &ki[..n], 0, gmax, kii)
-}
-
 /// The kernel the solver iterates on: the caller's, or a compacted copy.
 enum WorkKernel<'k> {
     Full(&'k DenseKernel),
@@ -538,6 +243,8 @@ impl WorkKernel<'_> {
 /// The solver's state on its working set: `ids[l]` is the sample at local index `l`, and
 /// every array is indexed locally.
 struct Work<'k> {
+    /// The instruction set of the scans, chosen once per solve.
+    isa: Isa,
     ids: Vec<usize>,
     kernel: WorkKernel<'k>,
     y: Vec<f64>,
@@ -568,6 +275,7 @@ impl<'k> Work<'k> {
             .map(|(&a, &y)| in_low(a, y, c))
             .collect();
         Work {
+            isa: Isa::detect(),
             ids: (0..n).collect(),
             kernel: WorkKernel::Full(k),
             y: y.to_vec(),
@@ -635,6 +343,7 @@ impl<'k> Work<'k> {
         let pick = |v: &[f64]| keep.iter().map(|&l| v[l]).collect::<Vec<f64>>();
         let pick_b = |v: &[bool]| keep.iter().map(|&l| v[l]).collect::<Vec<bool>>();
         Work {
+            isa: self.isa,
             ids: keep.iter().map(|&l| self.ids[l]).collect(),
             kernel: WorkKernel::Compact(DenseKernel { n: m, data }),
             y: pick(&self.y),
@@ -708,12 +417,12 @@ impl<'k> Work<'k> {
     /// to the later sample.
     fn select(&self, eps: f64) -> Option<(usize, usize)> {
         let (yg, up, low, diag) = (&self.yg, &self.sel_up, &self.sel_low, &self.diag);
-        let (gmax, i) = scan_up(yg, up);
+        let (gmax, i) = scan_up(self.isa, yg, up);
         if i == usize::MAX {
             return None;
         }
         let ki = &self.kernel().row(i)[..yg.len()];
-        let (gmax2, j) = scan_low(yg, low, diag, ki, gmax, diag[i]);
+        let (gmax2, j) = scan_low(self.isa, yg, low, diag, ki, gmax, diag[i]);
         if gmax + gmax2 < eps || j == usize::MAX {
             return None;
         }
@@ -794,7 +503,7 @@ impl<'k> Work<'k> {
             self.sel_low[t] = self.low[t];
         }
         let (dai, daj) = ((ai - old_ai) * yi, (aj - old_aj) * y[j]);
-        update_gradient(yg, ki, kj, dai, daj);
+        update_gradient(self.isa, yg, ki, kj, dai, daj);
     }
 }
 
@@ -930,46 +639,6 @@ mod tests {
                 "C={c}: violation {}",
                 m_up + m_low
             );
-        }
-    }
-
-    #[test]
-    fn simd_scans_choose_as_the_scalar_ones_ties_included() {
-        let mut rng = crate::rng::Rng::new(5);
-        for n in [0, 3, 8, 13, 1003] {
-            // Values from a small set, so that ties are common.
-            let yg: Vec<f64> = (0..n).map(|_| (rng.below(7) as f64 - 3.0) * 0.25).collect();
-            let up: Vec<bool> = (0..n).map(|_| rng.below(3) > 0).collect();
-            let low: Vec<bool> = (0..n).map(|_| rng.below(3) > 0).collect();
-            let diag = vec![1.0; n];
-            let ki: Vec<f32> = (0..n).map(|_| rng.below(4) as f32 * 0.25).collect();
-            let scalar_up = scan_up_tail(&yg, &up, 0, f64::NEG_INFINITY, usize::MAX);
-            assert_eq!(scan_up(&yg, &up), scalar_up, "n = {n}");
-            // The plain definition: the last maximum.
-            let mut want = (f64::NEG_INFINITY, usize::MAX);
-            for t in 0..n {
-                if up[t] && -yg[t] >= want.0 {
-                    want = (-yg[t], t);
-                }
-            }
-            assert_eq!(scalar_up, want);
-            for gmax in [0.3, 0.75] {
-                let fast = scan_low(&yg, &low, &diag, &ki, gmax, 1.0);
-                assert_eq!(fast, scan_low_generic(&yg, &low, &diag, &ki, gmax, 1.0));
-                // The plain definition, by division: the last sample of the largest gain.
-                let (mut g2, mut best, mut j) = (f64::NEG_INFINITY, f64::NEG_INFINITY, usize::MAX);
-                for t in (0..n).filter(|&t| low[t]) {
-                    g2 = g2.max(yg[t]);
-                    let diff = gmax + yg[t];
-                    if diff > 0.0 {
-                        let gain = diff * diff / (2.0 - 2.0 * ki[t] as f64).max(TAU);
-                        if gain >= best {
-                            (best, j) = (gain, t);
-                        }
-                    }
-                }
-                assert_eq!(fast, (g2, j), "n = {n}, gmax = {gmax}");
-            }
         }
     }
 }
