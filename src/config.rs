@@ -95,6 +95,17 @@ impl Config {
     }
 }
 
+impl From<&Config> for crate::train::TrainSettings {
+    fn from(c: &Config) -> Self {
+        crate::train::TrainSettings {
+            signal: c.signal.clone(),
+            features: c.features.clone(),
+            model: c.model.clone(),
+            grid: c.grid.clone(),
+        }
+    }
+}
+
 /// The 1-based line of `section.key` in TOML `text`, found by its `[section]` header and a
 /// `key =` line after it (enough for the flat sections of this file).
 fn line_of(text: &str, field: &str) -> Option<usize> {

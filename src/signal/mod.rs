@@ -8,17 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::io::{Dataset, Trial};
 
-/// The largest sample magnitude accepted, in the recording's units. It is far above any
-/// amplifier's range (a 24-bit converter counts to 8.4e6; microvolts of sEMG stay below 1e5),
-/// and far enough below f64's range that squares and sums of a window stay finite. Files
-/// with a larger sample are refused, and stream windows holding one are marked invalid.
-pub const MAX_SAMPLE_MAGNITUDE: f64 = 1e12;
-
-/// Whether `v` is a usable sample: finite and within [`MAX_SAMPLE_MAGNITUDE`].
-#[inline]
-pub fn sample_in_range(v: f64) -> bool {
-    v.abs() <= MAX_SAMPLE_MAGNITUDE
-}
+pub use crate::io::{sample_in_range, MAX_SAMPLE_MAGNITUDE};
 
 /// Smallest and largest MVC and offset magnitudes a calibration may hold.
 const MVC_RANGE: (f64, f64) = (1e-12, MAX_SAMPLE_MAGNITUDE);

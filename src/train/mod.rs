@@ -22,8 +22,8 @@ use folds::Folds;
 use grid::select_best;
 use search::{cross_validate, CvProblem};
 
-use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::features::FeatureConfig;
 use crate::features::{FeatureSet, FeatureTable};
 use crate::io::Dataset;
 use crate::metrics::{score, Metrics};
@@ -33,6 +33,8 @@ use crate::model::file::{
 use crate::model::pca::ReductionKind;
 use crate::model::report::{CvReport, GridPoint, GridReport, LosoReport, TrainReport};
 use crate::model::svm::FitParams;
+use crate::model::PreprocessConfig;
+use crate::signal::SignalConfig;
 
 /// Training switches that are not part of the model's configuration.
 #[derive(Clone, Debug, Default)]
@@ -43,6 +45,30 @@ pub struct TrainOptions {
     pub progress: bool,
     /// Save the searches' progress here and resume from it (see [`super::checkpoint`]).
     pub checkpoint: Option<std::path::PathBuf>,
+}
+
+/// The settings training reads: the configuration's `[signal]`, `[features]`, `[model]`
+/// and `[grid]` sections (a `&Config` converts into them).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrainSettings {
+    /// Conditioning and windowing.
+    pub signal: SignalConfig,
+    /// The feature set.
+    pub features: FeatureConfig,
+    /// Scaling and reduction.
+    pub model: PreprocessConfig,
+    /// The search and cross-validation.
+    pub grid: GridConfig,
+}
+
+impl TrainSettings {
+    /// Checks every value's range; errors name the field.
+    pub fn check(&self) -> Result<()> {
+        self.signal.check()?;
+        self.features.check()?;
+        self.model.check()?;
+        self.grid.check()
+    }
 }
 
 /// A dataset's feature table with labels and trial groups, ready for training.
@@ -59,7 +85,8 @@ pub struct Prepared {
 
 impl Prepared {
     /// Computes the table of `data` and the labels of its windows.
-    pub fn new(data: &Dataset, cfg: &Config) -> Result<Self> {
+    pub fn new(data: &Dataset, cfg: impl Into<TrainSettings>) -> Result<Self> {
+        let cfg: TrainSettings = cfg.into();
         if data.classes.len() < 2 {
             return Err(Error::data(
                 "training data",
@@ -100,16 +127,20 @@ impl Prepared {
 }
 
 /// Trains a model on `data` (all of it: select a subject beforehand for a per-subject model).
-pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model> {
+pub fn train(
+    data: &Dataset,
+    settings: impl Into<TrainSettings>,
+    opts: &TrainOptions,
+) -> Result<Model> {
     let t0 = Instant::now();
+    let mut resolved: TrainSettings = settings.into();
     // Checked here as well as at load: a caller may have changed a field since (`--grid`).
-    cfg.check()?;
+    resolved.check()?;
     // The offset decision is made once, on the training data, and stored with the model,
     // so that a session calibration later conditions new data the same way.
-    let mut resolved = cfg.clone();
-    resolved.signal.remove_offset = Some(crate::signal::resolve_offset(&cfg.signal, data));
+    resolved.signal.remove_offset = Some(crate::signal::resolve_offset(&resolved.signal, data));
     let cfg = &resolved;
-    let prep = Prepared::new(data, cfg)?;
+    let prep = Prepared::new(data, cfg.clone())?;
     let classes = data.classes.len();
     let x = prep.table.values.view();
     let problem = CvProblem {
@@ -274,7 +305,7 @@ pub fn train(data: &Dataset, cfg: &Config, opts: &TrainOptions) -> Result<Model>
 fn leave_one_subject_out(
     data: &Dataset,
     prep: &Prepared,
-    cfg: &Config,
+    cfg: &TrainSettings,
     classes: usize,
     point: &GridPoint,
 ) -> Result<LosoReport> {
