@@ -36,24 +36,13 @@ const SHAPE_SLACK: f64 = 4.0 * std::f64::consts::PI / 180.0;
 const SPEED_FILTER_S: f64 = 0.003;
 
 /// Which controller drives the fingers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum ControlMode {
     /// Guarded approach, then PID on fingertip force.
     Pid,
     /// Fuzzy position control with tactile stops.
     Fuzzy,
-}
-
-impl std::str::FromStr for ControlMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "pid" => Ok(ControlMode::Pid),
-            "fuzzy" => Ok(ControlMode::Fuzzy),
-            _ => Err(format!("`{s}`: expected `pid` or `fuzzy`")),
-        }
-    }
 }
 
 /// Controller settings (TOML `[control]`).

@@ -60,14 +60,6 @@ impl FeatureExtractor for TimeDomain {
             .collect()
     }
 
-    fn window_len(&self) -> usize {
-        self.window_len
-    }
-
-    fn channels(&self) -> usize {
-        self.channels
-    }
-
     fn extract(&mut self, window: ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()> {
         check_shape(
             window,

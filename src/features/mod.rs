@@ -32,10 +32,6 @@ pub trait FeatureExtractor: Send {
     }
     /// Column names, one per value, in output order (e.g. `sym4.ch1.energy`).
     fn names(&self) -> Vec<String>;
-    /// Window length in samples this extractor was planned for.
-    fn window_len(&self) -> usize;
-    /// Number of channels this extractor was planned for.
-    fn channels(&self) -> usize;
     /// Fills `out` (length [`Self::len`]) from `window` (channels × samples, rows contiguous).
     fn extract(&mut self, window: ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()>;
 }

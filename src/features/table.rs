@@ -108,21 +108,29 @@ impl FeatureTable {
         })
     }
 
-    /// Writes `subject,trial,label,start_sample,<features…>`, one row per window.
+    /// Writes `subject,trial,label,start_sample,<features…>`, one row per window, through
+    /// the `csv` writer (names and labels quoted where they need it); values in the
+    /// shortest form that reads back to the same `f64` (`ryu`).
     pub fn write_csv<W: Write>(&self, data: &Dataset, out: W) -> std::io::Result<()> {
-        let mut w = std::io::BufWriter::new(out);
-        write!(w, "subject,trial,label,start_sample")?;
-        for n in &self.names {
-            write!(w, ",{n}")?;
-        }
-        writeln!(w)?;
+        let mut w = csv::Writer::from_writer(out);
+        let header = ["subject", "trial", "label", "start_sample"];
+        w.write_record(
+            header
+                .iter()
+                .copied()
+                .chain(self.names.iter().map(String::as_str)),
+        )?;
+        let mut number = ryu::Buffer::new();
         for (meta, vals) in self.windows.iter().zip(self.values.rows()) {
             let t = &data.trials[meta.trial_index];
-            write!(w, "{},{},{},{}", t.subject, t.trial, t.label, meta.start)?;
-            for v in vals {
-                write!(w, ",{v}")?;
+            w.write_field(&t.subject)?;
+            w.write_field(t.trial.to_string())?;
+            w.write_field(&t.label)?;
+            w.write_field(meta.start.to_string())?;
+            for &v in vals {
+                w.write_field(number.format(v))?;
             }
-            writeln!(w)?;
+            w.write_record(None::<&[u8]>)?;
         }
         w.flush()
     }

@@ -37,11 +37,6 @@ impl WaveletFeatures {
             channels,
         })
     }
-
-    /// Number of wavelets (rows of the feature matrix).
-    pub fn wavelets(&self) -> usize {
-        self.plans.len()
-    }
 }
 
 /// Writes the seven features of `a` into `out[..7]`.
@@ -82,14 +77,6 @@ impl FeatureExtractor for WaveletFeatures {
             }
         }
         names
-    }
-
-    fn window_len(&self) -> usize {
-        self.window_len
-    }
-
-    fn channels(&self) -> usize {
-        self.channels
     }
 
     fn extract(&mut self, window: ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()> {

@@ -99,14 +99,12 @@ impl HandSetup {
     /// The default setup with the command line's choices: controller (`pid` / `fuzzy`),
     /// object (see [`ObjectChoice::parse`]) and an optional grasp library file.
     pub fn from_options(
-        controller: &str,
+        controller: ControlMode,
         object: &str,
         grasps: Option<&std::path::Path>,
     ) -> Result<Self> {
         let mut setup = HandSetup::default();
-        setup.control.mode = controller
-            .parse::<ControlMode>()
-            .map_err(|e| Error::config("--controller", e))?;
+        setup.control.mode = controller;
         setup.object = ObjectChoice::parse(object)?;
         if let Some(p) = grasps {
             setup.library = GraspLibrary::load(p)?;
