@@ -6,6 +6,7 @@
 //! `hand` module's; this one knows it only through the [`lhc::Plant`] trait.
 
 pub mod finger;
+pub mod finger_io;
 pub mod fuzzy;
 pub mod grasps;
 pub mod kinematics;

@@ -8,6 +8,7 @@
 pub mod frame;
 pub mod hand_sink;
 pub mod latency;
+mod outputs;
 pub mod record;
 pub mod source;
 pub mod stages;
@@ -15,7 +16,6 @@ pub mod stages;
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Instant;
 
 use crossbeam_channel::{bounded, TrySendError};
@@ -23,9 +23,9 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::model::calibrations::{Calibrations, UnknownSubject};
-use crate::model::decoder::{Grasping, Steps};
+use crate::model::decoder::Steps;
 use crate::model::{Adaptation, CalibrationSource, Decoder, GraspTable, Model, RunPlan};
-use record::{rounded, DecisionRecord};
+use outputs::{Outputs, Timing};
 use stages::{stage_err, DecisionMsg, FeatureMsg, StageEnd, StageResult, WindowMsg};
 
 pub use crate::model::grasps::{is_grasp_token, HandConfig};
@@ -205,8 +205,7 @@ pub fn run_reporting(
         classify,
         grasping,
     } = decoder.into_steps();
-    let (len, inc) = (model.windowing.len, model.windowing.inc);
-    let _ = inc;
+    let len = model.windowing.len;
     let mut decisions_out = match &opts.decisions {
         Some(p) => Some((
             std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| Error::io(p, e))?),
@@ -385,177 +384,6 @@ pub fn run_reporting(
         sink.safe_stop();
     }
     result
-}
-
-/// Wall-clock figures of a finished stream.
-struct Timing {
-    wall: f64,
-    stream_seconds: f64,
-    overruns: u64,
-}
-
-/// The decision thread: smoothing, the hand command, the records and the counts.
-struct Outputs<'m> {
-    model: &'m Model,
-    grasping: Grasping,
-    hist: LatencyHistogram,
-    over: u64,
-    per_grasp: Vec<u64>,
-    labelled: u64,
-    correct: u64,
-    invalid: u64,
-    judged: u64,
-    right: u64,
-    /// Decisions carried through to the hand and the outputs (a decision whose hand
-    /// command failed is not one of them).
-    completed: u64,
-    /// The label's class and expected grasp of the latest segment, by segment.
-    segment: Option<(Arc<Segment>, Option<usize>, Option<crate::model::GraspId>)>,
-}
-
-impl<'m> Outputs<'m> {
-    fn new(model: &'m Model, grasping: Grasping) -> Self {
-        Outputs {
-            per_grasp: vec![0; grasping.table().len()],
-            model,
-            grasping,
-            hist: LatencyHistogram::default(),
-            over: 0,
-            labelled: 0,
-            correct: 0,
-            invalid: 0,
-            judged: 0,
-            right: 0,
-            completed: 0,
-            segment: None,
-        }
-    }
-
-    fn run(
-        &mut self,
-        rx: &crossbeam_channel::Receiver<DecisionMsg>,
-        credits: &crossbeam_channel::Sender<()>,
-        sink: &mut HandSink,
-        mut decisions: Option<&mut (std::io::BufWriter<std::fs::File>, PathBuf)>,
-        status: bool,
-        t0: Instant,
-    ) -> Result<()> {
-        let classes = &self.model.classes;
-        let mut expected_seq = 0u64;
-        let mut last_status = Instant::now();
-        for d in rx.iter() {
-            if d.meta.seq != expected_seq {
-                return Err(stage_err(
-                    "decision",
-                    format!("window {} arrived, {} expected", d.meta.seq, expected_seq),
-                ));
-            }
-            expected_seq += 1;
-            if d.meta.flaw.is_some() {
-                self.invalid += 1;
-            }
-            let (outcome, grasp) = self.grasping.push(d.decision, d.meta.mav);
-            let name = self.grasping.table().name(grasp);
-            sink.send(name)?;
-            let latency = d.meta.entered.elapsed().as_secs_f64() * 1e6;
-            sink.advance()?;
-            let _ = credits.try_send(());
-            self.hist.record(latency);
-            if latency > BUDGET_US {
-                self.over += 1;
-            }
-            if let Some(n) = self.per_grasp.get_mut(grasp.index()) {
-                *n += 1;
-            }
-            if d.meta.segment.label.is_some() {
-                let same = self
-                    .segment
-                    .as_ref()
-                    .is_some_and(|(s, _, _)| Arc::ptr_eq(s, &d.meta.segment));
-                if !same {
-                    let label = d.meta.segment.label.as_deref().unwrap_or_default();
-                    let class = classes.iter().position(|c| c == label);
-                    let expected = self.grasping.table().expected(classes, label);
-                    self.segment = Some((d.meta.segment.clone(), class, expected));
-                }
-                if let Some((_, class, expected)) = &self.segment {
-                    if let (Some(c), Some(dec)) = (class, d.decision) {
-                        self.labelled += 1;
-                        if dec.class == *c {
-                            self.correct += 1;
-                        }
-                    }
-                    if let Some(e) = expected {
-                        self.judged += 1;
-                        if grasp == *e {
-                            self.right += 1;
-                        }
-                    }
-                }
-            }
-            if let Some((w, p)) = decisions.as_deref_mut() {
-                let m = &d.meta;
-                DecisionRecord {
-                    seq: m.seq,
-                    window_end_sample: m.end_sample,
-                    start_sample: m.start,
-                    label: m.segment.label.as_deref(),
-                    trial: m.segment.trial,
-                    class: d.decision.map_or("", |x| classes[x.class].as_str()),
-                    grasp: name,
-                    smoothing: match outcome {
-                        Outcome::Class(_) => "class",
-                        Outcome::Rejected if m.flaw.is_some() => "invalid",
-                        Outcome::Rejected => "rejected",
-                        Outcome::Rest => "rest",
-                    },
-                    flaw: m.flaw.map(|f| f.as_str()),
-                    mav: m.mav,
-                    scores: &d.votes[..classes.len()],
-                    confidence: rounded(d.decision.map_or(0.0, |x| x.confidence), 6),
-                    latency_us: rounded(latency, 1),
-                }
-                .write_line(w)
-                .map_err(|e| Error::io(p.as_path(), e))?;
-            }
-            self.completed += 1;
-            if status && last_status.elapsed().as_millis() >= 200 {
-                last_status = Instant::now();
-                let rate = expected_seq as f64 / t0.elapsed().as_secs_f64().max(1e-9);
-                eprint!(
-                    "\r{:<10} latency {:>8.0} µs  {:>8.1} decisions/s  {} decisions",
-                    name, latency, rate, expected_seq
-                );
-            }
-        }
-        Ok(())
-    }
-
-    fn summary(&self, t: Timing, source: SourceStats, hand: HandReport) -> Summary {
-        let table = self.grasping.table();
-        let grasps = self
-            .per_grasp
-            .iter()
-            .enumerate()
-            .filter(|(_, &n)| n > 0)
-            .map(|(i, &n)| (table.name_at(i).to_string(), n))
-            .collect();
-        Summary {
-            decisions: self.completed,
-            latency_us: self.hist.summary(),
-            over_budget: self.over,
-            realtime_factor: t.stream_seconds / t.wall.max(1e-9),
-            overruns: t.overruns,
-            stream_seconds: t.stream_seconds,
-            wall_seconds: t.wall,
-            invalid_windows: self.invalid,
-            accuracy_raw: (self.labelled > 0).then(|| self.correct as f64 / self.labelled as f64),
-            accuracy_decided: (self.judged > 0).then(|| self.right as f64 / self.judged as f64),
-            grasps,
-            source,
-            hand,
-        }
-    }
 }
 
 /// Whether to draw the live status line: only on a terminal.

@@ -1,0 +1,128 @@
+//! Tests of the parent module.
+
+use super::*;
+
+fn sample() -> Vec<MatArray> {
+    vec![
+        MatArray {
+            name: "cyl_ch1".into(),
+            dims: vec![2, 3],
+            data: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        },
+        MatArray {
+            name: "x".into(),
+            dims: vec![1, 1],
+            data: vec![-0.5],
+        },
+    ]
+}
+
+#[test]
+fn round_trips_what_it_writes() {
+    let bytes = write_mat(&sample());
+    let (arrays, skipped) = parse_mat(&bytes, Path::new("t.mat")).unwrap();
+    assert_eq!(arrays, sample());
+    assert!(skipped.is_empty());
+    assert_eq!(arrays[0].at(1, 2), 6.0);
+}
+
+#[test]
+fn every_truncation_is_an_error_naming_the_file() {
+    let bytes = write_mat(&sample());
+    for cut in 0..bytes.len() {
+        // A cut exactly between two elements is a valid shorter file.
+        if let Err(e) = parse_mat(&bytes[..cut], Path::new("cut.mat")) {
+            let msg = e.to_string();
+            assert!(msg.starts_with("cut.mat: "), "{msg}");
+        }
+    }
+    let err = parse_mat(&bytes[..200], Path::new("cut.mat")).unwrap_err();
+    assert!(err.to_string().contains("truncated"), "{err}");
+}
+
+#[test]
+fn compressed_elements_are_inflated() {
+    use flate2::write::ZlibEncoder;
+    use std::io::Write;
+    let plain = write_mat(&sample());
+    let mut z = ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+    z.write_all(&plain[128..]).unwrap();
+    let packed = z.finish().unwrap();
+    let mut bytes = plain[..128].to_vec();
+    bytes.extend_from_slice(&MI_COMPRESSED.to_le_bytes());
+    bytes.extend_from_slice(&(packed.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(&packed);
+    let (arrays, _) = parse_mat(&bytes, Path::new("z.mat")).unwrap();
+    assert_eq!(arrays, sample());
+}
+
+/// A matrix element whose dimensions multiply past usize: an error, not a panic.
+#[test]
+fn dimensions_whose_product_overflows_are_refused() {
+    let mut m = Vec::new();
+    push_el(&mut m, MI_UINT32, &[6u8, 0, 0, 0, 0, 0, 0, 0]);
+    let dims: Vec<u8> = [1_824_726_041i32, 1_263_665_316, 8]
+        .iter()
+        .flat_map(|d| d.to_le_bytes())
+        .collect();
+    push_el(&mut m, MI_INT32, &dims);
+    push_el(&mut m, MI_INT8, b"x");
+    push_el(&mut m, MI_DOUBLE, &[0u8; 32]);
+    let mut bytes = write_mat(&[]);
+    push_el(&mut bytes, MI_MATRIX, &m);
+    let err = parse_mat(&bytes, Path::new("o.mat"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("o.mat") && err.contains("`x`"), "{err}");
+}
+
+fn compress(data: &[u8]) -> Vec<u8> {
+    use flate2::write::ZlibEncoder;
+    use std::io::Write;
+    let mut z = ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+    z.write_all(data).unwrap();
+    z.finish().unwrap()
+}
+
+/// Compressed zeros, and compressed elements nested in each other, share one budget.
+#[test]
+fn decompression_bombs_stop_at_the_file_budget() {
+    // 200 MiB of zeros in one element: past the 96 MiB floor.
+    let zeros = vec![0u8; 200 << 20];
+    let packed = compress(&zeros);
+    let mut bytes = write_mat(&[]);
+    bytes.extend_from_slice(&MI_COMPRESSED.to_le_bytes());
+    bytes.extend_from_slice(&(packed.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(&packed);
+    let err = parse_mat(&bytes, Path::new("z.mat"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("allocation budget"), "{err}");
+    // Nested: each level holds 8 copies of the level below, 40 MiB at the fourth.
+    let mut inner = vec![0u8; 10 << 20];
+    inner[..8].copy_from_slice(&[0u8; 8]);
+    let mut level = Vec::new();
+    level.extend_from_slice(&99u32.to_le_bytes()); // an element type that carries no array
+    level.extend_from_slice(&((10u32 << 20) - 8).to_le_bytes());
+    level.extend_from_slice(&inner[8..]);
+    for _ in 0..4 {
+        let packed = compress(&level);
+        let mut el = Vec::new();
+        el.extend_from_slice(&MI_COMPRESSED.to_le_bytes());
+        el.extend_from_slice(&(packed.len() as u32).to_le_bytes());
+        el.extend_from_slice(&packed);
+        level = el.repeat(8);
+    }
+    let mut bytes = write_mat(&[]);
+    bytes.extend_from_slice(&level);
+    let err = parse_mat(&bytes, Path::new("n.mat"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("allocation budget"), "{err}");
+}
+
+#[test]
+fn not_a_mat_file() {
+    let err = parse_mat(&[b'x'; 300], Path::new("n.mat")).unwrap_err();
+    assert!(err.to_string().contains("endian indicator"), "{err}");
+}

@@ -1,0 +1,134 @@
+//! Tests of the parent module.
+
+use super::*;
+
+#[test]
+fn separable_problem_is_solved_with_margin() {
+    // Two clusters on a line; RBF kernel.
+    let x: Vec<f64> = vec![-2.0, -1.8, -1.5, -1.2, 1.1, 1.4, 1.9, 2.2];
+    let y: Vec<f64> = vec![-1.0, -1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0];
+    let g = 0.5;
+    let k = DenseKernel::from_fn(8, |i, j| (-g * (x[i] - x[j]).powi(2)).exp());
+    let s = solve(
+        &k,
+        &y,
+        SmoParams {
+            c: 10.0,
+            eps: 1e-6,
+            max_iter: 10_000,
+            shrinking: true,
+        },
+        None,
+    );
+    assert!(s.converged);
+    let f = |v: f64| -> f64 {
+        (0..8)
+            .map(|i| y[i] * s.alpha[i] * (-g * (x[i] - v).powi(2)).exp())
+            .sum::<f64>()
+            - s.rho
+    };
+    for i in 0..8 {
+        assert!(y[i] * f(x[i]) > 0.99 - 1e-3, "sample {i}: {}", f(x[i]));
+    }
+    let balance: f64 = (0..8).map(|i| y[i] * s.alpha[i]).sum();
+    assert!(balance.abs() < 1e-9);
+    // A warm start from the solution converges immediately to the same answer.
+    let w = solve(
+        &k,
+        &y,
+        SmoParams {
+            c: 10.0,
+            eps: 1e-6,
+            max_iter: 10_000,
+            shrinking: true,
+        },
+        Some(&s.alpha),
+    );
+    assert!(w.iterations <= 1, "{}", w.iterations);
+}
+
+#[test]
+fn shrinking_reaches_the_same_optimum() {
+    // Two overlapping 2-D clouds, so many multipliers end at C and many at 0: the case
+    // shrinking acts on. Deterministic pseudo-random points.
+    let mut rng = crate::rng::Rng::new(7);
+    let n = 600;
+    let mut pts = Vec::with_capacity(n);
+    let mut y = Vec::with_capacity(n);
+    for t in 0..n {
+        let s = if t % 2 == 0 { 1.0 } else { -1.0 };
+        pts.push((rng.normal() + 0.6 * s, rng.normal() - 0.3 * s));
+        y.push(s);
+    }
+    let g = 0.8;
+    let k = DenseKernel::from_fn(n, |i, j| {
+        let (a, b) = (pts[i], pts[j]);
+        (-g * ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2))).exp()
+    });
+    let dual = |a: &[f64]| -> f64 {
+        let mut q = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                q += a[i] * a[j] * y[i] * y[j] * k.row(i)[j] as f64;
+            }
+        }
+        0.5 * q - a.iter().sum::<f64>()
+    };
+    for c in [0.5, 4.0, 64.0] {
+        let run = |shrinking| {
+            solve(
+                &k,
+                &y,
+                SmoParams {
+                    c,
+                    eps: 1e-4,
+                    max_iter: 1_000_000,
+                    shrinking,
+                },
+                None,
+            )
+        };
+        let (full, shrunk) = (run(false), run(true));
+        assert!(full.converged && shrunk.converged);
+        assert_eq!(full.compactions, 0);
+        if c == 64.0 {
+            assert!(
+                shrunk.compactions > 0,
+                "the working set was never compacted"
+            );
+        }
+        let (df, ds) = (dual(&full.alpha), dual(&shrunk.alpha));
+        assert!(
+            (df - ds).abs() <= 1e-4 * df.abs().max(1.0),
+            "C={c}: {df} vs {ds}"
+        );
+        assert!(
+            (full.rho - shrunk.rho).abs() < 1e-2,
+            "C={c}: ρ {} vs {}",
+            full.rho,
+            shrunk.rho
+        );
+        let balance: f64 = (0..n).map(|i| y[i] * shrunk.alpha[i]).sum();
+        assert!(balance.abs() < 1e-9);
+        // The shrunk solution satisfies the stopping rule on the whole problem.
+        let mut yg: Vec<f64> = y.iter().map(|v| -v).collect();
+        for j in 0..n {
+            for t in 0..n {
+                yg[t] += shrunk.alpha[j] * y[j] * k.row(j)[t] as f64;
+            }
+        }
+        let m_up = (0..n)
+            .filter(|&t| in_up(shrunk.alpha[t], y[t], c))
+            .map(|t| -yg[t])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let m_low = (0..n)
+            .filter(|&t| in_low(shrunk.alpha[t], y[t], c))
+            .map(|t| yg[t])
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            m_up + m_low < 1e-4 + 1e-9,
+            "C={c}: violation {}",
+            m_up + m_low
+        );
+    }
+}
