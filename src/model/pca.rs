@@ -266,62 +266,21 @@ impl Reduction {
     }
 }
 
-/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations: eigenvalues in
-/// descending order and the matching unit eigenvectors, each signed so that its
-/// largest-magnitude entry is positive (a deterministic convention).
-pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
+/// Eigen-decomposition of a symmetric matrix (nalgebra's `SymmetricEigen`: Householder
+/// tridiagonalisation and implicit QR): eigenvalues in descending order and the matching
+/// unit eigenvectors, each signed so that its largest-magnitude entry is positive (a
+/// deterministic convention).
+pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = a.len();
-    let mut v = vec![vec![0.0; n]; n];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _sweep in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        let scale: f64 = (0..n)
-            .map(|i| a[i][i] * a[i][i])
-            .sum::<f64>()
-            .max(f64::MIN_POSITIVE);
-        if off <= 1e-30 * scale {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vkp, vkq) = (row[p], row[q]);
-                    row[p] = c * vkp - s * vkq;
-                    row[q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i][j]);
+    let e = nalgebra::SymmetricEigen::new(m);
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
-    let values = order.iter().map(|&i| a[i][i]).collect();
+    order.sort_by(|&i, &j| e.eigenvalues[j].total_cmp(&e.eigenvalues[i]));
+    let values = order.iter().map(|&i| e.eigenvalues[i]).collect();
     let vectors = order
         .iter()
         .map(|&i| {
-            let mut col: Vec<f64> = (0..n).map(|k| v[k][i]).collect();
+            let mut col: Vec<f64> = e.eigenvectors.column(i).iter().copied().collect();
             let big = col
                 .iter()
                 .fold(0.0f64, |m, x| if x.abs() > m.abs() { *x } else { m });
@@ -339,7 +298,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn jacobi_recovers_a_known_decomposition() {
+    fn the_eigen_decomposition_recovers_a_known_one() {
         // A = Q diag(5, 2, 0.5) Qᵀ for a rotation Q.
         let (c, s) = (0.6f64, 0.8f64);
         let q = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];

@@ -1,23 +1,17 @@
-//! A fixed-size, log-linear latency histogram: 1 µs buckets below 128 µs, then 128 buckets
-//! per octave (each at most 1/128 ≈ 0.8 % wide) up to 2³⁷ µs (38 hours), then one overflow
-//! bucket. Memory does not grow with the stream; the maximum is exact.
+//! The latency histogram of a stream: `hdrhistogram` with 1 µs resolution below 256 µs and
+//! at most 1/128 (0.8 %) relative error above, up to 2³⁷ µs (38 hours; larger values are
+//! counted at the top). Memory does not grow with the stream; the maximum is kept exactly.
 
+use hdrhistogram::Histogram;
 use serde::Serialize;
 
-/// Buckets of 1 µs below this, and sub-buckets per octave above it.
-const SUB: usize = 128;
-/// log2 of [`SUB`].
-const SUB_BITS: u32 = 7;
-/// Octaves above [`SUB`] µs with buckets of their own (up to 2^(7 + 30) µs).
-const OCTAVES: usize = 30;
-/// Index of the overflow bucket.
-const OVERFLOW: usize = SUB + OCTAVES * SUB;
+/// Largest latency with its own bucket, µs.
+const HIGHEST_US: u64 = 1 << 37;
 
 /// Latency distribution in microseconds.
 #[derive(Clone, Debug)]
 pub struct LatencyHistogram {
-    buckets: Vec<u64>,
-    count: u64,
+    hist: Histogram<u64>,
     max_us: f64,
 }
 
@@ -35,62 +29,41 @@ pub struct LatencySummary {
 impl Default for LatencyHistogram {
     fn default() -> Self {
         LatencyHistogram {
-            buckets: vec![0; OVERFLOW + 1],
-            count: 0,
+            // Two significant digits: 256 sub-buckets per power of two.
+            hist: Histogram::new_with_bounds(1, HIGHEST_US, 2)
+                .expect("constant bounds 1 ..= 2^37 with 2 digits are valid"),
             max_us: 0.0,
         }
     }
 }
 
 impl LatencyHistogram {
-    /// Records one latency (negative or NaN counts as 0).
+    /// Records one latency (negative or NaN counts as 0), rounded up to a whole µs so that
+    /// no quantile reads low.
     pub fn record(&mut self, us: f64) {
-        self.buckets[Self::bucket(us)] += 1;
-        self.count += 1;
-        self.max_us = self.max_us.max(us);
-    }
-
-    fn bucket(us: f64) -> usize {
         // `as` saturates: NaN and negatives give 0, huge values u64::MAX.
-        let n = us as u64;
-        if n < SUB as u64 {
-            return n as usize;
-        }
-        let octave = (63 - n.leading_zeros() - SUB_BITS) as usize; // n ≥ 2^7 · 2^octave
-        if octave >= OCTAVES {
-            return OVERFLOW;
-        }
-        let sub = (n >> octave) as usize - SUB; // 0 ≤ sub < SUB
-        SUB + octave * SUB + sub
+        self.hist.saturating_record(us.ceil() as u64);
+        self.max_us = self.max_us.max(us);
     }
 
     /// Number of recorded values.
     pub fn count(&self) -> u64 {
-        self.count
+        self.hist.len()
     }
 
-    fn upper_edge(b: usize) -> f64 {
-        if b < SUB {
-            (b + 1) as f64
-        } else if b < OVERFLOW {
-            let (octave, sub) = ((b - SUB) / SUB, (b - SUB) % SUB);
-            ((SUB + sub + 1) << octave) as f64
-        } else {
-            f64::INFINITY
-        }
-    }
-
-    /// The `q`-quantile (0..=1), as the upper edge of its bucket, capped at the maximum.
+    /// The `q`-quantile (0..=1): the value of rank ⌈q·n⌉, as the upper edge of its bucket,
+    /// capped at the maximum.
     pub fn quantile(&self, q: f64) -> f64 {
-        if self.count == 0 {
+        let count = self.hist.len();
+        if count == 0 {
             return 0.0;
         }
-        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let rank = ((q * count as f64).ceil() as u64).clamp(1, count);
         let mut seen = 0;
-        for (b, &n) in self.buckets.iter().enumerate() {
-            seen += n;
+        for v in self.hist.iter_recorded() {
+            seen += v.count_since_last_iteration();
             if seen >= rank {
-                return Self::upper_edge(b).min(self.max_us);
+                return (v.value_iterated_to() as f64).min(self.max_us);
             }
         }
         self.max_us
@@ -152,25 +125,16 @@ mod tests {
     }
 
     #[test]
-    fn bucket_edges_are_contiguous_and_odd_values_are_counted() {
-        for b in 1..OVERFLOW {
-            let lower = LatencyHistogram::upper_edge(b - 1);
-            assert_eq!(
-                LatencyHistogram::bucket(lower),
-                b,
-                "the edge {lower} opens bucket {b}"
-            );
-            assert_eq!(
-                LatencyHistogram::bucket(lower - 1e-6_f64.max(lower * 1e-12)),
-                b - 1
-            );
-        }
+    fn odd_values_are_counted() {
         let mut h = LatencyHistogram::default();
         for v in [f64::NAN, -5.0, 0.0, 1e30, f64::INFINITY] {
             h.record(v);
         }
         assert_eq!(h.count(), 5);
-        assert_eq!(h.buckets[0], 3);
-        assert_eq!(h.buckets[OVERFLOW], 2);
+        assert_eq!(h.quantile(0.5), 0.0, "NaN, negative and zero count as 0");
+        assert!(h.summary().max.is_infinite(), "the exact maximum");
+        for q in [0.9, 1.0] {
+            assert!(h.quantile(q) >= (1u64 << 36) as f64, "huge values saturate high");
+        }
     }
 }
