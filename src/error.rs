@@ -32,6 +32,14 @@ pub enum Error {
         /// What is wrong with it.
         message: String,
     },
+    /// An error of a library or of a higher layer (e.g. `hand::link::LinkError`) met while
+    /// doing `context`, kept whole: a caller can downcast it.
+    Source {
+        /// What was being done, e.g. `writing report.json`.
+        context: String,
+        /// The library's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// A stage of a stream found its neighbour gone: the stream is stopping for a reason
     /// reported by another stage (or its input ended).
     Stopped,
@@ -74,6 +82,17 @@ impl Error {
         }
     }
 
+    /// A library error met while doing `context`, kept as the source.
+    pub fn source(
+        context: impl Into<String>,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+    ) -> Self {
+        Error::Source {
+            context: context.into(),
+            source: source.into(),
+        }
+    }
+
     /// An invalid setting.
     pub fn config(field: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Config {
@@ -111,6 +130,7 @@ impl fmt::Display for Error {
             Error::Data { context, message } => write!(f, "{context}: {message}"),
             Error::Config { field, message } => write!(f, "config `{field}`: {message}"),
             Error::Stopped => f.write_str("the stream stopped"),
+            Error::Source { context, source } => write!(f, "{context}: {source}"),
         }
     }
 }
@@ -119,6 +139,7 @@ impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             Error::Io { source, .. } => Some(source),
+            Error::Source { source, .. } => Some(source.as_ref()),
             _ => None,
         }
     }

@@ -320,8 +320,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
     super::train::print_confusion(&model.classes, &scores.confusion, &scores.recall);
     if let Some(p) = &a.predictions {
         let mut w = csv::Writer::from_path(p)
-            .map_err(|e| Error::data(p.display().to_string(), e.to_string()))?;
-        let err = |e: csv::Error| Error::data(p.display().to_string(), e.to_string());
+            .map_err(|e| Error::source(format!("writing {}", p.display()), e))?;
+        let err = |e: csv::Error| Error::source(format!("writing {}", p.display()), e);
         w.write_record([
             "subject",
             "trial",

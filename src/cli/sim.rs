@@ -78,7 +78,7 @@ pub fn run(a: SimArgs) -> Result<()> {
     );
     if let Some(p) = &a.json {
         let text = serde_json::to_string_pretty(&report)
-            .map_err(|e| Error::data("report", e.to_string()))?;
+            .map_err(|e| Error::source(format!("writing {}", p.display()), e))?;
         std::fs::write(p, text).map_err(|e| Error::io(p, e))?;
     }
     if let Some(p) = &a.plot {

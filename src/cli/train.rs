@@ -206,7 +206,7 @@ pub fn print_confusion(classes: &[String], confusion: &[Vec<usize>], recall: &[f
 
 /// Writes `value` as pretty JSON to `path`.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    let text =
-        serde_json::to_string_pretty(value).map_err(|e| Error::data("report", e.to_string()))?;
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::source(format!("writing {}", path.display()), e))?;
     std::fs::write(path, text).map_err(|e| Error::io(path, e))
 }

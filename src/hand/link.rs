@@ -4,7 +4,6 @@
 //! retries. Either end losing the link is reported, and the hand is put in its safe state.
 
 use std::io::{Read, Write};
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use super::protocol::{parse, Line, LineSplitter, Reply};
@@ -22,14 +21,74 @@ pub struct ServeSummary {
     pub seconds: f64,
 }
 
+/// How a hand link failed: the hand layer's error, carried as the source of an
+/// [`Error::Source`] naming the link.
+#[derive(Debug)]
+pub enum LinkError {
+    /// The other end closed the link.
+    Closed,
+    /// Reading or writing failed.
+    Lost(std::io::Error),
+    /// The hand answered `<<ERR`.
+    Refused {
+        /// The command line.
+        command: String,
+        /// The hand's reason.
+        reason: String,
+    },
+    /// No acknowledgement within the retries; `echo` is a wrong echo the hand gave instead.
+    Unanswered {
+        /// The command line.
+        command: String,
+        /// Tries made.
+        tries: u32,
+        /// Timeout of each, ms.
+        timeout_ms: u128,
+        /// The command a late or wrong `<<OK` echoed.
+        echo: Option<String>,
+    },
+}
+
+impl std::fmt::Display for LinkError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LinkError::Closed => f.write_str("link lost: the hand closed it"),
+            LinkError::Lost(e) => write!(f, "link lost: {e}"),
+            LinkError::Refused { command, reason } => write!(f, "`{command}` refused: {reason}"),
+            LinkError::Unanswered {
+                command,
+                tries,
+                timeout_ms,
+                echo,
+            } => match echo {
+                Some(echo) => write!(
+                    f,
+                    "`{command}` was not acknowledged after {tries} tries of {timeout_ms} ms: the hand answered `<<OK {}` (a wrong echo)",
+                    echo.escape_debug()
+                ),
+                None => write!(f, "no answer to `{command}` after {tries} tries of {timeout_ms} ms"),
+            },
+        }
+    }
+}
+
+impl std::error::Error for LinkError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LinkError::Lost(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
 /// A read that found nothing yet (not a lost link).
 fn quiet(e: &std::io::Error) -> bool {
     use std::io::ErrorKind::*;
     matches!(e.kind(), TimedOut | WouldBlock | Interrupted)
 }
 
-fn io_err(path: &str, e: impl std::fmt::Display) -> Error {
-    Error::io(Path::new(path), std::io::Error::other(e.to_string()))
+fn io_err(path: &str, e: serialport::Error) -> Error {
+    Error::source(format!("opening serial port {path}"), e)
 }
 
 /// Serves the protocol on `port` until the link is lost (an error, after the hand has been
@@ -146,8 +205,8 @@ impl HandClient {
         })
     }
 
-    fn err(&self, m: impl Into<String>) -> Error {
-        Error::data(format!("hand link {}", self.name), m)
+    fn err(&self, source: LinkError) -> Error {
+        Error::source(format!("hand link {}", self.name), source)
     }
 
     fn read_line(&mut self, deadline: Instant) -> Result<Option<String>> {
@@ -163,14 +222,14 @@ impl HandClient {
                 return Ok(None);
             }
             match self.port.read(&mut buf) {
-                Ok(0) => return Err(self.err("link lost: the hand closed it")),
+                Ok(0) => return Err(self.err(LinkError::Closed)),
                 Ok(n) => {
                     let mut v = Vec::new();
                     self.splitter.push(&buf[..n], &mut v);
                     self.pending.extend(v);
                 }
                 Err(e) if quiet(&e) => {}
-                Err(e) => return Err(self.err(format!("link lost: {e}"))),
+                Err(e) => return Err(self.err(LinkError::Lost(e))),
             }
         }
     }
@@ -185,11 +244,16 @@ impl HandClient {
             self.port
                 .write_all(out.as_bytes())
                 .and_then(|_| self.port.flush())
-                .map_err(|e| self.err(format!("link lost: {e}")))?;
+                .map_err(|e| self.err(LinkError::Lost(e)))?;
             let deadline = Instant::now() + self.timeout;
             while let Some(l) = self.read_line(deadline)? {
                 match Reply::parse(&l) {
-                    Ok(Reply::Err(r)) => return Err(self.err(format!("`{line}` refused: {r}"))),
+                    Ok(Reply::Err(reason)) => {
+                        return Err(self.err(LinkError::Refused {
+                            command: line.to_string(),
+                            reason,
+                        }))
+                    }
                     // A late answer to an earlier try or command: not this one's.
                     Ok(Reply::Ok(echo)) if echo != line => {
                         other = Some(echo);
@@ -203,17 +267,11 @@ impl HandClient {
                 break;
             }
         }
-        let tries = format!(
-            "after {} tries of {} ms",
-            self.retries + 1,
-            self.timeout.as_millis()
-        );
-        Err(self.err(match other {
-            Some(echo) => format!(
-                "`{line}` was not acknowledged {tries}: the hand answered `<<OK {}` (a wrong echo)",
-                echo.escape_debug()
-            ),
-            None => format!("no answer to `{line}` {tries}"),
+        Err(self.err(LinkError::Unanswered {
+            command: line.to_string(),
+            tries: self.retries + 1,
+            timeout_ms: self.timeout.as_millis(),
+            echo: other,
         }))
     }
 
@@ -236,6 +294,40 @@ mod tests {
     use super::*;
 
     /// Every line gets one answer, an empty one included; the link ends when input does.
+    #[cfg(unix)]
+    #[test]
+    fn a_refusal_is_a_typed_link_error() {
+        use std::io::{BufRead, BufReader};
+        let (mut master, slave) = serialport::TTYPort::pair().expect("pty pair");
+        serialport::SerialPort::set_timeout(&mut master, Duration::from_secs(5)).unwrap();
+        let path = serialport::SerialPort::name(&slave).expect("pty name");
+        let mut client = HandClient::open(&path, 115_200).unwrap();
+        let hand = std::thread::spawn(move || {
+            let mut w = master.try_clone_native().unwrap();
+            let mut line = String::new();
+            BufReader::new(master).read_line(&mut line).unwrap();
+            w.write_all(b"<<ERR unknown grasp\n").unwrap();
+            (line, w)
+        });
+        let e = client.request(">>HGjuggleZ").unwrap_err();
+        let (line, _master) = hand.join().unwrap();
+        assert_eq!(line.trim(), ">>HGjuggleZ");
+        let Error::Source { context, source } = &e else {
+            panic!("{e:?}")
+        };
+        assert!(context.contains(&path), "{context}");
+        match source.downcast_ref::<LinkError>() {
+            Some(LinkError::Refused { command, reason }) => {
+                assert_eq!(
+                    (command.as_str(), reason.as_str()),
+                    (">>HGjuggleZ", "unknown grasp")
+                )
+            }
+            other => panic!("{other:?}"),
+        }
+        drop(slave);
+    }
+
     #[test]
     fn every_line_is_answered_an_empty_one_too() {
         let mut input: &[u8] = b">>HQZ\n\n\r\n>>HXZ\n";

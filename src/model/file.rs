@@ -138,7 +138,8 @@ pub struct Model {
 impl Model {
     /// Writes the model as pretty JSON.
     pub fn save(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string(self).map_err(|e| Error::data("model", e.to_string()))?;
+        let text = serde_json::to_string(self)
+            .map_err(|e| Error::source(format!("writing {}", path.display()), e))?;
         std::fs::write(path, text).map_err(|e| Error::io(path, e))
     }
 

@@ -134,7 +134,10 @@ mod tests {
         assert_eq!(h.quantile(0.5), 0.0, "NaN, negative and zero count as 0");
         assert!(h.summary().max.is_infinite(), "the exact maximum");
         for q in [0.9, 1.0] {
-            assert!(h.quantile(q) >= (1u64 << 36) as f64, "huge values saturate high");
+            assert!(
+                h.quantile(q) >= (1u64 << 36) as f64,
+                "huge values saturate high"
+            );
         }
     }
 }

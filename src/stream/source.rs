@@ -273,7 +273,7 @@ pub fn serial(
     let mut port = serialport::new(path, baud)
         .timeout(Duration::from_millis(50))
         .open()
-        .map_err(|e| Error::io(path, std::io::Error::other(e.to_string())))?;
+        .map_err(|e| Error::source(format!("opening serial port {path}"), e))?;
     read_frames(&mut port, channels, subject, &mut emit)
 }
 

@@ -135,7 +135,7 @@ impl Checkpoint {
         s.units.push(unit);
         s.seconds = seconds;
         let text = serde_json::to_string(&self.contents)
-            .map_err(|e| Error::data(self.path.display().to_string(), e.to_string()))?;
+            .map_err(|e| Error::source(format!("writing {}", self.path.display()), e))?;
         let mut tmp = self.path.clone().into_os_string();
         tmp.push(".tmp");
         let tmp = PathBuf::from(tmp);
