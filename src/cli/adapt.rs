@@ -7,8 +7,6 @@ use clap::Args;
 
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
-use crate::io::Dataset;
-use crate::model::calibrations::{Calibrations, UnknownSubject};
 use crate::model::{CalibrationSource, Model};
 use crate::train::adapt::{adapt_labelled, labelled_windows, LabelledSession};
 use crate::train::KeepTraining;
@@ -57,14 +55,12 @@ pub fn run(a: AdaptArgs) -> Result<()> {
     }
     let model = Model::load(&a.model)?;
     let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
-    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &run_cfg.io)?;
-    model.check_fits(&data, &super::eval::paths_of(&a.data))?;
-    let cals = Calibrations::resolve(
+    let (data, cals) = super::eval::open_session(
         &model,
+        &a.data,
+        &run_cfg,
         a.calibration,
         a.subject.as_deref(),
-        Some(&data),
-        UnknownSubject::UseOnly,
     )?;
     let [r] = cals.resolved() else {
         return Err(Error::data(

@@ -122,14 +122,12 @@ pub fn run(a: EvalArgs) -> Result<()> {
     if !(0.0..=1.0).contains(&reject_below) {
         return Err(Error::config("--reject-below", "must be within 0..=1"));
     }
-    let data = Dataset::load_all(&a.data, Some(model.fs_hz), &run_cfg.io)?;
-    model.check_fits(&data, &paths_of(&a.data))?;
-    let cals = Calibrations::resolve(
+    let (data, cals) = open_session(
         &model,
+        &a.data,
+        &run_cfg,
         a.calibration,
         a.subject.as_deref(),
-        Some(&data),
-        UnknownSubject::UseOnly,
     )?;
     let mut source = BTreeMap::new();
     for r in cals.resolved() {
@@ -368,6 +366,28 @@ pub fn run(a: EvalArgs) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// A model's new session: the recordings (read as the run's `[io]` says), checked against the
+/// model, and their calibrations (the model's only one for a subject it does not hold, as
+/// offline commands do).
+pub(super) fn open_session(
+    model: &Model,
+    paths: &[PathBuf],
+    run_cfg: &crate::config::Config,
+    calibration: CalibrationSource,
+    subject: Option<&str>,
+) -> Result<(Dataset, Calibrations)> {
+    let data = Dataset::load_all(paths, Some(model.fs_hz), &run_cfg.io)?;
+    model.check_fits(&data, &paths_of(paths))?;
+    let cals = Calibrations::resolve(
+        model,
+        calibration,
+        subject,
+        Some(&data),
+        UnknownSubject::UseOnly,
+    )?;
+    Ok((data, cals))
 }
 
 /// The recordings' paths, for messages.

@@ -18,6 +18,14 @@ use crate::model::svm::{class_pairs, sq_dist, FitParams, PairMachine, SvmModel};
 /// of the support vectors, their yα, ρ).
 pub type SolvedPair = (usize, usize, Vec<usize>, Vec<f64>, f64);
 
+/// The rows of `x` as slices (`context` names the caller if `x` is not in standard layout).
+pub fn row_slices<'a>(x: ArrayView2<'a, f64>, context: &str) -> Result<Vec<&'a [f64]>> {
+    let all = x
+        .to_slice()
+        .ok_or_else(|| Error::data(context, "rows not contiguous"))?;
+    Ok(all.chunks_exact(x.ncols().max(1)).collect())
+}
+
 /// Pools solved class pairs into one model over the rows `rows` their indices refer to: a
 /// window is one class, so it may serve several pairs but is stored once. Also returns the
 /// row each pooled support vector came from.
@@ -119,14 +127,7 @@ impl SvmModel {
                 ));
             }
         }
-        let rows: Vec<&[f64]> = x
-            .rows()
-            .into_iter()
-            .map(|r| {
-                r.to_slice()
-                    .ok_or_else(|| Error::data("SVM fit", "rows not contiguous"))
-            })
-            .collect::<Result<_>>()?;
+        let rows = row_slices(x, "SVM fit")?;
         let pairs = class_pairs(classes);
         let solved: Vec<SolvedPair> = pairs
             .par_iter()

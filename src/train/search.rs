@@ -15,7 +15,7 @@ use ndarray::ArrayView2;
 use rayon::prelude::*;
 
 use super::checkpoint::{Checkpoint, Fingerprint, Unit, RESULTS_REVISION};
-use super::fit::{max_iter, pair_problem, pool, support_of, SolvedPair};
+use super::fit::{max_iter, pair_problem, pool, row_slices, support_of, SolvedPair};
 use super::folds::Folds;
 use super::grid::select_best;
 use super::smo::{self, DenseKernel, SmoParams};
@@ -184,14 +184,7 @@ pub fn cross_validate(
         }
         let d_tt = distances(zt.view(), zt.view());
         let nt = train.len();
-        let z_rows: Vec<&[f64]> = zt
-            .rows()
-            .into_iter()
-            .map(|r| {
-                r.to_slice()
-                    .ok_or_else(|| Error::data("cross-validation", "rows not contiguous"))
-            })
-            .collect::<Result<_>>()?;
+        let z_rows = row_slices(zt.view(), "cross-validation")?;
         for gi in pending {
             let gamma = log2_gamma[gi].exp2();
             // For each pair: its solution at each C (in c_order, each warm-started from the
