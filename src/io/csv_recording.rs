@@ -405,7 +405,9 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     })
 }
 
-/// Writes trials in the CSV format (with `trial` and `label` columns).
+/// Writes trials in the CSV format (with `trial` and `label` columns): the metadata lines,
+/// then the table through the `csv` writer, so a label or channel name with a comma or quote
+/// is quoted. A subject name holding a line break is refused (it would end its metadata line).
 pub fn write_recording<W: Write>(
     mut out: W,
     fs: f64,
@@ -413,18 +415,72 @@ pub fn write_recording<W: Write>(
     channel_names: &[String],
     trials: &[Trial],
 ) -> std::io::Result<()> {
+    if subject.contains(['\n', '\r']) {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("subject name {subject:?} holds a line break"),
+        ));
+    }
     writeln!(out, "# myograsp recording v1")?;
     writeln!(out, "# fs_hz: {fs}")?;
     writeln!(out, "# subject: {subject}")?;
-    writeln!(out, "trial,label,{}", channel_names.join(","))?;
+    let mut w = csv::Writer::from_writer(out);
+    let header = ["trial", "label"];
+    w.write_record(
+        header
+            .iter()
+            .copied()
+            .chain(channel_names.iter().map(String::as_str)),
+    )?;
+    let mut number = ryu::Buffer::new();
     for t in trials {
+        let trial = t.trial.to_string();
         for row in t.samples.rows() {
-            write!(out, "{},{}", t.trial, t.label)?;
-            for v in row {
-                write!(out, ",{v}")?;
+            w.write_field(&trial)?;
+            w.write_field(&t.label)?;
+            for &v in row {
+                w.write_field(number.format(v))?;
             }
-            writeln!(out)?;
+            w.write_record(None::<&[u8]>)?;
         }
     }
-    Ok(())
+    w.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn written_recordings_read_back_with_awkward_labels() {
+        let trial = |label: &str, id: usize| Trial {
+            subject: "s1".into(),
+            label: label.into(),
+            trial: id,
+            source: "x.csv".into(),
+            samples: ndarray::Array2::from_shape_fn((5, 2), |(i, c)| {
+                (i as f64 + 0.1) * if c == 0 { 1.0 } else { -3e-7 }
+            }),
+        };
+        let trials = vec![trial("power, wide", 0), trial("say \"hi\"", 1)];
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s1.csv");
+        let names = vec!["ch1".to_string(), "ch,2".to_string()];
+        write_recording(
+            std::fs::File::create(&path).unwrap(),
+            500.0,
+            "s1",
+            &names,
+            &trials,
+        )
+        .unwrap();
+        let back = load(&path, None).unwrap();
+        assert_eq!(back.trials.len(), 2);
+        for (a, b) in back.trials.iter().zip(&trials) {
+            assert_eq!((a.label.as_str(), a.trial), (b.label.as_str(), b.trial));
+            assert_eq!(a.samples, b.samples, "floats read back bit for bit");
+        }
+        let refused = write_recording(Vec::new(), 500.0, "a\nb", &names, &trials);
+        assert!(refused.is_err());
+    }
 }
