@@ -11,7 +11,7 @@ cd "$(dirname "$0")/../.."
 CFG=${1:-docs/configs/envelope.toml}
 CFG_MYO=${2:-docs/configs/recommended.toml}
 OUT=${3:-target/cross-session/$(basename "$CFG" .toml)-$(basename "$CFG_MYO" .toml)}
-BIN=target/release/myograsp
+BIN=${BIN:-target/release/myograsp}
 U=../shared/datasets/unibo-inail
 M=../shared/datasets/myo-armband
 mkdir -p "$OUT"
