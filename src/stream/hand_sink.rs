@@ -72,7 +72,7 @@ impl HandTarget {
         };
         Ok(HandSink {
             out,
-            last: None,
+            last: String::new(),
             report: HandReport::default(),
         })
     }
@@ -99,7 +99,9 @@ pub struct HandReport {
 /// An open hand link.
 pub struct HandSink {
     out: Out,
-    last: Option<String>,
+    /// The grasp last sent (empty before the first; reused, so a change allocates nothing
+    /// once it has held the longest name).
+    last: String,
     report: HandReport,
 }
 
@@ -119,9 +121,10 @@ impl HandSink {
                 ),
             ));
         }
-        let changed = self.last.as_deref() != Some(grasp);
+        let changed = self.last != grasp;
         if changed {
-            self.last = Some(grasp.to_string());
+            self.last.clear();
+            self.last.push_str(grasp);
         }
         match &mut self.out {
             Out::None => {}
