@@ -41,4 +41,26 @@ fn demo_runs_end_to_end() {
             .count(),
         360
     );
+
+    // The demo's session, with its rest segments, evaluates with the demo's model: rest
+    // windows are not scored (the model has no rest class), and eval says so.
+    let out = Command::new(env!("CARGO_BIN_EXE_myograsp"))
+        .arg("eval")
+        .arg("--model")
+        .arg(dir.path().join("model.json"))
+        .arg("--data")
+        .arg(dir.path().join("session.csv"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("120 windows of rest segments are not scored")
+            && text.contains("240 windows scored"),
+        "{text}"
+    );
 }

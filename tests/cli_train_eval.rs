@@ -183,3 +183,25 @@ fn train_then_eval_and_bad_models() {
     ]);
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn outputs_in_a_missing_directory_are_refused_before_training() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = recording(dir.path(), "s1.csv", 2);
+    let missing = dir.path().join("no/such/dir/m.json");
+    let out = run(&[
+        os("train"),
+        os("--data"),
+        os(&data),
+        os("--out"),
+        os(&missing),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--out") && err.contains("does not exist"),
+        "{err}"
+    );
+    // The check before the search says so; a failed save after it would name the OS error.
+    assert!(!err.contains("No such file"), "{err}");
+}

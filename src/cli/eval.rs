@@ -138,11 +138,18 @@ pub fn run(a: EvalArgs) -> Result<()> {
         };
         source.insert(r.subject.clone(), kind.to_string());
     }
-    // Every window of the recordings, in recording order: (trial, start).
+    // Every window of the recordings' labelled trials, in recording order: (trial, start).
+    // Rest segments of a model without a rest class are not scored (and said so).
+    let mut notes = Vec::new();
+    let mut truth_of_trial = Vec::with_capacity(data.trials.len());
+    for t in &data.trials {
+        truth_of_trial.push(model.scored_class(t, data.rest_label.as_deref())?);
+    }
     let windows: Vec<(usize, usize)> = data
         .trials
         .iter()
         .enumerate()
+        .filter(|(i, _)| truth_of_trial[*i].is_some())
         .flat_map(|(i, t)| {
             model
                 .windowing
@@ -150,10 +157,22 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 .map(move |s| (i, s))
         })
         .collect();
-    let truth = windows
+    let unscored: usize = data
+        .trials
         .iter()
-        .map(|&(t, _)| model.class_of(&data.trials[t]))
-        .collect::<Result<Vec<usize>>>()?;
+        .zip(&truth_of_trial)
+        .filter(|(_, c)| c.is_none())
+        .map(|(t, _)| model.windowing.starts(t.samples.nrows()).count())
+        .sum();
+    if unscored > 0 {
+        notes.push(format!(
+            "{unscored} windows of rest segments are not scored: the model has no rest class"
+        ));
+    }
+    let truth: Vec<usize> = windows
+        .iter()
+        .filter_map(|&(t, _)| truth_of_trial[t])
+        .collect();
 
     // The model that decides, and the windows it may not be scored on.
     let (decider, labelled, adaptation) = match adapt {
@@ -269,7 +288,6 @@ pub fn run(a: EvalArgs) -> Result<()> {
         .collect();
     let metrics = decision_metrics(&st, &with_rejection, rest, model.classes.len());
     let curve = rejection_curve(&st, &sp, &sc, &[0.0, 0.05, 0.1, 0.2]);
-    let mut notes = Vec::new();
     if let Some(files) = training_files(&model) {
         for t in &data.trials {
             let file = t.source.canonicalize().unwrap_or_else(|_| t.source.clone());

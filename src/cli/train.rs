@@ -35,7 +35,8 @@ pub struct TrainArgs {
     /// Grid preset, overriding the configuration's `[grid] preset`.
     #[arg(long, value_enum)]
     pub grid: Option<GridPreset>,
-    /// Draw the (10-fold CV) confusion matrix as SVG.
+    /// Draw the (10-fold CV) confusion matrix as SVG (with --per-subject: one per subject,
+    /// `<stem>_<subject>.svg` beside it).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Save the search's progress to this file after every (fold, γ), and resume from it:
@@ -53,6 +54,25 @@ pub fn run(a: TrainArgs) -> Result<()> {
     outs.extend(a.report.as_deref().map(|p| ("--report", p)));
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     super::refuse_overwrite(&a.input.inputs(), &outs)?;
+    // Every output's directory must exist before the search, not after it.
+    for (flag, p) in &outs {
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        // With --per-subject, --out is a directory that training creates.
+        let created = *flag == "--out" && a.per_subject;
+        if !(created || dir.is_dir()) {
+            return Err(Error::config(
+                *flag,
+                format!(
+                    "{}: the directory {} does not exist",
+                    p.display(),
+                    dir.display()
+                ),
+            ));
+        }
+    }
     let mut cfg = a.input.config()?;
     if let Some(g) = a.grid {
         cfg.grid.preset = g;
@@ -82,6 +102,15 @@ pub fn run(a: TrainArgs) -> Result<()> {
                 .clone()
                 .ok_or_else(|| Error::data("train", "no report"))?;
             print_summary(&s, &report, &path);
+            if let Some(p) = &a.plot {
+                let stem = p
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("confusion");
+                let one = p.with_file_name(format!("{stem}_{s}.svg"));
+                super::plot::confusion_svg(&one, &report.classes, &report.cv.metrics.confusion)?;
+                println!("  confusion matrix: {}", one.display());
+            }
             subjects.insert(s, report);
         }
         let n = subjects.len() as f64;

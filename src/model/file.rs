@@ -277,6 +277,24 @@ impl Model {
             })
     }
 
+    /// The class of `trial` for scoring: its class index, or `None` when its label is the
+    /// recording's rest label (`rest_label`, or `rest`) and the model has no such class (a
+    /// session recorded with rest between grasps, for a model of grasps only). Any other
+    /// label the model does not know is an error naming its file.
+    pub fn scored_class(
+        &self,
+        trial: &crate::io::Trial,
+        rest_label: Option<&str>,
+    ) -> Result<Option<usize>> {
+        match self.class_of(trial) {
+            Ok(c) => Ok(Some(c)),
+            Err(_) if trial.label == rest_label.unwrap_or("rest") || trial.label == "rest" => {
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
     /// The calibration to use for `subject`: its own if the model has it; with no subject
     /// given, the only one when the model holds a single subject.
     pub fn calibration_for(&self, subject: Option<&str>) -> Option<&SubjectCalibration> {

@@ -69,6 +69,21 @@ impl Input {
             let (path, baud) = parse_serial(rest, "--input")?;
             return Ok(Input::Serial { path, baud });
         }
+        // `udp:…`, `tcp:…` and the like: a scheme this build does not read, not a file name
+        // (one letter before the colon may be a Windows drive).
+        if let Some((scheme, _)) = spec.split_once(':') {
+            if scheme.len() > 1
+                && scheme.chars().all(|c| c.is_ascii_alphanumeric())
+                && !Path::new(spec).exists()
+            {
+                return Err(Error::config(
+                    "--input",
+                    format!(
+                        "`{scheme}:` is not an input this build reads; give a recording file or directory, `-` for standard input, or serial:<device>[,baud]"
+                    ),
+                ));
+            }
+        }
         Ok(Input::Replay(PathBuf::from(spec)))
     }
 }
@@ -331,4 +346,27 @@ pub fn read_frames(
         frames: Some(dec.stats.clone()),
         ended,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inputs_parse_and_unknown_schemes_are_named() {
+        assert_eq!(Input::parse("-").unwrap(), Input::Stdin);
+        assert_eq!(
+            Input::parse("serial:/dev/ttyACM0,9600").unwrap(),
+            Input::Serial {
+                path: "/dev/ttyACM0".into(),
+                baud: 9600
+            }
+        );
+        assert_eq!(
+            Input::parse("C:rec.csv").unwrap(),
+            Input::Replay("C:rec.csv".into())
+        );
+        let e = Input::parse("udp:127.0.0.1:12345").unwrap_err().to_string();
+        assert!(e.contains("--input") && e.contains("`udp:`"), "{e}");
+    }
 }

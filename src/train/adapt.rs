@@ -107,7 +107,10 @@ pub fn adapt_labelled(
             continue;
         }
         let t = &data.trials[meta.trial_index];
-        let c = model.class_of(t)?;
+        // Rest segments of a model without a rest class are not training windows.
+        let Some(c) = model.scored_class(t, data.rest_label.as_deref())? else {
+            continue;
+        };
         rows.push(w);
         y.push(c);
         group.push(meta.trial_index);
