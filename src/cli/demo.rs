@@ -15,9 +15,10 @@ use crate::train::{train, GridPreset, TrainOptions};
 /// Arguments of `myograsp demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Where the generated recordings, model and hand-command log go.
-    #[arg(long, default_value = "datasets/generated/demo")]
-    pub dir: PathBuf,
+    /// Where the generated recordings, model and hand-command log go (default:
+    /// `myograsp-demo` in the system's temporary directory, whatever the working directory).
+    #[arg(long)]
+    pub dir: Option<PathBuf>,
     /// Seed of the simulated subject.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -26,7 +27,11 @@ pub struct DemoArgs {
 /// Runs `myograsp demo`.
 pub fn run(a: DemoArgs) -> Result<()> {
     let t0 = Instant::now();
-    std::fs::create_dir_all(&a.dir).map_err(|e| Error::io(&a.dir, e))?;
+    let dir = a
+        .dir
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join("myograsp-demo"));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let base = SimConfig {
         subject_seed: a.seed,
         ..SimConfig::default()
@@ -42,8 +47,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
         rest_s: 1.0,
         ..base
     };
-    let train_path = a.dir.join("train.csv");
-    let test_path = a.dir.join("session.csv");
+    let train_path = dir.join("train.csv");
+    let test_path = dir.join("session.csv");
     let training = simulate(&train_cfg)?;
     super::simulate::write(&train_path, &training, &train_cfg.subject)?;
     super::simulate::write(&test_path, &simulate(&test_cfg)?, &test_cfg.subject)?;
@@ -51,7 +56,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         "1. simulated {} training trials and a separate session (5 trials per grasp, 1 s rest before each; {} grasps, 2 channels, 500 Hz) in {}",
         training.trials.len(),
         training.classes.len(),
-        a.dir.display()
+        dir.display()
     );
 
     let mut cfg = Config::default();
@@ -64,9 +69,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
     // muscle opens the hand instead of being forced into a grasp. It is a setting of the
     // run, so it goes in the stream's configuration, not the model.
     let rest_mav = 0.5 * quietest_window_mav(&data, &model)?;
-    let model_path = a.dir.join("model.json");
+    let model_path = dir.join("model.json");
     model.save(&model_path)?;
-    let stream_cfg = a.dir.join("stream.toml");
+    let stream_cfg = dir.join("stream.toml");
     std::fs::write(
         &stream_cfg,
         format!("# The demo's rest gate: half the quietest training window.\n[stream]\nrest_mav = {rest_mav:?}\n"),
@@ -81,7 +86,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         r.grid.points, r.grid.best.log2_c, r.grid.best.log2_gamma, 100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote, rest_mav
     );
 
-    let commands = a.dir.join("hand_commands.log");
+    let commands = dir.join("hand_commands.log");
     let args = super::stream::StreamArgs {
         calibration: crate::model::CalibrationSource::Model,
         adapt: crate::model::Adaptation::None,
@@ -90,7 +95,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         input: test_path.display().to_string(),
         speed: crate::stream::Speed::Max,
         hand: format!("file:{}", commands.display()),
-        decisions: Some(a.dir.join("decisions.jsonl")),
+        decisions: Some(dir.join("decisions.jsonl")),
         summary: None,
         subject: None,
         config: Some(stream_cfg),

@@ -102,6 +102,19 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     }
     super::refuse_overwrite(&ins, &outs)?;
     let model = crate::model::Model::load(&a.model)?;
+    if let (Input::Replay(p), Some(r)) = (Input::parse(&a.input)?, &model.report) {
+        let file = p.canonicalize().unwrap_or(p.clone()).display().to_string();
+        let inside = |s: &String| file == *s || file.starts_with(&format!("{s}/"));
+        if r.sources
+            .iter()
+            .any(|s| inside(s) || s.starts_with(&format!("{file}/")))
+        {
+            println!(
+                "note: {} holds the model's training recordings: its accuracy figures are in-sample",
+                p.display()
+            );
+        }
+    }
     let run_cfg = Config::load_or_default(a.config.as_deref())?;
     let (smoothing, hand) = (run_cfg.stream, run_cfg.hand);
     let speed = a.speed;

@@ -155,10 +155,12 @@ pub fn train(
 
     // 1. Grid search.
     let folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.folds, grid.seed)?;
+    let points = log2_c.len() * log2_gamma.len();
     let bar = progress_bar(
         opts.progress,
-        (log2_c.len() * log2_gamma.len() * grid.folds) as u64,
+        (points * grid.folds) as u64,
         "grid search",
+        "point×folds",
     );
     let search = cross_validate(
         &problem,
@@ -169,9 +171,13 @@ pub fn train(
         opts.checkpoint.as_deref(),
         &mut |done, _total, best| {
             bar.set_position(done as u64);
+            // The leader's mean is over the folds completed so far, so it may fall as
+            // folds are added: the message says over how many.
             if let Some(b) = best {
                 bar.set_message(format!(
-                    "best so far C=2^{:.1} γ=2^{:.1} acc {:.1} %",
+                    " · leader over {} of {} folds: C=2^{:.1} γ=2^{:.1}, {:.1} %",
+                    (done / points.max(1)).max(1),
+                    grid.folds,
                     b.log2_c,
                     b.log2_gamma,
                     100.0 * b.cv_accuracy
@@ -186,7 +192,12 @@ pub fn train(
 
     // 2. Cross-validated figures at the chosen point, with the evaluation folds.
     let eval_folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.eval_folds, grid.seed)?;
-    let bar = progress_bar(opts.progress, grid.eval_folds as u64, "cross-validation");
+    let bar = progress_bar(
+        opts.progress,
+        grid.eval_folds as u64,
+        "cross-validation",
+        "folds",
+    );
     let cv = cross_validate(
         &problem,
         &eval_folds,
@@ -330,13 +341,13 @@ fn leave_one_subject_out(
     })
 }
 
-fn progress_bar(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
+fn progress_bar(show: bool, len: u64, what: &str, unit: &str) -> indicatif::ProgressBar {
     if !show {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
     let style = indicatif::ProgressStyle::with_template(&format!(
-        "{what} {{bar:30}} {{pos}}/{{len}} point×folds · {{msg}} · {{elapsed_precise}} elapsed, ~{{eta}} left"
+        "{what} {{bar:30}} {{pos}}/{{len}} {unit}{{msg}} · {{elapsed_precise}} elapsed, ~{{eta}} left"
     ))
     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
