@@ -27,9 +27,10 @@ pub struct StreamArgs {
     /// or `serial:<path>[,baud]` (a hand, or `myograsp hand`, on a serial link).
     #[arg(long, default_value = "none")]
     pub hand: String,
-    /// One JSON object per decision.
+    /// One JSON object per decision: a JSONL file, or `udp:<port>` / `udp:<host>:<port>`
+    /// for one datagram each (`udp:12346` is LibEMG's default listener on loopback).
     #[arg(long)]
-    pub decisions: Option<PathBuf>,
+    pub decisions: Option<String>,
     /// The summary as JSON.
     #[arg(long)]
     pub summary: Option<PathBuf>,
@@ -95,7 +96,14 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         ins.push(std::path::Path::new(&a.input));
     }
     let mut outs = Vec::new();
-    outs.extend(a.decisions.as_deref().map(|p| ("--decisions", p)));
+    let decisions = a
+        .decisions
+        .as_deref()
+        .map(stream::record::DecisionSink::parse)
+        .transpose()?;
+    if let Some(stream::record::DecisionSink::File(p)) = &decisions {
+        outs.push(("--decisions", p.as_path()));
+    }
     outs.extend(a.summary.as_deref().map(|p| ("--summary", p)));
     if let Some(f) = a.hand.strip_prefix("file:") {
         outs.push(("--hand", std::path::Path::new(f)));
@@ -129,7 +137,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
             Some(p) => Some(crate::control::GraspLibrary::load(p)?),
             None => None,
         },
-        decisions: a.decisions.clone(),
+        decisions,
         status: stream::status_wanted(),
     };
     println!(

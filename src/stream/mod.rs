@@ -14,8 +14,7 @@ pub mod source;
 pub mod stages;
 
 use std::collections::BTreeMap;
-use std::io::{IsTerminal, Write};
-use std::path::PathBuf;
+use std::io::IsTerminal;
 use std::time::Instant;
 
 use crossbeam_channel::{bounded, TrySendError};
@@ -64,8 +63,8 @@ pub struct StreamOptions {
     /// The grasp library the hand knows (`--grasps`; the built-in one when `None`): every
     /// class must map to one of its grasps before the stream drives a hand.
     pub grasps: Option<crate::control::GraspLibrary>,
-    /// One JSON object per decision.
-    pub decisions: Option<PathBuf>,
+    /// One JSON object per decision: a JSONL file or UDP datagrams.
+    pub decisions: Option<record::DecisionSink>,
     /// A live status line on stderr.
     pub status: bool,
 }
@@ -207,10 +206,7 @@ pub fn run_reporting(
     } = decoder.into_steps();
     let len = model.windowing.len;
     let mut decisions_out = match &opts.decisions {
-        Some(p) => Some((
-            std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| Error::io(p, e))?),
-            p.clone(),
-        )),
+        Some(s) => Some(record::DecisionWriter::open(s)?),
         None => None,
     };
 
@@ -376,8 +372,8 @@ pub fn run_reporting(
             None => Ok(summary),
         }
     });
-    if let Some((w, p)) = &mut decisions_out {
-        w.flush().map_err(|e| Error::io(p.as_path(), e))?;
+    if let Some(w) = &mut decisions_out {
+        w.flush()?;
     }
     if result.is_err() {
         // Whatever stopped the stream, the hand is not left driving towards the last grasp.

@@ -1,17 +1,16 @@
 //! The stream's last stage, on the calling thread: smoothing and the grasp (the decoder's
 //! last step), the hand command, the decision records and the summary's counts.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
 use super::hand_sink::{HandReport, HandSink};
 use super::latency::LatencyHistogram;
-use super::record::{rounded, DecisionRecord};
+use super::record::{rounded, DecisionRecord, DecisionWriter};
 use super::source::{Segment, SourceStats};
 use super::stages::{stage_err, DecisionMsg};
 use super::{Summary, BUDGET_US};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::decoder::Grasping;
 use crate::model::{Model, Outcome};
 
@@ -64,7 +63,7 @@ impl<'m> Outputs<'m> {
         rx: &crossbeam_channel::Receiver<DecisionMsg>,
         credits: &crossbeam_channel::Sender<()>,
         sink: &mut HandSink,
-        mut decisions: Option<&mut (std::io::BufWriter<std::fs::File>, PathBuf)>,
+        mut decisions: Option<&mut DecisionWriter>,
         status: bool,
         t0: Instant,
     ) -> Result<()> {
@@ -121,9 +120,9 @@ impl<'m> Outputs<'m> {
                     }
                 }
             }
-            if let Some((w, p)) = decisions.as_deref_mut() {
+            if let Some(w) = decisions.as_deref_mut() {
                 let m = &d.meta;
-                DecisionRecord {
+                w.write(&DecisionRecord {
                     seq: m.seq,
                     window_end_sample: m.end_sample,
                     start_sample: m.start,
@@ -142,9 +141,7 @@ impl<'m> Outputs<'m> {
                     scores: &d.votes[..classes.len()],
                     confidence: rounded(d.decision.map_or(0.0, |x| x.confidence), 6),
                     latency_us: rounded(latency, 1),
-                }
-                .write_line(w)
-                .map_err(|e| Error::io(p.as_path(), e))?;
+                })?;
             }
             self.completed += 1;
             if status && last_status.elapsed().as_millis() >= 200 {

@@ -1,9 +1,112 @@
 //! The decision record: one JSON object per decision (`--decisions`), written by
-//! `serde_json` so every string is escaped and no number is `inf` or `NaN`.
+//! `serde_json` so every string is escaped and no number is `inf` or `NaN`: as a line of a
+//! JSONL file, or as one UDP datagram (LibEMG's tools listen on 127.0.0.1:12346).
 
 use std::io::Write;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::path::PathBuf;
 
 use serde::Serialize;
+
+use crate::error::{Error, Result};
+
+/// Where `--decisions` sends the records.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DecisionSink {
+    /// A JSONL file, one record per line.
+    File(PathBuf),
+    /// One datagram per record to this address (`udp:<port>` is loopback).
+    Udp(SocketAddr),
+}
+
+impl DecisionSink {
+    /// Parses `udp:<port>`, `udp:<host>:<port>` or a file path.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let Some(rest) = spec.strip_prefix("udp:") else {
+            return Ok(DecisionSink::File(PathBuf::from(spec)));
+        };
+        let bad = |why: String| Error::config("--decisions", format!("`{spec}`: {why}"));
+        let target = if rest.parse::<u16>().is_ok() {
+            format!("127.0.0.1:{rest}")
+        } else {
+            rest.to_string()
+        };
+        let addr = target
+            .to_socket_addrs()
+            .map_err(|e| {
+                bad(format!(
+                    "not a host and port ({e}); use udp:<port> or udp:<host>:<port>"
+                ))
+            })?
+            .next()
+            .ok_or_else(|| bad("the host has no address".into()))?;
+        if addr.port() == 0 {
+            return Err(bad("port 0 cannot be sent to".into()));
+        }
+        Ok(DecisionSink::Udp(addr))
+    }
+}
+
+/// An open [`DecisionSink`].
+pub enum DecisionWriter {
+    /// A buffered file and its path (for errors).
+    File(std::io::BufWriter<std::fs::File>, PathBuf),
+    /// A socket, the listener's address and the datagram buffer (reused).
+    Udp(UdpSocket, SocketAddr, Vec<u8>),
+}
+
+impl DecisionWriter {
+    /// Creates the file, or binds a socket of the listener's address family.
+    pub fn open(sink: &DecisionSink) -> Result<Self> {
+        match sink {
+            DecisionSink::File(p) => Ok(DecisionWriter::File(
+                std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| Error::io(p, e))?),
+                p.clone(),
+            )),
+            DecisionSink::Udp(addr) => {
+                let local = if addr.is_ipv4() {
+                    "0.0.0.0:0"
+                } else {
+                    "[::]:0"
+                };
+                let socket = UdpSocket::bind(local)
+                    .map_err(|e| Error::source(format!("binding a UDP socket for {addr}"), e))?;
+                Ok(DecisionWriter::Udp(socket, *addr, Vec::with_capacity(512)))
+            }
+        }
+    }
+
+    /// Writes one record: a line of the file, or a datagram. Nobody listening on the
+    /// datagram's port is not an error (the decisions are offered, as LibEMG's are).
+    pub fn write(&mut self, record: &DecisionRecord<'_>) -> Result<()> {
+        match self {
+            DecisionWriter::File(w, p) => {
+                record.write_line(w).map_err(|e| Error::io(p.as_path(), e))
+            }
+            DecisionWriter::Udp(socket, addr, buf) => {
+                buf.clear();
+                serde_json::to_writer(&mut *buf, record)
+                    .map_err(|e| Error::source("encoding a decision", e))?;
+                match socket.send_to(buf, *addr) {
+                    Ok(_) => Ok(()),
+                    Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
+                    Err(e) => Err(Error::source(
+                        format!("sending a decision to udp:{addr}"),
+                        e,
+                    )),
+                }
+            }
+        }
+    }
+
+    /// Flushes a file (datagrams are sent as they are written).
+    pub fn flush(&mut self) -> Result<()> {
+        match self {
+            DecisionWriter::File(w, p) => w.flush().map_err(|e| Error::io(p.as_path(), e)),
+            DecisionWriter::Udp(..) => Ok(()),
+        }
+    }
+}
 
 /// One decision as `--decisions` writes it (see `docs/streaming.md`).
 #[derive(Debug, Serialize)]
