@@ -371,6 +371,10 @@ pub struct GraspReport {
     pub constraint_error: f64,
     /// Largest joint angle of an unused finger, degrees.
     pub unused_max_deg: f64,
+    /// Command → every used joint within 0.5° of its final angle to the end of the run
+    /// (the hand has stopped moving), ms; `null` if it never stopped. The fuzzy position
+    /// controller's "formed": it stops at contact or at the set point and regulates no force.
+    pub still_ms: Option<f64>,
     /// Simulated duration, ms.
     pub duration_ms: f64,
 }
@@ -458,7 +462,20 @@ pub fn run_grasp(
             sse = sse.max(e);
         }
     }
+    // The last tick at which any used joint was more than 0.5° from its final angle.
+    let still_ms = trace.last().map(|last| {
+        let moving = trace.iter().rposition(|r| {
+            Finger::ALL.iter().any(|f| {
+                let k = f.index();
+                plan.fingers[k].goal.used
+                    && (0..f.joints())
+                        .any(|j| (r.joints[k][j] - last.joints[k][j]).abs() > 0.5f64.to_radians())
+            })
+        });
+        moving.map_or(0.0, |i| trace[(i + 1).min(trace.len() - 1)].t * 1000.0)
+    });
     let report = GraspReport {
+        still_ms,
         grasp: grasp.to_string(),
         controller: setup.control.mode,
         load_g: setup.load_kg * 1000.0,
