@@ -133,71 +133,13 @@ pub fn run_reporting(
     mut sink: HandSink,
 ) -> std::result::Result<Summary, Failed> {
     let classes = model.classes.len();
-    if classes > MAX_CLASSES {
-        return Err(Error::data(
-            "stream",
-            format!("{classes} classes; the stream carries at most {MAX_CLASSES}"),
-        )
-        .into());
-    }
     let ch = model.channels;
     let fs = model.fs_hz;
-    let replay_data = match input {
-        Input::Replay(p) => {
-            let d = crate::io::Dataset::load(p, Some(fs))?;
-            model.check_fits(&d, &p.display().to_string())?;
-            Some(d)
-        }
-        _ => None,
-    };
-    // Every class resolved to its grasp, and every replayed subject to its calibration,
-    // before the stream starts: nothing of this can fail half-way.
-    let library = match (sink.drives_a_hand(), &opts.grasps) {
-        (false, _) => None,
-        (true, Some(l)) => Some(l.grasp_names()),
-        (true, None) => Some(crate::control::GraspLibrary::builtin().grasp_names()),
-    };
-    let grasps = GraspTable::resolve(&model.classes, &opts.hand, library.as_deref())?;
-    let calibrations = Calibrations::resolve(
-        model,
-        opts.calibration,
-        opts.subject.as_deref(),
-        replay_data.as_ref(),
-        UnknownSubject::Refuse,
-    )?;
-    let default_subject = calibrations
-        .default_subject()
-        .map(str::to_string)
-        .ok_or_else(|| {
-            let names: Vec<&str> = model
-                .calibrations
-                .iter()
-                .map(|c| c.subject.as_str())
-                .collect();
-            Error::config(
-                "--subject",
-                format!(
-                    "the model holds several calibrations ({}); name one",
-                    names.join(", ")
-                ),
-            )
-        })?;
-    if matches!(opts.adapt, Adaptation::Labelled(_)) {
-        return Err(Error::config(
-            "--adapt",
-            "a stream adapts `none` or `unsupervised`; make a labelled refit first with `myograsp adapt`",
-        )
-        .into());
-    }
-    let decoder = Decoder::plan(
-        model,
-        RunPlan {
-            calibrations,
-            adapt: opts.adapt,
-            smoothing: &opts.smoothing,
-            grasps,
-        },
-    )?;
+    let Planned {
+        replay_data,
+        default_subject,
+        decoder,
+    } = plan(model, input, opts, sink.drives_a_hand())?;
     let Steps {
         conditioner,
         features,
@@ -380,6 +322,91 @@ pub fn run_reporting(
         sink.safe_stop();
     }
     result
+}
+
+/// What a stream plans before its threads start.
+struct Planned {
+    replay_data: Option<crate::io::Dataset>,
+    default_subject: String,
+    decoder: Decoder,
+}
+
+/// Loads a replayed recording and plans the decoder: every class resolved to its grasp (a
+/// hand is driven when `drives_a_hand`), every replayed subject to its calibration, so that
+/// nothing of this can fail half-way through a stream.
+fn plan(
+    model: &Model,
+    input: &Input,
+    opts: &StreamOptions,
+    drives_a_hand: bool,
+) -> Result<Planned> {
+    let classes = model.classes.len();
+    if classes > MAX_CLASSES {
+        return Err(Error::data(
+            "stream",
+            format!("{classes} classes; the stream carries at most {MAX_CLASSES}"),
+        ));
+    }
+    let fs = model.fs_hz;
+    let replay_data = match input {
+        Input::Replay(p) => {
+            let d = crate::io::Dataset::load(p, Some(fs))?;
+            model.check_fits(&d, &p.display().to_string())?;
+            Some(d)
+        }
+        _ => None,
+    };
+    let library = match (drives_a_hand, &opts.grasps) {
+        (false, _) => None,
+        (true, Some(l)) => Some(l.grasp_names()),
+        (true, None) => Some(crate::control::GraspLibrary::builtin().grasp_names()),
+    };
+    let grasps = GraspTable::resolve(&model.classes, &opts.hand, library.as_deref())?;
+    let calibrations = Calibrations::resolve(
+        model,
+        opts.calibration,
+        opts.subject.as_deref(),
+        replay_data.as_ref(),
+        UnknownSubject::Refuse,
+    )?;
+    let default_subject = calibrations
+        .default_subject()
+        .map(str::to_string)
+        .ok_or_else(|| {
+            let names: Vec<&str> = model
+                .calibrations
+                .iter()
+                .map(|c| c.subject.as_str())
+                .collect();
+            Error::config(
+                "--subject",
+                format!(
+                    "the model holds several calibrations ({}); name one",
+                    names.join(", ")
+                ),
+            )
+        })?;
+    if matches!(opts.adapt, Adaptation::Labelled(_)) {
+        return Err(Error::config(
+            "--adapt",
+            "a stream adapts `none` or `unsupervised`; make a labelled refit first with `myograsp adapt`",
+        )
+        );
+    }
+    let decoder = Decoder::plan(
+        model,
+        RunPlan {
+            calibrations,
+            adapt: opts.adapt,
+            smoothing: &opts.smoothing,
+            grasps,
+        },
+    )?;
+    Ok(Planned {
+        replay_data,
+        default_subject,
+        decoder,
+    })
 }
 
 /// Whether to draw the live status line: only on a terminal.
