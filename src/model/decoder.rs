@@ -2,7 +2,8 @@
 //! run's [`Calibrations`]) → features → (adaptation) → scaler → PCA → SVM → calibrated
 //! confidence → smoothing → grasp. `eval`, `stream` and `bench` all decide through it, and
 //! training's cross-validation scores its folds with its classifier step
-//! ([`CompiledClassifier`]). After [`Decoder::plan`] no step allocates.
+//! ([`CompiledClassifier`]). After [`Decoder::plan`] no step allocates per window (a
+//! subject's calibration is resolved once, at its first window).
 //!
 //! The steps are public fields so that the stream can run each on its own thread
 //! ([`Decoder::into_steps`]) and the benchmark can time each; [`Decoder::decide_window`]
