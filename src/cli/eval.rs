@@ -254,6 +254,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     let mut pred = vec![0usize; windows.len()];
     let mut confidence = vec![0.0f64; windows.len()];
     let mut session: Option<&std::path::Path> = None;
+    let mut clipped = 0usize;
     for (w, &(ti, start)) in windows.iter().enumerate() {
         let t = &data.trials[ti];
         if session != Some(t.source.as_path()) {
@@ -263,9 +264,15 @@ pub fn run(a: EvalArgs) -> Result<()> {
         let raw = t
             .samples
             .slice(ndarray::s![start..start + decider.windowing.len, ..]);
-        let d = decoder.decide(&t.subject, raw)?;
+        let (d, was_clipped) = decoder.decide(&t.subject, raw)?;
         pred[w] = d.class;
         confidence[w] = d.confidence;
+        clipped += usize::from(was_clipped);
+    }
+    if clipped > 0 {
+        notes.push(format!(
+            "{clipped} windows are clipped (a channel held at its peak): they are scored here, and a stream would decide them `invalid`"
+        ));
     }
 
     let scored: Vec<usize> = (0..pred.len()).filter(|&w| !labelled[w]).collect();

@@ -338,15 +338,18 @@ impl Decoder {
     }
 
     /// Decides one raw window of `subject` through conditioning, features and the
-    /// classifier, without the flaw check and smoothing: every window gets a class (a window
-    /// the calibration cannot condition is an error). Offline evaluation scores this.
-    pub fn decide(&mut self, subject: &str, raw: ArrayView2<'_, f64>) -> Result<Decision> {
+    /// classifier, without smoothing, and whether the window is clipped: every window gets a
+    /// class (a window the calibration cannot condition is an error), where a stream would
+    /// reject a clipped one. Offline evaluation scores this.
+    pub fn decide(&mut self, subject: &str, raw: ArrayView2<'_, f64>) -> Result<(Decision, bool)> {
         let s = &mut self.steps;
-        let cal = s.conditioner.calibrations.of(subject)?;
+        let c = &mut s.conditioner;
+        let cal = c.calibrations.of(subject)?;
         cal.condition(raw, self.conditioned.view_mut())?;
+        let clipped = crate::signal::clipped(raw, c.clip_run);
         s.features
             .extract(self.conditioned.view(), &mut self.features)?;
-        Ok(s.classify.decide(&mut self.features))
+        Ok((s.classify.decide(&mut self.features), clipped))
     }
 
     /// Starts a new session (a new recording): adaptation forgets what it learnt.
@@ -367,5 +370,42 @@ impl Decoder {
     /// The steps, owned (to run each on its own thread).
     pub fn into_steps(self) -> Steps {
         self.steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_clipped_window_is_flagged_by_both_paths() {
+        let data = crate::emgsim::demo_dataset(2).unwrap();
+        let cfg = crate::config::Config {
+            grid: crate::train::GridConfig::point(3.0, -5.0, 2),
+            ..Default::default()
+        };
+        let model = crate::train::train(&data, &cfg, &Default::default()).unwrap();
+        let mut d = Decoder::plan_default(&model, Adaptation::None).unwrap();
+        let t = &data.trials[0];
+        let len = model.windowing.len;
+        let clean = t.samples.slice(ndarray::s![..len, ..]).to_owned();
+        let (_, clipped) = d.decide(&t.subject, clean.view()).unwrap();
+        assert!(!clipped);
+        assert_eq!(
+            d.decide_window(&t.subject, clean.view())
+                .unwrap()
+                .conditioned
+                .flaw,
+            None
+        );
+        // Channel 0 held at its peak for a fifth of the window: a saturated amplifier.
+        let mut sat = clean.clone();
+        let peak = sat.column(0).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        sat.slice_mut(ndarray::s![10..10 + len / 5, 0]).fill(peak);
+        let (_, clipped) = d.decide(&t.subject, sat.view()).unwrap();
+        assert!(clipped);
+        let w = d.decide_window(&t.subject, sat.view()).unwrap();
+        assert_eq!(w.conditioned.flaw, Some(Flaw::Clipped));
+        assert_eq!(w.decision, None, "a stream does not decide it");
     }
 }
