@@ -49,6 +49,31 @@ pub fn max_curl(max: [f64; 3]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The sines and cosines of the three links' absolute angles (θ1, θ1 + θ2, θ1 + θ2 + θ3),
+/// computed once for every point and Jacobian of one posture (the simulated hand needs six of
+/// each per finger and substep).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkAngles {
+    /// sin of each link's absolute angle.
+    pub sin: [f64; 3],
+    /// cos of each link's absolute angle.
+    pub cos: [f64; 3],
+}
+
+impl LinkAngles {
+    /// The angles of posture `q`.
+    pub fn new(q: [f64; 3]) -> Self {
+        let a = [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
+        let (s0, c0) = a[0].sin_cos();
+        let (s1, c1) = a[1].sin_cos();
+        let (s2, c2) = a[2].sin_cos();
+        LinkAngles {
+            sin: [s0, s1, s2],
+            cos: [c0, c1, c2],
+        }
+    }
+}
+
 impl Links {
     /// The end points of the three links: PIP joint, DIP joint and fingertip.
     pub fn points(&self, q: [f64; 3]) -> [[f64; 2]; 3] {
@@ -74,13 +99,17 @@ impl Links {
 
     /// The point `frac` of the way along link `link` (0, 1 or 2).
     pub fn point_at(&self, q: [f64; 3], link: usize, frac: f64) -> [f64; 2] {
-        let a = [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
+        self.point_at_with(&LinkAngles::new(q), link, frac)
+    }
+
+    /// [`Self::point_at`] from the links' angles computed once ([`LinkAngles`]).
+    pub fn point_at_with(&self, a: &LinkAngles, link: usize, frac: f64) -> [f64; 2] {
         let l = [self.l1, self.l2, self.l3];
         let (mut x, mut y) = (0.0, 0.0);
         for k in 0..=link.min(2) {
             let len = if k == link { l[k] * frac } else { l[k] };
-            x += len * a[k].cos();
-            y += len * a[k].sin();
+            x += len * a.cos[k];
+            y += len * a.sin[k];
         }
         [x, y]
     }
@@ -88,7 +117,11 @@ impl Links {
     /// Jacobian of (x, y, α) at the point `frac` of the way along link `link` (0, 1 or 2):
     /// joints beyond the link do not move it, so their columns are zero.
     pub fn point_jacobian(&self, q: [f64; 3], link: usize, frac: f64) -> [[f64; 3]; 3] {
-        let a = [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
+        self.point_jacobian_with(&LinkAngles::new(q), link, frac)
+    }
+
+    /// [`Self::point_jacobian`] from the links' angles computed once ([`LinkAngles`]).
+    pub fn point_jacobian_with(&self, a: &LinkAngles, link: usize, frac: f64) -> [[f64; 3]; 3] {
         let l = [self.l1, self.l2, self.l3];
         let mut jac = [[0.0; 3]; 3];
         for j in 0..=link.min(2) {
@@ -96,8 +129,8 @@ impl Links {
             let (mut dx, mut dy) = (0.0, 0.0);
             for k in j..=link.min(2) {
                 let len = if k == link { l[k] * frac } else { l[k] };
-                dx -= len * a[k].sin();
-                dy += len * a[k].cos();
+                dx -= len * a.sin[k];
+                dy += len * a.cos[k];
             }
             jac[0][j] = dx;
             jac[1][j] = dy;

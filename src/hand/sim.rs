@@ -272,42 +272,46 @@ impl SimHand {
             let w3 = [s.omega[0], s.omega[1], s.omega[2]];
             let mut tau_ext = [0.0f64; 4];
             let mut force = [0.0f64; 3];
-            for link in 0..3 {
-                let pt = s.links.point_at(q3, link, SENSOR_AT[link]);
-                let jac = s.links.point_jacobian(q3, link, SENSOR_AT[link]);
-                let vel = [
-                    jac[0][0] * w3[0] + jac[0][1] * w3[1] + jac[0][2] * w3[2],
-                    jac[1][0] * w3[0] + jac[1][1] * w3[1] + jac[1][2] * w3[2],
-                ];
-                for (c, anchor) in s.contacts.iter().zip(s.anchors.iter_mut()) {
-                    let d = [pt[0] - c.centre[0], pt[1] - c.centre[1]];
-                    let dist = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-12);
-                    let depth = c.radius - dist;
-                    if depth <= 0.0 {
-                        anchor[link] = None;
-                        continue;
-                    }
-                    let nrm = [d[0] / dist, d[1] / dist];
-                    let rate = -(vel[0] * nrm[0] + vel[1] * nrm[1]);
-                    let f = (c.stiffness * depth + c.damping * rate).max(0.0);
-                    // Friction: a tangential spring to where the point first touched, which
-                    // slips (the anchor follows) beyond μ times the normal force.
-                    let tan = [-nrm[1], nrm[0]];
-                    let a = anchor[link].get_or_insert(pt);
-                    let slip = (pt[0] - a[0]) * tan[0] + (pt[1] - a[1]) * tan[1];
-                    let vt = vel[0] * tan[0] + vel[1] * tan[1];
-                    let mut ft = -FRICTION_STIFFNESS * slip - FRICTION_DAMPING * vt;
-                    let max_t = FRICTION_MU * f;
-                    if ft.abs() > max_t {
-                        ft = ft.signum() * max_t;
-                        let keep = -ft / FRICTION_STIFFNESS;
-                        a[0] = pt[0] - keep * tan[0];
-                        a[1] = pt[1] - keep * tan[1];
-                    }
-                    force[link] += f;
-                    let fv = [f * nrm[0] + ft * tan[0], f * nrm[1] + ft * tan[1]];
-                    for j in 0..=link {
-                        tau_ext[j] += jac[0][j] * fv[0] + jac[1][j] * fv[1];
+            // Without an object there is no contact to find, and no angle to compute.
+            if !s.contacts.is_empty() {
+                let angles = crate::control::kinematics::LinkAngles::new(q3);
+                for link in 0..3 {
+                    let pt = s.links.point_at_with(&angles, link, SENSOR_AT[link]);
+                    let jac = s.links.point_jacobian_with(&angles, link, SENSOR_AT[link]);
+                    let vel = [
+                        jac[0][0] * w3[0] + jac[0][1] * w3[1] + jac[0][2] * w3[2],
+                        jac[1][0] * w3[0] + jac[1][1] * w3[1] + jac[1][2] * w3[2],
+                    ];
+                    for (c, anchor) in s.contacts.iter().zip(s.anchors.iter_mut()) {
+                        let d = [pt[0] - c.centre[0], pt[1] - c.centre[1]];
+                        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-12);
+                        let depth = c.radius - dist;
+                        if depth <= 0.0 {
+                            anchor[link] = None;
+                            continue;
+                        }
+                        let nrm = [d[0] / dist, d[1] / dist];
+                        let rate = -(vel[0] * nrm[0] + vel[1] * nrm[1]);
+                        let f = (c.stiffness * depth + c.damping * rate).max(0.0);
+                        // Friction: a tangential spring to where the point first touched, which
+                        // slips (the anchor follows) beyond μ times the normal force.
+                        let tan = [-nrm[1], nrm[0]];
+                        let a = anchor[link].get_or_insert(pt);
+                        let slip = (pt[0] - a[0]) * tan[0] + (pt[1] - a[1]) * tan[1];
+                        let vt = vel[0] * tan[0] + vel[1] * tan[1];
+                        let mut ft = -FRICTION_STIFFNESS * slip - FRICTION_DAMPING * vt;
+                        let max_t = FRICTION_MU * f;
+                        if ft.abs() > max_t {
+                            ft = ft.signum() * max_t;
+                            let keep = -ft / FRICTION_STIFFNESS;
+                            a[0] = pt[0] - keep * tan[0];
+                            a[1] = pt[1] - keep * tan[1];
+                        }
+                        force[link] += f;
+                        let fv = [f * nrm[0] + ft * tan[0], f * nrm[1] + ft * tan[1]];
+                        for j in 0..=link {
+                            tau_ext[j] += jac[0][j] * fv[0] + jac[1][j] * fv[1];
+                        }
                     }
                 }
             }
