@@ -120,7 +120,7 @@ fn plot(trace: &[TraceRow], title: &str) -> String {
     let t_end = trace.last().map_or(1.0, |r| r.t).max(1e-3);
     let colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e"];
     let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"12\">\n", 2.0 * h + 40.0);
-    s.push_str(&format!("<text x=\"{pad}\" y=\"20\" font-size=\"14\">{title}: joint angles (°) and fingertip forces (N) against time (ms)</text>\n"));
+    s.push_str(&format!("<text x=\"{pad}\" y=\"20\" font-size=\"14\">{}: joint angles (°) and fingertip forces (N) against time (ms)</text>\n", super::plot::xml_escape(title)));
     let panels: [(&str, f64, Series); 2] = [
         (
             "angle °",
