@@ -160,5 +160,31 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// PCA's eigen-decomposition (nalgebra's `SymmetricEigen`) of a 42 × 42 and a 70 × 70
+/// covariance: the sizes of feature PCA on the 5 × 14 matrix after and before the wavelet
+/// reduction (docs/architecture.md quotes these figures).
+fn bench_eigen(c: &mut Criterion) {
+    let mut rng = myograsp::rng::Rng::new(3);
+    for n in [42usize, 70] {
+        let x: Vec<Vec<f64>> = (0..500)
+            .map(|_| (0..n).map(|_| rng.normal()).collect())
+            .collect();
+        let cov: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| x.iter().map(|r| r[i] * r[j]).sum::<f64>() / 500.0)
+                    .collect()
+            })
+            .collect();
+        c.bench_function(&format!("pca symmetric eigen {n} x {n}"), |b| {
+            b.iter(|| {
+                std::hint::black_box(myograsp::model::pca::symmetric_eigen(std::hint::black_box(
+                    cov.clone(),
+                )))
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench, bench_eigen);
 criterion_main!(benches);

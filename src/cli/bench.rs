@@ -102,6 +102,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
             train(&data.subject(&first)?, &cfg, &TrainOptions::default())?
         }
     };
+    // Channels only: a recording at another rate still times the path (its windows are
+    // the model's length), so `Model::check_fits`, which also compares rates, is not used.
     if data.channels != model.channels {
         return Err(Error::data(
             source,

@@ -295,17 +295,14 @@ pub fn run(a: EvalArgs) -> Result<()> {
         .collect();
     let metrics = decision_metrics(&st, &with_rejection, rest, model.classes.len());
     let curve = rejection_curve(&st, &sp, &sc, &[0.0, 0.05, 0.1, 0.2]);
-    if let Some(files) = training_files(&model) {
-        for t in &data.trials {
-            let file = t.source.canonicalize().unwrap_or_else(|_| t.source.clone());
-            let s = t.source.display().to_string();
-            if files.contains(&file.display().to_string())
-                && !notes.iter().any(|n: &String| n.contains(&s))
-            {
-                notes.push(format!(
-                    "{s} is one of the model's training recordings: these figures are in-sample"
-                ));
-            }
+    for t in &data.trials {
+        let s = t.source.display().to_string();
+        if model.holds_training_recordings(&t.source)
+            && !notes.iter().any(|n: &String| n.contains(&s))
+        {
+            notes.push(format!(
+                "{s} is one of the model's training recordings: these figures are in-sample"
+            ));
         }
     }
     for n in &notes {
@@ -422,9 +419,4 @@ pub(super) fn paths_of(paths: &[PathBuf]) -> String {
         .map(|p| p.display().to_string())
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// The recordings the model was trained on, when its report names them.
-fn training_files(model: &Model) -> Option<Vec<String>> {
-    model.report.as_ref().map(|r| r.sources.clone())
 }

@@ -110,13 +110,9 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     }
     super::refuse_overwrite(&ins, &outs)?;
     let model = crate::model::Model::load(&a.model)?;
-    if let (Input::Replay(p), Some(r)) = (Input::parse(&a.input)?, &model.report) {
-        let file = p.canonicalize().unwrap_or(p.clone()).display().to_string();
-        let inside = |s: &String| file == *s || file.starts_with(&format!("{s}/"));
-        if r.sources
-            .iter()
-            .any(|s| inside(s) || s.starts_with(&format!("{file}/")))
-        {
+    let input = Input::parse(&a.input)?;
+    if let Input::Replay(p) = &input {
+        if model.holds_training_recordings(p) {
             println!(
                 "note: {} holds the model's training recordings: its accuracy figures are in-sample",
                 p.display()
@@ -150,7 +146,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     );
     let step_s = model.windowing.inc as f64 / model.fs_hz;
     let sink = HandTarget::parse(&a.hand)?.open(step_s)?;
-    stream::run_reporting(&model, &Input::parse(&a.input)?, &opts, sink)
+    stream::run_reporting(&model, &input, &opts, sink)
 }
 
 /// Prints the summary table.

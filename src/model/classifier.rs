@@ -124,11 +124,6 @@ pub struct CompiledClassifier {
 }
 
 impl CompiledClassifier {
-    /// Number of raw feature values it takes.
-    pub fn input_len(&self) -> usize {
-        self.scratch.len()
-    }
-
     /// The class of a raw feature vector (overwritten by its scaled form).
     pub fn predict(&mut self, features: &mut [f64]) -> usize {
         self.preprocess.apply(features, &mut self.reduced);

@@ -80,11 +80,6 @@ impl Conditioner {
         self.calibrations.of(subject)
     }
 
-    /// The run's calibrations.
-    pub fn calibrations(&self) -> &Calibrations {
-        &self.calibrations
-    }
-
     /// The window geometry.
     pub fn windowing(&self) -> Windowing {
         self.windowing
@@ -217,7 +212,6 @@ pub struct Steps {
 /// One run's decision path, planned.
 pub struct Decoder {
     steps: Steps,
-    classes: Vec<String>,
     conditioned: Array2<f64>,
     features: Vec<f64>,
 }
@@ -278,7 +272,6 @@ impl Decoder {
                     current: GraspId::REST,
                 },
             },
-            classes: model.classes.clone(),
             conditioned: Array2::zeros((model.channels, windowing.len)),
             features: vec![0.0; n],
         })
@@ -355,11 +348,6 @@ impl Decoder {
     /// Starts a new session (a new recording): adaptation forgets what it learnt.
     pub fn new_session(&mut self) {
         self.steps.classify.new_session();
-    }
-
-    /// The model's class names.
-    pub fn classes(&self) -> &[String] {
-        &self.classes
     }
 
     /// The steps, borrowed (to time each).

@@ -260,6 +260,20 @@ impl Model {
         Ok(())
     }
 
+    /// Whether `path` (a recording, or a directory of them) is or holds one of the
+    /// recordings the model was trained on, as its report names them: figures measured on it
+    /// are in-sample. Paths are compared as the files they name.
+    pub fn holds_training_recordings(&self, path: &Path) -> bool {
+        let Some(report) = &self.report else {
+            return false;
+        };
+        let path = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        report
+            .sources
+            .iter()
+            .any(|s| Path::new(s).starts_with(&path))
+    }
+
     /// The class index of `trial`'s label, or an error naming its file.
     pub fn class_of(&self, trial: &crate::io::Trial) -> Result<usize> {
         self.classes

@@ -161,7 +161,7 @@ impl GraspTable {
 
     /// The name of a grasp.
     pub fn name(&self, g: GraspId) -> &str {
-        self.names.get(g.index()).map_or("rest", String::as_str)
+        self.name_at(g.index())
     }
 
     /// The name of the `i`-th grasp (`rest` is 0).
