@@ -55,6 +55,28 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.finish();
+    // The causal filters of `[signal]` over one window's samples (125 frames × 2 channels):
+    // a 4th-order Butterworth band-pass (4 sections) and 50/100/150 Hz notches.
+    let filters = myograsp::signal::FilterConfig {
+        notch_hz: Some(50.0),
+        bandpass_hz: Some([20.0, 200.0]),
+        ..Default::default()
+    };
+    let mut state = filters
+        .design(500.0)
+        .expect("design")
+        .expect("set")
+        .state(2);
+    let mut frames = raw.clone();
+    c.bench_function("filter bandpass4 + 3 notches, 125 x 2 samples", |b| {
+        b.iter(|| {
+            frames.assign(&raw);
+            for mut row in frames.rows_mut() {
+                state.process(row.as_slice_mut().expect("row-major"));
+            }
+            black_box(&frames);
+        })
+    });
 }
 
 criterion_group!(benches, bench);

@@ -176,4 +176,29 @@ mod tests {
         }
         assert!(Config::parse("[hand.labels]\ncyl = \"power\"\n", Path::new("c.toml")).is_ok());
     }
+
+    #[test]
+    fn filters_parse_and_their_edges_are_checked() {
+        let cfg = Config::parse(
+            "[signal]\nnotch_hz = 50\nbandpass_hz = [20.0, 450.0]\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        let f = cfg.signal.filters();
+        assert_eq!(
+            (f.notch_hz, f.bandpass_hz),
+            (Some(50.0), Some([20.0, 450.0]))
+        );
+        assert_eq!(f.design(2000.0).unwrap().unwrap().sections().len(), 4 + 3);
+        let err = Config::parse(
+            "[signal]\nbandpass_hz = [450.0, 20.0]\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("line 2") && err.contains("bandpass_hz"),
+            "{err}"
+        );
+    }
 }

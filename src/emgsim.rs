@@ -275,6 +275,7 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
         classes,
         trials,
         rest_label: None,
+        filtered: None,
     })
 }
 

@@ -13,9 +13,13 @@ const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 const FEMALE_2: &str = "../shared/datasets/uci-semg-db1/female_2.mat";
 
 fn quick_model(dir: &Path, data: &Dataset) -> std::path::PathBuf {
+    model_with(dir, data, Config::default())
+}
+
+fn model_with(dir: &Path, data: &Dataset, cfg: Config) -> std::path::PathBuf {
     let cfg = Config {
         grid: GridConfig::point(3.0, -5.0, 2),
-        ..Config::default()
+        ..cfg
     };
     let model = train(data, &cfg, &TrainOptions::default()).unwrap();
     let p = dir.join("m.json");
@@ -23,11 +27,15 @@ fn quick_model(dir: &Path, data: &Dataset) -> std::path::PathBuf {
     p
 }
 
-#[test]
-fn replayed_decisions_equal_eval_predictions_window_for_window() {
+/// (label, trial, start sample) → (class, confidence to 6 decimals).
+type Windows = HashMap<(String, usize, usize), (String, String)>;
+
+/// Replays FEMALE_2 through `stream` and checks every decision against `eval`'s prediction
+/// of the same window (class and confidence); returns eval's predictions.
+fn replay_equals_eval(cfg: Config) -> Windows {
     let dir = tempfile::tempdir().unwrap();
     let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
-    let model = quick_model(dir.path(), &data);
+    let model = model_with(dir.path(), &data, cfg);
     let preds = dir.path().join("p.csv");
     let st = Command::new(BIN)
         .args(["eval", "--model"])
@@ -54,7 +62,7 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
         .status()
         .unwrap();
     assert!(st.success());
-    let mut batch = HashMap::new();
+    let mut batch = Windows::new();
     for line in std::fs::read_to_string(&preds).unwrap().lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         batch.insert(
@@ -63,7 +71,7 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
                 f[1].parse::<usize>().unwrap(),
                 f[3].parse::<usize>().unwrap(),
             ),
-            f[4].to_string(),
+            (f[4].to_string(), f[5].to_string()),
         );
     }
     assert_eq!(batch.len(), 4320);
@@ -80,7 +88,13 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
             d["trial"].as_u64().unwrap() as usize,
             d["start_sample"].as_u64().unwrap() as usize,
         );
-        assert_eq!(d["class"].as_str().unwrap(), batch[&key], "window {key:?}");
+        let (class, confidence) = &batch[&key];
+        assert_eq!(d["class"].as_str().unwrap(), class, "window {key:?}");
+        assert_eq!(
+            &format!("{:.6}", d["confidence"].as_f64().unwrap()),
+            confidence,
+            "window {key:?}"
+        );
         assert_eq!(
             d["window_end_sample"].as_u64().unwrap() as usize,
             i / 24 * 3000 + key.2 + 124
@@ -99,6 +113,23 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
     assert_eq!(
         std::fs::read_to_string(&hand).unwrap().lines().count(),
         4320
+    );
+    batch
+}
+
+#[test]
+fn replayed_decisions_equal_eval_predictions_window_for_window() {
+    let raw = replay_equals_eval(Config::default());
+    // With a band-pass and a mains notch: the stream filters each sample as it arrives,
+    // eval filtered whole trials; both from zero state at each trial's first sample.
+    let mut cfg = Config::default();
+    cfg.signal.bandpass_hz = Some([20.0, 200.0]);
+    cfg.signal.notch_hz = Some(50.0);
+    let filtered = replay_equals_eval(cfg);
+    let moved = raw.iter().filter(|(k, v)| filtered[*k] != **v).count();
+    assert!(
+        moved > 2000,
+        "filtering changed only {moved} of 4320 windows' decisions"
     );
 }
 

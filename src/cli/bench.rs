@@ -113,6 +113,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
             ),
         ));
     }
+    // The steps below time filtered windows, as the stream's windowing stage hands them
+    // on; the filter itself is timed by `cargo bench --bench features -- filter`.
+    let mut data = data;
+    crate::signal::filter::apply(&mut data, &model.signal.filters())?;
     let run_cfg = Config::load_or_default(a.config.as_deref())?;
     let library = crate::control::GraspLibrary::builtin();
     // The decoder `eval` and `stream` decide with, planned as a stream plans it (the

@@ -400,8 +400,9 @@ pub(super) fn open_session(
     calibration: CalibrationSource,
     subject: Option<&str>,
 ) -> Result<(Dataset, Calibrations)> {
-    let data = Dataset::load_all(paths, Some(model.fs_hz), &run_cfg.io)?;
+    let mut data = Dataset::load_all(paths, Some(model.fs_hz), &run_cfg.io)?;
     model.check_fits(&data, &paths_of(paths))?;
+    crate::signal::filter::apply(&mut data, &model.signal.filters())?;
     let cals = Calibrations::resolve(
         model,
         calibration,

@@ -26,7 +26,8 @@ pub fn run(a: FeaturesArgs) -> Result<()> {
         super::refuse_overwrite(&a.input.inputs(), &[("--out", &a.out)])?;
     }
     let cfg = a.input.config()?;
-    let data = a.input.load(&cfg)?;
+    let mut data = a.input.load(&cfg)?;
+    crate::signal::filter::apply(&mut data, &cfg.signal.filters())?;
     let table = FeatureTable::compute(&data, &cfg.signal, &cfg.features)?;
     if a.out.as_os_str() == "-" {
         table

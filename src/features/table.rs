@@ -52,6 +52,7 @@ impl FeatureTable {
         features: &FeatureConfig,
         calibrations: &[(String, Calibration)],
     ) -> Result<Self> {
+        crate::signal::filter::check(data, &signal.filters())?;
         let windowing = signal.windowing(data.fs)?;
         let mut extractor: Box<dyn FeatureExtractor> =
             features.build(windowing.len, data.channels)?;

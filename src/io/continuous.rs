@@ -243,6 +243,7 @@ pub fn load(
             classes,
             trials,
             rest_label: None,
+            filtered: None,
         },
         layout.rest,
     ))

@@ -402,6 +402,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
         classes,
         trials,
         rest_label: None,
+        filtered: None,
     })
 }
 

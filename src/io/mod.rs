@@ -52,6 +52,9 @@ pub struct Dataset {
     /// The rest class's label: `[io] rest_label`, else the files' layout default (NinaPro
     /// `0`, UniBo `1`), else `rest` when a class of that name exists.
     pub rest_label: Option<String>,
+    /// The filters the trials went through (a description made by `signal::filter::apply`),
+    /// `None` while they are as recorded.
+    pub filtered: Option<String>,
 }
 
 impl Dataset {
@@ -213,6 +216,7 @@ impl Dataset {
             classes: self.classes.clone(),
             trials: Vec::new(),
             rest_label: self.rest_label.clone(),
+            filtered: self.filtered.clone(),
         }
     }
 }

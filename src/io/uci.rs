@@ -131,5 +131,6 @@ pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset>
         classes,
         trials,
         rest_label: None,
+        filtered: None,
     })
 }

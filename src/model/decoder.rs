@@ -67,6 +67,7 @@ pub struct Conditioned {
 
 /// Step 1: raw samples → conditioned window, with the run's calibrations.
 pub struct Conditioner {
+    filter: Option<crate::signal::FilterDesign>,
     calibrations: Calibrations,
     windowing: Windowing,
     channels: usize,
@@ -78,6 +79,13 @@ impl Conditioner {
     /// error under the run's policy).
     pub fn calibration(&mut self, subject: &str) -> Result<&Calibration> {
         self.calibrations.of(subject)
+    }
+
+    /// A zero-state filter for a new stream segment, when the model filters its samples:
+    /// every raw sample goes through it, in order, before it enters a window (offline, the
+    /// whole trial went through the same filter, `signal::filter::apply`).
+    pub fn filter_state(&self) -> Option<crate::signal::FilterState> {
+        self.filter.as_ref().map(|d| d.state(self.channels))
     }
 
     /// The window geometry.
@@ -254,6 +262,7 @@ impl Decoder {
         Ok(Decoder {
             steps: Steps {
                 conditioner: Conditioner {
+                    filter: model.signal.filters().design(model.fs_hz)?,
                     calibrations: run.calibrations,
                     windowing,
                     channels: model.channels,

@@ -8,6 +8,10 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::io::{Dataset, Trial};
 
+pub mod filter;
+
+pub use filter::{FilterConfig, FilterDesign, FilterState};
+
 pub use crate::io::{sample_in_range, MAX_SAMPLE_MAGNITUDE};
 
 /// Smallest and largest MVC and offset magnitudes a calibration may hold.
@@ -33,6 +37,18 @@ pub struct SignalConfig {
     /// the mean would fold rest and contraction onto the same |x − mean|. Unset: decided
     /// from the training data ([`resolve_offset`]) and stored with the model.
     pub remove_offset: Option<bool>,
+    /// Mains frequency in Hz (50 or 60) to notch out of the raw samples, with its harmonics
+    /// (causal, see [`filter`]); unset: no notch.
+    pub notch_hz: Option<f64>,
+    /// How many multiples of `notch_hz` to notch (1 = the fundamental only); multiples at or
+    /// above the Nyquist frequency are left out.
+    pub notch_harmonics: usize,
+    /// Quality factor of each notch (centre frequency / −3 dB width).
+    pub notch_q: f64,
+    /// Causal Butterworth band-pass of the raw samples, `[low, high]` in Hz; unset: none.
+    pub bandpass_hz: Option<[f64; 2]>,
+    /// Order of the band-pass's Butterworth prototype.
+    pub bandpass_order: usize,
 }
 
 impl Default for SignalConfig {
@@ -44,6 +60,11 @@ impl Default for SignalConfig {
             mvc_window_ms: 250.0,
             mvc_recording: None,
             remove_offset: None,
+            notch_hz: None,
+            notch_harmonics: 3,
+            notch_q: 30.0,
+            bandpass_hz: None,
+            bandpass_order: 4,
         }
     }
 }
@@ -57,7 +78,19 @@ impl SignalConfig {
         }
         range("signal.window_ms", self.window_ms, 1.0, 60_000.0)?;
         range("signal.increment_ms", self.increment_ms, 1.0, 60_000.0)?;
-        range("signal.mvc_window_ms", self.mvc_window_ms, 1.0, 60_000.0)
+        range("signal.mvc_window_ms", self.mvc_window_ms, 1.0, 60_000.0)?;
+        self.filters().check()
+    }
+
+    /// The filter settings.
+    pub fn filters(&self) -> FilterConfig {
+        FilterConfig {
+            notch_hz: self.notch_hz,
+            notch_harmonics: self.notch_harmonics,
+            notch_q: self.notch_q,
+            bandpass_hz: self.bandpass_hz,
+            bandpass_order: self.bandpass_order,
+        }
     }
 
     /// The window geometry in samples at `fs` Hz.
@@ -250,9 +283,15 @@ pub fn calibrate_subjects(
     data: &Dataset,
     signal: &SignalConfig,
 ) -> Result<Vec<(String, Calibration)>> {
+    let filters = signal.filters();
+    filter::check(data, &filters)?;
     let window = signal.mvc_window(data.fs)?;
     let mvc_data = match &signal.mvc_recording {
-        Some(path) => Some(Dataset::load(path, Some(data.fs))?),
+        Some(path) => {
+            let mut d = Dataset::load(path, Some(data.fs))?;
+            filter::apply(&mut d, &filters)?;
+            Some(d)
+        }
         None => None,
     };
     let remove = resolve_offset(signal, data);
@@ -411,6 +450,7 @@ mod tests {
             classes: vec!["a".into()],
             trials: vec![trial(samples)],
             rest_label: None,
+            filtered: None,
         };
         let envelope = data(Array2::from_shape_fn((500, 1), |(i, _)| {
             2.0 + (i % 50) as f64

@@ -356,6 +356,12 @@ fn plan(
         }
         _ => None,
     };
+    // The source replays the samples as recorded (the windowing stage filters them, as it
+    // does a serial amplifier's); a session calibration is taken on them filtered.
+    let calibration_data = match &replay_data {
+        Some(d) => Some(crate::signal::filter::filtered(d, &model.signal.filters())?),
+        None => None,
+    };
     let library = match (drives_a_hand, &opts.grasps) {
         (false, _) => None,
         (true, Some(l)) => Some(l.grasp_names()),
@@ -366,7 +372,7 @@ fn plan(
         model,
         opts.calibration,
         opts.subject.as_deref(),
-        replay_data.as_ref(),
+        calibration_data.as_deref(),
         UnknownSubject::Refuse,
     )?;
     let default_subject = calibrations

@@ -107,12 +107,17 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
     let mut global = 0u64;
     let mut seq = 0u64;
     let mut segment: Option<(Arc<Segment>, Calibration)> = None;
+    let mut filter = conditioner.filter_state();
+    let mut frame = vec![0.0f64; ch];
     for ev in io.rx {
         match ev {
             SourceEvent::Segment(s) => {
                 let cal = conditioner.calibration(&s.subject)?.clone();
                 segment = Some((s, cal));
                 count = 0;
+                if let Some(f) = filter.as_mut() {
+                    f.reset();
+                }
             }
             SourceEvent::Samples(data) => {
                 // The samples enter the pipeline now (time spent queued in front of it in
@@ -123,7 +128,11 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
                     .ok_or_else(|| stage_err("windowing", "samples before a segment"))?;
                 for sample in data.chunks_exact(ch) {
                     let slot = count % len;
-                    ring[slot * ch..(slot + 1) * ch].copy_from_slice(sample);
+                    frame.copy_from_slice(sample);
+                    if let Some(f) = filter.as_mut() {
+                        f.process(&mut frame);
+                    }
+                    ring[slot * ch..(slot + 1) * ch].copy_from_slice(&frame);
                     count += 1;
                     global += 1;
                     if count < len || !(count - len).is_multiple_of(inc) {

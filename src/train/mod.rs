@@ -136,6 +136,10 @@ pub fn train(
     let mut resolved: TrainSettings = settings.into();
     // Checked here as well as at load: a caller may have changed a field since (`--grid`).
     resolved.check()?;
+    // The filters run on whole trials from their first sample, as a stream runs them on a
+    // segment, before anything else sees the samples.
+    let filtered = crate::signal::filter::filtered(data, &resolved.signal.filters())?;
+    let data = &*filtered;
     // The offset decision is made once, on the training data, and stored with the model,
     // so that a session calibration later conditions new data the same way.
     resolved.signal.remove_offset = Some(crate::signal::resolve_offset(&resolved.signal, data));

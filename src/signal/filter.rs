@@ -1,0 +1,398 @@
+//! Causal IIR filters of the raw samples (`[signal] bandpass_hz`, `notch_hz`): a Butterworth
+//! band-pass designed by `sci-rs` (a port of `scipy.signal.butter`) and one
+//! `scipy.signal.iirnotch` section per mains harmonic, run as one cascade of second-order
+//! sections (transposed direct form II, as `scipy.signal.sosfilt`), band-pass first.
+//!
+//! The same [`FilterState`] runs offline (a trial from its first sample) and live (a stream
+//! segment from its first sample), so a replayed file and its batch windows see identical
+//! samples. See `docs/signal.md`.
+
+use ndarray::Array2;
+
+use crate::error::{Error, Result};
+use crate::io::{sample_in_range, Dataset};
+
+/// The filter settings of `[signal]` ([`super::SignalConfig::filters`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilterConfig {
+    /// Mains frequency in Hz (50 or 60) to notch out, with its harmonics; unset: no notch.
+    pub notch_hz: Option<f64>,
+    /// How many multiples of `notch_hz` to notch (1 = the fundamental only). Multiples at or
+    /// above the Nyquist frequency are left out.
+    pub notch_harmonics: usize,
+    /// Quality factor of each notch (centre frequency / −3 dB width).
+    pub notch_q: f64,
+    /// Band-pass edges in Hz, `[low, high]`; unset: no band-pass.
+    pub bandpass_hz: Option<[f64; 2]>,
+    /// Butterworth order of the band-pass prototype (the band-pass has twice as many poles).
+    pub bandpass_order: usize,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        FilterConfig {
+            notch_hz: None,
+            notch_harmonics: 3,
+            notch_q: 30.0,
+            bandpass_hz: None,
+            bandpass_order: 4,
+        }
+    }
+}
+
+impl FilterConfig {
+    /// Whether any filter is set.
+    pub fn is_active(&self) -> bool {
+        self.notch_hz.is_some() || self.bandpass_hz.is_some()
+    }
+
+    /// Checks the values that do not depend on the sampling rate; errors name the field.
+    pub fn check(&self) -> Result<()> {
+        use crate::error::check_range as range;
+        if let Some(f) = self.notch_hz {
+            range("signal.notch_hz", f, 1.0, 100_000.0)?;
+        }
+        if !(1..=20).contains(&self.notch_harmonics) {
+            return Err(Error::config(
+                "signal.notch_harmonics",
+                format!("{} is not within 1..=20", self.notch_harmonics),
+            ));
+        }
+        range("signal.notch_q", self.notch_q, 0.5, 1000.0)?;
+        if let Some([lo, hi]) = self.bandpass_hz {
+            range("signal.bandpass_hz", lo, 0.01, 500_000.0)?;
+            range("signal.bandpass_hz", hi, 0.01, 500_000.0)?;
+            if lo >= hi {
+                return Err(Error::config(
+                    "signal.bandpass_hz",
+                    format!("the low edge {lo} Hz is not below the high edge {hi} Hz"),
+                ));
+            }
+        }
+        if !(1..=8).contains(&self.bandpass_order) {
+            return Err(Error::config(
+                "signal.bandpass_order",
+                format!("{} is not within 1..=8", self.bandpass_order),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The filter cascade at `fs` Hz, or `None` when no filter is set. A band-pass edge or
+    /// the notch's fundamental at or above the Nyquist frequency is an error naming the field.
+    pub fn design(&self, fs: f64) -> Result<Option<FilterDesign>> {
+        self.check()?;
+        if !self.is_active() {
+            return Ok(None);
+        }
+        let nyquist = fs / 2.0;
+        let mut sections = Vec::new();
+        if let Some([lo, hi]) = self.bandpass_hz {
+            if hi >= nyquist {
+                return Err(Error::config(
+                    "signal.bandpass_hz",
+                    format!(
+                        "the high edge {hi} Hz is not below the Nyquist frequency ({nyquist} Hz) of a {fs} Hz recording"
+                    ),
+                ));
+            }
+            sections.extend(butterworth_bandpass(self.bandpass_order, lo, hi, fs)?);
+        }
+        if let Some(f0) = self.notch_hz {
+            if f0 >= nyquist {
+                return Err(Error::config(
+                    "signal.notch_hz",
+                    format!(
+                        "{f0} Hz is not below the Nyquist frequency ({nyquist} Hz) of a {fs} Hz recording"
+                    ),
+                ));
+            }
+            for k in 1..=self.notch_harmonics {
+                let f = k as f64 * f0;
+                if f >= nyquist {
+                    break;
+                }
+                sections.push(notch(f, self.notch_q, fs));
+            }
+        }
+        Ok(Some(FilterDesign { sections }))
+    }
+}
+
+/// One second-order section: numerator `b`, denominator `[1, a1, a2]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    /// b0, b1, b2.
+    pub b: [f64; 3],
+    /// a1, a2 (a0 = 1).
+    pub a: [f64; 2],
+}
+
+/// `scipy.signal.iirnotch(f, q, fs)`: a second-order notch at `f` Hz of −3 dB width f / q.
+fn notch(f: f64, q: f64, fs: f64) -> Section {
+    let w0 = 2.0 * f / fs;
+    let bw = w0 / q * std::f64::consts::PI;
+    let w0 = w0 * std::f64::consts::PI;
+    let gb = 1.0 / 2f64.sqrt();
+    let beta = (1.0 - gb * gb).sqrt() / gb * (bw / 2.0).tan();
+    let gain = 1.0 / (1.0 + beta);
+    let c = -2.0 * w0.cos();
+    Section {
+        b: [gain, gain * c, gain],
+        a: [gain * c, 2.0 * gain - 1.0],
+    }
+}
+
+/// `scipy.signal.butter(order, [lo, hi], btype='bandpass', fs=fs, output='sos')`, designed by
+/// sci-rs.
+fn butterworth_bandpass(order: usize, lo: f64, hi: f64, fs: f64) -> Result<Vec<Section>> {
+    use sci_rs::signal::filter::design::{
+        butter_dyn, DigitalFilter, FilterBandType, FilterOutputType,
+    };
+    let filter = butter_dyn(
+        order,
+        vec![lo, hi],
+        Some(FilterBandType::Bandpass),
+        Some(false),
+        Some(FilterOutputType::Sos),
+        Some(fs),
+    );
+    let DigitalFilter::Sos(sos) = filter else {
+        return Err(Error::config(
+            "signal.bandpass_hz",
+            "the band-pass design gave no second-order sections",
+        ));
+    };
+    let sections: Vec<Section> = sos
+        .sos
+        .iter()
+        .map(|s| Section {
+            b: [s.b[0] / s.a[0], s.b[1] / s.a[0], s.b[2] / s.a[0]],
+            a: [s.a[1] / s.a[0], s.a[2] / s.a[0]],
+        })
+        .collect();
+    if sections.len() != order || sections.iter().any(|s| !s.is_finite()) {
+        return Err(Error::config(
+            "signal.bandpass_hz",
+            format!("[{lo}, {hi}] Hz at {fs} Hz gave no usable order-{order} design"),
+        ));
+    }
+    Ok(sections)
+}
+
+impl Section {
+    fn is_finite(&self) -> bool {
+        self.b.iter().chain(&self.a).all(|v| v.is_finite())
+    }
+}
+
+/// A designed cascade of second-order sections.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilterDesign {
+    sections: Vec<Section>,
+}
+
+impl FilterDesign {
+    /// The sections, in the order they run.
+    pub fn sections(&self) -> &[Section] {
+        &self.sections
+    }
+
+    /// A zero state for `channels` channels.
+    pub fn state(&self, channels: usize) -> FilterState {
+        FilterState {
+            sections: self.sections.clone(),
+            channels,
+            z: vec![[0.0; 2]; self.sections.len() * channels],
+        }
+    }
+}
+
+/// The running state of a cascade over every channel: filters one frame (one sample of each
+/// channel) at a time, allocating nothing.
+#[derive(Clone, Debug)]
+pub struct FilterState {
+    sections: Vec<Section>,
+    channels: usize,
+    z: Vec<[f64; 2]>,
+}
+
+impl FilterState {
+    /// Back to zero state (a new trial or stream segment).
+    pub fn reset(&mut self) {
+        self.z.iter_mut().for_each(|z| *z = [0.0; 2]);
+    }
+
+    /// Channel count.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Filters one frame in place. A sample that is not finite or not within the sample
+    /// range is passed on unchanged (its window is then refused as flawed) and leaves the
+    /// channel's state as it was, so one bad sample cannot poison the rest of a segment.
+    pub fn process(&mut self, frame: &mut [f64]) {
+        let n = self.sections.len();
+        for (c, x) in frame.iter_mut().enumerate().take(self.channels) {
+            if !sample_in_range(*x) {
+                continue;
+            }
+            let z = &mut self.z[c * n..(c + 1) * n];
+            let mut v = *x;
+            for (s, z) in self.sections.iter().zip(z.iter_mut()) {
+                let y = s.b[0] * v + z[0];
+                z[0] = s.b[1] * v - s.a[0] * y + z[1];
+                z[1] = s.b[2] * v - s.a[1] * y;
+                v = y;
+            }
+            *x = v;
+        }
+    }
+
+    /// Filters a whole recording (samples × channels) in place, from zero state.
+    pub fn run(&mut self, samples: &mut Array2<f64>) {
+        self.reset();
+        for mut row in samples.rows_mut() {
+            match row.as_slice_mut() {
+                Some(frame) => self.process(frame),
+                None => {
+                    let mut frame: Vec<f64> = row.to_vec();
+                    self.process(&mut frame);
+                    row.iter_mut().zip(frame).for_each(|(r, v)| *r = v);
+                }
+            }
+        }
+    }
+}
+
+/// How a dataset filtered with `filters` records it in [`Dataset::filtered`]: `None` when no
+/// filter is set (the samples stay as recorded).
+fn key(filters: &FilterConfig) -> Option<String> {
+    filters.is_active().then(|| format!("{filters:?}"))
+}
+
+/// Filters every trial of `data` with `filters` (each from zero state, as a stream segment
+/// starts) and records the settings in [`Dataset::filtered`], so that a dataset is never
+/// filtered twice. A dataset already filtered with other settings is an error.
+pub fn apply(data: &mut Dataset, filters: &FilterConfig) -> Result<()> {
+    let want = key(filters);
+    if data.filtered == want {
+        return Ok(());
+    }
+    if let Some(done) = &data.filtered {
+        return Err(Error::data(
+            "filters",
+            format!("the recordings were already filtered with other settings ({done})"),
+        ));
+    }
+    if let Some(design) = filters.design(data.fs)? {
+        let mut state = design.state(data.channels);
+        for t in &mut data.trials {
+            state.run(&mut t.samples);
+        }
+    }
+    data.filtered = want;
+    Ok(())
+}
+
+/// `data` as `filters` want it: itself when it already is (or no filter is set), else a
+/// filtered copy ([`apply`]).
+pub fn filtered<'a>(
+    data: &'a Dataset,
+    filters: &FilterConfig,
+) -> Result<std::borrow::Cow<'a, Dataset>> {
+    if data.filtered == key(filters) {
+        return Ok(std::borrow::Cow::Borrowed(data));
+    }
+    let mut copy = data.clone();
+    apply(&mut copy, filters)?;
+    Ok(std::borrow::Cow::Owned(copy))
+}
+
+/// Checks that `data` went through `filters` (the windows of a model must see the samples
+/// it was trained on); errors say what to do.
+pub fn check(data: &Dataset, filters: &FilterConfig) -> Result<()> {
+    if data.filtered == key(filters) {
+        return Ok(());
+    }
+    Err(Error::data(
+        "filters",
+        match &data.filtered {
+            None => format!(
+                "the recordings are unfiltered but the settings filter them ({filters:?}): filter them first (signal::filter::apply)"
+            ),
+            Some(done) => format!("the recordings were filtered with other settings ({done})"),
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edges_at_or_above_nyquist_are_refused_by_name() {
+        let f = FilterConfig {
+            bandpass_hz: Some([20.0, 450.0]),
+            ..FilterConfig::default()
+        };
+        let e = f.design(500.0).unwrap_err().to_string();
+        assert!(
+            e.contains("signal.bandpass_hz") && e.contains("250 Hz"),
+            "{e}"
+        );
+        assert!(f.design(1000.0).unwrap().is_some());
+        let n = FilterConfig {
+            notch_hz: Some(60.0),
+            ..FilterConfig::default()
+        };
+        assert!(n
+            .design(100.0)
+            .unwrap_err()
+            .to_string()
+            .contains("signal.notch_hz"));
+        // At 200 Hz only 50 Hz fits below Nyquist (100 Hz is Nyquist itself).
+        let fifty = FilterConfig {
+            notch_hz: Some(50.0),
+            ..FilterConfig::default()
+        };
+        assert_eq!(fifty.design(200.0).unwrap().unwrap().sections().len(), 1);
+        assert_eq!(fifty.design(1000.0).unwrap().unwrap().sections().len(), 3);
+        let bad = FilterConfig {
+            bandpass_hz: Some([200.0, 20.0]),
+            ..FilterConfig::default()
+        };
+        assert!(bad.check().unwrap_err().to_string().contains("not below"));
+    }
+
+    #[test]
+    fn a_bad_sample_passes_through_and_leaves_the_state_alone() {
+        let f = FilterConfig {
+            notch_hz: Some(50.0),
+            bandpass_hz: Some([20.0, 200.0]),
+            ..FilterConfig::default()
+        };
+        let d = f.design(500.0).unwrap().unwrap();
+        let (mut a, mut b) = (d.state(1), d.state(1));
+        let xs: Vec<f64> = (0..200).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let mut out_a = Vec::new();
+        let mut out_b = Vec::new();
+        for (i, &x) in xs.iter().enumerate() {
+            let mut fa = [x];
+            a.process(&mut fa);
+            out_a.push(fa[0]);
+            if i == 100 {
+                let mut nan = [f64::NAN];
+                b.process(&mut nan);
+                assert!(nan[0].is_nan());
+                let mut huge = [1e300];
+                b.process(&mut huge);
+                assert_eq!(huge[0], 1e300);
+            }
+            let mut fb = [x];
+            b.process(&mut fb);
+            out_b.push(fb[0]);
+        }
+        assert_eq!(out_a, out_b);
+    }
+}
