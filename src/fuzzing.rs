@@ -8,8 +8,8 @@
 use std::path::Path;
 
 /// The parsers, by the fuzz target's name.
-pub const TARGETS: [&str; 7] = [
-    "mat", "csv", "frame", "protocol", "model", "config", "grasps",
+pub const TARGETS: [&str; 8] = [
+    "mat", "csv", "edf", "frame", "protocol", "model", "config", "grasps",
 ];
 
 /// Runs the target `name` on `bytes`. Unknown names return `false`.
@@ -17,6 +17,7 @@ pub fn run(name: &str, bytes: &[u8]) -> bool {
     match name {
         "mat" => mat(bytes),
         "csv" => csv(bytes),
+        "edf" => edf(bytes),
         "frame" => frame(bytes),
         "protocol" => protocol(bytes),
         "model" => model(bytes),
@@ -56,6 +57,32 @@ pub fn csv(bytes: &[u8]) {
             "a non-finite sample from the strict reader"
         );
     }
+}
+
+/// The EDF+/BDF+ reader (which reads files: the bytes go through a temporary file, named
+/// `.edf` or `.bdf` by the first byte). Trials it returns have the dataset's channel count
+/// and at least one sample.
+pub fn edf(bytes: &[u8]) {
+    let ext = if bytes.first().is_some_and(|b| b % 2 == 1) {
+        "bdf"
+    } else {
+        "edf"
+    };
+    let path = std::env::temp_dir().join(format!(
+        "myograsp-fuzz-{}-{:?}.{ext}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    if std::fs::write(&path, bytes).is_err() {
+        return;
+    }
+    if let Ok(d) = crate::io::edf::load(&path, None) {
+        for t in &d.trials {
+            assert_eq!(t.samples.ncols(), d.channels, "a trial of the wrong width");
+            assert!(t.samples.nrows() > 0, "an empty trial");
+        }
+    }
+    let _ = std::fs::remove_file(&path);
 }
 
 /// Values by their bits (a NaN equals itself).

@@ -92,6 +92,16 @@ fn write_seed_corpus() {
     .unwrap();
     put("csv", "simulated.csv", &csv);
     put("csv", "cut.csv", &csv[..csv.len() / 3]);
+
+    // EDF: the pyedflib fixtures (tests/fixtures/gen_edf.py), whole and cut.
+    let edf = std::fs::read("tests/fixtures/edf/session.edf").unwrap();
+    put("edf", "session.edf", &edf);
+    put(
+        "edf",
+        "session_bdf",
+        &std::fs::read("tests/fixtures/edf/session.bdf").unwrap(),
+    );
+    put("edf", "cut.edf", &edf[..2000]);
     put(
         "csv",
         "by_hand.csv",

@@ -4,6 +4,7 @@
 
 pub mod continuous;
 pub mod csv_recording;
+pub mod edf;
 pub mod mat;
 mod uci;
 
@@ -58,7 +59,8 @@ pub struct Dataset {
 }
 
 impl Dataset {
-    /// Loads a `.mat` file (UCI layout), a `.csv` recording, or a directory of them.
+    /// Loads a `.mat` file (UCI layout), a `.csv` recording, an EDF+/BDF+ file (`.edf`,
+    /// `.bdf`), or a directory of them.
     /// `fs` gives the sampling rate where the files do not (MAT-files); for CSV files,
     /// which state their rate, a different `fs` is an error.
     pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
@@ -91,11 +93,12 @@ impl Dataset {
                     }
                 }
                 Some("csv") => csv_recording::load(file, fs)?,
+                Some("edf") | Some("bdf") => edf::load(file, fs)?,
                 _ => {
                     return Err(Error::format(
                         file,
                         "",
-                        "unknown recording layout: expected a .mat (UCI layout) or .csv file",
+                        "unknown recording layout: expected a .mat (UCI layout), .csv, .edf or .bdf file",
                     ))
                 }
             };
@@ -110,21 +113,27 @@ impl Dataset {
         Ok(all)
     }
 
-    /// The recordings a path names: itself, or a directory's .mat and .csv files, sorted.
+    /// The recordings a path names: itself, or a directory's .mat, .csv, .edf and .bdf
+    /// files, sorted.
     fn files_of(path: &Path) -> Result<Vec<PathBuf>> {
         let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
         let files = if meta.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(path)
                 .map_err(|e| Error::io(path, e))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| matches!(extension(p).as_deref(), Some("mat") | Some("csv")))
+                .filter(|p| {
+                    matches!(
+                        extension(p).as_deref(),
+                        Some("mat") | Some("csv") | Some("edf") | Some("bdf")
+                    )
+                })
                 .collect();
             files.sort();
             if files.is_empty() {
                 return Err(Error::format(
                     path,
                     "",
-                    "directory holds no .mat or .csv recordings",
+                    "directory holds no .mat, .csv, .edf or .bdf recordings",
                 ));
             }
             files
