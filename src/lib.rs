@@ -25,6 +25,7 @@ pub mod hand;
 pub mod io;
 pub mod metrics;
 pub mod model;
+pub mod record;
 pub mod rng;
 pub mod signal;
 pub mod stream;

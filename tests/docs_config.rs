@@ -24,3 +24,14 @@ fn shipped_configurations_parse_and_build() {
         cfg.grid.axes().unwrap();
     }
 }
+
+#[test]
+fn the_shipped_recording_protocol_parses_and_schedules() {
+    let p = myograsp::record::Protocol::load(Path::new("docs/configs/cues.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let phases = p.schedule();
+    // 2 MVC (rest + hold) pairs, then 6 repetitions of 6 cues × (rest + hold).
+    assert_eq!(phases.len(), 2 * 2 + 6 * 6 * 2);
+    let seconds: usize = phases.iter().map(|ph| ph.samples).sum::<usize>() / 500;
+    assert_eq!(seconds, 2 * 10 + 36 * 6);
+}

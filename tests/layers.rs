@@ -20,6 +20,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("hand", 5),
     ("stream", 6),
     ("train", 7),
+    ("record", 7),
     ("config", 8),
     ("fuzzing", 9),
     ("cli", 9),

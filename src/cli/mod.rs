@@ -8,6 +8,7 @@ mod eval;
 mod features;
 mod hand;
 mod plot;
+mod record;
 mod sim;
 mod simulate;
 mod stream;
@@ -41,6 +42,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Refit a wearer's model on the first labelled repetitions of a new session.
     Adapt(adapt::AdaptArgs),
+    /// Record a guided calibration session (cues, countdown, repetitions) to a CSV.
+    Record(record::RecordArgs),
     /// Classify a recorded or live stream window by window and drive the hand.
     Stream(stream::StreamArgs),
     /// Write seeded simulated sEMG recordings in the CSV format.
@@ -62,6 +65,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Adapt(a) => adapt::run(a),
+        Command::Record(a) => record::run(a),
         Command::Stream(a) => stream::run(a),
         Command::SimulateEmg(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),

@@ -406,43 +406,92 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     })
 }
 
-/// Writes trials in the CSV format (with `trial` and `label` columns): the metadata lines,
-/// then the table through the `csv` writer, so a label or channel name with a comma or quote
-/// is quoted. A subject name holding a line break is refused (it would end its metadata line).
+/// Writes a recording in the CSV format (with `trial` and `label` columns) sample by sample:
+/// the metadata lines, then the table through the `csv` writer, so a label or channel name
+/// with a comma or quote reads back as written. `myograsp record` writes a session with it as
+/// the samples arrive.
+pub struct RecordingWriter<W: Write> {
+    w: csv::Writer<W>,
+    channels: usize,
+    number: ryu::Buffer,
+}
+
+impl<W: Write> RecordingWriter<W> {
+    /// Writes the metadata (`fs_hz`, `subject`, then `extra` as `# key: value` lines) and the
+    /// header. A subject, key or value holding a line break is refused.
+    pub fn new(
+        mut out: W,
+        fs: f64,
+        subject: &str,
+        channel_names: &[String],
+        extra: &[(&str, String)],
+    ) -> std::io::Result<Self> {
+        let bad = |s: &str| s.contains(['\n', '\r']);
+        if bad(subject) || extra.iter().any(|(k, v)| bad(k) || bad(v)) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("subject name or metadata holds a line break: {subject:?}"),
+            ));
+        }
+        writeln!(out, "# myograsp recording v1")?;
+        writeln!(out, "# fs_hz: {fs}")?;
+        writeln!(out, "# subject: {subject}")?;
+        for (k, v) in extra {
+            writeln!(out, "# {k}: {v}")?;
+        }
+        let mut w = csv::Writer::from_writer(out);
+        let header = ["trial", "label"];
+        w.write_record(
+            header
+                .iter()
+                .copied()
+                .chain(channel_names.iter().map(String::as_str)),
+        )?;
+        Ok(RecordingWriter {
+            w,
+            channels: channel_names.len(),
+            number: ryu::Buffer::new(),
+        })
+    }
+
+    /// Writes one sample (one value per channel) of trial `trial` labelled `label`.
+    pub fn sample(&mut self, trial: usize, label: &str, values: &[f64]) -> std::io::Result<()> {
+        if values.len() != self.channels {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("{} values for {} channels", values.len(), self.channels),
+            ));
+        }
+        self.w.write_field(trial.to_string())?;
+        self.w.write_field(label)?;
+        for &v in values {
+            self.w.write_field(self.number.format(v))?;
+        }
+        self.w.write_record(None::<&[u8]>)?;
+        Ok(())
+    }
+
+    /// Flushes what was written to the underlying writer.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
+}
+
+/// Writes trials in the CSV format through a [`RecordingWriter`].
 pub fn write_recording<W: Write>(
-    mut out: W,
+    out: W,
     fs: f64,
     subject: &str,
     channel_names: &[String],
     trials: &[Trial],
 ) -> std::io::Result<()> {
-    if subject.contains(['\n', '\r']) {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            format!("subject name {subject:?} holds a line break"),
-        ));
-    }
-    writeln!(out, "# myograsp recording v1")?;
-    writeln!(out, "# fs_hz: {fs}")?;
-    writeln!(out, "# subject: {subject}")?;
-    let mut w = csv::Writer::from_writer(out);
-    let header = ["trial", "label"];
-    w.write_record(
-        header
-            .iter()
-            .copied()
-            .chain(channel_names.iter().map(String::as_str)),
-    )?;
-    let mut number = ryu::Buffer::new();
+    let mut w = RecordingWriter::new(out, fs, subject, channel_names, &[])?;
+    let mut row = Vec::with_capacity(channel_names.len());
     for t in trials {
-        let trial = t.trial.to_string();
-        for row in t.samples.rows() {
-            w.write_field(&trial)?;
-            w.write_field(&t.label)?;
-            for &v in row {
-                w.write_field(number.format(v))?;
-            }
-            w.write_record(None::<&[u8]>)?;
+        for r in t.samples.rows() {
+            row.clear();
+            row.extend(r.iter().copied());
+            w.sample(t.trial, &t.label, &row)?;
         }
     }
     w.flush()

@@ -87,6 +87,7 @@ fn read(path: &Path, fs: Option<f64>) -> Result<Dataset> {
             "discontinuous recording (EDF+D/BDF+D): only continuous files (EDF+C/BDF+C) are read",
         ));
     }
+    check_annotations(path, &header, records)?;
     let signals: Vec<_> = header
         .get_signals()
         .iter()
@@ -304,6 +305,76 @@ fn trials_of(
         });
     }
     Ok(trials)
+}
+
+/// Checks every data record's annotation bytes before the crate parses them: each TAL (up to
+/// its NUL) must end in 0x14 0x00 after an ASCII onset/duration closed by its own 0x14, and
+/// the region must end in NUL padding. `edf-rs` 0.2 panics on a TAL whose header holds a
+/// non-ASCII byte or no 0x14 (fuzzing found it), and reads past a region without a NUL.
+fn check_annotations(
+    path: &Path,
+    header: &edf_rs::headers::edf_header::EDFHeader,
+    records: usize,
+) -> Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let bdf = matches!(
+        header.get_specification(),
+        EDFSpecifications::BDF | EDFSpecifications::BDFPlus
+    );
+    let sample_bytes = if bdf { 3 } else { 2 };
+    let mut regions = Vec::new();
+    let mut offset = 0usize;
+    for s in header.get_signals() {
+        let bytes = s.samples_count * sample_bytes;
+        if s.is_annotation() {
+            if s.annotation_char_bytes() != sample_bytes {
+                return Err(Error::format(
+                    path,
+                    "header",
+                    format!(
+                        "an `{}` signal in a {} file",
+                        s.label,
+                        if bdf { "BDF" } else { "EDF" }
+                    ),
+                ));
+            }
+            regions.push((offset, bytes));
+        }
+        offset += bytes;
+    }
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut buf = Vec::new();
+    for r in 0..records {
+        for &(at, len) in &regions {
+            let place = format!("data record {}, annotations", r + 1);
+            let start = header.get_header_bytes() + r * header.data_record_bytes() + at;
+            buf.resize(len, 0);
+            f.seek(SeekFrom::Start(start as u64))
+                .and_then(|_| f.read_exact(&mut buf))
+                .map_err(|e| Error::io(path, e))?;
+            if buf.last() != Some(&0) {
+                return Err(Error::format(
+                    path,
+                    place,
+                    "no NUL at the end of the annotation bytes",
+                ));
+            }
+            for tal in buf.split_inclusive(|&b| b == 0).filter(|t| t.len() > 1) {
+                // `+onset[\x15duration]\x14[text\x14]…\x00`: an onset header closed by a
+                // 0x14 before the final 0x14 0x00.
+                let ok = tal.ends_with(&[0x14, 0]) && {
+                    let body = &tal[..tal.len() - 2];
+                    body.iter()
+                        .position(|&b| b == 0x14)
+                        .is_some_and(|head| body[..head].is_ascii())
+                };
+                if !ok {
+                    return Err(Error::format(path, place, "a malformed annotation (TAL)"));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn edf_error(path: &Path, place: &str, e: edf_rs::error::edf_error::EDFError) -> Error {

@@ -15,7 +15,7 @@ use ndarray::Array2;
 use crate::error::{Error, Result};
 
 pub use continuous::IoConfig;
-pub use csv_recording::{write_recording, CsvRecordingReader, CsvSample};
+pub use csv_recording::{write_recording, CsvRecordingReader, CsvSample, RecordingWriter};
 
 /// One continuous recording of one grasp: samples × channels, as read (not conditioned).
 #[derive(Clone, Debug)]

@@ -23,6 +23,9 @@ pub struct Segment {
     pub trial: Option<usize>,
     /// Global index of the segment's first sample.
     pub first_sample: u64,
+    /// Samples the source lost immediately before this segment (a serial frame-counter
+    /// gap); 0 elsewhere.
+    pub lost_before: u64,
 }
 
 /// What a source hands the pipeline.
@@ -181,6 +184,7 @@ pub fn replay(
             label: Some(t.label.clone()),
             trial: Some(t.trial),
             first_sample: global,
+            lost_before: 0,
         })))?;
         let n = t.samples.nrows();
         let mut i = 0;
@@ -256,6 +260,7 @@ pub fn csv_stream<R: BufRead>(
                 label: (!s.label.is_empty()).then(|| s.label.to_string()),
                 trial: s.trial.map(|t| t as usize),
                 first_sample: global,
+                lost_before: 0,
             })))?;
         }
         buf.extend_from_slice(s.values);
@@ -326,6 +331,7 @@ pub fn read_frames(
                     label: None,
                     trial: None,
                     first_sample: global,
+                    lost_before: gap,
                 })));
                 started = true;
             }
