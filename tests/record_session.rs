@@ -35,7 +35,7 @@ const PHASE: usize = 250;
 
 fn expected_label(position: usize) -> (String, usize) {
     let phase = position / PHASE;
-    if phase % 2 == 0 {
+    if phase.is_multiple_of(2) {
         ("rest".into(), phase / 2)
     } else {
         let cue = ["cyl", "tip"][(phase / 2) % 2];
