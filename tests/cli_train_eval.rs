@@ -89,7 +89,11 @@ fn train_then_eval_and_bad_models() {
     assert_eq!(r["cv"]["confusion"].as_array().unwrap().len(), 2);
     assert_eq!(r["cv"]["recall"].as_array().unwrap().len(), 2);
     assert_eq!(r["windows"], 16 * 4);
-    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        svg.contains("% of") && svg.contains("windows right"),
+        "{svg}"
+    );
 
     // eval on the same recording: the model was trained on it, so it should be near perfect.
     let ev = dir.path().join("e.json");

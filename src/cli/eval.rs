@@ -368,7 +368,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         w.flush().map_err(|e| Error::io(p, e))?;
     }
     if let Some(p) = &a.plot {
-        super::plot::confusion_svg(p, &model.classes, &scores.confusion)?;
+        super::figures::confusion::confusion_svg(p, &model.classes, &scores.confusion)?;
     }
     if let Some(p) = &a.report {
         super::train::write_json(

@@ -6,6 +6,7 @@ mod bench;
 mod demo;
 mod eval;
 mod features;
+mod figures;
 mod hand;
 mod plot;
 mod record;
@@ -42,6 +43,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Refit a wearer's model on the first labelled repetitions of a new session.
     Adapt(adapt::AdaptArgs),
+    /// Draw a recording's channels, true labels and a stream's decisions (SVG).
+    Plot(plot::PlotArgs),
     /// Record a guided calibration session (cues, countdown, repetitions) to a CSV.
     Record(record::RecordArgs),
     /// Classify a recorded or live stream window by window and drive the hand.
@@ -65,6 +68,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Adapt(a) => adapt::run(a),
+        Command::Plot(a) => plot::run(a),
         Command::Record(a) => record::run(a),
         Command::Stream(a) => stream::run(a),
         Command::SimulateEmg(a) => simulate::run(a),

@@ -1,108 +1,117 @@
-//! Small hand-written SVG figures.
+//! `myograsp plot`: a recording's channels over time with its true labels and, from a
+//! stream's `--decisions` JSONL, the class decided for each window beneath.
 
-use std::fmt::Write;
-use std::path::Path;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
 
+use clap::Args;
+
+use super::figures::recording::{recording_svg, Decided};
+use super::DataArgs;
 use crate::error::{Error, Result};
 
-/// `text` with XML's special characters escaped, for SVG text and attributes (class and
-/// grasp names come from recordings and configuration files).
-pub fn xml_escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
-    out
+/// Arguments of `myograsp plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The recordings (as `features` and `train` read them).
+    #[command(flatten)]
+    pub input: DataArgs,
+    /// A stream's decisions over the same recording (`stream --input <rec> --decisions
+    /// d.jsonl`), drawn beneath the true labels.
+    #[arg(long)]
+    pub decisions: Option<PathBuf>,
+    /// Only this subject's trials.
+    #[arg(long)]
+    pub subject: Option<String>,
+    /// Start of the time range drawn, seconds.
+    #[arg(long, default_value_t = 0.0)]
+    pub start_s: f64,
+    /// Length of the time range drawn, seconds (default: to the end).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// The SVG to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
-/// Draws a confusion matrix (rows = true class), cells shaded by row share, each cell
-/// showing its count and row percentage, the title the overall window accuracy.
-pub fn confusion_svg(path: &Path, classes: &[String], confusion: &[Vec<usize>]) -> Result<()> {
-    let n = classes.len();
-    let cell = 64.0;
-    let (left, top) = (90.0, 60.0);
-    let size = (left + cell * n as f64 + 20.0, top + cell * n as f64 + 50.0);
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" font-family="sans-serif" font-size="12">"#,
-        size.0, size.1
-    );
-    let _ = write!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let total: usize = confusion.iter().flatten().sum();
-    let right: usize = (0..n.min(confusion.len()))
-        .map(|i| confusion[i].get(i).copied().unwrap_or(0))
-        .sum();
-    let _ = write!(
-        s,
-        r#"<text x="{}" y="20" font-size="14">Confusion matrix: {} windows, {:.1} % right (rows: true class, columns: predicted; cells: count and row %)</text>"#,
-        10,
-        total,
-        100.0 * right as f64 / total.max(1) as f64
-    );
-    for (i, row) in confusion.iter().enumerate() {
-        let total: usize = row.iter().sum::<usize>().max(1);
-        for (j, &v) in row.iter().enumerate() {
-            let share = v as f64 / total as f64;
-            let shade = (255.0 * (1.0 - share)) as u8;
-            let (x, y) = (left + cell * j as f64, top + cell * i as f64);
-            let _ = write!(
-                s,
-                r#"<rect x="{x}" y="{y}" width="{cell}" height="{cell}" fill="rgb({shade},{shade},255)" stroke="gray"/>"#
-            );
-            let colour = if share > 0.5 { "white" } else { "black" };
-            let _ = write!(
-                s,
-                r#"<text x="{}" y="{}" text-anchor="middle" fill="{colour}">{v}</text><text x="{}" y="{}" text-anchor="middle" fill="{colour}" font-size="10">{:.0} %</text>"#,
-                x + cell / 2.0,
-                y + cell / 2.0 - 2.0,
-                x + cell / 2.0,
-                y + cell / 2.0 + 12.0,
-                100.0 * share
-            );
+/// Runs `myograsp plot`.
+pub fn run(a: PlotArgs) -> Result<()> {
+    let mut inputs = a.input.inputs();
+    inputs.extend(a.decisions.as_deref());
+    super::refuse_overwrite(&inputs, &[("--out", &a.out)])?;
+    if !(a.start_s.is_finite() && a.start_s >= 0.0) {
+        return Err(Error::config(
+            "--start-s",
+            format!("{}: not a time in seconds", a.start_s),
+        ));
+    }
+    if let Some(s) = a.seconds {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::config(
+                "--seconds",
+                format!("{s}: not a positive duration"),
+            ));
         }
-        let _ = write!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#,
-            left - 8.0,
-            top + cell * i as f64 + cell / 2.0 + 4.0,
-            xml_escape(&classes[i])
-        );
     }
-    for (j, c) in classes.iter().enumerate() {
-        let _ = write!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-            left + cell * j as f64 + cell / 2.0,
-            top - 8.0,
-            xml_escape(c)
-        );
+    let cfg = a.input.config()?;
+    let mut data = a.input.load(&cfg)?;
+    if let Some(s) = &a.subject {
+        data = data.subject(s)?;
     }
-    s.push_str("</svg>\n");
-    std::fs::write(path, s).map_err(|e| Error::io(path, e))
+    let decisions = a.decisions.as_deref().map(read_decisions).transpose()?;
+    let names: Vec<String> = a
+        .input
+        .data
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    let title = match &decisions {
+        Some(d) => format!("{}: {} decisions", names.join(", "), d.len()),
+        None => names.join(", "),
+    };
+    recording_svg(
+        &a.out,
+        &data,
+        decisions.as_deref(),
+        a.start_s,
+        a.seconds,
+        &title,
+    )?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn class_names_cannot_break_the_svg() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("c.svg");
-        let classes = vec!["<script>".to_string(), "a&b \"q\"".to_string()];
-        confusion_svg(&p, &classes, &[vec![3, 1], vec![0, 4]]).unwrap();
-        let svg = std::fs::read_to_string(&p).unwrap();
-        assert!(!svg.contains("<script>") && svg.contains("&lt;script&gt;"));
-        assert!(svg.contains("a&amp;b &quot;q&quot;"));
-        assert!(svg.contains("8 windows, 87.5 % right"), "{svg}");
-        assert!(svg.contains(">75 %<") && svg.contains(">100 %<"));
+/// Reads a `--decisions` JSONL: each line's `window_end_sample`, `class` and `smoothing`
+/// (an `invalid` or `rejected` decision has no class). Errors name the line.
+pub fn read_decisions(path: &Path) -> Result<Vec<Decided>> {
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut out = Vec::new();
+    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+        let line = line.map_err(|e| Error::io(path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let v: serde_json::Value = serde_json::from_str(&line)
+            .map_err(|e| Error::format(path, place.clone(), e.to_string()))?;
+        let end = v["window_end_sample"]
+            .as_u64()
+            .ok_or_else(|| Error::format(path, place.clone(), "no `window_end_sample`"))?;
+        let class = v["class"]
+            .as_str()
+            .ok_or_else(|| Error::format(path, place.clone(), "no `class`"))?;
+        let kept = !matches!(v["smoothing"].as_str(), Some("invalid") | Some("rejected"));
+        if out.last().is_some_and(|d: &Decided| d.end_sample >= end) {
+            return Err(Error::format(
+                path,
+                place,
+                "decisions out of order (`window_end_sample` must increase)",
+            ));
+        }
+        out.push(Decided {
+            end_sample: end,
+            class: (kept && !class.is_empty()).then(|| class.to_string()),
+        });
     }
+    Ok(out)
 }

@@ -4,9 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::control::Finger;
 use crate::error::{Error, Result};
-use crate::hand::system::{run_grasp, HandSetup, TraceRow};
+use crate::hand::system::{run_grasp, HandSetup};
 
 /// Arguments of `myograsp sim`.
 #[derive(Debug, Args)]
@@ -106,71 +105,7 @@ pub fn run(a: SimArgs) -> Result<()> {
         std::fs::write(p, text).map_err(|e| Error::io(p, e))?;
     }
     if let Some(p) = &a.plot {
-        std::fs::write(p, plot(&trace, &report.grasp)).map_err(|e| Error::io(p, e))?;
+        super::figures::grasp::grasp_svg(p, &trace, &report)?;
     }
     Ok(())
-}
-
-/// A plotted quantity: (row, finger, joint) → value.
-type Series = Box<dyn Fn(&TraceRow, usize, usize) -> f64>;
-
-/// Two panels: MCP/PIP/DIP of every finger (degrees), fingertip forces (N), against time.
-fn plot(trace: &[TraceRow], title: &str) -> String {
-    let (w, h, pad) = (820.0, 300.0, 50.0);
-    let t_end = trace.last().map_or(1.0, |r| r.t).max(1e-3);
-    let colours = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e"];
-    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"12\">\n", 2.0 * h + 40.0);
-    s.push_str(&format!("<text x=\"{pad}\" y=\"20\" font-size=\"14\">{}: joint angles (°) and fingertip forces (N) against time (ms)</text>\n", super::plot::xml_escape(title)));
-    let panels: [(&str, f64, Series); 2] = [
-        (
-            "angle °",
-            110.0,
-            Box::new(|r: &TraceRow, k, j| r.joints[k][j].to_degrees()),
-        ),
-        (
-            "force N",
-            trace.iter().flat_map(|r| r.force).fold(1.0, f64::max) * 1.1,
-            Box::new(|r: &TraceRow, k, _| r.force[k]),
-        ),
-    ];
-    for (pi, (label, ymax, value)) in panels.iter().enumerate() {
-        let top = 30.0 + pi as f64 * (h + 10.0);
-        let (x0, x1, y0, y1) = (pad, w - 20.0, top + h - 30.0, top + 10.0);
-        s.push_str(&format!("<rect x=\"{x0}\" y=\"{y1}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#999\"/>\n", x1 - x0, y0 - y1));
-        s.push_str(&format!("<text x=\"5\" y=\"{}\">{label}</text><text x=\"{}\" y=\"{}\">{ymax:.1}</text><text x=\"{x1}\" y=\"{}\" text-anchor=\"end\">{:.0} ms</text>\n", y1 + 15.0, x0 - 35.0, y1 + 5.0, y0 + 15.0, t_end * 1000.0));
-        let joints = if pi == 0 { 3 } else { 1 };
-        for f in Finger::ALL {
-            for j in 0..joints {
-                let step = (trace.len() / 400).max(1);
-                let pts: Vec<String> = trace
-                    .iter()
-                    .step_by(step)
-                    .map(|r| {
-                        format!(
-                            "{:.1},{:.1}",
-                            x0 + (x1 - x0) * r.t / t_end,
-                            y0 - (y0 - y1) * (value(r, f.index(), j) / ymax).clamp(0.0, 1.0)
-                        )
-                    })
-                    .collect();
-                let dash = ["", " stroke-dasharray=\"6 3\"", " stroke-dasharray=\"2 2\""][j];
-                s.push_str(&format!(
-                    "<polyline fill=\"none\" stroke=\"{}\"{dash} points=\"{}\"/>\n",
-                    colours[f.index()],
-                    pts.join(" ")
-                ));
-            }
-        }
-        for f in Finger::ALL {
-            s.push_str(&format!(
-                "<text x=\"{}\" y=\"{}\" fill=\"{}\">{}</text>\n",
-                x1 - 60.0 + 10.0 * f.index() as f64,
-                y1 + 15.0,
-                colours[f.index()],
-                f.id()
-            ));
-        }
-    }
-    s.push_str("</svg>\n");
-    s
 }

@@ -108,7 +108,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
                     .and_then(|s| s.to_str())
                     .unwrap_or("confusion");
                 let one = p.with_file_name(format!("{stem}_{s}.svg"));
-                super::plot::confusion_svg(&one, &report.classes, &report.cv.metrics.confusion)?;
+                super::figures::confusion::confusion_svg(
+                    &one,
+                    &report.classes,
+                    &report.cv.metrics.confusion,
+                )?;
                 println!("  confusion matrix: {}", one.display());
             }
             subjects.insert(s, report);
@@ -183,7 +187,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
         write_json(p, report)?;
     }
     if let Some(p) = &a.plot {
-        super::plot::confusion_svg(p, &report.classes, &report.cv.metrics.confusion)?;
+        super::figures::confusion::confusion_svg(p, &report.classes, &report.cv.metrics.confusion)?;
     }
     Ok(())
 }

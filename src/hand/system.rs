@@ -360,6 +360,8 @@ pub struct GraspReport {
     pub settle_ms: std::collections::BTreeMap<char, Option<f64>>,
     /// Per finger id: fingertip force at the end, N.
     pub force_n: std::collections::BTreeMap<char, f64>,
+    /// Per finger id that grips: the fingertip force set point, N.
+    pub target_n: std::collections::BTreeMap<char, f64>,
     /// The largest fingertip force of any finger at any tick, N.
     pub max_force_n: f64,
     /// The grasp's force limit, N.
@@ -396,6 +398,7 @@ pub fn run_grasp(
     let mut contact_ms = std::collections::BTreeMap::new();
     let mut settle_ms = std::collections::BTreeMap::new();
     let mut force_n = std::collections::BTreeMap::new();
+    let mut target_n = std::collections::BTreeMap::new();
     let (mut max_force, mut sse, mut cerr, mut unused_max, mut limit) =
         (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let mut formed: Option<f64> = Some(0.0);
@@ -416,6 +419,9 @@ pub fn run_grasp(
         }
         let first = trace.iter().position(|r| r.force[k] >= contact_n);
         contact_ms.insert(f.id(), first.map(|i| trace[i].t * 1000.0));
+        if goal.contact.is_some() {
+            target_n.insert(f.id(), goal.force_n);
+        }
         if goal.on_constraints {
             for r in &trace[..first.unwrap_or(trace.len())] {
                 let q = r.joints[k];
@@ -483,6 +489,7 @@ pub fn run_grasp(
         contact_ms,
         settle_ms,
         force_n,
+        target_n,
         max_force_n: max_force,
         limit_n: limit,
         steady_state_error_n: sse,

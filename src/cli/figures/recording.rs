@@ -1,0 +1,265 @@
+//! A recording over time (`myograsp plot`): one panel per channel (a min–max envelope per
+//! pixel column, so a long recording keeps its bursts), and beneath them two bands: the true
+//! label of each trial and the class each decision chose, in the same colours.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use super::{colour, draw_error, save};
+use crate::error::Result;
+use crate::io::Dataset;
+
+/// One decision of a stream's JSONL, placed on the recording's sample axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decided {
+    /// Global index of the window's last sample (the replay's sample count).
+    pub end_sample: u64,
+    /// The class decided, or `None` for a window decided invalid or rejected.
+    pub class: Option<String>,
+}
+
+/// Envelope columns per channel panel.
+const COLUMNS: usize = 1400;
+
+/// Draws `data` (its trials back to back, in dataset order, as a replay streams them) from
+/// `start_s` for `seconds`, with `decisions` when given, to `path`.
+pub fn recording_svg(
+    path: &Path,
+    data: &Dataset,
+    decisions: Option<&[Decided]>,
+    start_s: f64,
+    seconds: Option<f64>,
+    title: &str,
+) -> Result<()> {
+    let fs = data.fs;
+    let total: usize = data.trials.iter().map(|t| t.samples.nrows()).sum();
+    let first = ((start_s * fs) as usize).min(total.saturating_sub(1));
+    let last = seconds.map_or(total, |s| (first + (s * fs).ceil() as usize).min(total));
+    let span = (last - first).max(1);
+    let t0 = first as f64 / fs;
+    let t1 = last as f64 / fs;
+    // Trial spans on the global sample axis, with their labels.
+    let mut spans = Vec::new();
+    let mut at = 0usize;
+    for t in &data.trials {
+        spans.push((at, at + t.samples.nrows(), t.label.as_str()));
+        at += t.samples.nrows();
+    }
+    let mut classes: Vec<&str> = data.classes.iter().map(String::as_str).collect();
+    for d in decisions.into_iter().flatten() {
+        if let Some(c) = &d.class {
+            if !classes.contains(&c.as_str()) {
+                classes.push(c);
+            }
+        }
+    }
+    let class_colour = |c: &str| colour(classes.iter().position(|k| *k == c).unwrap_or(0));
+    // Min and max per column of every channel.
+    let per = span.div_ceil(COLUMNS).max(1);
+    let mut env: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); data.channels];
+    let mut cols = vec![(f64::INFINITY, f64::NEG_INFINITY); data.channels];
+    let mut k = 0usize;
+    let mut g = 0usize;
+    for t in &data.trials {
+        for row in t.samples.rows() {
+            if g >= first && g < last {
+                for (c, &v) in row.iter().enumerate() {
+                    cols[c] = (cols[c].0.min(v), cols[c].1.max(v));
+                }
+                k += 1;
+                if k == per || g + 1 == last {
+                    let x = (g + 1 - k / 2) as f64 / fs;
+                    for (c, e) in env.iter_mut().enumerate() {
+                        e.push((x, cols[c].0, cols[c].1));
+                        cols[c] = (f64::INFINITY, f64::NEG_INFINITY);
+                    }
+                    k = 0;
+                }
+            }
+            g += 1;
+        }
+    }
+    let tick = move |v: &f64| {
+        if t1 - t0 >= 10.0 {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.1}")
+        }
+    };
+    let panel_h = 150u32;
+    let band_h = 120u32;
+    let legend_h = 30u32;
+    let height = 50 + panel_h * data.channels as u32 + band_h + legend_h;
+    let mut svg = String::new();
+    {
+        let err = draw_error(path);
+        let root = SVGBackend::with_string(&mut svg, (1100, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(&err)?;
+        let (head, rest) = root.split_vertically(50);
+        head.draw(&Text::new(
+            title.to_string(),
+            (12, 8),
+            ("sans-serif", 18).into_font(),
+        ))
+        .map_err(&err)?;
+        head.draw(&Text::new(
+            format!(
+                "{} channels at {fs} Hz, {t0:.1}–{t1:.1} s of {:.1} s; each column the min–max of {per} samples",
+                data.channels,
+                total as f64 / fs
+            ),
+            (12, 30),
+            ("sans-serif", 12).into_font().color(&RGBColor(90, 90, 90)),
+        ))
+        .map_err(&err)?;
+        let (panels, rest) = rest.split_vertically(panel_h * data.channels as u32);
+        let (bands, legend) = rest.split_vertically(band_h);
+        for (c, area) in panels
+            .split_evenly((data.channels.max(1), 1))
+            .iter()
+            .enumerate()
+            .take(data.channels)
+        {
+            let (lo, hi) = env[c]
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(_, l, h)| {
+                    (a.min(l), b.max(h))
+                });
+            let (lo, hi) = if lo.is_finite() && hi > lo {
+                (lo, hi)
+            } else {
+                (-1.0, 1.0)
+            };
+            let pad = 0.05 * (hi - lo);
+            let mut chart = ChartBuilder::on(area)
+                .margin_left(10)
+                .margin_right(20)
+                .margin_top(6)
+                .x_label_area_size(if c + 1 == data.channels { 30 } else { 18 })
+                .y_label_area_size(70)
+                .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
+                .map_err(&err)?;
+            chart
+                .configure_mesh()
+                .y_desc(format!("ch{}", c + 1))
+                .x_desc(if c + 1 == data.channels {
+                    "time (s)"
+                } else {
+                    ""
+                })
+                .light_line_style(RGBColor(240, 240, 240))
+                .x_label_formatter(&tick)
+                .y_labels(5)
+                .draw()
+                .map_err(&err)?;
+            let ink = RGBColor(40, 60, 110);
+            chart
+                .draw_series(
+                    env[c]
+                        .iter()
+                        .map(|&(x, l, h)| PathElement::new(vec![(x, l), (x, h)], ink)),
+                )
+                .map_err(&err)?;
+        }
+        // The bands: y 1..2 the true label, 0..1 the decision.
+        let mut band = ChartBuilder::on(&bands)
+            .margin_left(10)
+            .margin_right(20)
+            .margin_top(10)
+            .x_label_area_size(30)
+            .y_label_area_size(70)
+            .build_cartesian_2d(t0..t1, 0.0..2.0)
+            .map_err(&err)?;
+        band.configure_mesh()
+            .disable_y_mesh()
+            .disable_x_mesh()
+            .y_labels(5)
+            .y_label_formatter(&|v: &f64| {
+                if (*v - 1.5).abs() < 0.26 {
+                    "true label".into()
+                } else if (*v - 0.5).abs() < 0.26 && decisions.is_some() {
+                    "decided".into()
+                } else {
+                    String::new()
+                }
+            })
+            .x_desc("time (s)")
+            .x_label_formatter(&tick)
+            .draw()
+            .map_err(&err)?;
+        let clip = |a: usize, b: usize| (a.max(first), b.min(last));
+        for &(a, b, label) in &spans {
+            let (a, b) = clip(a, b);
+            if a >= b {
+                continue;
+            }
+            let (x0, x1) = (a as f64 / fs, b as f64 / fs);
+            band.draw_series(std::iter::once(Rectangle::new(
+                [(x0, 1.05), (x1, 1.95)],
+                class_colour(label).filled(),
+            )))
+            .map_err(&err)?;
+            // Trials back to back: a white line marks where each begins.
+            band.draw_series(std::iter::once(PathElement::new(
+                vec![(x0, 1.05), (x0, 1.95)],
+                WHITE.stroke_width(2),
+            )))
+            .map_err(&err)?;
+            // The label's text where the trial is wide enough to hold it.
+            if (x1 - x0) / (t1 - t0) > 0.03 {
+                band.draw_series(std::iter::once(Text::new(
+                    label.to_string(),
+                    ((x0 + x1) / 2.0, 1.5),
+                    ("sans-serif", 11)
+                        .into_font()
+                        .color(&WHITE)
+                        .pos(Pos::new(HPos::Center, VPos::Center)),
+                )))
+                .map_err(&err)?;
+            }
+        }
+        if let Some(ds) = decisions {
+            // Each decision holds from its window's end to the next decision's.
+            for (i, d) in ds.iter().enumerate() {
+                let a = d.end_sample as usize + 1;
+                let b = ds.get(i + 1).map_or(a + 1, |n| n.end_sample as usize + 1);
+                let (a, b) = clip(a.saturating_sub(1), b);
+                if a >= b {
+                    continue;
+                }
+                let fill = match &d.class {
+                    Some(c) => class_colour(c).filled(),
+                    None => RGBColor(200, 200, 200).filled(),
+                };
+                band.draw_series(std::iter::once(Rectangle::new(
+                    [(a as f64 / fs, 0.05), (b as f64 / fs, 0.95)],
+                    fill,
+                )))
+                .map_err(&err)?;
+            }
+        }
+        // The legend: one swatch per class, and grey for invalid or rejected decisions.
+        let mut x = 80i32;
+        let font = ("sans-serif", 12).into_font();
+        let mut entries: Vec<(String, RGBColor)> = classes
+            .iter()
+            .map(|c| (c.to_string(), class_colour(c)))
+            .collect();
+        if decisions.is_some() {
+            entries.push(("invalid / rejected".into(), RGBColor(200, 200, 200)));
+        }
+        for (name, c) in entries {
+            legend
+                .draw(&Rectangle::new([(x, 8), (x + 14, 22)], c.filled()))
+                .map_err(&err)?;
+            legend
+                .draw(&Text::new(name.clone(), (x + 18, 9), font.clone()))
+                .map_err(&err)?;
+            x += 30 + 7 * name.chars().count() as i32;
+        }
+        root.present().map_err(&err)?;
+    }
+    save(path, &svg)
+}
