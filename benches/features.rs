@@ -34,7 +34,7 @@ fn window() -> (Array2<f64>, Calibration, &'static str) {
 fn bench(c: &mut Criterion) {
     let (raw, cal, source) = window();
     let cfg = FeatureConfig::default();
-    let mut ex = cfg.build(125, 2).expect("extractor");
+    let mut ex = cfg.build(500.0, 125, 2).expect("extractor");
     let mut buf = cal.buffer(125);
     let mut out = vec![0.0; ex.len()];
     c.bench_function(&format!("feature_matrix_5x14 ({source})"), |b| {

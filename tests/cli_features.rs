@@ -96,3 +96,108 @@ fn bad_input_exits_nonzero_with_the_file_named() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("error: /nonexistent.mat"), "{err}");
 }
+
+#[test]
+fn libemg_features_by_name_and_group_from_the_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("c.toml");
+    std::fs::write(
+        &cfg,
+        "[features]\nset = \"libemg\"\nnames = [\"MAV\", \"WAMP\", \"M0\", \"AR\", \"DFTR\", \"mnf\"]\n[features.libemg]\nWAMP_threshold = 0.01\nAR_order = 3\n",
+    )
+    .unwrap();
+    let out = dir.path().join("f.csv");
+    let o = Command::new(BIN)
+        .args([
+            "features",
+            "--data",
+            "../shared/datasets/uci-semg-db1/female_1.mat",
+            "--config",
+        ])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let features: Vec<&str> = header
+        .iter()
+        .copied()
+        .filter(|h| h.starts_with("libemg."))
+        .collect();
+    assert_eq!(
+        features,
+        [
+            "libemg.ch1.MAV",
+            "libemg.ch2.MAV",
+            "libemg.ch1.WAMP",
+            "libemg.ch2.WAMP",
+            "libemg.ch1.M0",
+            "libemg.ch2.M0",
+            "libemg.ch1.AR1",
+            "libemg.ch1.AR2",
+            "libemg.ch1.AR3",
+            "libemg.ch2.AR1",
+            "libemg.ch2.AR2",
+            "libemg.ch2.AR3",
+            // DFTR at 500 Hz: three bins below Nyquist, bin-major as LibEMG lays them out.
+            "libemg.ch1.DFTR1",
+            "libemg.ch2.DFTR1",
+            "libemg.ch1.DFTR2",
+            "libemg.ch2.DFTR2",
+            "libemg.ch1.DFTR3",
+            "libemg.ch2.DFTR3",
+            "libemg.ch1.MNF",
+            "libemg.ch2.MNF",
+        ]
+    );
+    assert_eq!(text.lines().count() - 1, 4320);
+    // A group, and the errors a user meets.
+    for (body, want) in [
+        ("[features]\nset = \"libemg\"\ngroup = \"TDPSD\"\n", None),
+        (
+            "[features]\nset = \"libemg\"\ngroup = \"NOPE\"\n",
+            Some("not a group"),
+        ),
+        (
+            "[features]\nset = \"libemg\"\nnames = [\"MAV\", \"XYZ\"]\n",
+            Some("`XYZ` is not a LibEMG feature"),
+        ),
+        ("[features]\nset = \"libemg\"\n", Some("needs `names")),
+        (
+            "[features]\nset = \"libemg\"\nnames = [\"MDF\"]\n[features.libemg]\nMDF_fs = 1000\n",
+            Some("MDF_fs"),
+        ),
+    ] {
+        std::fs::write(&cfg, body).unwrap();
+        let o = Command::new(BIN)
+            .args([
+                "features",
+                "--data",
+                "../shared/datasets/uci-semg-db1/female_1.mat",
+                "--config",
+            ])
+            .arg(&cfg)
+            .args(["--out", "-"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        match want {
+            None => {
+                assert!(o.status.success(), "{err}");
+                let head = String::from_utf8_lossy(&o.stdout)
+                    .lines()
+                    .next()
+                    .unwrap()
+                    .to_string();
+                assert!(
+                    head.contains("libemg.ch2.WLF") && head.contains("libemg.ch1.M0"),
+                    "{head}"
+                );
+            }
+            Some(w) => assert!(!o.status.success() && err.contains(w), "{body}: {err}"),
+        }
+    }
+}

@@ -20,7 +20,7 @@ fn shipped_configurations_parse_and_build() {
         let path = format!("docs/configs/{name}.toml");
         let cfg = Config::load(Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
         let w = cfg.signal.windowing(500.0).unwrap();
-        cfg.features.build(w.len, 2).unwrap();
+        cfg.features.build(500.0, w.len, 2).unwrap();
         cfg.grid.axes().unwrap();
     }
 }

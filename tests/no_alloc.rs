@@ -42,12 +42,26 @@ fn conditioning_and_features_do_not_allocate_per_window() {
         offset: vec![0.14; 2],
         mvc: vec![0.9, 0.7],
     };
-    for set in [FeatureSet::Paper, FeatureSet::Hudgins] {
+    let every_libemg: Vec<String> = myograsp::features::registry::LIBEMG_FEATURES
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for set in [
+        FeatureSet::Paper,
+        FeatureSet::Hudgins,
+        FeatureSet::Libemg,
+        FeatureSet::Eeg,
+    ] {
         let cfg = FeatureConfig {
             set,
+            names: if set == FeatureSet::Libemg {
+                every_libemg.clone()
+            } else {
+                Vec::new()
+            },
             ..FeatureConfig::default()
         };
-        let mut ex = cfg.build(125, 2).unwrap();
+        let mut ex = cfg.build(500.0, 125, 2).unwrap();
         let mut buf = cal.buffer(125);
         let mut out = vec![0.0; ex.len()];
         let before = mine();
@@ -63,7 +77,10 @@ fn conditioning_and_features_do_not_allocate_per_window() {
             "{set:?}: {} allocations in 10 windows",
             after - before
         );
-        assert!(out.iter().all(|v| v.is_finite()) && out[0] > 0.0);
+        assert!(
+            out.iter().all(|v| v.is_finite()) && out[0] != 0.0,
+            "{set:?}"
+        );
     }
 }
 

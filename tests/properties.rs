@@ -115,7 +115,7 @@ proptest! {
         x in prop::collection::vec(-1.0f64..1.0, 250),
         k in -6i32..6,
     ) {
-        let mut ex = FeatureConfig::default().build(125, 2).unwrap();
+        let mut ex = FeatureConfig::default().build(500.0, 125, 2).unwrap();
         let names = ex.names();
         let feats = |ex: &mut Box<dyn FeatureExtractor>, v: &[f64]| {
             let w = Array2::from_shape_vec((2, 125), v.to_vec()).unwrap();

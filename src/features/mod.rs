@@ -6,6 +6,7 @@
 //! (see [`crate::signal`]) and laid out channel-major: one contiguous row per channel.
 
 mod hudgins;
+pub mod registry;
 mod stats;
 mod table;
 mod wavelet_features;
@@ -47,6 +48,10 @@ pub enum FeatureSet {
     Hudgins,
     /// MAV per channel, for recordings that are already amplitude envelopes.
     Amplitude,
+    /// LibEMG's features by name (`names` or `group`), columns `libemg.ch<k>.<NAME>`.
+    Libemg,
+    /// EEG band power (delta … gamma, absolute and relative), columns `eeg.ch<k>.<BAND>`.
+    Eeg,
 }
 
 /// Feature settings (TOML section `[features]`).
@@ -59,6 +64,14 @@ pub struct FeatureConfig {
     pub wavelets: Vec<String>,
     /// DWT level whose approximation is described.
     pub level: usize,
+    /// `libemg` / `eeg` sets: the features by name, in output order (LibEMG's names,
+    /// case-insensitive; `eeg`: DELTA … GAMMA, RDELTA … RGAMMA).
+    pub names: Vec<String>,
+    /// `libemg` / `eeg` sets: a named group instead of `names` (LibEMG's HTD, TSTD, DFTR,
+    /// ITD, HJORTH, LS4, LS9, TDPSD, TDAR, MSWT; EEG).
+    pub group: Option<String>,
+    /// LibEMG's feature parameters by LibEMG's names (`[features.libemg]`).
+    pub libemg: registry::LibemgParams,
 }
 
 impl Default for FeatureConfig {
@@ -69,6 +82,9 @@ impl Default for FeatureConfig {
                 .map(String::from)
                 .to_vec(),
             level: 3,
+            names: Vec::new(),
+            group: None,
+            libemg: registry::LibemgParams::default(),
         }
     }
 }
@@ -80,11 +96,52 @@ impl FeatureConfig {
         if self.wavelets.len() > 32 {
             return Err(Error::config("features.wavelets", "at most 32 wavelets"));
         }
+        self.libemg.check()?;
+        if matches!(self.set, FeatureSet::Libemg | FeatureSet::Eeg) {
+            self.registry_names()?;
+        }
         Ok(())
     }
 
-    /// Checks the settings and builds the extractor for `window_len` samples × `channels`.
-    pub fn build(&self, window_len: usize, channels: usize) -> Result<Box<dyn FeatureExtractor>> {
+    /// The registry features a `libemg` or `eeg` set names: `names`, else `group`'s, else
+    /// (for `eeg`) every band.
+    pub fn registry_names(&self) -> Result<Vec<String>> {
+        match (&self.group, self.names.is_empty()) {
+            (Some(_), false) => Err(Error::config(
+                "features.group",
+                "give `names` or `group`, not both",
+            )),
+            (Some(g), true) => registry::group(&g.to_ascii_uppercase())
+                .map(|n| n.iter().map(|s| s.to_string()).collect())
+                .ok_or_else(|| {
+                    Error::config(
+                        "features.group",
+                        format!(
+                            "`{g}` is not a group; groups: {}",
+                            registry::GROUPS.join(", ")
+                        ),
+                    )
+                }),
+            (None, false) => Ok(self.names.clone()),
+            (None, true) if self.set == FeatureSet::Eeg => Ok(registry::EEG_FEATURES
+                .iter()
+                .map(|s| s.to_string())
+                .collect()),
+            (None, true) => Err(Error::config(
+                "features.names",
+                "the libemg set needs `names = [\"MAV\", …]` or `group = \"TDPSD\"`",
+            )),
+        }
+    }
+
+    /// Checks the settings and builds the extractor for `window_len` samples × `channels`
+    /// recorded at `fs` Hz (the rate spectral features and LibEMG's `*_fs` parameters use).
+    pub fn build(
+        &self,
+        fs: f64,
+        window_len: usize,
+        channels: usize,
+    ) -> Result<Box<dyn FeatureExtractor>> {
         if channels == 0 {
             return Err(Error::config(
                 "features",
@@ -117,6 +174,18 @@ impl FeatureConfig {
             }
             FeatureSet::Hudgins => Box::new(TimeDomain::hudgins(window_len, channels)),
             FeatureSet::Amplitude => Box::new(TimeDomain::amplitude(window_len, channels)),
+            FeatureSet::Libemg | FeatureSet::Eeg => Box::new(registry::RegistryFeatures::new(
+                if self.set == FeatureSet::Eeg {
+                    "eeg"
+                } else {
+                    "libemg"
+                },
+                &self.registry_names()?,
+                &self.libemg,
+                fs,
+                window_len,
+                channels,
+            )?),
         })
     }
 }
@@ -127,7 +196,7 @@ mod tests {
 
     #[test]
     fn default_names_follow_wavelet_channel_feature_order() {
-        let ex = FeatureConfig::default().build(125, 2).unwrap();
+        let ex = FeatureConfig::default().build(500.0, 125, 2).unwrap();
         let names = ex.names();
         assert_eq!(names.len(), 70);
         assert_eq!(names[0], "sym4.ch1.energy");
@@ -143,7 +212,7 @@ mod tests {
             wavelets: vec!["db99".into()],
             ..FeatureConfig::default()
         };
-        let err = cfg.build(125, 2).err().unwrap().to_string();
+        let err = cfg.build(500.0, 125, 2).err().unwrap().to_string();
         assert!(
             err.contains("features.wavelets") && err.contains("db99"),
             "{err}"
@@ -152,7 +221,7 @@ mod tests {
             level: 0,
             ..FeatureConfig::default()
         };
-        let err = cfg.build(125, 2).err().unwrap().to_string();
+        let err = cfg.build(500.0, 125, 2).err().unwrap().to_string();
         assert!(err.contains("features.level"), "{err}");
     }
 }

@@ -55,7 +55,7 @@ impl FeatureTable {
         crate::signal::filter::check(data, &signal.filters())?;
         let windowing = signal.windowing(data.fs)?;
         let mut extractor: Box<dyn FeatureExtractor> =
-            features.build(windowing.len, data.channels)?;
+            features.build(data.fs, windowing.len, data.channels)?;
         let width = extractor.len();
         let total: usize = data
             .trials

@@ -251,7 +251,9 @@ impl Decoder {
             r.calibration.validate(model.channels)?;
         }
         let windowing = model.windowing;
-        let features = model.features.build(windowing.len, model.channels)?;
+        let features = model
+            .features
+            .build(model.fs_hz, windowing.len, model.channels)?;
         let n = features.len();
         let fresh = match run.adapt {
             Adaptation::Unsupervised => {

@@ -232,7 +232,9 @@ impl Model {
                 )
             })?;
         }
-        let extractor = self.features.build(self.windowing.len, self.channels)?;
+        let extractor = self
+            .features
+            .build(self.fs_hz, self.windowing.len, self.channels)?;
         if let Some(t) = &self.training_windows {
             t.validate(extractor.len(), self.classes.len())?;
         }

@@ -1,0 +1,100 @@
+//! Each registry feature alone (LibEMG's 50 and EEG band power) on one conditioned 125-sample
+//! channel (250 ms at 500 Hz; a real UCI DB1 window when ../shared is present): the time per
+//! feature per channel, including the work it shares with others when computed together
+//! (differences, the FFT, the DWT), so each figure is the feature's cost on its own.
+//!
+//! `cargo bench --bench registry`; `-- MAV` for one.
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use myograsp::features::registry::{LibemgParams, RegistryFeatures, EEG_FEATURES, LIBEMG_FEATURES};
+use myograsp::io::Dataset;
+use myograsp::signal::Calibration;
+
+fn channel() -> Vec<f64> {
+    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
+    let (raw, cal) = match Dataset::load(path, Some(500.0)) {
+        Ok(data) => {
+            let trials: Vec<_> = data.trials.iter().collect();
+            let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+            let w = data.trials[0]
+                .samples
+                .slice(ndarray::s![1000..1125, ..])
+                .to_owned();
+            (w, cal)
+        }
+        Err(_) => (
+            myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, 1),
+            Calibration {
+                offset: vec![0.14; 2],
+                mvc: vec![1.0; 2],
+            },
+        ),
+    };
+    let mut buf = cal.buffer(125);
+    cal.condition(raw.view(), buf.view_mut())
+        .expect("condition");
+    buf.row(0).to_vec()
+}
+
+fn bench(c: &mut Criterion) {
+    let x = channel();
+    let mut group = c.benchmark_group("registry feature, 125 samples x 1 channel");
+    group
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(800))
+        .sample_size(30);
+    for name in LIBEMG_FEATURES.iter().chain(EEG_FEATURES.iter()) {
+        // The phasor features compare channel pairs: timed on two channels, per channel.
+        let channels = if name.ends_with("PHASOR") { 2 } else { 1 };
+        let data: Vec<f64> = (0..channels).flat_map(|_| x.iter().copied()).collect();
+        let mut ex = RegistryFeatures::new(
+            "libemg",
+            &[name.to_string()],
+            &LibemgParams::default(),
+            500.0,
+            125,
+            channels,
+        )
+        .expect("plan");
+        let mut out = vec![0.0; ex.len()];
+        group.bench_function(*name, |b| {
+            b.iter(|| {
+                ex.extract_rows(black_box(&data), &mut out);
+                black_box(&out);
+            })
+        });
+    }
+    group.finish();
+    // Groups computed together share their work: the time per feature per channel is the
+    // group's time over its feature count.
+    let mut groups = c.benchmark_group("registry group, 125 samples x 1 channel");
+    groups
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(800))
+        .sample_size(30);
+    for g in ["HTD", "TDPSD", "LS4", "TDAR", "MSWT", "EEG"] {
+        let names: Vec<String> = myograsp::features::registry::group(g)
+            .expect("group")
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let mut ex =
+            RegistryFeatures::new("libemg", &names, &LibemgParams::default(), 500.0, 125, 1)
+                .expect("plan");
+        let mut out = vec![0.0; ex.len()];
+        groups.bench_function(format!("{g} ({} features)", names.len()), |b| {
+            b.iter(|| {
+                ex.extract_rows(black_box(&x), &mut out);
+                black_box(&out);
+            })
+        });
+    }
+    groups.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

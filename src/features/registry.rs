@@ -1,0 +1,1152 @@
+//! The feature registry: LibEMG's features by their LibEMG names, with LibEMG's parameters
+//! and defaults, and EEG band power, each a unit with a name, an output width and a planned,
+//! allocation-free computation on a conditioned window. LibEMG's groups are named sets.
+//!
+//! Values follow LibEMG 2.0's `FeatureExtractor` formula for formula (checked against it in
+//! `tests/libemg_golden.rs`), except where LibEMG is wrong or undefined; each exception is
+//! listed in `docs/features.md`:
+//! - every `*_fs` parameter is the recording's rate (LibEMG defaults to 1000 Hz);
+//! - `COMP` is per window and channel (LibEMG sums its fourth moment over the whole batch);
+//! - `MAVSLP` with more than two segments keeps each window's slopes together (LibEMG's
+//!   reshape mixes windows);
+//! - a value that is not finite (a flat window's logarithm or ratio) is 0, as LibEMG's own
+//!   `fix_feature_errors=True` makes it, and `WENT` takes 0 · ln 0 as 0.
+
+use std::sync::Arc;
+
+use rustfft::num_complex::Complex;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::wavelet::{DwtPlan, Wavelet};
+
+/// LibEMG's feature parameters (`[features.libemg]`), by LibEMG's names and defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(non_snake_case)]
+pub struct LibemgParams {
+    /// WAMP: count of |Δx| above this.
+    pub WAMP_threshold: f64,
+    /// SSC: count of (x₁ − x₀)(x₁ − x₂) at or above this.
+    pub SSC_threshold: f64,
+    /// AR: model order (Burg, as `librosa.lpc`).
+    pub AR_order: usize,
+    /// CC: cepstral order.
+    pub CC_order: usize,
+    /// MAVSLP: segments per window.
+    pub MAVSLP_segment: usize,
+    /// TM: moment order.
+    pub TM_order: i32,
+    /// SM: spectral moment order.
+    pub SM_order: i32,
+    /// SAMPEN: embedding dimension.
+    pub SAMPEN_dim: usize,
+    /// SAMPEN: tolerance (in standard deviations of the window).
+    pub SAMPEN_tolerance: f64,
+    /// FUZZYEN: embedding dimension.
+    pub FUZZYEN_dim: usize,
+    /// FUZZYEN: tolerance (times the window's standard deviation).
+    pub FUZZYEN_tolerance: f64,
+    /// FUZZYEN: exponent of the fuzzy membership.
+    pub FUZZYEN_win: i32,
+}
+
+impl Default for LibemgParams {
+    fn default() -> Self {
+        LibemgParams {
+            WAMP_threshold: 2e-3,
+            SSC_threshold: 0.0,
+            AR_order: 4,
+            CC_order: 4,
+            MAVSLP_segment: 2,
+            TM_order: 3,
+            SM_order: 2,
+            SAMPEN_dim: 2,
+            SAMPEN_tolerance: 0.3,
+            FUZZYEN_dim: 2,
+            FUZZYEN_tolerance: 0.3,
+            FUZZYEN_win: 2,
+        }
+    }
+}
+
+impl LibemgParams {
+    /// Checks every value's range; errors name the field.
+    pub fn check(&self) -> Result<()> {
+        use crate::error::check_range as range;
+        let f = |k: &str| format!("features.libemg.{k}");
+        range(&f("WAMP_threshold"), self.WAMP_threshold, 0.0, 1e12)?;
+        range(&f("SSC_threshold"), self.SSC_threshold, -1e12, 1e12)?;
+        range(&f("SAMPEN_tolerance"), self.SAMPEN_tolerance, 1e-9, 1e3)?;
+        range(&f("FUZZYEN_tolerance"), self.FUZZYEN_tolerance, 1e-9, 1e3)?;
+        let int = |k: &str, v: i64, lo: i64, hi: i64| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::config(
+                    f(k),
+                    format!("{v} is not within {lo}..={hi}"),
+                ))
+            }
+        };
+        int("AR_order", self.AR_order as i64, 1, 32)?;
+        int("CC_order", self.CC_order as i64, 1, 32)?;
+        int("MAVSLP_segment", self.MAVSLP_segment as i64, 2, 64)?;
+        int("TM_order", self.TM_order as i64, 1, 10)?;
+        int("SM_order", self.SM_order as i64, 0, 10)?;
+        int("SAMPEN_dim", self.SAMPEN_dim as i64, 2, 10)?;
+        int("FUZZYEN_dim", self.FUZZYEN_dim as i64, 2, 10)?;
+        int("FUZZYEN_win", self.FUZZYEN_win as i64, 1, 10)
+    }
+}
+
+/// LibEMG's feature names, in `get_feature_list()` order.
+pub const LIBEMG_FEATURES: [&str; 50] = [
+    "MAV",
+    "ZC",
+    "SSC",
+    "WL",
+    "LS",
+    "MFL",
+    "MSR",
+    "WAMP",
+    "RMS",
+    "IAV",
+    "DASDV",
+    "VAR",
+    "M0",
+    "M2",
+    "M4",
+    "SPARSI",
+    "IRF",
+    "WLF",
+    "AR",
+    "CC",
+    "LD",
+    "MAVFD",
+    "MAVSLP",
+    "MDF",
+    "MNF",
+    "MNP",
+    "MPK",
+    "SKEW",
+    "KURT",
+    "RMSPHASOR",
+    "PAP",
+    "WLPHASOR",
+    "MZP",
+    "TM",
+    "SM",
+    "SAMPEN",
+    "FUZZYEN",
+    "DFTR",
+    "ISD",
+    "COR",
+    "MDIFF",
+    "MLK",
+    "ACT",
+    "MOB",
+    "COMP",
+    "WENG",
+    "WV",
+    "WWL",
+    "WENT",
+    "MEAN",
+];
+
+/// EEG band power: absolute (`DELTA` … `GAMMA`) and relative (`RDELTA` … `RGAMMA`).
+pub const EEG_FEATURES: [&str; 10] = [
+    "DELTA", "THETA", "ALPHA", "BETA", "GAMMA", "RDELTA", "RTHETA", "RALPHA", "RBETA", "RGAMMA",
+];
+
+/// The EEG bands in Hz, `[lo, hi)`.
+pub const EEG_BANDS: [(f64, f64); 5] = [
+    (0.5, 4.0),
+    (4.0, 8.0),
+    (8.0, 13.0),
+    (13.0, 30.0),
+    (30.0, 45.0),
+];
+
+/// LibEMG's feature groups (`get_feature_groups()`), and `EEG` (band power).
+pub fn group(name: &str) -> Option<&'static [&'static str]> {
+    Some(match name {
+        "HTD" => &["MAV", "ZC", "SSC", "WL"],
+        "TSTD" => &[
+            "MAVFD", "DASDV", "WAMP", "ZC", "MFL", "SAMPEN", "M0", "M2", "M4", "SPARSI", "IRF",
+            "WLF",
+        ],
+        "DFTR" => &["DFTR"],
+        "ITD" => &["ISD", "COR", "MDIFF", "MLK"],
+        "HJORTH" => &["ACT", "MOB", "COMP"],
+        "LS4" => &["LS", "MFL", "MSR", "WAMP"],
+        "LS9" => &[
+            "LS", "MFL", "MSR", "WAMP", "ZC", "RMS", "IAV", "DASDV", "VAR",
+        ],
+        "TDPSD" => &["M0", "M2", "M4", "SPARSI", "IRF", "WLF"],
+        "TDAR" => &["MAV", "ZC", "SSC", "WL", "AR"],
+        "MSWT" => &["WENG", "WV", "WWL", "WENT"],
+        "EEG" => &EEG_FEATURES,
+        _ => return None,
+    })
+}
+
+/// The group names [`group`] knows.
+pub const GROUPS: [&str; 11] = [
+    "HTD", "TSTD", "DFTR", "ITD", "HJORTH", "LS4", "LS9", "TDPSD", "TDAR", "MSWT", "EEG",
+];
+
+/// How a feature's values are laid out, as LibEMG lays them out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Layout {
+    /// One value per channel.
+    PerChannel,
+    /// `k` values per channel, channel-major (AR, CC).
+    ChannelMajor(usize),
+    /// `k` values per channel, index-major (DFTR bins, wavelet levels, MAVSLP slopes).
+    IndexMajor(usize),
+    /// Two blocks over channel pairs (i < j): the first value of every pair, then the
+    /// second (RMSPHASOR, WLPHASOR).
+    Pairs,
+}
+
+/// What a window needs computed once for its features.
+#[derive(Clone, Copy, Debug, Default)]
+struct Needs {
+    spectrum: bool,
+    eeg: bool,
+    wavelet: bool,
+    sorted: bool,
+    log_square: bool,
+    phasor: bool,
+}
+
+/// One planned feature.
+#[derive(Clone, Debug)]
+struct Planned {
+    name: &'static str,
+    layout: Layout,
+    /// Output index of value (channel, i), for the per-channel layouts.
+    first: usize,
+}
+
+fn canonical(name: &str) -> Option<&'static str> {
+    LIBEMG_FEATURES
+        .iter()
+        .chain(EEG_FEATURES.iter())
+        .find(|n| n.eq_ignore_ascii_case(name))
+        .copied()
+}
+
+/// A planned set of registry features for windows of one length, channel count and rate.
+pub struct RegistryFeatures {
+    prefix: &'static str,
+    params: LibemgParams,
+    fs: f64,
+    n: usize,
+    channels: usize,
+    features: Vec<Planned>,
+    len: usize,
+    needs: Needs,
+    // Scratch, sized once.
+    d1: Vec<f64>,
+    d2: Vec<f64>,
+    sorted: Vec<f64>,
+    sort_keys: Vec<i64>,
+    logsq: Vec<f64>,
+    logsq_d1: Vec<f64>,
+    logsq_d2: Vec<f64>,
+    fft: Option<Arc<dyn rustfft::Fft<f64>>>,
+    nfft: usize,
+    spec: Vec<Complex<f64>>,
+    eeg_spec: Vec<Complex<f64>>,
+    fft_scratch: Vec<Complex<f64>>,
+    power: Vec<f64>,
+    dwt: Option<DwtPlan>,
+    wavelet_level: usize,
+    /// DFTR: each bin's FFT index range (frequencies strictly inside its edges).
+    dftr_bins: Vec<(usize, usize)>,
+    ar: Vec<f64>,
+    ar_prev: Vec<f64>,
+    fwd: Vec<f64>,
+    bwd: Vec<f64>,
+    patterns: Vec<f64>,
+    rms: Vec<f64>,
+    rms_d: Vec<f64>,
+    wl: Vec<f64>,
+    wl_d: Vec<f64>,
+}
+
+impl RegistryFeatures {
+    /// Plans `names` (LibEMG or EEG feature names, case-insensitive; in output order) for
+    /// `n`-sample windows of `channels` channels at `fs` Hz. `prefix` starts every column
+    /// name (`libemg` or `eeg`).
+    pub fn new(
+        prefix: &'static str,
+        names: &[String],
+        params: &LibemgParams,
+        fs: f64,
+        n: usize,
+        channels: usize,
+    ) -> Result<Self> {
+        params.check()?;
+        if names.is_empty() {
+            return Err(Error::config("features.names", "no features named"));
+        }
+        if !(fs.is_finite() && fs > 0.0) {
+            return Err(Error::config(
+                "signal.fs_hz",
+                format!("{fs} Hz is not a rate"),
+            ));
+        }
+        let nfft = n.next_power_of_two();
+        let wavelet_level = ((fs / 2.0).ln() / 2f64.ln() - 1.0).floor().max(1.0) as usize;
+        let mut needs = Needs::default();
+        let mut features = Vec::new();
+        let mut len = 0usize;
+        for raw in names {
+            let name = canonical(raw).ok_or_else(|| {
+                Error::config(
+                    "features.names",
+                    format!("`{raw}` is not a LibEMG feature or EEG band (see docs/features.md)"),
+                )
+            })?;
+            if features.iter().any(|f: &Planned| f.name == name) {
+                return Err(Error::config(
+                    "features.names",
+                    format!("`{name}` is named twice"),
+                ));
+            }
+            let bins = dftr_bins(fs);
+            let layout = match name {
+                "AR" => Layout::ChannelMajor(params.AR_order),
+                "CC" => Layout::ChannelMajor(params.CC_order),
+                "DFTR" => Layout::IndexMajor(bins),
+                "MAVSLP" => Layout::IndexMajor(params.MAVSLP_segment - 1),
+                "WENG" | "WV" | "WWL" | "WENT" => Layout::IndexMajor(wavelet_level + 1),
+                "RMSPHASOR" | "WLPHASOR" => Layout::Pairs,
+                _ => Layout::PerChannel,
+            };
+            if name == "DFTR" && bins == 0 {
+                return Err(Error::config(
+                    "features.names",
+                    format!("DFTR has no bin below the Nyquist frequency of {fs} Hz"),
+                ));
+            }
+            if name == "MAVSLP" && n < params.MAVSLP_segment {
+                return Err(Error::config(
+                    "features.libemg.MAVSLP_segment",
+                    format!("{} segments of a {n}-sample window", params.MAVSLP_segment),
+                ));
+            }
+            let min_len = match name {
+                "SAMPEN" => params.SAMPEN_dim + 3,
+                "FUZZYEN" => params.FUZZYEN_dim + 3,
+                "AR" => params.AR_order + 2,
+                "CC" => params.CC_order + 2,
+                _ => 3,
+            };
+            if n < min_len {
+                return Err(Error::config(
+                    "signal.window_ms",
+                    format!("{name} needs windows of at least {min_len} samples, not {n}"),
+                ));
+            }
+            match name {
+                "MDF" | "MNF" | "MNP" | "SM" | "DFTR" => needs.spectrum = true,
+                "WENG" | "WV" | "WWL" | "WENT" => needs.wavelet = true,
+                "LS" => needs.sorted = true,
+                "RMSPHASOR" | "WLPHASOR" => needs.phasor = true,
+                "M0" | "M2" | "M4" | "SPARSI" | "IRF" | "WLF" => needs.log_square = true,
+                n if EEG_FEATURES.contains(&n) => needs.eeg = true,
+                _ => {}
+            }
+            let width = match layout {
+                Layout::PerChannel => channels,
+                Layout::ChannelMajor(k) | Layout::IndexMajor(k) => k * channels,
+                Layout::Pairs => channels * channels.saturating_sub(1),
+            };
+            features.push(Planned {
+                name,
+                layout,
+                first: len,
+            });
+            len += width;
+        }
+        if len == 0 {
+            return Err(Error::config(
+                "features.names",
+                "the features give no values (a phasor feature needs two channels)",
+            ));
+        }
+        let fft = (needs.spectrum || needs.eeg)
+            .then(|| rustfft::FftPlanner::<f64>::new().plan_fft_forward(nfft));
+        let scratch_len = fft.as_ref().map_or(0, |f| f.get_inplace_scratch_len());
+        let dwt = if needs.wavelet {
+            Some(DwtPlan::new(n, Wavelet::by_name("sym8")?, wavelet_level)?)
+        } else {
+            None
+        };
+        let ar_order = params.AR_order.max(params.CC_order);
+        let dim = params.SAMPEN_dim.max(params.FUZZYEN_dim) + 1;
+        Ok(RegistryFeatures {
+            prefix,
+            params: params.clone(),
+            fs,
+            n,
+            channels,
+            features,
+            len,
+            needs,
+            d1: vec![0.0; n - 1],
+            d2: vec![0.0; n - 2],
+            sorted: vec![0.0; n],
+            sort_keys: vec![0; n],
+            logsq: vec![0.0; n],
+            logsq_d1: vec![0.0; n - 1],
+            logsq_d2: vec![0.0; n - 2],
+            fft,
+            nfft,
+            spec: vec![Complex::new(0.0, 0.0); nfft],
+            eeg_spec: vec![Complex::new(0.0, 0.0); nfft],
+            fft_scratch: vec![Complex::new(0.0, 0.0); scratch_len],
+            power: vec![0.0; nfft / 2 + 1],
+            dwt,
+            wavelet_level,
+            dftr_bins: {
+                let f = |k: usize| k as f64 * fs / nfft as f64;
+                let mut lo = 20.0;
+                let mut bins = Vec::new();
+                for &hi in DFTR_UPPER.iter().take(dftr_bins(fs)) {
+                    let inside: Vec<usize> =
+                        (0..nfft / 2).filter(|&k| f(k) > lo && f(k) < hi).collect();
+                    // An empty range gives 0 / 0, which `finite` turns into 0 as LibEMG's fix.
+                    bins.push(
+                        inside
+                            .first()
+                            .map_or((0, 0), |&a| (a, inside[inside.len() - 1] + 1)),
+                    );
+                    lo = hi;
+                }
+                bins
+            },
+            ar: vec![0.0; ar_order + 1],
+            ar_prev: vec![0.0; ar_order + 1],
+            fwd: vec![0.0; n],
+            bwd: vec![0.0; n],
+            patterns: vec![0.0; dim * n],
+            rms: vec![0.0; channels],
+            rms_d: vec![0.0; channels],
+            wl: vec![0.0; channels],
+            wl_d: vec![0.0; channels],
+        })
+    }
+
+    /// Column names: `<prefix>.ch<k>.<NAME>`, `<prefix>.ch<k>.<NAME><i>` (1-based) for a
+    /// feature with several values per channel, `<prefix>.ch<a>-ch<b>.<NAME><1|2>` for a
+    /// channel pair's.
+    pub fn names(&self) -> Vec<String> {
+        let mut out = vec![String::new(); self.len];
+        for f in &self.features {
+            let p = self.prefix;
+            match f.layout {
+                Layout::PerChannel => {
+                    for c in 0..self.channels {
+                        out[f.first + c] = format!("{p}.ch{}.{}", c + 1, f.name);
+                    }
+                }
+                Layout::ChannelMajor(k) => {
+                    for c in 0..self.channels {
+                        for i in 0..k {
+                            out[f.first + c * k + i] =
+                                format!("{p}.ch{}.{}{}", c + 1, f.name, i + 1);
+                        }
+                    }
+                }
+                Layout::IndexMajor(k) => {
+                    for i in 0..k {
+                        for c in 0..self.channels {
+                            out[f.first + i * self.channels + c] =
+                                format!("{p}.ch{}.{}{}", c + 1, f.name, i + 1);
+                        }
+                    }
+                }
+                Layout::Pairs => {
+                    let pairs = self.channels * self.channels.saturating_sub(1) / 2;
+                    let mut q = 0;
+                    for a in 0..self.channels {
+                        for b in a + 1..self.channels {
+                            out[f.first + q] = format!("{p}.ch{}-ch{}.{}1", a + 1, b + 1, f.name);
+                            out[f.first + pairs + q] =
+                                format!("{p}.ch{}-ch{}.{}2", a + 1, b + 1, f.name);
+                            q += 1;
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Number of values per window.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no values are produced (never, once planned).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Fills `out` from one window: `channels` rows of `n` samples, back to back.
+    pub fn extract_rows(&mut self, data: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        for (c, x) in data.chunks_exact(n).enumerate().take(self.channels) {
+            self.prepare(x);
+            for k in 0..self.features.len() {
+                let f = self.features[k].clone();
+                match f.layout {
+                    Layout::PerChannel => {
+                        out[f.first + c] = finite(self.scalar(f.name, x));
+                    }
+                    Layout::ChannelMajor(k) => {
+                        let at = f.first + c * k;
+                        self.multi(f.name, x, k, &mut out[at..at + k]);
+                    }
+                    Layout::IndexMajor(k) => {
+                        let mut vals = [0.0f64; 64];
+                        self.multi(f.name, x, k, &mut vals[..k]);
+                        for (i, v) in vals[..k].iter().enumerate() {
+                            out[f.first + i * self.channels + c] = *v;
+                        }
+                    }
+                    Layout::Pairs => {}
+                }
+            }
+            if self.needs.phasor {
+                // Per-channel magnitudes for the phasor features.
+                let n = x.len() as f64;
+                self.rms[c] = (x.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
+                self.rms_d[c] = (self.d1.iter().map(|v| v * v).sum::<f64>() / (n - 1.0)).sqrt();
+                self.wl[c] = self.d1.iter().map(|v| v.abs()).sum();
+                self.wl_d[c] = self.d2.iter().map(|v| v.abs()).sum();
+            }
+        }
+        for f in self.features.iter().filter(|f| f.layout == Layout::Pairs) {
+            let (a_mag, d_mag) = if f.name == "RMSPHASOR" {
+                (&self.rms, &self.rms_d)
+            } else {
+                (&self.wl, &self.wl_d)
+            };
+            let ch = self.channels;
+            let pairs = ch * (ch - 1) / 2;
+            let unit = |k: usize| {
+                let t = k as f64 * 2.0 * std::f64::consts::PI / ch as f64;
+                // LibEMG holds the unit phasors in complex64.
+                Complex::new(t.cos() as f32 as f64, t.sin() as f32 as f64)
+            };
+            let mut q = 0;
+            for i in 0..ch {
+                for j in i + 1..ch {
+                    let dr = (unit(i) * a_mag[i] - unit(j) * a_mag[j]).norm();
+                    let dd = (unit(i) * d_mag[i] - unit(j) * d_mag[j]).norm();
+                    out[f.first + q] = finite(dr.ln());
+                    out[f.first + pairs + q] = finite((dr / dd).ln());
+                    q += 1;
+                }
+            }
+        }
+    }
+
+    /// The per-channel work every feature of this plan shares.
+    fn prepare(&mut self, x: &[f64]) {
+        for i in 0..x.len() - 1 {
+            self.d1[i] = x[i + 1] - x[i];
+        }
+        for i in 0..x.len() - 2 {
+            self.d2[i] = self.d1[i + 1] - self.d1[i];
+        }
+        if self.needs.sorted {
+            // Sorted through order-preserving integer keys (faster than a float comparator).
+            for (k, &v) in self.sort_keys.iter_mut().zip(x) {
+                let b = v.to_bits() as i64;
+                *k = b ^ (((b >> 63) as u64) >> 1) as i64;
+            }
+            self.sort_keys.sort_unstable();
+            for (s, &k) in self.sorted.iter_mut().zip(&self.sort_keys) {
+                let b = k ^ (((k >> 63) as u64) >> 1) as i64;
+                *s = f64::from_bits(b as u64);
+            }
+        }
+        if self.needs.log_square {
+            let eps = f64::EPSILON;
+            for (l, &v) in self.logsq.iter_mut().zip(x) {
+                *l = (v * v + eps).ln();
+            }
+            for i in 0..x.len() - 1 {
+                self.logsq_d1[i] = self.logsq[i + 1] - self.logsq[i];
+            }
+            for i in 0..x.len() - 2 {
+                self.logsq_d2[i] = self.logsq_d1[i + 1] - self.logsq_d1[i];
+            }
+        }
+        if let Some(fft) = &self.fft {
+            if self.needs.spectrum {
+                let scale = 1.0 / x.len() as f64;
+                for (k, s) in self.spec.iter_mut().enumerate() {
+                    *s = Complex::new(x.get(k).map_or(0.0, |v| v * scale), 0.0);
+                }
+                fft.process_with_scratch(&mut self.spec, &mut self.fft_scratch);
+            }
+            if self.needs.eeg {
+                let mean = x.iter().sum::<f64>() / x.len() as f64;
+                for (k, s) in self.eeg_spec.iter_mut().enumerate() {
+                    *s = Complex::new(x.get(k).map_or(0.0, |v| v - mean), 0.0);
+                }
+                fft.process_with_scratch(&mut self.eeg_spec, &mut self.fft_scratch);
+            }
+        }
+        if let Some(plan) = self.dwt.as_mut() {
+            // Lengths were fixed at planning; a window of the planned length cannot fail.
+            let _ = plan.decompose(x);
+        }
+    }
+
+    fn scalar(&mut self, name: &str, x: &[f64]) -> f64 {
+        let n = x.len() as f64;
+        let d1 = &self.d1;
+        let d2 = &self.d2;
+        let sum_sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
+        let p = &self.params;
+        match name {
+            "MAV" => x.iter().map(|v| v.abs()).sum::<f64>() / n,
+            "MEAN" => x.iter().sum::<f64>() / n,
+            "ZC" => x
+                .windows(2)
+                .filter(|w| (sign(w[1]) - sign(w[0])).abs() == 2.0)
+                .count() as f64,
+            "SSC" => x
+                .windows(3)
+                .filter(|w| (w[1] - w[0]) * (w[1] - w[2]) >= p.SSC_threshold)
+                .count() as f64,
+            "WL" => d1.iter().map(|v| v.abs()).sum(),
+            "LS" => {
+                let s = &self.sorted;
+                let b0 = x.iter().sum::<f64>() / n;
+                let b1 = s
+                    .iter()
+                    .enumerate()
+                    .skip(1)
+                    .map(|(i, v)| i as f64 / (n - 1.0) * v)
+                    .sum::<f64>()
+                    / n;
+                2.0 * b1 - b0
+            }
+            "MFL" => d1.iter().map(|v| v.abs()).sum::<f64>().log10(),
+            "MSR" => {
+                // The mean of the principal complex square root.
+                let (re, im) = x.iter().fold((0.0, 0.0), |(r, i), &v| {
+                    if v >= 0.0 {
+                        (r + v.sqrt(), i)
+                    } else {
+                        (r, i + (-v).sqrt())
+                    }
+                });
+                (re / n).hypot(im / n)
+            }
+            "WAMP" => d1.iter().filter(|v| v.abs() > p.WAMP_threshold).count() as f64,
+            "RMS" => (sum_sq(x) / n).sqrt(),
+            "IAV" => x.iter().map(|v| v.abs()).sum(),
+            "DASDV" => (sum_sq(d1) / (n - 1.0)).sqrt(),
+            "VAR" => variance(x),
+            "M0" | "M2" | "M4" | "SPARSI" | "IRF" | "WLF" => {
+                let ebp = tdpsd(name, x, d1, d2);
+                let efp = tdpsd(name, &self.logsq, &self.logsq_d1, &self.logsq_d2);
+                -2.0 * efp * ebp / (efp * efp + ebp * ebp)
+            }
+            "LD" => (x.iter().map(|v| (v.abs() + 1.0).ln()).sum::<f64>() / n).exp(),
+            "MAVFD" => d1.iter().map(|v| v.abs()).sum::<f64>() / (n - 1.0),
+            "MPK" => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            "SKEW" => {
+                let m = x.iter().sum::<f64>() / n;
+                let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
+                let m3 = x.iter().map(|v| (v - m).powi(3)).sum::<f64>() / n;
+                m3 / m2.powf(1.5)
+            }
+            "KURT" => {
+                let m = x.iter().sum::<f64>() / n;
+                let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
+                let m4 = x.iter().map(|v| (v - m).powi(4)).sum::<f64>() / n;
+                m4 / (m2 * m2)
+            }
+            "PAP" => {
+                let (m0, m2, m4) = (sum_sq(x).sqrt(), sum_sq(d1).sqrt(), sum_sq(d2).sqrt());
+                m0 / (m4 / m2)
+            }
+            "MZP" => (sum_sq(d1) / n).sqrt(),
+            "TM" => x.iter().map(|v| v.powi(p.TM_order).abs()).sum::<f64>() / n,
+            "ISD" => sum_sq(x),
+            "COR" => {
+                let isd = sum_sq(x);
+                (sum_sq(d1) / n) / ((sum_sq(d2) / n) * isd)
+            }
+            "MDIFF" => sum_sq(d1) / n,
+            "MLK" => (x.iter().map(|v| v.abs()).sum::<f64>() + f64::EPSILON).ln() / n,
+            "ACT" => sum_sq(x) / n,
+            "MOB" => ((sum_sq(d1) / n) / (sum_sq(x) / n)).sqrt(),
+            "COMP" => ((sum_sq(d2) / n) / (sum_sq(d1) / n)).sqrt(),
+            "SAMPEN" => sample_entropy(x, p.SAMPEN_dim, p.SAMPEN_tolerance, &mut self.patterns),
+            "FUZZYEN" => fuzzy_entropy(
+                x,
+                p.FUZZYEN_dim,
+                p.FUZZYEN_tolerance,
+                p.FUZZYEN_win,
+                &mut self.patterns,
+            ),
+            "MDF" | "MNF" | "MNP" | "SM" => self.spectral(name),
+            _ => self.eeg(name),
+        }
+    }
+
+    /// MDF, MNF, MNP and SM from the shared spectrum (LibEMG: FFT of `nfft` = the next power
+    /// of two, divided by the window length; the first `nfft / 2` bins).
+    fn spectral(&mut self, name: &str) -> f64 {
+        let half = self.nfft / 2;
+        let fs = self.fs;
+        let freq = |k: usize| k as f64 * fs / self.nfft as f64;
+        for k in 0..half {
+            self.power[k] = self.spec[k].norm_sqr();
+        }
+        let pow = &self.power[..half];
+        let total: f64 = pow.iter().sum();
+        match name {
+            "MDF" => {
+                let mut cum = 0.0;
+                let idx = pow
+                    .iter()
+                    .position(|&p| {
+                        cum += p;
+                        cum > total / 2.0
+                    })
+                    .unwrap_or(0);
+                (fs / 2.0) * idx as f64 / half as f64
+            }
+            "MNF" => {
+                pow.iter()
+                    .enumerate()
+                    .map(|(k, p)| p * freq(k))
+                    .sum::<f64>()
+                    / total
+            }
+            "MNP" => total / half as f64,
+            _ => pow
+                .iter()
+                .enumerate()
+                .map(|(k, p)| p * freq(k).powi(self.params.SM_order))
+                .sum(),
+        }
+    }
+
+    /// Absolute (µV²-style units of the signal squared) or relative band power: the
+    /// one-sided periodogram of the mean-removed window (`scipy.signal.periodogram`, boxcar,
+    /// `nfft` = next power of two, density scaling) summed over the band's bins × bin width.
+    fn eeg(&mut self, name: &str) -> f64 {
+        let relative = name.starts_with('R');
+        let band = EEG_FEATURES.iter().position(|n| *n == name).unwrap_or(0) % 5;
+        let n = self.n as f64;
+        let df = self.fs / self.nfft as f64;
+        let band_power = |s: &[Complex<f64>], (lo, hi): (f64, f64)| {
+            let mut p = 0.0;
+            for (k, v) in s.iter().enumerate().take(self.nfft / 2 + 1) {
+                let f = k as f64 * df;
+                if f >= lo && f < hi {
+                    let one_sided = if k == 0 || k == self.nfft / 2 {
+                        1.0
+                    } else {
+                        2.0
+                    };
+                    p += one_sided * v.norm_sqr() / (self.fs * n) * df;
+                }
+            }
+            p
+        };
+        let p = band_power(&self.eeg_spec, EEG_BANDS[band]);
+        if relative {
+            let total: f64 = EEG_BANDS
+                .iter()
+                .map(|&b| band_power(&self.eeg_spec, b))
+                .sum();
+            p / total
+        } else {
+            p
+        }
+    }
+
+    fn multi(&mut self, name: &str, x: &[f64], k: usize, out: &mut [f64]) {
+        match name {
+            "AR" => {
+                burg(
+                    x,
+                    k,
+                    &mut self.ar,
+                    &mut self.ar_prev,
+                    &mut self.fwd,
+                    &mut self.bwd,
+                );
+                for (o, a) in out.iter_mut().zip(&self.ar[1..=k]) {
+                    *o = finite(*a);
+                }
+            }
+            "CC" => {
+                // LibEMG's recursion on the AR coefficients of order CC_order.
+                burg(
+                    x,
+                    k,
+                    &mut self.ar,
+                    &mut self.ar_prev,
+                    &mut self.fwd,
+                    &mut self.bwd,
+                );
+                let ar = &self.ar[1..=k];
+                out[0] = -ar[0];
+                for p in 1..k {
+                    let mut acc = 0.0;
+                    if k > 2 {
+                        for l in 1..p {
+                            acc += ar[p] * out[p - l] * (1.0 - l as f64 / p as f64);
+                        }
+                    }
+                    out[p] = if k > 2 { -ar[p] - acc } else { 0.0 };
+                }
+                out.iter_mut().for_each(|v| *v = finite(*v));
+            }
+            "DFTR" => {
+                for (o, &(a, b)) in out.iter_mut().zip(&self.dftr_bins) {
+                    let sum: f64 = self.spec[a..b].iter().map(|v| v.norm()).sum();
+                    *o = finite((sum / (b - a) as f64).powf(2.0 / 3.0));
+                }
+            }
+            "MAVSLP" => {
+                let seg = self.params.MAVSLP_segment;
+                // Python's round: halves to even.
+                let m = (x.len() as f64 / seg as f64).round_ties_even() as usize;
+                let mav = |i: usize| {
+                    let s = &x[(i * m).min(x.len())..((i + 1) * m).min(x.len())];
+                    s.iter().map(|v| v.abs()).sum::<f64>() / s.len() as f64
+                };
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = finite(mav(i + 1) - mav(i));
+                }
+            }
+            _ => {
+                // WENG, WV, WWL, WENT over [cA_L, cD_L, …, cD_1] of sym8 at level L.
+                let Some(plan) = self.dwt.as_ref() else {
+                    out.fill(0.0);
+                    return;
+                };
+                let level = self.wavelet_level;
+                for (i, o) in out.iter_mut().enumerate() {
+                    let c: &[f64] = if i == 0 {
+                        plan.approx()
+                    } else {
+                        plan.detail(level + 1 - i).unwrap_or(&[])
+                    };
+                    *o = finite(wavelet_feature(name, c));
+                }
+            }
+        }
+    }
+}
+
+/// DFTR's upper bin edges in Hz (LibEMG); the first bin starts at 20 Hz.
+const DFTR_UPPER: [f64; 6] = [92.0, 163.0, 235.0, 305.0, 378.0, 450.0];
+
+fn dftr_bins(fs: f64) -> usize {
+    DFTR_UPPER.iter().filter(|&&u| u < fs / 2.0).count()
+}
+
+fn finite(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        0.0
+    }
+}
+
+fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+fn variance(x: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n
+}
+
+/// The log-moment of Khushaba's TD-PSD features, as LibEMG's `closure`.
+fn tdpsd(name: &str, w: &[f64], d1: &[f64], d2: &[f64]) -> f64 {
+    let n = w.len() as f64;
+    let sum_sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
+    let m0 = (sum_sq(w).sqrt() / (n - 1.0)).powf(0.1) / 0.1;
+    let m2 = || ((sum_sq(d1) / (n - 1.0)).sqrt()).powf(0.1) / 0.1;
+    let m4 = || ((sum_sq(d2) / (n - 1.0)).sqrt()).powf(0.1) / 0.1;
+    match name {
+        "M0" => m0.abs().ln(),
+        "M2" => (m0 - m2()).abs().ln(),
+        "M4" => (m0 - m4()).abs().ln(),
+        "SPARSI" => {
+            let s = ((m0 - m2()) * (m0 - m4())).abs().sqrt() / m0;
+            s.abs().ln()
+        }
+        "IRF" => (m2() / (m0 * m4()).sqrt()).abs().ln(),
+        _ => {
+            let a: f64 = d1.iter().map(|v| v.abs()).sum();
+            let b: f64 = d2.iter().map(|v| v.abs()).sum();
+            (a / b).sqrt().abs().ln()
+        }
+    }
+}
+
+/// Burg's method as `librosa.lpc`: the AR coefficients of `order` into `ar` (coefficient 0
+/// is 1), with `prev`, `fwd` and `bwd` as scratch.
+fn burg(
+    x: &[f64],
+    order: usize,
+    ar: &mut [f64],
+    prev: &mut [f64],
+    fwd: &mut [f64],
+    bwd: &mut [f64],
+) {
+    let n = x.len();
+    let eps = f64::MIN_POSITIVE;
+    let (mut ar, mut prev) = (ar, prev);
+    ar.fill(0.0);
+    prev.fill(0.0);
+    ar[0] = 1.0;
+    prev[0] = 1.0;
+    // fwd = x[1..], bwd = x[..n-1]; after order i the forward error starts at i (it loses
+    // its first value per order) and the backward error loses its last.
+    let mut len = n - 1;
+    fwd[..len].copy_from_slice(&x[1..]);
+    bwd[..len].copy_from_slice(&x[..n - 1]);
+    let mut den: f64 = fwd[..len]
+        .iter()
+        .zip(&bwd[..len])
+        .map(|(f, b)| f * f + b * b)
+        .sum();
+    let mut swapped = false;
+    for i in 0..order {
+        let k = -2.0
+            * fwd[i..i + len]
+                .iter()
+                .zip(&bwd[..len])
+                .map(|(f, b)| b * f)
+                .sum::<f64>()
+            / (den + eps);
+        std::mem::swap(&mut ar, &mut prev);
+        swapped = !swapped;
+        for j in 1..=i + 1 {
+            ar[j] = prev[j] + k * prev[i + 1 - j];
+        }
+        for t in 0..len {
+            let f = fwd[i + t];
+            let b = bwd[t];
+            fwd[i + t] = f + k * b;
+            bwd[t] = b + k * f;
+        }
+        let q = 1.0 - k * k;
+        den = q * den - bwd[len - 1] * bwd[len - 1] - fwd[i] * fwd[i];
+        len -= 1;
+    }
+    if swapped {
+        // The result is in the caller's `prev` buffer: hand it back in `ar`.
+        prev[..=order].copy_from_slice(&ar[..=order]);
+    }
+}
+
+/// LibEMG's SAMPEN: the window z-scored, templates of length m and m + 1 compared by the
+/// Chebyshev distance.
+fn sample_entropy(x: &[f64], dim: usize, tol: f64, scratch: &mut [f64]) -> f64 {
+    let n = x.len();
+    let nf = n as f64;
+    let mean = x.iter().sum::<f64>() / nf;
+    let std = variance(x).sqrt();
+    for (z, v) in scratch.iter_mut().zip(x) {
+        *z = (v - mean) / std;
+    }
+    let z = &scratch[..n];
+    let close = |a: usize, b: usize, m: usize| (0..m).all(|r| (z[a + r] - z[b + r]).abs() <= tol);
+    let mut results = [0.0f64; 2];
+    for (j, r) in results.iter_mut().enumerate() {
+        let m = dim + j;
+        // LibEMG counts, for each of the first n − m templates, the matches among all
+        // n − m + 1 (itself excluded). A match is symmetric: each pair among the first
+        // n − m counts twice, a pair with the last template once.
+        let last = n - m;
+        let mut total = 0usize;
+        for k in 0..last {
+            for c in k + 1..last {
+                if close(k, c, m) {
+                    total += 2;
+                }
+            }
+            if close(k, last, m) {
+                total += 1;
+            }
+        }
+        *r = total as f64 / (nf - dim as f64 - 1.0) / last as f64;
+    }
+    ((results[0] + f64::EPSILON) / (results[1] + f64::EPSILON)).ln()
+}
+
+/// LibEMG's FUZZYEN: templates with their own mean removed, an exponential membership of
+/// the Chebyshev distance.
+fn fuzzy_entropy(x: &[f64], dim: usize, tol: f64, win: i32, scratch: &mut [f64]) -> f64 {
+    let n = x.len();
+    let r = tol * variance(x).sqrt();
+    let mut results = [0.0f64; 2];
+    for (j, res) in results.iter_mut().enumerate() {
+        let m = dim + j;
+        let last = n - m;
+        // Template means, in the scratch.
+        for c in 0..=last {
+            scratch[c] = x[c..c + m].iter().sum::<f64>() / m as f64;
+        }
+        let simi = |k: usize, c: usize| {
+            let mut d = 0.0f64;
+            for row in 0..m {
+                let a = x[c + row] - scratch[c];
+                let b = x[k + row] - scratch[k];
+                d = d.max((a - b).abs());
+            }
+            (-(d.powi(win)) / r).exp()
+        };
+        // LibEMG sums, for each of the first n − m templates, the membership of all
+        // n − m + 1 (itself, 1, excluded). The membership is symmetric: each pair among the
+        // first n − m counts twice, a pair with the last template once.
+        let mut total = 0.0;
+        for k in 0..last {
+            let mut row = 0.0;
+            for c in k + 1..last {
+                row += simi(k, c);
+            }
+            total += 2.0 * row + simi(k, last);
+        }
+        *res = total / (n as f64 - m as f64 - 1.0) / last as f64;
+    }
+    ((results[0] + f64::EPSILON) / (results[1] + f64::EPSILON)).ln()
+}
+
+fn wavelet_feature(name: &str, c: &[f64]) -> f64 {
+    let sq = |v: &f64| v * v;
+    match name {
+        "WENG" => (c.iter().map(sq).sum::<f64>() + 1e-10).ln(),
+        "WV" => {
+            let n = c.len() as f64;
+            let m = c.iter().map(sq).sum::<f64>() / n;
+            (c.iter().map(|v| (v * v - m).powi(2)).sum::<f64>() / n + 1e-10).ln()
+        }
+        "WWL" => (c
+            .windows(2)
+            .map(|w| (w[1] * w[1] - w[0] * w[0]).abs())
+            .sum::<f64>()
+            + 1e-10)
+            .ln(),
+        _ => {
+            let total: f64 = c.iter().map(sq).sum();
+            -c.iter()
+                .map(|v| {
+                    let p = v * v / total;
+                    if p > 0.0 {
+                        p * p.ln()
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>()
+        }
+    }
+}
+
+impl super::FeatureExtractor for RegistryFeatures {
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn names(&self) -> Vec<String> {
+        RegistryFeatures::names(self)
+    }
+
+    fn extract(&mut self, window: ndarray::ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()> {
+        super::wavelet_features::check_shape(window, self.channels, self.n, out.len(), self.len)?;
+        let data = window
+            .as_slice()
+            .ok_or_else(|| Error::data("features", "window rows are not contiguous"))?;
+        self.extract_rows(data, out);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn all() -> Vec<String> {
+        LIBEMG_FEATURES
+            .iter()
+            .chain(EEG_FEATURES.iter())
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    #[test]
+    fn a_flat_window_gives_finite_values_and_pairs_are_named() {
+        let mut ex =
+            RegistryFeatures::new("libemg", &all(), &LibemgParams::default(), 500.0, 125, 3)
+                .unwrap();
+        let mut out = vec![f64::NAN; ex.len()];
+        ex.extract_rows(&[0.0; 375], &mut out);
+        assert!(out.iter().all(|v| v.is_finite()), "{out:?}");
+        let names = ex.names();
+        assert_eq!(names.len(), ex.len());
+        assert!(names.contains(&"libemg.ch1-ch3.RMSPHASOR1".to_string()));
+        assert!(names.contains(&"libemg.ch2-ch3.WLPHASOR2".to_string()));
+        // sym8 at 500 Hz: level 6, so 7 coefficient bands per channel.
+        assert!(names.contains(&"libemg.ch3.WENT7".to_string()));
+        assert!(!names.contains(&"libemg.ch3.WENT8".to_string()));
+        assert!(names.contains(&"libemg.ch1.RGAMMA".to_string()));
+        let unique: std::collections::BTreeSet<_> = names.iter().collect();
+        assert_eq!(unique.len(), names.len());
+    }
+
+    #[test]
+    fn groups_and_bad_names_and_short_windows_are_handled() {
+        assert_eq!(group("TDPSD").unwrap().len(), 6);
+        assert!(GROUPS.iter().all(|g| group(g).is_some()));
+        assert!(GROUPS
+            .iter()
+            .flat_map(|g| group(g).unwrap().iter())
+            .all(|n| canonical(n).is_some()));
+        let p = LibemgParams::default();
+        let e = RegistryFeatures::new("libemg", &["NOPE".into()], &p, 500.0, 125, 2)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("NOPE"), "{e}");
+        let e = RegistryFeatures::new("libemg", &["SAMPEN".into()], &p, 500.0, 4, 2)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("at least 5 samples"), "{e}");
+        // One channel has no pairs: a phasor feature alone gives no values.
+        assert!(RegistryFeatures::new("libemg", &["RMSPHASOR".into()], &p, 500.0, 125, 1).is_err());
+        // At 40 Hz no DFTR bin lies below Nyquist.
+        assert!(RegistryFeatures::new("libemg", &["DFTR".into()], &p, 40.0, 125, 1).is_err());
+    }
+}

@@ -1,0 +1,126 @@
+//! The feature registry against LibEMG itself (fixtures by tests/golden/gen_libemg.py: LibEMG
+//! 2.0.3's `FeatureExtractor` on conditioned UCI DB1 and myo-armband windows, with default and
+//! changed parameters) and EEG band power against `scipy.signal.periodogram`. Counts must be
+//! equal; continuous values within 1e-9 relative (of at least 1e-3: conditioned values are
+//! of order 0.01 to 1, and a difference that is 0 here may be 1e-17 there); where LibEMG gives NaN or ±inf, myograsp
+//! gives 0 (as LibEMG's `fix_feature_errors=True`).
+
+use myograsp::features::registry::{LibemgParams, RegistryFeatures, LIBEMG_FEATURES};
+use serde_json::Value;
+
+const COUNTS: [&str; 4] = ["ZC", "SSC", "WAMP", "MDF"];
+
+fn doc() -> Value {
+    let text = std::fs::read_to_string("tests/golden/libemg.json").expect("fixture present");
+    serde_json::from_str(&text).expect("fixture is JSON")
+}
+
+fn windows(case: &Value) -> Vec<Vec<f64>> {
+    case["windows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| {
+            w.as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|ch| ch.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+                .collect()
+        })
+        .collect()
+}
+
+fn shape(case: &Value) -> (usize, usize) {
+    let w = &case["windows"][0];
+    (w.as_array().unwrap().len(), w[0].as_array().unwrap().len())
+}
+
+fn params(case: &Value) -> LibemgParams {
+    let mut p: LibemgParams = serde_json::from_value(case["params"].clone()).unwrap();
+    // JSON integers for the float thresholds come back as whole numbers either way.
+    p.WAMP_threshold = case["params"]["WAMP_threshold"]
+        .as_f64()
+        .unwrap_or(p.WAMP_threshold);
+    p
+}
+
+#[test]
+fn every_libemg_feature_matches_libemg_on_real_windows() {
+    let doc = doc();
+    let mut worst: Vec<(f64, String)> = Vec::new();
+    let mut compared = 0usize;
+    for case in doc["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        let fs = case["fs"].as_f64().unwrap();
+        let (channels, n) = shape(case);
+        let names: Vec<String> = LIBEMG_FEATURES.iter().map(|s| s.to_string()).collect();
+        let mut ex =
+            RegistryFeatures::new("libemg", &names, &params(case), fs, n, channels).unwrap();
+        let mut out = vec![0.0; ex.len()];
+        for (wi, w) in windows(case).iter().enumerate() {
+            ex.extract_rows(w, &mut out);
+            let mut at = 0usize;
+            for f in LIBEMG_FEATURES {
+                let want = case["features"][f][wi].as_array().unwrap();
+                for (i, v) in want.iter().enumerate() {
+                    let got = out[at + i];
+                    let place = format!("{name} window {wi} {f}[{i}]");
+                    match v.as_f64() {
+                        None => assert_eq!(got, 0.0, "{place}: LibEMG undefined, want 0"),
+                        Some(v) if COUNTS.contains(&f) => assert_eq!(got, v, "{place}"),
+                        Some(v) => {
+                            // Relative, with a floor for values that are rounding residue
+                            // around 0 (a slope of two equal halves: 1e-17 against 0).
+                            let err = (got - v).abs() / v.abs().max(1e-3);
+                            assert!(err <= 1e-9, "{place}: {got} vs LibEMG {v} ({err:e})");
+                            worst.push((err, place));
+                        }
+                    }
+                    compared += 1;
+                }
+                at += want.len();
+            }
+            assert_eq!(at, ex.len(), "{name}: widths agree with LibEMG's");
+        }
+    }
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    eprintln!(
+        "{compared} values compared; worst {:?}",
+        &worst[..3.min(worst.len())]
+    );
+    assert!(compared > 5000, "{compared}");
+}
+
+#[test]
+fn eeg_band_power_matches_scipy_periodogram() {
+    let doc = doc();
+    let eeg = &doc["eeg"];
+    let fs = eeg["fs"].as_f64().unwrap();
+    let (channels, n) = shape(eeg);
+    let names: Vec<String> = myograsp::features::registry::EEG_FEATURES
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut ex =
+        RegistryFeatures::new("eeg", &names, &LibemgParams::default(), fs, n, channels).unwrap();
+    let mut out = vec![0.0; ex.len()];
+    for (wi, w) in windows(eeg).iter().enumerate() {
+        ex.extract_rows(w, &mut out);
+        for c in 0..channels {
+            for b in 0..5 {
+                for (kind, off) in [("absolute", 0), ("relative", 5)] {
+                    let want = eeg[kind][wi][c][b].as_f64().unwrap();
+                    // Per-channel layout: feature (band) major, channel minor.
+                    let got = out[(off + b) * channels + c];
+                    let err = (got - want).abs() / want.abs().max(1e-300);
+                    assert!(
+                        err <= 1e-9,
+                        "window {wi} ch{c} band {b} {kind}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+        // The alpha rhythm (10 Hz, amplitude 2) dominates channel 1.
+        assert!(out[2 * channels] > out[channels] && out[7 * channels] > 0.5);
+    }
+}
