@@ -201,3 +201,23 @@ fn libemg_features_by_name_and_group_from_the_configuration() {
         }
     }
 }
+
+#[test]
+fn the_feature_list_names_every_set_and_parameter() {
+    let o = Command::new(BIN).arg("feature-list").output().unwrap();
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    for want in [
+        "TDPSD      set = \"libemg\"; group = \"TDPSD\"    M0, M2, M4, SPARSI, IRF, WLF",
+        "paper      set = \"paper\"",
+        "  WAMP       WAMP_threshold",
+        "  MDF        rate: the recording's",
+        "  RGAMMA     rate: the recording's",
+    ] {
+        assert!(text.contains(want), "no `{want}` in\n{text}");
+    }
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("  ")).count(),
+        14 + 60
+    );
+}

@@ -49,3 +49,37 @@ pub fn run(a: FeaturesArgs) -> Result<()> {
     );
     Ok(())
 }
+
+/// Arguments of `myograsp feature-list`.
+#[derive(Debug, Args)]
+pub struct FeatureListArgs {}
+
+/// Runs `myograsp feature-list`: every named set and every registry feature with the
+/// parameters it reads.
+pub fn list(_a: FeatureListArgs) -> Result<()> {
+    use crate::features::registry::{named_sets, parameters, EEG_FEATURES, LIBEMG_FEATURES};
+    println!("Named sets ([features] lines; docs/features.md):");
+    for s in named_sets() {
+        println!(
+            "  {:<10} {:<34} {}",
+            s.name,
+            s.selects.replace('\n', "; "),
+            s.features.join(", ")
+        );
+    }
+    println!("\nRegistry features (set = \"libemg\" or \"eeg\", names = [...]); parameters in [features.libemg]:");
+    for f in LIBEMG_FEATURES.iter().chain(EEG_FEATURES.iter()) {
+        let p: Vec<&str> = parameters(f)
+            .iter()
+            .map(|k| {
+                if *k == "fs" {
+                    "rate: the recording's"
+                } else {
+                    k
+                }
+            })
+            .collect();
+        println!("{}", format!("  {f:<10} {}", p.join(", ")).trim_end());
+    }
+    Ok(())
+}

@@ -37,6 +37,8 @@ pub struct Cli {
 pub enum Command {
     /// Compute the feature table of recordings: one CSV row per window.
     Features(features::FeaturesArgs),
+    /// List the feature sets and the registry's features (LibEMG's names, EEG band power).
+    FeatureList(features::FeatureListArgs),
     /// Train a grasp classifier: grid search, grouped cross-validation, model file.
     Train(train::TrainArgs),
     /// Evaluate a saved model on recordings (calibration, adaptation, LibEMG metrics).
@@ -65,6 +67,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Features(a) => features::run(a),
+        Command::FeatureList(a) => features::list(a),
         Command::Train(a) => train::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Adapt(a) => adapt::run(a),
@@ -82,8 +85,8 @@ pub fn run(cli: Cli) -> Result<()> {
 /// The recordings and configuration a command reads (`--data`, `--fs`, `--config`).
 #[derive(Debug, Args)]
 pub struct DataArgs {
-    /// A .mat file (UCI or continuous NinaPro/UniBo layout), a .csv recording, or a
-    /// directory of them; repeat to join several (e.g. the days of one wearer).
+    /// A .mat file (UCI or continuous NinaPro/UniBo layout), a .csv recording, an EDF+/BDF+
+    /// file, or a directory of them; repeat to join several (e.g. the days of one wearer).
     #[arg(long, required = true)]
     pub data: Vec<PathBuf>,
     /// Sampling rate in Hz for files that do not state it (MAT-files; default 500).

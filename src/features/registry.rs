@@ -196,6 +196,67 @@ pub const GROUPS: [&str; 11] = [
     "HTD", "TSTD", "DFTR", "ITD", "HJORTH", "LS4", "LS9", "TDPSD", "TDAR", "MSWT", "EEG",
 ];
 
+/// The parameters (by LibEMG's name) a registry feature reads; `*_fs` is always the
+/// recording's rate.
+pub fn parameters(name: &str) -> &'static [&'static str] {
+    match name {
+        "WAMP" => &["WAMP_threshold"],
+        "SSC" => &["SSC_threshold"],
+        "AR" => &["AR_order"],
+        "CC" => &["CC_order"],
+        "MAVSLP" => &["MAVSLP_segment"],
+        "TM" => &["TM_order"],
+        "SM" => &["SM_order", "fs"],
+        "SAMPEN" => &["SAMPEN_dim", "SAMPEN_tolerance"],
+        "FUZZYEN" => &["FUZZYEN_dim", "FUZZYEN_tolerance", "FUZZYEN_win"],
+        "MDF" | "MNF" | "DFTR" | "WENG" | "WV" | "WWL" | "WENT" => &["fs"],
+        n if EEG_FEATURES.contains(&n) => &["fs"],
+        _ => &[],
+    }
+}
+
+/// One named feature set, as `[features]` selects it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedSet {
+    /// The set's name (`paper`, `hudgins`, a LibEMG group …).
+    pub name: &'static str,
+    /// The `[features]` lines that select it.
+    pub selects: String,
+    /// Its features per channel, in output order.
+    pub features: Vec<&'static str>,
+}
+
+/// Every named set myograsp computes: its own (`paper`, `hudgins`, `amplitude`, computed by
+/// their own extractors), LibEMG's groups, and EEG band power (computed by the registry).
+pub fn named_sets() -> Vec<NamedSet> {
+    let mut out = vec![
+        NamedSet {
+            name: "paper",
+            selects: "set = \"paper\"  (per wavelet of `wavelets`, level `level`)".into(),
+            features: super::A3_FEATURES.to_vec(),
+        },
+        NamedSet {
+            name: "hudgins",
+            selects: "set = \"hudgins\"".into(),
+            features: vec!["mav", "zc", "ssc", "wl"],
+        },
+        NamedSet {
+            name: "amplitude",
+            selects: "set = \"amplitude\"".into(),
+            features: vec!["mav"],
+        },
+    ];
+    for g in GROUPS {
+        let set = if g == "EEG" { "eeg" } else { "libemg" };
+        out.push(NamedSet {
+            name: g,
+            selects: format!("set = \"{set}\"\ngroup = \"{g}\""),
+            features: group(g).map(|f| f.to_vec()).unwrap_or_default(),
+        });
+    }
+    out
+}
+
 /// How a feature's values are laid out, as LibEMG lays them out.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Layout {
