@@ -1,6 +1,8 @@
 //! The feature registry against LibEMG itself (fixtures by tests/golden/gen_libemg.py: LibEMG
 //! 2.0.3's `FeatureExtractor` on conditioned UCI DB1 and myo-armband windows, with default and
-//! changed parameters) and EEG band power against `scipy.signal.periodogram`. Counts must be
+//! changed parameters, and on edge windows: a constant, silence with spikes, coarse steps
+//! with ties and zeros, at 1000 Hz and 77 samples) and EEG band power against
+//! `scipy.signal.periodogram`. Counts must be
 //! equal; continuous values within 1e-9 relative (of at least 1e-3: conditioned values are
 //! of order 0.01 to 1, and a difference that is 0 here may be 1e-17 there); where LibEMG gives NaN or ±inf, myograsp
 //! gives 0 (as LibEMG's `fix_feature_errors=True`).
@@ -65,16 +67,42 @@ fn every_libemg_feature_matches_libemg_on_real_windows() {
                 for (i, v) in want.iter().enumerate() {
                     let got = out[at + i];
                     let place = format!("{name} window {wi} {f}[{i}]");
+                    let mut within = |want: f64, tol: f64| {
+                        // Relative, with a floor for values that are rounding residue
+                        // around 0 (a slope of two equal halves: 1e-17 against 0).
+                        let err = (got - want).abs() / want.abs().max(1e-3);
+                        assert!(err <= tol, "{place}: {got} vs LibEMG {want} ({err:e})");
+                        worst.push((err, place.clone()));
+                    };
+                    // The edge windows' constants and silences leave values made of
+                    // rounding residue in LibEMG's DWT (a constant's WENT: 1.2e-9).
+                    let tol = if name == "edge" { 1e-8 } else { 1e-9 };
                     match v.as_f64() {
-                        None => assert_eq!(got, 0.0, "{place}: LibEMG undefined, want 0"),
-                        Some(v) if COUNTS.contains(&f) => assert_eq!(got, v, "{place}"),
-                        Some(v) => {
-                            // Relative, with a floor for values that are rounding residue
-                            // around 0 (a slope of two equal halves: 1e-17 against 0).
-                            let err = (got - v).abs() / v.abs().max(1e-3);
-                            assert!(err <= 1e-9, "{place}: {got} vs LibEMG {v} ({err:e})");
-                            worst.push((err, place));
+                        // LibEMG's WENT is NaN where a band holds an exact zero (0 · ln 0):
+                        // myograsp takes 0 · ln 0 = 0, checked against that entropy.
+                        None if f == "WENT" => {
+                            let c = i % channels;
+                            let band = i / channels;
+                            let defined = case["checks"]["WENT_defined"][wi][band * channels + c]
+                                .as_f64()
+                                .unwrap_or(0.0);
+                            within(defined, tol);
                         }
+                        None => assert_eq!(got, 0.0, "{place}: LibEMG undefined, want 0"),
+                        // A flat spectrum puts the half-power point on a bin edge, where
+                        // rounding decides: one bin either way.
+                        Some(v)
+                            if f == "MDF"
+                                && case["checks"]["MDF_tie"][wi][i].as_bool() == Some(true) =>
+                        {
+                            let bin = fs / (n.next_power_of_two() as f64);
+                            assert!((got - v).abs() <= bin, "{place}: {got} vs LibEMG {v}");
+                        }
+                        Some(v) if COUNTS.contains(&f) => assert_eq!(got, v, "{place}"),
+                        // Both at the 1e-10 floor of LibEMG's wavelet logarithms: no energy
+                        // on either side, only rounding residue (a constant window's DWT).
+                        Some(v) if v < -20.0 && got < -20.0 && f.starts_with('W') => {}
+                        Some(v) => within(v, tol),
                     }
                     compared += 1;
                 }

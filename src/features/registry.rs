@@ -728,17 +728,27 @@ impl RegistryFeatures {
             "LD" => (x.iter().map(|v| (v.abs() + 1.0).ln()).sum::<f64>() / n).exp(),
             "MAVFD" => d1.iter().map(|v| v.abs()).sum::<f64>() / (n - 1.0),
             "MPK" => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            // scipy.stats: undefined (NaN, then 0) where the variance is within rounding of
+            // zero relative to the mean.
             "SKEW" => {
                 let m = x.iter().sum::<f64>() / n;
                 let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
                 let m3 = x.iter().map(|v| (v - m).powi(3)).sum::<f64>() / n;
-                m3 / m2.powf(1.5)
+                if m2 <= (f64::EPSILON * m).powi(2) {
+                    f64::NAN
+                } else {
+                    m3 / m2.powf(1.5)
+                }
             }
             "KURT" => {
                 let m = x.iter().sum::<f64>() / n;
                 let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
                 let m4 = x.iter().map(|v| (v - m).powi(4)).sum::<f64>() / n;
-                m4 / (m2 * m2)
+                if m2 <= (f64::EPSILON * m).powi(2) {
+                    f64::NAN
+                } else {
+                    m4 / (m2 * m2)
+                }
             }
             "PAP" => {
                 let (m0, m2, m4) = (sum_sq(x).sqrt(), sum_sq(d1).sqrt(), sum_sq(d2).sqrt());

@@ -16,6 +16,8 @@ subject's recording, divided by its peak 250 ms moving RMS):
 - `myo`: 6 windows of myo-armband Male2 training0 (8 channels, 200 Hz, 50 samples), for the
   channel-pair (phasor) features and a 200 Hz rate;
 - `params`: the UCI windows with every LibEMG parameter away from its default;
+- `edge`: 77-sample windows of 3 channels at 1000 Hz that LibEMG meets in the field: noise,
+  a constant, silence with two spikes, and coarse steps with ties and exact zeros;
 - `eeg`: synthetic 2 s windows at 250 Hz (an alpha rhythm, theta, noise) for band power.
 
 Every `*_fs` is given the recording's rate. COMP and MAVSLP (segments > 2) are computed one
@@ -90,6 +92,18 @@ def eeg_windows():
     return np.array(out), fs
 
 
+def edge_windows():
+    rng = np.random.default_rng(11)
+    n = 77
+    noise = rng.standard_normal((3, n)) * 0.2
+    const = np.full((3, n), 0.5)
+    spikes = np.zeros((3, n))
+    spikes[:, 20] = 1.0
+    spikes[1, 50] = -0.7
+    steps = np.round(rng.standard_normal((3, n)) * 2.0) / 4.0
+    return np.array([noise, const, spikes, steps]), 1000.0
+
+
 def libemg_all(w, fs, params):
     res = {}
     for f in FEATURES:
@@ -110,6 +124,29 @@ def libemg_all(w, fs, params):
             v = getattr(FE, f"get{f}feat")(w, **p)
         res[f] = np.asarray(v, dtype=float).reshape(w.shape[0], -1).tolist()
     return res
+
+
+def checks(w, fs):
+    """What the Rust test needs beside LibEMG's values: WENT with 0 · ln 0 taken as 0 (where
+    LibEMG's is NaN: a band with an exact zero coefficient), and whether each MDF's
+    half-power point is a tie (a flat spectrum puts it on a bin edge, decided by rounding)."""
+    import pywt
+
+    order = int(np.floor(np.log(fs / 2) / np.log(2) - 1))
+    with np.errstate(all="ignore"):
+        bands = pywt.wavedec(w, wavelet="sym8", level=order, axis=2)
+        went = []
+        for c in bands:
+            p = c**2 / np.sum(c**2, axis=2, keepdims=True)
+            went.append(-np.sum(np.where(p > 0, p * np.log(np.where(p > 0, p, 1.0)), 0.0), axis=2))
+        went = np.hstack(went)
+    nfft = 1 << (w.shape[2] - 1).bit_length()
+    spec = np.fft.fft(w, nfft, axis=2) / w.shape[2]
+    pw = np.real(spec * np.conj(spec))[:, :, : nfft // 2]
+    total = pw.sum(axis=2, keepdims=True)
+    cum = np.cumsum(pw, axis=2)
+    tie = np.any(np.abs(cum - total / 2) <= 1e-9 * total, axis=2)
+    return {"WENT_defined": went.tolist(), "MDF_tie": tie.tolist()}
 
 
 def nan_to_null(o):
@@ -144,6 +181,10 @@ def main():
         "SAMPEN_tolerance": 0.2, "FUZZYEN_dim": 3, "FUZZYEN_tolerance": 0.25, "FUZZYEN_win": 3,
     }
     out["cases"].append({"name": "params", "fs": fs, "params": params, "windows": uci.tolist(), "features": libemg_all(uci, fs, params)})
+    edge, fs4 = edge_windows()
+    out["cases"].append({"name": "edge", "fs": fs4, "params": {}, "windows": edge.tolist(), "features": libemg_all(edge, fs4, {})})
+    for case in out["cases"]:
+        case["checks"] = checks(np.array(case["windows"]), case["fs"])
     eeg, fs3 = eeg_windows()
     a, r = band_powers(eeg, fs3)
     out["eeg"] = {"fs": fs3, "windows": eeg.tolist(), "absolute": a.tolist(), "relative": r.tolist()}
