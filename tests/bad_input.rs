@@ -47,7 +47,7 @@ fn unknown_layout_and_empty_directory() {
     std::fs::create_dir(&empty).unwrap();
     let err = err_of(&empty);
     assert!(
-        err.contains("empty") && err.contains("no .mat or .csv"),
+        err.contains("empty") && err.contains("no .mat, .csv, .edf or .bdf"),
         "{err}"
     );
     let p = write(dir.path(), "other.mat", &uci(&[("emg", 3, 10, 0.0)]));
