@@ -1,6 +1,7 @@
 //! Where decisions go: the hand link. A grasp decision becomes the protocol's
 //! `>>HG<grasp>Z` (see docs/protocol.md), written to a file, sent over a serial link to a
-//! hand, or given to the simulated hand in-process.
+//! hand, or handed to the simulated hand, which runs on its own thread beside the decision
+//! path as a real hand runs beside its link: a decision's latency ends at the hand-off.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -20,8 +21,8 @@ pub enum HandTarget {
     None,
     /// `file:<path>`: one command line per decision.
     File(PathBuf),
-    /// `sim`: the simulated hand in-process (planner, master, plant), advanced by one window
-    /// increment of simulated time per decision.
+    /// `sim`: the simulated hand in-process (planner, master, plant) on its own thread,
+    /// advanced by one window increment of simulated time per decision, in order.
     Sim,
     /// `serial:<path>[,baud]`: a hand (or `myograsp hand`) on a serial link; a command is
     /// sent when the grasp changes and its answer awaited.
@@ -66,7 +67,7 @@ impl HandTarget {
                     threaded: false,
                     ..HandSetup::default()
                 };
-                Out::Sim(Box::new(HandSystem::new(setup)?), step_s)
+                Out::Sim(SimLink::start(HandSystem::new(setup)?, step_s)?)
             }
             HandTarget::Serial(p, baud) => Out::Serial(Box::new(HandClient::open(p, *baud)?)),
         };
@@ -74,6 +75,7 @@ impl HandTarget {
             out,
             last: String::new(),
             report: HandReport::default(),
+            stopped: false,
         })
     }
 }
@@ -81,7 +83,7 @@ impl HandTarget {
 enum Out {
     None,
     File(std::io::BufWriter<std::fs::File>, PathBuf),
-    Sim(Box<HandSystem>, f64),
+    Sim(SimLink),
     Serial(Box<HandClient>),
 }
 
@@ -103,6 +105,8 @@ pub struct HandSink {
     /// once it has held the longest name).
     last: String,
     report: HandReport,
+    /// The safe state was commanded (once is enough).
+    stopped: bool,
 }
 
 impl HandSink {
@@ -132,9 +136,9 @@ impl HandSink {
                 let r = writeln!(w, ">>HG{grasp}Z").and_then(|_| w.flush());
                 r.map_err(|e| Error::io(path.as_path(), e))?;
             }
-            Out::Sim(h, _) => {
+            Out::Sim(link) => {
                 if changed {
-                    h.grasp(grasp)?;
+                    link.send(SimCmd::Grasp(grasp.to_string()))?;
                     self.report.commands += 1;
                 }
             }
@@ -157,30 +161,42 @@ impl HandSink {
     }
 
     /// Lets the simulated hand run for the time one decision stands for (after the
-    /// decision's latency has been taken: the command was delivered at `send`).
+    /// decision's latency has been taken: the command was handed over at `send`). The hand's
+    /// thread runs it; this only queues the step, in order.
     pub fn advance(&mut self) -> Result<()> {
-        if let Out::Sim(h, step) = &mut self.out {
-            let n = (*step / h.master().dt()).round() as u64;
-            for _ in 0..n {
-                h.run_ticks(1)?;
-                for f in crate::control::Finger::ALL {
-                    self.report.max_force_n = self.report.max_force_n.max(h.plant().forces(f)[2]);
-                }
+        if let Out::Sim(link) = &mut self.out {
+            link.send(SimCmd::Advance)?;
+        }
+        Ok(())
+    }
+
+    /// Waits for the simulated hand to run every queued step and takes its figures; the
+    /// other sinks have nothing to wait for. A failure of the hand's thread is returned.
+    pub fn finish(&mut self) -> Result<()> {
+        if let Out::Sim(link) = &mut self.out {
+            if let Some(r) = link.finish()? {
+                self.report.max_force_n = r.max_force_n;
+                self.report.seconds = r.seconds;
             }
-            self.report.seconds = h.plant().time_s();
         }
         Ok(())
     }
 
     /// Puts the hand in its safe state after a failed stream: every finger stopped
-    /// (`>>HCOF`: over a serial link best effort, in the command log as a line).
+    /// (`>>HCOF`: over a serial link best effort, in the command log as a line). Once: a
+    /// second call does nothing.
     pub fn safe_stop(&mut self) {
+        if std::mem::replace(&mut self.stopped, true) {
+            return;
+        }
         match &mut self.out {
             Out::None => {}
             Out::File(w, _) => {
                 let _ = writeln!(w, "{}", Command::StopAll.encode()).and_then(|_| w.flush());
             }
-            Out::Sim(h, _) => h.safe_state(),
+            Out::Sim(link) => {
+                let _ = link.send(SimCmd::SafeStop);
+            }
             Out::Serial(c) => c.stop_all(),
         }
     }
@@ -196,5 +212,88 @@ impl HandSink {
     /// What the hand did (zeros for `none` and `file`).
     pub fn report(&self) -> &HandReport {
         &self.report
+    }
+}
+
+/// What the decision path hands the simulated hand's thread.
+enum SimCmd {
+    /// Form this grasp (a changed decision).
+    Grasp(String),
+    /// Run the time one decision stands for.
+    Advance,
+    /// Stop every finger (the stream failed).
+    SafeStop,
+}
+
+/// The simulated hand on its own thread, fed in order through an unbounded channel, so the
+/// decision path never waits for the physics; [`SimLink::finish`] waits for it to catch up.
+struct SimLink {
+    tx: Option<crossbeam_channel::Sender<SimCmd>>,
+    thread: Option<std::thread::JoinHandle<Result<HandReport>>>,
+}
+
+impl SimLink {
+    fn start(mut hand: HandSystem, step_s: f64) -> Result<Self> {
+        let (tx, rx) = crossbeam_channel::unbounded::<SimCmd>();
+        let thread = std::thread::Builder::new()
+            .name("sim-hand".into())
+            .spawn(move || {
+                let mut report = HandReport::default();
+                let ticks = (step_s / hand.master().dt()).round() as u64;
+                for cmd in rx.iter() {
+                    match cmd {
+                        SimCmd::Grasp(g) => {
+                            hand.grasp(&g)?;
+                        }
+                        SimCmd::Advance => {
+                            for _ in 0..ticks {
+                                hand.run_ticks(1)?;
+                                for f in crate::control::Finger::ALL {
+                                    report.max_force_n =
+                                        report.max_force_n.max(hand.plant().forces(f)[2]);
+                                }
+                            }
+                            report.seconds = hand.plant().time_s();
+                        }
+                        SimCmd::SafeStop => hand.safe_state(),
+                    }
+                }
+                Ok(report)
+            })
+            .map_err(|e| Error::io("sim-hand thread", e))?;
+        Ok(SimLink {
+            tx: Some(tx),
+            thread: Some(thread),
+        })
+    }
+
+    fn send(&mut self, cmd: SimCmd) -> Result<()> {
+        match &self.tx {
+            Some(tx) => tx.send(cmd).map_err(|_| {
+                Error::data(
+                    "simulated hand",
+                    "its thread stopped (see the stream's error)",
+                )
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Closes the queue and joins the thread: its report, once (`None` after).
+    fn finish(&mut self) -> Result<Option<HandReport>> {
+        self.tx = None;
+        match self.thread.take() {
+            None => Ok(None),
+            Some(t) => match t.join() {
+                Ok(r) => r.map(Some),
+                Err(_) => Err(Error::data("simulated hand", "its thread panicked")),
+            },
+        }
+    }
+}
+
+impl Drop for SimLink {
+    fn drop(&mut self) {
+        let _ = self.finish();
     }
 }

@@ -294,6 +294,16 @@ pub fn run_reporting(
                 .is_none()
                 .then(|| stage_err("source", "stopped before the end of its input"))
         });
+        // The simulated hand runs beside the decisions: a failed stream stops it, and the
+        // run ends when it has run every decision's time (the wall clock counts its wait).
+        if failure.is_some() {
+            sink.safe_stop();
+        }
+        let failure = match (failure, sink.finish()) {
+            (Some(f), _) => Some(f),
+            (None, Err(e)) => Some(e),
+            (None, Ok(())) => None,
+        };
         let source = stats.unwrap_or_default();
         let wall = t0.elapsed().as_secs_f64();
         let stream_seconds = source.samples as f64 / fs;
