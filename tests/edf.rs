@@ -2,6 +2,8 @@
 //! from annotations, the CLI reading them, and malformed files refused with their place
 //! (fixtures by tests/fixtures/gen_edf.py).
 
+mod common;
+use common::floats;
 use std::path::Path;
 use std::process::Command;
 
@@ -13,14 +15,6 @@ const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 fn expected() -> Value {
     let text = std::fs::read_to_string("tests/fixtures/edf/expected.json").unwrap();
     serde_json::from_str(&text).unwrap()
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
 }
 
 #[test]

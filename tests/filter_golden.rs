@@ -2,6 +2,8 @@
 //! `signal.iirnotch` designs run by `signal.sosfilt` from zero state (fixtures by
 //! tests/golden/gen_filters.py), on synthetic signals and on a UCI DB1 trial.
 
+mod common;
+use common::floats;
 use myograsp::io::Dataset;
 use myograsp::signal::FilterConfig;
 use serde_json::Value;
@@ -16,14 +18,6 @@ fn config(case: &Value) -> FilterConfig {
             .map(|b| [b[0].as_f64().unwrap(), b[1].as_f64().unwrap()]),
         bandpass_order: case["bandpass_order"].as_u64().unwrap() as usize,
     }
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
 }
 
 /// Largest |got − want| over the output's peak magnitude.

@@ -2,19 +2,13 @@
 //! Platt sigmoids against scikit-learn's `_sigmoid_calibration`, pairwise coupling against a
 //! direct solve of Wu, Lin & Weng's method-2 system.
 
+mod common;
+use common::floats;
 use myograsp::model::probability::{Coupling, PairSigmoids};
 use myograsp::train::fit::fit_sigmoid;
 
 fn golden() -> serde_json::Value {
     serde_json::from_str(include_str!("golden/probability.json")).unwrap()
-}
-
-fn floats(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
 }
 
 #[test]

@@ -8,7 +8,8 @@ use std::time::Duration;
 
 use myograsp::io::Dataset;
 use myograsp::stream::frame::encode;
-use serialport::SerialPort;
+
+mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 
@@ -50,16 +51,7 @@ fn a_guided_session_over_a_pty_is_labelled_by_its_cues_and_trains() {
     std::fs::write(&protocol, PROTOCOL).unwrap();
     let out = dir.path().join("session.csv");
 
-    let (mut master, slave) = serialport::TTYPort::pair().expect("pty pair");
-    let slave_name = slave.name().expect("slave name");
-    drop(slave);
-    {
-        use std::os::fd::AsRawFd;
-        let fd = master.as_raw_fd();
-        // SAFETY: fcntl on a descriptor this test owns; no memory is passed.
-        let ok = unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
-        assert_eq!(ok, 0, "FD_CLOEXEC on the pty master");
-    }
+    let (mut master, slave_name) = common::pty_pair();
     let mut child = Command::new(BIN)
         .args(["record", "--input"])
         .arg(format!("serial:{slave_name}"))

@@ -9,7 +9,8 @@ use std::time::Duration;
 use myograsp::config::Config;
 use myograsp::stream::frame::encode;
 use myograsp::train::{train, GridConfig, TrainOptions};
-use serialport::SerialPort;
+
+mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 
@@ -29,19 +30,7 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
     let model_path = dir.path().join("m.json");
     model.save(&model_path).unwrap();
 
-    let (mut master, slave) = serialport::TTYPort::pair().expect("pty pair");
-    let slave_name = slave.name().expect("slave name");
-    // `pair()` holds the slave with an exclusive lock; let go so the stream can open it
-    // (the pseudo-terminal lives on while the master is open).
-    drop(slave);
-    // The child must not inherit the master, or closing it here would never hang up the link.
-    {
-        use std::os::fd::AsRawFd;
-        let fd = master.as_raw_fd();
-        // SAFETY: fcntl on a descriptor this test owns; no memory is passed.
-        let ok = unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
-        assert_eq!(ok, 0, "FD_CLOEXEC on the pty master");
-    }
+    let (mut master, slave_name) = common::pty_pair();
     let summary = dir.path().join("s.json");
     let child = Command::new(BIN)
         .args(["stream", "--model"])

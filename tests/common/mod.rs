@@ -1,4 +1,6 @@
-//! Shared by the stream tests: a small model trained on simulated sEMG.
+//! Shared by the integration tests: a small model trained on simulated sEMG, a
+//! pseudo-terminal pair for serial tests, and reading golden JSON arrays. Each test crate
+//! uses some of them.
 
 use std::path::{Path, PathBuf};
 
@@ -8,6 +10,7 @@ use myograsp::train::{train, GridConfig, TrainOptions};
 
 /// Trains on 3 simulated trials per class at C = 8, γ = 2^−5 (3 folds) and saves the model
 /// as `m.json` in `dir`.
+#[allow(dead_code)]
 pub fn quick_model(dir: &Path) -> PathBuf {
     let data = simulate(&SimConfig {
         trials_per_class: 3,
@@ -24,4 +27,34 @@ pub fn quick_model(dir: &Path) -> PathBuf {
         .save(&path)
         .expect("saving the model");
     path
+}
+
+/// A pseudo-terminal pair for a child process to open as a serial port: the master, and the
+/// slave's device path. The slave is let go (`pair()` holds it with an exclusive lock; the
+/// terminal lives on while the master is open), and the master is not inherited by children,
+/// so closing it here hangs up the link.
+#[allow(dead_code)]
+pub fn pty_pair() -> (serialport::TTYPort, String) {
+    use serialport::SerialPort;
+    let (master, slave) = serialport::TTYPort::pair().expect("pty pair");
+    let name = slave.name().expect("slave name");
+    drop(slave);
+    {
+        use std::os::fd::AsRawFd;
+        let fd = master.as_raw_fd();
+        // SAFETY: fcntl on a descriptor this test owns; no memory is passed.
+        let ok = unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
+        assert_eq!(ok, 0, "FD_CLOEXEC on the pty master");
+    }
+    (master, name)
+}
+
+/// A golden file's JSON array of numbers.
+#[allow(dead_code)]
+pub fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
 }

@@ -65,6 +65,54 @@ fn group_name(g: &[Finger]) -> String {
     g.iter().map(|&f| name(f)).collect::<Vec<_>>().join(" = ")
 }
 
+type Panel<'a> = ChartContext<
+    'a,
+    SVGBackend<'a>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+type DrawError<'a> = plotters::drawing::DrawingAreaErrorKind<std::io::Error>;
+
+/// One panel against time in ms, 0 to `y_top`, with numbered ticks and a light grid.
+fn panel<'a>(
+    area: &Area<'a>,
+    t_end: f64,
+    y_top: f64,
+    y_desc: &str,
+    err: &impl Fn(DrawError<'a>) -> crate::error::Error,
+) -> Result<Panel<'a>> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .margin_right(30)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t_end, 0.0..y_top)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (ms)")
+        .y_desc(y_desc)
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
+/// The panel's legend, lower right.
+fn legend<'a>(
+    chart: &mut Panel<'a>,
+    err: &impl Fn(DrawError<'a>) -> crate::error::Error,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .draw()
+        .map_err(err)
+}
+
 /// Draws `trace` of the grasp `report` describes to `path`.
 pub fn grasp_svg(path: &Path, trace: &[TraceRow], report: &GraspReport) -> Result<()> {
     let t_end = trace.last().map_or(1.0, |r| r.t * 1000.0).max(1.0);
@@ -134,22 +182,7 @@ pub fn grasp_svg(path: &Path, trace: &[TraceRow], report: &GraspReport) -> Resul
         .map_err(&err)?;
         let (upper, lower) = body.split_vertically(355);
 
-        let mut angles = ChartBuilder::on(&upper)
-            .margin(10)
-            .margin_right(30)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..t_end, 0.0..max_deg * 1.08)
-            .map_err(&err)?;
-        angles
-            .configure_mesh()
-            .x_desc("time (ms)")
-            .y_desc("joint angle (°)")
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(&err)?;
+        let mut angles = panel(&upper, t_end, max_deg * 1.08, "joint angle (°)", &err)?;
         for g in &groups {
             let f = g[0];
             let c = colour(f);
@@ -202,29 +235,9 @@ pub fn grasp_svg(path: &Path, trace: &[TraceRow], report: &GraspReport) -> Resul
                     EmptyElement::at((x, y)) + seg(0) + seg(1) + seg(2) + seg(3) + seg(4)
                 });
         }
-        angles
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()
-            .map_err(&err)?;
+        legend(&mut angles, &err)?;
 
-        let mut forces = ChartBuilder::on(&lower)
-            .margin(10)
-            .margin_right(30)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..t_end, 0.0..max_n * 1.15)
-            .map_err(&err)?;
-        forces
-            .configure_mesh()
-            .x_desc("time (ms)")
-            .y_desc("fingertip force (N)")
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(&err)?;
+        let mut forces = panel(&lower, t_end, max_n * 1.15, "fingertip force (N)", &err)?;
         if target > 0.0 {
             forces
                 .draw_series(DashedLineSeries::new(
@@ -272,13 +285,7 @@ pub fn grasp_svg(path: &Path, trace: &[TraceRow], report: &GraspReport) -> Resul
                 .label("contact")
                 .legend(|(x, y)| Circle::new((x + 11, y), 5, BLACK.filled()));
         }
-        forces
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()
-            .map_err(&err)?;
+        legend(&mut forces, &err)?;
         root.present().map_err(&err)?;
     }
     save(path, &svg)
