@@ -14,7 +14,7 @@ use crate::stream::source::{self, Input, SourceEvent};
 /// Arguments of `myograsp record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// `serial:<device>[,baud]` (the frame format of docs/protocol.md) or `-` (CSV rows on
+    /// `serial:<device>[,baud]` (the EMG frame format of docs/streaming.md) or `-` (CSV rows on
     /// standard input, the recording format).
     #[arg(long)]
     pub input: String,
