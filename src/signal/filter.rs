@@ -96,7 +96,17 @@ impl FilterConfig {
                     ),
                 ));
             }
-            sections.extend(butterworth_bandpass(self.bandpass_order, lo, hi, fs)?);
+            let bp = butterworth_bandpass(self.bandpass_order, lo, hi, fs)?;
+            if !bp.iter().all(Section::is_stable) {
+                return Err(Error::config(
+                    "signal.bandpass_hz",
+                    format!(
+                        "[{lo}, {hi}] Hz of order {} at {fs} Hz gives an unstable filter (edges too close to 0 or to each other for this rate)",
+                        self.bandpass_order
+                    ),
+                ));
+            }
+            sections.extend(bp);
         }
         if let Some(f0) = self.notch_hz {
             if f0 >= nyquist {
@@ -112,7 +122,17 @@ impl FilterConfig {
                 if f >= nyquist {
                     break;
                 }
-                sections.push(notch(f, self.notch_q, fs));
+                let n = notch(f, self.notch_q, fs);
+                if !n.is_stable() {
+                    return Err(Error::config(
+                        "signal.notch_q",
+                        format!(
+                            "a notch at {f} Hz with Q {} at {fs} Hz is unstable (its width passes the Nyquist frequency): raise Q",
+                            self.notch_q
+                        ),
+                    ));
+                }
+                sections.push(n);
             }
         }
         Ok(Some(FilterDesign { sections }))
@@ -183,6 +203,13 @@ fn butterworth_bandpass(order: usize, lo: f64, hi: f64, fs: f64) -> Result<Vec<S
 impl Section {
     fn is_finite(&self) -> bool {
         self.b.iter().chain(&self.a).all(|v| v.is_finite())
+    }
+
+    /// Both poles strictly inside the unit circle (the stability triangle of
+    /// 1 + a1 z⁻¹ + a2 z⁻²), with coefficients finite.
+    fn is_stable(&self) -> bool {
+        let [a1, a2] = self.a;
+        self.is_finite() && a2.abs() < 1.0 && a1.abs() < 1.0 + a2
     }
 }
 
@@ -363,6 +390,45 @@ mod tests {
             ..FilterConfig::default()
         };
         assert!(bad.check().unwrap_err().to_string().contains("not below"));
+    }
+
+    #[test]
+    fn extreme_settings_design_or_refuse_and_designs_stay_bounded() {
+        // Every edge the checks allow, at rates from 1 Hz to 1 MHz: a design or an error,
+        // never a panic; a design's step response stays bounded.
+        let mut designed = 0;
+        for fs in [1.0, 3.0, 200.0, 500.0, 2000.0, 1e6] {
+            for (lo, hi) in [
+                (0.01, 0.02),
+                (0.01, 0.49),
+                (20.0, 450.0),
+                (1.0, 2.0),
+                (100.0, 499_000.0),
+            ] {
+                for order in [1, 2, 5, 8] {
+                    for notch in [None, Some(1.0), Some(50.0), Some(60.0), Some(100_000.0)] {
+                        let f = FilterConfig {
+                            notch_hz: notch,
+                            notch_harmonics: 20,
+                            notch_q: 0.5,
+                            bandpass_hz: Some([lo, hi]),
+                            bandpass_order: order,
+                        };
+                        let Ok(Some(d)) = f.design(fs) else { continue };
+                        designed += 1;
+                        let mut st = d.state(1);
+                        let mut peak = 0.0f64;
+                        for _ in 0..2000 {
+                            let mut x = [1.0];
+                            st.process(&mut x);
+                            peak = peak.max(x[0].abs());
+                        }
+                        assert!(peak.is_finite() && peak < 1e6, "{f:?} at {fs} Hz: {peak}");
+                    }
+                }
+            }
+        }
+        assert!(designed > 100, "{designed}");
     }
 
     #[test]
