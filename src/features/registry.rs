@@ -1197,6 +1197,58 @@ mod tests {
     }
 
     #[test]
+    fn every_feature_at_extreme_rates_lengths_and_parameters_is_finite_or_refused() {
+        let lo = LibemgParams {
+            AR_order: 1,
+            CC_order: 1,
+            MAVSLP_segment: 2,
+            TM_order: 1,
+            SM_order: 0,
+            SAMPEN_dim: 2,
+            FUZZYEN_dim: 2,
+            FUZZYEN_win: 1,
+            ..LibemgParams::default()
+        };
+        let hi = LibemgParams {
+            AR_order: 32,
+            CC_order: 32,
+            MAVSLP_segment: 64,
+            TM_order: 10,
+            SM_order: 10,
+            SAMPEN_dim: 10,
+            SAMPEN_tolerance: 1e3,
+            FUZZYEN_dim: 10,
+            FUZZYEN_tolerance: 1e-9,
+            FUZZYEN_win: 10,
+            ..LibemgParams::default()
+        };
+        let mut planned = 0;
+        for fs in [1.0, 3.0, 40.0, 200.0, 1e6] {
+            for n in [3usize, 13, 64, 65, 300] {
+                for p in [&lo, &hi, &LibemgParams::default()] {
+                    for name in all() {
+                        let Ok(mut ex) =
+                            RegistryFeatures::new("libemg", &[name.clone()], p, fs, n, 2)
+                        else {
+                            continue;
+                        };
+                        planned += 1;
+                        let mut out = vec![f64::NAN; ex.len()];
+                        let wave: Vec<f64> = (0..2 * n)
+                            .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
+                            .collect();
+                        for data in [wave, vec![0.0; 2 * n], vec![1e6; 2 * n]] {
+                            ex.extract_rows(&data, &mut out);
+                            assert!(out.iter().all(|v| v.is_finite()), "{name} fs {fs} n {n}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(planned > 1000, "{planned}");
+    }
+
+    #[test]
     fn groups_and_bad_names_and_short_windows_are_handled() {
         assert_eq!(group("TDPSD").unwrap().len(), 6);
         assert!(GROUPS.iter().all(|g| group(g).is_some()));
