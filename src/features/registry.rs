@@ -1227,9 +1227,14 @@ mod tests {
             for n in [3usize, 13, 64, 65, 300] {
                 for p in [&lo, &hi, &LibemgParams::default()] {
                     for name in all() {
-                        let Ok(mut ex) =
-                            RegistryFeatures::new("libemg", &[name.clone()], p, fs, n, 2)
-                        else {
+                        let Ok(mut ex) = RegistryFeatures::new(
+                            "libemg",
+                            std::slice::from_ref(&name),
+                            p,
+                            fs,
+                            n,
+                            2,
+                        ) else {
                             continue;
                         };
                         planned += 1;
