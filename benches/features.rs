@@ -3,36 +3,15 @@
 //! Uses a real UCI DB1 window when ../shared is present, the simulator otherwise.
 
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use myograsp::features::FeatureConfig;
-use myograsp::io::Dataset;
-use myograsp::signal::Calibration;
-use myograsp::wavelet::{DwtPlan, Wavelet};
-use ndarray::Array2;
 
-fn window() -> (Array2<f64>, Calibration, &'static str) {
-    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
-    if let Ok(data) = Dataset::load(path, Some(500.0)) {
-        let trials: Vec<_> = data.trials.iter().collect();
-        let cal = Calibration::from_trials(&trials, 125).expect("calibration");
-        let w = data.trials[0]
-            .samples
-            .slice(ndarray::s![1000..1125, ..])
-            .to_owned();
-        return (w, cal, "uci female_1");
-    }
-    let w = myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, 1);
-    let cal = Calibration {
-        offset: vec![0.14; 2],
-        mvc: vec![1.0; 2],
-    };
-    (w, cal, "simulated")
-}
+mod common;
+use myograsp::features::FeatureConfig;
+use myograsp::wavelet::{DwtPlan, Wavelet};
 
 fn bench(c: &mut Criterion) {
-    let (raw, cal, source) = window();
+    let (raw, cal, source) = common::window();
     let cfg = FeatureConfig::default();
     let mut ex = cfg.build(500.0, 125, 2).expect("extractor");
     let mut buf = cal.buffer(125);

@@ -6,34 +6,16 @@
 //! `cargo bench --bench registry`; `-- MAV` for one.
 
 use std::hint::black_box;
-use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use myograsp::features::registry::{LibemgParams, RegistryFeatures, EEG_FEATURES, LIBEMG_FEATURES};
-use myograsp::io::Dataset;
-use myograsp::signal::Calibration;
 
+mod common;
+use myograsp::features::registry::{LibemgParams, RegistryFeatures, EEG_FEATURES, LIBEMG_FEATURES};
+
+/// Channel 1 of the benchmarks' window, conditioned.
 fn channel() -> Vec<f64> {
-    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
-    let (raw, cal) = match Dataset::load(path, Some(500.0)) {
-        Ok(data) => {
-            let trials: Vec<_> = data.trials.iter().collect();
-            let cal = Calibration::from_trials(&trials, 125).expect("calibration");
-            let w = data.trials[0]
-                .samples
-                .slice(ndarray::s![1000..1125, ..])
-                .to_owned();
-            (w, cal)
-        }
-        Err(_) => (
-            myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, 1),
-            Calibration {
-                offset: vec![0.14; 2],
-                mvc: vec![1.0; 2],
-            },
-        ),
-    };
+    let (raw, cal, _) = common::window();
     let mut buf = cal.buffer(125);
     cal.condition(raw.view(), buf.view_mut())
         .expect("condition");

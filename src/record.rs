@@ -148,7 +148,11 @@ impl Protocol {
         if self.rest_label.trim().is_empty() {
             return Err(Error::config("rest_label", "is empty"));
         }
-        if self.repetitions == 0 || self.repetitions * self.cues.len() * 2 > MAX_PHASES {
+        let phases = self
+            .repetitions
+            .saturating_mul(self.cues.len())
+            .saturating_mul(2);
+        if self.repetitions == 0 || phases > MAX_PHASES {
             return Err(Error::config(
                 "repetitions",
                 format!(
@@ -380,10 +384,9 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
     }
 
     fn next_contraction(&self, from: usize) -> Option<&'a Phase> {
-        self.phases[from + 1..]
-            .iter()
-            .take(1)
-            .find(|p| p.kind == PhaseKind::Contraction)
+        self.phases
+            .get(from + 1)
+            .filter(|p| p.kind == PhaseKind::Contraction)
     }
 
     fn repetitions(&self, block: Block) -> usize {
@@ -628,6 +631,9 @@ mod tests {
         let mut p = protocol();
         p.channels = 0;
         assert!(p.check().unwrap_err().to_string().contains("channels"));
+        let mut p = protocol();
+        p.repetitions = usize::MAX;
+        assert!(p.check().unwrap_err().to_string().contains("repetitions"));
         let mut p = protocol();
         p.contraction_s = f64::NAN;
         assert!(p.check().unwrap_err().to_string().contains("contraction_s"));

@@ -283,7 +283,7 @@ struct Needs {
 }
 
 /// One planned feature.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 struct Planned {
     name: &'static str,
     layout: Layout,
@@ -323,6 +323,10 @@ pub struct RegistryFeatures {
     eeg_spec: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
     power: Vec<f64>,
+    /// EEG: the five bands' absolute power of the current channel.
+    bands: [f64; 5],
+    /// EEG: the band of each one-sided bin (0 ..= nfft / 2), if any.
+    band_of: Vec<Option<usize>>,
     dwt: Option<DwtPlan>,
     wavelet_level: usize,
     /// DFTR: each bin's FFT index range (frequencies strictly inside its edges).
@@ -472,6 +476,13 @@ impl RegistryFeatures {
             eeg_spec: vec![Complex::new(0.0, 0.0); nfft],
             fft_scratch: vec![Complex::new(0.0, 0.0); scratch_len],
             power: vec![0.0; nfft / 2 + 1],
+            bands: [0.0; 5],
+            band_of: (0..=nfft / 2)
+                .map(|k| {
+                    let f = k as f64 * (fs / nfft as f64);
+                    EEG_BANDS.iter().position(|&(lo, hi)| f >= lo && f < hi)
+                })
+                .collect(),
             dwt,
             wavelet_level,
             dftr_bins: {
@@ -565,7 +576,7 @@ impl RegistryFeatures {
         for (c, x) in data.chunks_exact(n).enumerate().take(self.channels) {
             self.prepare(x);
             for k in 0..self.features.len() {
-                let f = self.features[k].clone();
+                let f = self.features[k];
                 match f.layout {
                     Layout::PerChannel => {
                         out[f.first + c] = finite(self.scalar(f.name, x));
@@ -658,6 +669,9 @@ impl RegistryFeatures {
                     *s = Complex::new(x.get(k).map_or(0.0, |v| v * scale), 0.0);
                 }
                 fft.process_with_scratch(&mut self.spec, &mut self.fft_scratch);
+                for (p, v) in self.power.iter_mut().zip(&self.spec[..self.nfft / 2]) {
+                    *p = v.norm_sqr();
+                }
             }
             if self.needs.eeg {
                 let mean = x.iter().sum::<f64>() / x.len() as f64;
@@ -665,6 +679,7 @@ impl RegistryFeatures {
                     *s = Complex::new(x.get(k).map_or(0.0, |v| v - mean), 0.0);
                 }
                 fft.process_with_scratch(&mut self.eeg_spec, &mut self.fft_scratch);
+                self.band_power();
             }
         }
         if let Some(plan) = self.dwt.as_mut() {
@@ -781,13 +796,10 @@ impl RegistryFeatures {
 
     /// MDF, MNF, MNP and SM from the shared spectrum (LibEMG: FFT of `nfft` = the next power
     /// of two, divided by the window length; the first `nfft / 2` bins).
-    fn spectral(&mut self, name: &str) -> f64 {
+    fn spectral(&self, name: &str) -> f64 {
         let half = self.nfft / 2;
         let fs = self.fs;
         let freq = |k: usize| k as f64 * fs / self.nfft as f64;
-        for k in 0..half {
-            self.power[k] = self.spec[k].norm_sqr();
-        }
         let pow = &self.power[..half];
         let total: f64 = pow.iter().sum();
         match name {
@@ -818,38 +830,33 @@ impl RegistryFeatures {
         }
     }
 
-    /// Absolute (µV²-style units of the signal squared) or relative band power: the
-    /// one-sided periodogram of the mean-removed window (`scipy.signal.periodogram`, boxcar,
-    /// `nfft` = next power of two, density scaling) summed over the band's bins × bin width.
-    fn eeg(&mut self, name: &str) -> f64 {
-        let relative = name.starts_with('R');
-        let band = EEG_FEATURES.iter().position(|n| *n == name).unwrap_or(0) % 5;
+    /// The five bands' absolute power, once per channel: the one-sided periodogram of the
+    /// mean-removed window (`scipy.signal.periodogram`, boxcar, `nfft` = next power of two,
+    /// density scaling) summed over each band's bins × bin width, in the signal's units
+    /// squared.
+    fn band_power(&mut self) {
         let n = self.n as f64;
         let df = self.fs / self.nfft as f64;
-        let band_power = |s: &[Complex<f64>], (lo, hi): (f64, f64)| {
-            let mut p = 0.0;
-            for (k, v) in s.iter().enumerate().take(self.nfft / 2 + 1) {
-                let f = k as f64 * df;
-                if f >= lo && f < hi {
-                    let one_sided = if k == 0 || k == self.nfft / 2 {
-                        1.0
-                    } else {
-                        2.0
-                    };
-                    p += one_sided * v.norm_sqr() / (self.fs * n) * df;
-                }
+        self.bands = [0.0; 5];
+        for (k, (v, band)) in self.eeg_spec.iter().zip(&self.band_of).enumerate() {
+            if let Some(b) = *band {
+                let one_sided = if k == 0 || k == self.nfft / 2 {
+                    1.0
+                } else {
+                    2.0
+                };
+                self.bands[b] += one_sided * v.norm_sqr() / (self.fs * n) * df;
             }
-            p
-        };
-        let p = band_power(&self.eeg_spec, EEG_BANDS[band]);
-        if relative {
-            let total: f64 = EEG_BANDS
-                .iter()
-                .map(|&b| band_power(&self.eeg_spec, b))
-                .sum();
-            p / total
+        }
+    }
+
+    /// An EEG feature: a band's absolute power, or (`R…`) its share of the five.
+    fn eeg(&self, name: &str) -> f64 {
+        let band = EEG_FEATURES.iter().position(|n| *n == name).unwrap_or(0) % 5;
+        if name.starts_with('R') {
+            self.bands[band] / self.bands.iter().sum::<f64>()
         } else {
-            p
+            self.bands[band]
         }
     }
 

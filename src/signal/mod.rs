@@ -53,6 +53,7 @@ pub struct SignalConfig {
 
 impl Default for SignalConfig {
     fn default() -> Self {
+        let f = FilterConfig::default();
         SignalConfig {
             fs_hz: None,
             window_ms: 250.0,
@@ -60,11 +61,11 @@ impl Default for SignalConfig {
             mvc_window_ms: 250.0,
             mvc_recording: None,
             remove_offset: None,
-            notch_hz: None,
-            notch_harmonics: 3,
-            notch_q: 30.0,
-            bandpass_hz: None,
-            bandpass_order: 4,
+            notch_hz: f.notch_hz,
+            notch_harmonics: f.notch_harmonics,
+            notch_q: f.notch_q,
+            bandpass_hz: f.bandpass_hz,
+            bandpass_order: f.bandpass_order,
         }
     }
 }

@@ -108,7 +108,6 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
     let mut seq = 0u64;
     let mut segment: Option<(Arc<Segment>, Calibration)> = None;
     let mut filter = conditioner.filter_state();
-    let mut frame = vec![0.0f64; ch];
     for ev in io.rx {
         match ev {
             SourceEvent::Segment(s) => {
@@ -127,12 +126,12 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
                     .as_ref()
                     .ok_or_else(|| stage_err("windowing", "samples before a segment"))?;
                 for sample in data.chunks_exact(ch) {
-                    let slot = count % len;
-                    frame.copy_from_slice(sample);
+                    let at = (count % len) * ch;
+                    let slot = &mut ring[at..at + ch];
+                    slot.copy_from_slice(sample);
                     if let Some(f) = filter.as_mut() {
-                        f.process(&mut frame);
+                        f.process(slot);
                     }
-                    ring[slot * ch..(slot + 1) * ch].copy_from_slice(&frame);
                     count += 1;
                     global += 1;
                     if count < len || !(count - len).is_multiple_of(inc) {

@@ -1,0 +1,29 @@
+//! Shared by the feature benchmarks: the window they time.
+
+use std::path::Path;
+
+use myograsp::io::Dataset;
+use myograsp::signal::Calibration;
+use ndarray::Array2;
+
+/// A raw 125-sample, 2-channel window (250 ms at 500 Hz) with its subject's calibration: UCI
+/// DB1 female_1's first trial at sample 1000 when ../shared is present, the simulator
+/// otherwise; and which it is.
+pub fn window() -> (Array2<f64>, Calibration, &'static str) {
+    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
+    if let Ok(data) = Dataset::load(path, Some(500.0)) {
+        let trials: Vec<_> = data.trials.iter().collect();
+        let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+        let w = data.trials[0]
+            .samples
+            .slice(ndarray::s![1000..1125, ..])
+            .to_owned();
+        return (w, cal, "uci female_1");
+    }
+    let w = myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, 1);
+    let cal = Calibration {
+        offset: vec![0.14; 2],
+        mvc: vec![1.0; 2],
+    };
+    (w, cal, "simulated")
+}
