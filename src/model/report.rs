@@ -9,7 +9,7 @@ use crate::metrics::Metrics;
 /// How the grid search went.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridReport {
-    /// `libsvm`, `paper` or `custom`.
+    /// `fast`, `libsvm`, `paper` or `custom`.
     pub preset: String,
     /// Number of (C, γ) points.
     pub points: usize,
@@ -25,6 +25,22 @@ pub struct GridReport {
     pub unconverged: usize,
     /// Every point.
     pub table: Vec<GridPoint>,
+    /// The stages of a coarse-to-fine search (empty for an exhaustive grid).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<SearchStage>,
+}
+
+/// One stage of a coarse-to-fine search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchStage {
+    /// `coarse`, `fine 1`, `fine 2`, …
+    pub name: String,
+    /// Points evaluated in this stage.
+    pub points: usize,
+    /// Wall time of the stage.
+    pub seconds: f64,
+    /// Binary SMO runs the iteration budget stopped before the tolerance.
+    pub budget_stops: usize,
 }
 
 /// Cross-validated figures at the chosen (C, γ).

@@ -35,8 +35,12 @@ pub struct Unit {
     pub correct: Vec<usize>,
     /// Predicted class of each validation window (in the fold's order), for each C.
     pub predictions: Vec<Vec<u8>>,
-    /// SMO runs of the unit that stopped at the iteration cap.
+    /// SMO runs of the unit that stopped at the solver's iteration cap.
     pub unconverged: usize,
+    /// SMO runs of the unit that the search's budget stopped (see
+    /// [`super::search::SearchBudget`]).
+    #[serde(default)]
+    pub budget_stops: usize,
 }
 
 /// The saved progress of one search.
@@ -198,6 +202,7 @@ mod tests {
             correct: vec![3, 4],
             predictions: vec![vec![0, 1, 2], vec![1, 1, 2]],
             unconverged: 0,
+            budget_stops: 0,
         }
     }
 

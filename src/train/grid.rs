@@ -10,7 +10,8 @@ use crate::model::report::GridPoint;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GridConfig {
-    /// `libsvm` (default), `paper`, or `custom` (then `log2_c` and `log2_gamma` are used).
+    /// `fast` (default), `libsvm`, `paper`, or `custom` (then `log2_c` and `log2_gamma` are
+    /// used).
     pub preset: GridPreset,
     /// log₂ C values for `custom`.
     pub log2_c: Vec<f64>,
@@ -24,12 +25,19 @@ pub struct GridConfig {
     pub seed: u64,
     /// SMO stopping tolerance.
     pub eps: f64,
+    /// `fast` only: each binary SMO run of the search stops after this many iterations per
+    /// training sample if the tolerance is not met by then (the chosen point's evaluation
+    /// and final model always run to the tolerance).
+    pub iterations_per_sample: usize,
 }
 
 /// The built-in grids.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum GridPreset {
+    /// Coarse to fine over the libsvm grid, on an iteration budget
+    /// ([`super::coarse_to_fine`]): the libsvm grid's accuracy in a fraction of its time.
+    Fast,
     /// log₂ C = −5, −3, …, 15; log₂ γ = −15, −13, …, 3 (the libsvm guide's; 110 points).
     Libsvm,
     /// log₂ C = −5 … 5 step 1; log₂ γ = 2.0 … 3.8 step 0.2 (Kakoty & Hazarika; 110 points).
@@ -41,13 +49,14 @@ pub enum GridPreset {
 impl Default for GridConfig {
     fn default() -> Self {
         GridConfig {
-            preset: GridPreset::Libsvm,
+            preset: GridPreset::Fast,
             log2_c: Vec::new(),
             log2_gamma: Vec::new(),
             folds: 5,
             eval_folds: 10,
             seed: 42,
             eps: 1e-3,
+            iterations_per_sample: 20,
         }
     }
 }
@@ -62,6 +71,12 @@ impl GridConfig {
         // The solver's tolerance: 0, negative or NaN would run every solve to the iteration
         // cap (hours); above 1 stops before learning anything.
         range("grid.eps", self.eps, 1e-9, 1.0)?;
+        range(
+            "grid.iterations_per_sample",
+            self.iterations_per_sample as f64,
+            1.0,
+            1e6,
+        )?;
         if self.log2_c.len() > 1000 || self.log2_gamma.len() > 1000 {
             return Err(Error::config("grid", "at most 1000 values per axis"));
         }
@@ -92,7 +107,7 @@ impl GridConfig {
     /// The (log₂ C, log₂ γ) axes of the grid.
     pub fn axes(&self) -> Result<(Vec<f64>, Vec<f64>)> {
         let (c, g) = match self.preset {
-            GridPreset::Libsvm => (
+            GridPreset::Fast | GridPreset::Libsvm => (
                 (0..11).map(|i| -5.0 + 2.0 * i as f64).collect(),
                 (0..10).map(|i| -15.0 + 2.0 * i as f64).collect(),
             ),

@@ -5,6 +5,7 @@
 
 pub mod adapt;
 pub mod checkpoint;
+pub mod coarse_to_fine;
 pub mod fit;
 pub mod folds;
 pub mod grid;
@@ -20,7 +21,7 @@ use std::time::Instant;
 use fit::{fit_classifier, fit_on, fit_sigmoids, FitSpec};
 use folds::Folds;
 use grid::select_best;
-use search::{cross_validate, CvProblem};
+use search::{cross_validate, CvProblem, SearchBudget};
 
 use crate::error::{Error, Result};
 use crate::features::FeatureConfig;
@@ -157,39 +158,9 @@ pub fn train(
     let grid = &cfg.grid;
     let (log2_c, log2_gamma) = grid.axes()?;
 
-    // 1. Grid search.
+    // 1. The search.
     let folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.folds, grid.seed)?;
-    let points = log2_c.len() * log2_gamma.len();
-    let bar = progress_bar(
-        opts.progress,
-        (points * grid.folds) as u64,
-        "grid search",
-        "point×folds",
-    );
-    let search = cross_validate(
-        &problem,
-        &folds,
-        &log2_c,
-        &log2_gamma,
-        grid.eps,
-        opts.checkpoint.as_deref(),
-        &mut |done, _total, best| {
-            bar.set_position(done as u64);
-            // The leader's mean is over the folds completed so far, so it may fall as
-            // folds are added: the message says over how many.
-            if let Some(b) = best {
-                bar.set_message(format!(
-                    " · leader over {} of {} folds: C=2^{:.1} γ=2^{:.1}, {:.1} %",
-                    (done / points.max(1)).max(1),
-                    grid.folds,
-                    b.log2_c,
-                    b.log2_gamma,
-                    100.0 * b.cv_accuracy
-                ));
-            }
-        },
-    )?;
-    bar.finish_and_clear();
+    let search = search(&problem, &folds, grid, &log2_c, &log2_gamma, opts)?;
     let best = select_best(&search.points)
         .cloned()
         .ok_or_else(|| Error::data("grid search", "no grid points"))?;
@@ -273,6 +244,7 @@ pub fn train(
             best: best.clone(),
             unconverged: search.unconverged,
             table: search.points,
+            stages: search.stages,
         },
         cv: CvReport {
             folds: grid.eval_folds,
@@ -315,6 +287,95 @@ pub fn train(
     };
     model.validate()?;
     Ok(model)
+}
+
+/// What the search stage of training found.
+struct Searched {
+    points: Vec<GridPoint>,
+    stages: Vec<crate::model::report::SearchStage>,
+    unconverged: usize,
+    seconds: f64,
+}
+
+/// Runs the configured search: coarse to fine on a budget (`fast`), or every point of the
+/// grid to the tolerance (the other presets).
+fn search(
+    problem: &CvProblem<'_>,
+    folds: &Folds,
+    grid: &GridConfig,
+    log2_c: &[f64],
+    log2_gamma: &[f64],
+    opts: &TrainOptions,
+) -> Result<Searched> {
+    if grid.preset == GridPreset::Fast {
+        let bar = progress_bar(opts.progress, 0, "coarse-to-fine search", "point×folds");
+        let out = coarse_to_fine::search(
+            problem,
+            folds,
+            log2_c,
+            log2_gamma,
+            grid.eps,
+            SearchBudget {
+                iterations_per_sample: Some(grid.iterations_per_sample),
+            },
+            opts.checkpoint.as_deref(),
+            &mut |done, best| {
+                bar.set_position(done as u64);
+                if let Some(b) = best {
+                    bar.set_message(format!(
+                        " · leader C=2^{:.1} γ=2^{:.1}, {:.1} %",
+                        b.log2_c,
+                        b.log2_gamma,
+                        100.0 * b.cv_accuracy
+                    ));
+                }
+            },
+        )?;
+        bar.finish_and_clear();
+        return Ok(Searched {
+            points: out.points,
+            stages: out.stages,
+            unconverged: out.unconverged,
+            seconds: out.seconds,
+        });
+    }
+    let points = log2_c.len() * log2_gamma.len();
+    let bar = progress_bar(
+        opts.progress,
+        (points * grid.folds) as u64,
+        "grid search",
+        "point×folds",
+    );
+    let out = cross_validate(
+        problem,
+        folds,
+        log2_c,
+        log2_gamma,
+        grid.eps,
+        opts.checkpoint.as_deref(),
+        &mut |done, _total, best| {
+            bar.set_position(done as u64);
+            // The leader's mean is over the folds completed so far, so it may fall as
+            // folds are added: the message says over how many.
+            if let Some(b) = best {
+                bar.set_message(format!(
+                    " · leader over {} of {} folds: C=2^{:.1} γ=2^{:.1}, {:.1} %",
+                    (done / points.max(1)).max(1),
+                    grid.folds,
+                    b.log2_c,
+                    b.log2_gamma,
+                    100.0 * b.cv_accuracy
+                ));
+            }
+        },
+    )?;
+    bar.finish_and_clear();
+    Ok(Searched {
+        points: out.points,
+        stages: Vec::new(),
+        unconverged: out.unconverged,
+        seconds: out.seconds,
+    })
 }
 
 fn leave_one_subject_out(

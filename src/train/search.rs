@@ -1,5 +1,7 @@
 //! Grid search and cross-validation of the whole front end + SVM.
 //!
+//! A search is a list of [`GammaRow`]s: a γ and the values of C tried at it (a full grid
+//! has every C in every row; the coarse-to-fine search's second stage has a few C per row).
 //! For each fold the scaler and PCA are fitted on that fold's training windows only. The
 //! expensive parts are shared: squared distances are computed once per fold; for each γ the
 //! training kernel of each class pair is computed once, then every C is solved on it in
@@ -25,15 +27,47 @@ use crate::model::preprocess::{PreprocessConfig, Preprocessor};
 use crate::model::report::GridPoint;
 use crate::model::svm::{class_pairs, sq_dist};
 
+/// One γ of a search and the values of C tried at it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GammaRow {
+    /// log₂ γ.
+    pub log2_gamma: f64,
+    /// log₂ C values, walked in ascending order with warm starts.
+    pub log2_c: Vec<f64>,
+}
+
+/// The rows of the full grid `log2_c` × `log2_gamma`.
+pub fn full_grid(log2_c: &[f64], log2_gamma: &[f64]) -> Vec<GammaRow> {
+    log2_gamma
+        .iter()
+        .map(|&g| GammaRow {
+            log2_gamma: g,
+            log2_c: log2_c.to_vec(),
+        })
+        .collect()
+}
+
+/// How hard each binary SMO run of a search may work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SearchBudget {
+    /// Stop each run after this many iterations per training sample of its class pair and use
+    /// the α reached (`None`: run to the tolerance, with only the solver's generous cap). The
+    /// iterations a run spends after its decisions have settled move CV accuracy by hundredths
+    /// of a point, and they are most of the cost of over-fitted (large C) points.
+    pub iterations_per_sample: Option<usize>,
+}
+
 /// Everything a cross-validation run produced.
 #[derive(Clone, Debug)]
 pub struct CvOutcome {
-    /// One entry per grid point, γ-major then C (both ascending as given).
+    /// One entry per point, in the order of the rows, and within a row by ascending C.
     pub points: Vec<GridPoint>,
     /// Predicted class of every window for every point (`predictions[p][w]`).
     pub predictions: Vec<Vec<u8>>,
-    /// SMO runs that stopped at the iteration cap.
+    /// SMO runs that stopped at the solver's own iteration cap (a pathological problem).
     pub unconverged: usize,
+    /// SMO runs that the [`SearchBudget`] stopped before the tolerance was met (by design).
+    pub budget_stops: usize,
     /// Wall time.
     pub seconds: f64,
 }
@@ -57,9 +91,9 @@ pub struct CvProblem<'a> {
 pub fn search_fingerprint(
     problem: &CvProblem<'_>,
     folds: &Folds,
-    log2_c: &[f64],
-    log2_gamma: &[f64],
+    rows: &[GammaRow],
     eps: f64,
+    budget: SearchBudget,
 ) -> u64 {
     let mut h = Fingerprint::default();
     h.usizes([
@@ -73,23 +107,24 @@ pub fn search_fingerprint(
     .usizes(problem.y.iter().copied())
     .usizes([folds.k()])
     .usizes(folds.assignment().iter().copied())
-    .usizes([log2_c.len()])
-    .f64s(log2_c.iter().copied())
-    .usizes([log2_gamma.len()])
-    .f64s(log2_gamma.iter().copied())
-    .f64s([eps])
-    .bytes(
-        serde_json::to_string(problem.preprocess)
-            .unwrap_or_default()
-            .as_bytes(),
-    );
+    .usizes([rows.len()]);
+    for r in rows {
+        h.f64s([r.log2_gamma])
+            .usizes([r.log2_c.len()])
+            .f64s(r.log2_c.iter().copied());
+    }
+    h.f64s([eps])
+        .usizes([budget.iterations_per_sample.map_or(0, |k| k + 1)])
+        .bytes(
+            serde_json::to_string(problem.preprocess)
+                .unwrap_or_default()
+                .as_bytes(),
+        );
     h.finish()
 }
 
-/// Cross-validates every (C, γ) of the axes over `folds`; `progress(done, total, best)` is
-/// called after each (fold, γ) with the number of (point, fold) units done. With a
-/// `checkpoint` file, every (fold, γ) unit is saved to it as it completes, and the units it
-/// already holds for this search are taken from it instead of computed.
+/// Cross-validates every (C, γ) of the full grid `log2_c` × `log2_gamma` over `folds`, each
+/// SMO run to the tolerance: [`cross_validate_rows`] of [`full_grid`].
 #[allow(clippy::too_many_arguments)]
 pub fn cross_validate(
     problem: &CvProblem<'_>,
@@ -100,11 +135,59 @@ pub fn cross_validate(
     checkpoint: Option<&Path>,
     progress: &mut dyn FnMut(usize, usize, Option<&GridPoint>),
 ) -> Result<CvOutcome> {
+    cross_validate_rows(
+        problem,
+        folds,
+        &full_grid(log2_c, log2_gamma),
+        eps,
+        SearchBudget::default(),
+        checkpoint,
+        progress,
+    )
+}
+
+/// Cross-validates every point of `rows` over `folds`; `progress(done, total, best)` is
+/// called after each (fold, γ) with the number of (point, fold) units done. With a
+/// `checkpoint` file, every (fold, γ) unit is saved to it as it completes, and the units it
+/// already holds for this search are taken from it instead of computed.
+pub fn cross_validate_rows(
+    problem: &CvProblem<'_>,
+    folds: &Folds,
+    rows: &[GammaRow],
+    eps: f64,
+    budget: SearchBudget,
+    checkpoint: Option<&Path>,
+    progress: &mut dyn FnMut(usize, usize, Option<&GridPoint>),
+) -> Result<CvOutcome> {
     let t0 = Instant::now();
+    // Each row's C ascending: the order of the warm starts and of the results.
+    let rows: Vec<GammaRow> = rows
+        .iter()
+        .map(|r| {
+            let mut c = r.log2_c.clone();
+            c.sort_by(f64::total_cmp);
+            GammaRow {
+                log2_gamma: r.log2_gamma,
+                log2_c: c,
+            }
+        })
+        .collect();
+    if rows.is_empty()
+        || rows.iter().any(|r| {
+            r.log2_c.is_empty()
+                || !r.log2_gamma.is_finite()
+                || r.log2_c.iter().any(|c| !c.is_finite())
+        })
+    {
+        return Err(Error::config(
+            "grid",
+            "a search needs at least one γ, each with at least one C, all finite",
+        ));
+    }
     let mut saved = match checkpoint {
         Some(p) => Some(Checkpoint::open(
             p,
-            search_fingerprint(problem, folds, log2_c, log2_gamma, eps),
+            search_fingerprint(problem, folds, &rows, eps, budget),
         )?),
         None => None,
     };
@@ -117,13 +200,17 @@ pub fn cross_validate(
         ));
     }
     let k = folds.k();
-    let mut c_order: Vec<usize> = (0..log2_c.len()).collect();
-    c_order.sort_by(|&a, &b| log2_c[a].total_cmp(&log2_c[b]));
-    let n_points = log2_c.len() * log2_gamma.len();
+    // Point p of row r, C index ci: offset[r] + ci.
+    let mut offset = Vec::with_capacity(rows.len());
+    let mut n_points = 0;
+    for r in &rows {
+        offset.push(n_points);
+        n_points += r.log2_c.len();
+    }
     let mut correct = vec![vec![0usize; k]; n_points];
     let mut fold_sizes = vec![0usize; k];
     let mut predictions = vec![vec![0u8; n]; n_points];
-    let mut unconverged = 0usize;
+    let (mut unconverged, mut budget_stops) = (0usize, 0usize);
     let total_units = n_points * k;
     let mut done = 0usize;
     let pairs = class_pairs(problem.classes);
@@ -138,13 +225,14 @@ pub fn cross_validate(
         }
         // Units saved by an earlier run: restored, not computed.
         let mut pending = Vec::new();
-        for gi in 0..log2_gamma.len() {
+        for (gi, row) in rows.iter().enumerate() {
             let Some(u) = saved.as_ref().and_then(|c| c.unit(f, gi)) else {
                 pending.push(gi);
                 continue;
             };
-            if u.correct.len() != log2_c.len()
-                || u.predictions.len() != log2_c.len()
+            let nc = row.log2_c.len();
+            if u.correct.len() != nc
+                || u.predictions.len() != nc
                 || u.predictions.iter().any(|p| p.len() != val.len())
             {
                 return Err(Error::data(
@@ -152,19 +240,20 @@ pub fn cross_validate(
                     format!("checkpoint unit (fold {f}, γ {gi}) has the wrong shape"),
                 ));
             }
-            for ci in 0..log2_c.len() {
-                let p = gi * log2_c.len() + ci;
+            for ci in 0..nc {
+                let p = offset[gi] + ci;
                 correct[p][f] = u.correct[ci];
                 for (vi, &w) in val.iter().enumerate() {
                     predictions[p][w] = u.predictions[ci][vi];
                 }
             }
             unconverged += u.unconverged;
-            done += log2_c.len();
+            budget_stops += u.budget_stops;
+            done += nc;
             progress(
                 done,
                 total_units,
-                best_so_far(&correct, &fold_sizes, f, log2_c, log2_gamma).as_ref(),
+                best_so_far(&correct, &fold_sizes, f, &rows).as_ref(),
             );
         }
         if pending.is_empty() {
@@ -186,10 +275,12 @@ pub fn cross_validate(
         let nt = train.len();
         let z_rows = row_slices(zt.view(), "cross-validation")?;
         for gi in pending {
-            let gamma = log2_gamma[gi].exp2();
-            // For each pair: its solution at each C (in c_order, each warm-started from the
+            let row = &rows[gi];
+            let nc = row.log2_c.len();
+            let gamma = row.log2_gamma.exp2();
+            // For each pair: its solution at each C (ascending, each warm-started from the
             // previous), over the fold's training rows.
-            let solved: Vec<(Vec<SolvedPair>, usize)> = pairs
+            let solved: Vec<(Vec<SolvedPair>, usize, usize)> = pairs
                 .par_iter()
                 .map(|&(a, b)| {
                     let (idx, sign) = pair_problem(&yt, a, b);
@@ -202,40 +293,48 @@ pub fn cross_validate(
                         }
                     }
                     let kern = DenseKernel::from_vec(m, data).expect("m × m data");
+                    let cap = budget
+                        .iterations_per_sample
+                        .map_or(max_iter(m), |b| b.saturating_mul(m).clamp(1, max_iter(m)));
                     let mut alpha: Option<Vec<f64>> = None;
-                    let mut per_c = vec![(a, b, Vec::new(), Vec::new(), 0.0); log2_c.len()];
-                    let mut stuck = 0;
-                    for &ci in &c_order {
+                    let mut per_c = Vec::with_capacity(nc);
+                    let (mut stuck, mut stopped) = (0, 0);
+                    for &lc in &row.log2_c {
                         let sol = smo::solve(
                             &kern,
                             &sign,
                             SmoParams {
-                                c: log2_c[ci].exp2(),
+                                c: lc.exp2(),
                                 eps,
-                                max_iter: max_iter(m),
+                                max_iter: cap,
                                 shrinking: true,
                             },
                             alpha.as_deref(),
                         );
                         if !sol.converged {
-                            stuck += 1;
+                            if cap < max_iter(m) {
+                                stopped += 1;
+                            } else {
+                                stuck += 1;
+                            }
                         }
                         let (sv, coef): (Vec<usize>, Vec<f64>) =
                             support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
-                        per_c[ci] = (a, b, sv, coef, sol.rho);
+                        per_c.push((a, b, sv, coef, sol.rho));
                         alpha = Some(sol.alpha);
                     }
-                    (per_c, stuck)
+                    (per_c, stuck, stopped)
                 })
                 .collect();
             let unit_unconverged = solved.iter().map(|s| s.1).sum::<usize>();
+            let unit_stopped = solved.iter().map(|s| s.2).sum::<usize>();
             unconverged += unit_unconverged;
+            budget_stops += unit_stopped;
             // Each C's model, pooled and compiled as a trained model is, decides the fold's
             // validation windows from their raw features: the figures come from the
             // prediction code that ships.
-            let mut by_c: Vec<Vec<SolvedPair>> =
-                vec![Vec::with_capacity(pairs.len()); log2_c.len()];
-            for (per_c, _) in solved {
+            let mut by_c: Vec<Vec<SolvedPair>> = vec![Vec::with_capacity(pairs.len()); nc];
+            for (per_c, _, _) in solved {
                 for (ci, s) in per_c.into_iter().enumerate() {
                     by_c[ci].push(s);
                 }
@@ -244,7 +343,7 @@ pub fn cross_validate(
                 .into_par_iter()
                 .enumerate()
                 .map(|(ci, s)| {
-                    let (svm, _) = pool(s, &z_rows, problem.classes, log2_c[ci].exp2(), gamma);
+                    let (svm, _) = pool(s, &z_rows, problem.classes, row.log2_c[ci].exp2(), gamma);
                     let mut clf = Classifier {
                         preprocess: pre.clone(),
                         svm,
@@ -264,7 +363,7 @@ pub fn cross_validate(
                 })
                 .collect();
             for (ci, classes_of) in decided.iter().enumerate() {
-                let p = gi * log2_c.len() + ci;
+                let p = offset[gi] + ci;
                 for (vi, &w) in val.iter().enumerate() {
                     predictions[p][w] = classes_of[vi];
                     if classes_of[vi] as usize == problem.y[w] {
@@ -276,31 +375,31 @@ pub fn cross_validate(
                 let unit = Unit {
                     fold: f,
                     gamma_index: gi,
-                    correct: (0..log2_c.len())
-                        .map(|ci| correct[gi * log2_c.len() + ci][f])
-                        .collect(),
-                    predictions: (0..log2_c.len())
+                    correct: (0..nc).map(|ci| correct[offset[gi] + ci][f]).collect(),
+                    predictions: (0..nc)
                         .map(|ci| {
-                            let p = &predictions[gi * log2_c.len() + ci];
+                            let p = &predictions[offset[gi] + ci];
                             val.iter().map(|&w| p[w]).collect()
                         })
                         .collect(),
                     unconverged: unit_unconverged,
+                    budget_stops: unit_stopped,
                 };
                 c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
             }
-            done += log2_c.len();
+            done += nc;
             progress(
                 done,
                 total_units,
-                best_so_far(&correct, &fold_sizes, f, log2_c, log2_gamma).as_ref(),
+                best_so_far(&correct, &fold_sizes, f, &rows).as_ref(),
             );
         }
     }
     Ok(CvOutcome {
-        points: points_from(&correct, &fold_sizes, k, log2_c, log2_gamma),
+        points: points_from(&correct, &fold_sizes, k, &rows),
         predictions,
         unconverged,
+        budget_stops,
         seconds: earlier_seconds + t0.elapsed().as_secs_f64(),
     })
 }
@@ -312,10 +411,9 @@ fn best_so_far(
     correct: &[Vec<usize>],
     sizes: &[usize],
     f: usize,
-    log2_c: &[f64],
-    log2_gamma: &[f64],
+    rows: &[GammaRow],
 ) -> Option<GridPoint> {
-    let partial = points_from(correct, sizes, f.max(1), log2_c, log2_gamma);
+    let partial = points_from(correct, sizes, f.max(1), rows);
     select_best(&partial).cloned()
 }
 
@@ -323,13 +421,13 @@ fn points_from(
     correct: &[Vec<usize>],
     sizes: &[usize],
     folds_done: usize,
-    log2_c: &[f64],
-    log2_gamma: &[f64],
+    rows: &[GammaRow],
 ) -> Vec<GridPoint> {
     let mut out = Vec::with_capacity(correct.len());
-    for (gi, &lg) in log2_gamma.iter().enumerate() {
-        for (ci, &lc) in log2_c.iter().enumerate() {
-            let p = gi * log2_c.len() + ci;
+    for row in rows {
+        let lg = row.log2_gamma;
+        for &lc in &row.log2_c {
+            let p = out.len();
             let fold_accuracy: Vec<f64> = (0..folds_done)
                 .map(|f| correct[p][f] as f64 / sizes[f].max(1) as f64)
                 .collect();
@@ -466,11 +564,17 @@ mod tests {
         // only γ index 0 done (and well): counting fold 1 would make γ index 0 look best.
         let correct = vec![vec![6, 10], vec![8, 0]];
         let sizes = [10, 10];
-        let b = best_so_far(&correct, &sizes, 1, &[0.0], &[-1.0, 1.0]).unwrap();
+        let b = best_so_far(&correct, &sizes, 1, &full_grid(&[0.0], &[-1.0, 1.0])).unwrap();
         assert_eq!(b.log2_gamma, 1.0);
         assert_eq!(b.cv_accuracy, 0.8);
         // During fold 0, its γ done so far.
-        let b = best_so_far(&[vec![6, 0], vec![0, 0]], &sizes, 0, &[0.0], &[-1.0, 1.0]).unwrap();
+        let b = best_so_far(
+            &[vec![6, 0], vec![0, 0]],
+            &sizes,
+            0,
+            &full_grid(&[0.0], &[-1.0, 1.0]),
+        )
+        .unwrap();
         assert_eq!(b.log2_gamma, -1.0);
     }
 }
