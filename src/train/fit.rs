@@ -12,7 +12,7 @@ use crate::model::classifier::Classifier;
 use crate::model::preprocess::{PreprocessConfig, Preprocessor};
 use crate::model::probability::PairSigmoids;
 use crate::model::report::GridPoint;
-use crate::model::svm::{class_pairs, sq_dist, FitParams, PairMachine, SvmModel};
+use crate::model::svm::{class_pairs, FitParams, PairMachine, SvmModel};
 
 /// One solved class pair before its support vectors are pooled: (pos, neg, training rows
 /// of the support vectors, their yα, ρ).
@@ -133,9 +133,8 @@ impl SvmModel {
             .par_iter()
             .map(|&(a, b)| {
                 let (idx, sign) = pair_problem(y, a, b);
-                let k = DenseKernel::from_fn(idx.len(), |s, t| {
-                    (-p.gamma * sq_dist(rows[idx[s]], rows[idx[t]])).exp()
-                });
+                let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| rows[s]).collect();
+                let k = DenseKernel::rbf(&pair_rows, p.gamma);
                 let sol = smo::solve(
                     &k,
                     &sign,

@@ -25,7 +25,7 @@ use crate::error::{Error, Result};
 use crate::model::classifier::Classifier;
 use crate::model::preprocess::{PreprocessConfig, Preprocessor};
 use crate::model::report::GridPoint;
-use crate::model::svm::{class_pairs, sq_dist};
+use crate::model::svm::class_pairs;
 
 /// One γ of a search and the values of C tried at it.
 #[derive(Clone, Debug, PartialEq)]
@@ -271,10 +271,11 @@ pub fn cross_validate_rows(
                 ));
             }
         }
-        let d_tt = distances(zt.view(), zt.view());
-        let nt = train.len();
         let z_rows = row_slices(zt.view(), "cross-validation")?;
-        for gi in pending {
+        // The pending rows run side by side (each one's class pairs in parallel too, so
+        // the cores stay busy at the end of a row); this thread records each unit as it
+        // completes, in whatever order, into its own slots.
+        let solve_row = |gi: usize| {
             let row = &rows[gi];
             let nc = row.log2_c.len();
             let gamma = row.log2_gamma.exp2();
@@ -285,14 +286,8 @@ pub fn cross_validate_rows(
                 .map(|&(a, b)| {
                     let (idx, sign) = pair_problem(&yt, a, b);
                     let m = idx.len();
-                    let mut data = vec![0f32; m * m];
-                    for (s, row) in data.chunks_exact_mut(m).enumerate() {
-                        let drow = &d_tt[idx[s] * nt..(idx[s] + 1) * nt];
-                        for (t, v) in row.iter_mut().enumerate() {
-                            *v = (-(gamma as f32) * drow[idx[t]]).exp();
-                        }
-                    }
-                    let kern = DenseKernel::from_vec(m, data).expect("m × m data");
+                    let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| z_rows[s]).collect();
+                    let kern = DenseKernel::rbf(&pair_rows, gamma);
                     let cap = budget
                         .iterations_per_sample
                         .map_or(max_iter(m), |b| b.saturating_mul(m).clamp(1, max_iter(m)));
@@ -328,8 +323,6 @@ pub fn cross_validate_rows(
                 .collect();
             let unit_unconverged = solved.iter().map(|s| s.1).sum::<usize>();
             let unit_stopped = solved.iter().map(|s| s.2).sum::<usize>();
-            unconverged += unit_unconverged;
-            budget_stops += unit_stopped;
             // Each C's model, pooled and compiled as a trained model is, decides the fold's
             // validation windows from their raw features: the figures come from the
             // prediction code that ships.
@@ -362,38 +355,54 @@ pub fn cross_validate_rows(
                         .collect()
                 })
                 .collect();
-            for (ci, classes_of) in decided.iter().enumerate() {
-                let p = offset[gi] + ci;
-                for (vi, &w) in val.iter().enumerate() {
-                    predictions[p][w] = classes_of[vi];
-                    if classes_of[vi] as usize == problem.y[w] {
-                        correct[p][f] += 1;
+            (gi, decided, unit_unconverged, unit_stopped)
+        };
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::scope(|scope| -> Result<()> {
+            scope.spawn(|| {
+                pending.par_iter().for_each_with(tx, |tx, &gi| {
+                    // The receiver outlives the senders (it is dropped after the scope).
+                    let _ = tx.send(solve_row(gi));
+                });
+            });
+            for (gi, decided, unit_unconverged, unit_stopped) in rx.iter() {
+                let nc = rows[gi].log2_c.len();
+                unconverged += unit_unconverged;
+                budget_stops += unit_stopped;
+                for (ci, classes_of) in decided.iter().enumerate() {
+                    let p = offset[gi] + ci;
+                    for (vi, &w) in val.iter().enumerate() {
+                        predictions[p][w] = classes_of[vi];
+                        if classes_of[vi] as usize == problem.y[w] {
+                            correct[p][f] += 1;
+                        }
                     }
                 }
+                if let Some(c) = saved.as_mut() {
+                    let unit = Unit {
+                        fold: f,
+                        gamma_index: gi,
+                        correct: (0..nc).map(|ci| correct[offset[gi] + ci][f]).collect(),
+                        predictions: (0..nc)
+                            .map(|ci| {
+                                let p = &predictions[offset[gi] + ci];
+                                val.iter().map(|&w| p[w]).collect()
+                            })
+                            .collect(),
+                        unconverged: unit_unconverged,
+                        budget_stops: unit_stopped,
+                    };
+                    c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
+                }
+                done += nc;
+                progress(
+                    done,
+                    total_units,
+                    best_so_far(&correct, &fold_sizes, f, &rows).as_ref(),
+                );
             }
-            if let Some(c) = saved.as_mut() {
-                let unit = Unit {
-                    fold: f,
-                    gamma_index: gi,
-                    correct: (0..nc).map(|ci| correct[offset[gi] + ci][f]).collect(),
-                    predictions: (0..nc)
-                        .map(|ci| {
-                            let p = &predictions[offset[gi] + ci];
-                            val.iter().map(|&w| p[w]).collect()
-                        })
-                        .collect(),
-                    unconverged: unit_unconverged,
-                    budget_stops: unit_stopped,
-                };
-                c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
-            }
-            done += nc;
-            progress(
-                done,
-                total_units,
-                best_so_far(&correct, &fold_sizes, f, &rows).as_ref(),
-            );
-        }
+            Ok(())
+        })?;
     }
     Ok(CvOutcome {
         points: points_from(&correct, &fold_sizes, k, &rows),
@@ -441,22 +450,6 @@ fn points_from(
             });
         }
     }
-    out
-}
-
-/// Squared distances between the rows of `a` and of `b`, row-major `a.nrows() × b.nrows()`.
-fn distances(a: ArrayView2<'_, f64>, b: ArrayView2<'_, f64>) -> Vec<f32> {
-    let nb = b.nrows();
-    let b_rows: Vec<Vec<f64>> = b.rows().into_iter().map(|r| r.to_vec()).collect();
-    let a_rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
-    let mut out = vec![0f32; a.nrows() * nb];
-    out.par_chunks_mut(nb.max(1))
-        .enumerate()
-        .for_each(|(i, row)| {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = sq_dist(&a_rows[i], &b_rows[j]) as f32;
-            }
-        });
     out
 }
 

@@ -22,6 +22,30 @@ impl DenseKernel {
         DenseKernel { n, data }
     }
 
+    /// The RBF kernel exp(−γ‖xᵢ − xⱼ‖²) of `rows` (each `dim` long), one row at a time
+    /// through the prediction's SIMD kernel row ([`crate::model::rbf::kernel_row`]: `f32`
+    /// distances and exp, as the matrix is stored). The inputs are rounded to `f32` first, so
+    /// the matrix is exactly symmetric.
+    pub fn rbf(rows: &[&[f64]], gamma: f64) -> Self {
+        use crate::model::rbf::{kernel_row, Blocked, Sweep};
+        let n = rows.len();
+        let dim = rows.first().map_or(0, |r| r.len());
+        let flat: Vec<f64> = rows
+            .iter()
+            .flat_map(|r| r.iter().map(|&v| f64::from(v as f32)))
+            .collect();
+        let blocked = Blocked::new(&flat, dim);
+        let mut data = vec![0f32; n * n];
+        if dim == 0 {
+            data.fill(1.0);
+        } else {
+            for (x, out) in flat.chunks_exact(dim).zip(data.chunks_exact_mut(n)) {
+                kernel_row(x, &blocked, gamma, out, Sweep::Forward);
+            }
+        }
+        DenseKernel { n, data }
+    }
+
     /// Wraps row-major `data` of an `n × n` matrix.
     pub fn from_vec(n: usize, data: Vec<f32>) -> Option<Self> {
         (data.len() == n * n).then_some(DenseKernel { n, data })

@@ -42,6 +42,22 @@ pub struct SmoSolution {
 
 const TAU: f64 = 1e-12;
 
+/// Σ aᵢbᵢ with `a` in `f32`, accumulated in `f64` in eight independent lanes (so the
+/// compiler can vectorise it; the order of the additions differs from a plain loop's).
+fn dot_f32_f64(a: &[f32], b: &[f64]) -> f64 {
+    const L: usize = 8;
+    let mut acc = [0f64; L];
+    let (ah, at) = a.split_at(a.len() / L * L);
+    let (bh, bt) = b.split_at(ah.len().min(b.len()));
+    for (ac, bc) in ah.chunks_exact(L).zip(bh.chunks_exact(L)) {
+        for l in 0..L {
+            acc[l] += f64::from(ac[l]) * bc[l];
+        }
+    }
+    let tail: f64 = at.iter().zip(bt).map(|(&x, &y)| f64::from(x) * y).sum();
+    acc.iter().sum::<f64>() + tail
+}
+
 /// Solves min ½αᵀQα − eᵀα, 0 ≤ α ≤ C, yᵀα = 0, with Q = (yᵢyⱼKᵢⱼ). `y` holds ±1.
 /// `warm` is a starting α (clipped to [0, C]; it must satisfy yᵀα = 0, as the α of the same
 /// problem at a smaller C does).
@@ -277,13 +293,7 @@ impl<'k> Work<'k> {
         }
         let ay: Vec<f64> = alpha.iter().zip(y).map(|(a, y)| a * y).collect();
         for t in (0..n).filter(|&t| !inside[t]) {
-            let s: f64 = k
-                .row(t)
-                .iter()
-                .zip(&ay)
-                .map(|(&kv, &a)| kv as f64 * a)
-                .sum();
-            yg[t] = s - y[t];
+            yg[t] = dot_f32_f64(k.row(t), &ay) - y[t];
         }
     }
 
