@@ -10,12 +10,16 @@
 //!    the grid, chosen among all evaluated points by the same rule as the exhaustive search
 //!    ([`super::grid::select_best`]).
 //!
-//! Every stage uses the same folds. Each binary SMO run stops at the tolerance or after
-//! [`super::search::SearchBudget::iterations_per_sample`] iterations per sample, whichever
-//! comes first: the budget bounds the cost of the over-fitted points at large C (which the
-//! exhaustive search spends most of its time on) and leaves the ranking of the good ones as
-//! it is. The chosen point's own figures (the 10-fold evaluation, the final model) are then
-//! computed without a budget.
+//! 3. **Confirm**: the final leaders again, every run to the tolerance; their converged
+//!    figures replace the budgeted ones before the winner is chosen.
+//!
+//! Every stage uses the same folds. In the coarse and fine stages each binary SMO run stops
+//! at the tolerance or after [`super::search::SearchBudget::iterations_per_sample`]
+//! iterations per sample, whichever comes first: the budget bounds the cost of the
+//! over-fitted points at large C (which the exhaustive search spends most of its time on),
+//! and can leave a good large-C point a few tenths of a point below its converged figure,
+//! which is what the confirm stage is for. The chosen point's own figures (the 10-fold
+//! evaluation, the final model) are computed without a budget.
 
 use std::path::Path;
 use std::time::Instant;
@@ -138,6 +142,40 @@ pub fn search(
                         pending.push((g, c));
                     }
                 }
+            }
+        }
+    }
+    // Confirm: the leaders again without a budget (each row's C walked upwards from the
+    // smallest leader's), so the final choice among them ranks them as the exhaustive search
+    // would. A budget-stopped run's α can leave a large-C leader a few tenths of a point
+    // below its converged accuracy.
+    if budget.iterations_per_sample.is_some() {
+        let t = Instant::now();
+        let lead = leaders(&points);
+        let chosen: Vec<(usize, usize)> = lead.iter().map(|&p| index_of[p]).collect();
+        let rows = rows_of(&chosen, log2_c, log2_gamma);
+        let out = cross_validate_rows(
+            problem,
+            folds,
+            &rows,
+            eps,
+            SearchBudget::default(),
+            checkpoint,
+            &mut |done, _, best| progress(points.len() * folds.k() + done, best),
+        )?;
+        unconverged += out.unconverged;
+        stages.push(SearchStage {
+            name: "confirm".into(),
+            points: out.points.len(),
+            seconds: t.elapsed().as_secs_f64(),
+            budget_stops: out.budget_stops,
+        });
+        for q in out.points {
+            if let Some(p) = points
+                .iter_mut()
+                .find(|p| p.log2_c == q.log2_c && p.log2_gamma == q.log2_gamma)
+            {
+                *p = q;
             }
         }
     }

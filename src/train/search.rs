@@ -291,21 +291,20 @@ pub fn cross_validate_rows(
                     let cap = budget
                         .iterations_per_sample
                         .map_or(max_iter(m), |b| b.saturating_mul(m).clamp(1, max_iter(m)));
-                    let mut alpha: Option<Vec<f64>> = None;
+                    let mut prev: Option<smo::SmoSolution> = None;
                     let mut per_c = Vec::with_capacity(nc);
                     let (mut stuck, mut stopped) = (0, 0);
                     for &lc in &row.log2_c {
-                        let sol = smo::solve(
-                            &kern,
-                            &sign,
-                            SmoParams {
-                                c: lc.exp2(),
-                                eps,
-                                max_iter: cap,
-                                shrinking: true,
-                            },
-                            alpha.as_deref(),
-                        );
+                        let params = SmoParams {
+                            c: lc.exp2(),
+                            eps,
+                            max_iter: cap,
+                            shrinking: true,
+                        };
+                        let sol = match &prev {
+                            Some(p) => smo::solve_from(&kern, &sign, params, p),
+                            None => smo::solve(&kern, &sign, params, None),
+                        };
                         if !sol.converged {
                             if cap < max_iter(m) {
                                 stopped += 1;
@@ -316,7 +315,7 @@ pub fn cross_validate_rows(
                         let (sv, coef): (Vec<usize>, Vec<f64>) =
                             support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
                         per_c.push((a, b, sv, coef, sol.rho));
-                        alpha = Some(sol.alpha);
+                        prev = Some(sol);
                     }
                     (per_c, stuck, stopped)
                 })

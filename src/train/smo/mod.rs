@@ -38,6 +38,8 @@ pub struct SmoSolution {
     pub converged: bool,
     /// Times the working set was compacted to the active samples (a diagnostic).
     pub compactions: usize,
+    /// y ∘ (Qα − e) at `alpha`, every sample's (what [`solve_from`] starts from).
+    pub yg: Vec<f64>,
 }
 
 const TAU: f64 = 1e-12;
@@ -76,23 +78,49 @@ fn dot_f32_f64(a: &[f32], b: &[f64]) -> f64 {
 /// outside the working set go stale and are rebuilt from the kernel rows before the solution
 /// is declared optimal, so shrinking changes the speed, never the stopping criterion.
 pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> SmoSolution {
+    solve_inner(k, y, p, warm, None)
+}
+
+/// [`solve`] warm-started from `prev`, a solution of the same problem (same kernel and
+/// labels) at a C no larger: its α is feasible as it stands, and its gradient is reused
+/// instead of recomputed from the kernel (O(n · support vectors) saved per solve of a C
+/// path).
+pub fn solve_from(k: &DenseKernel, y: &[f64], p: SmoParams, prev: &SmoSolution) -> SmoSolution {
+    solve_inner(k, y, p, Some(&prev.alpha), Some(&prev.yg))
+}
+
+fn solve_inner(
+    k: &DenseKernel,
+    y: &[f64],
+    p: SmoParams,
+    warm: Option<&[f64]>,
+    warm_yg: Option<&[f64]>,
+) -> SmoSolution {
     let n = k.len();
     let c = p.c;
     let mut alpha: Vec<f64> = match warm {
         Some(w) if w.len() == n => w.iter().map(|a| a.clamp(0.0, c)).collect(),
         _ => vec![0.0; n],
     };
+    // The given gradient holds only if clamping left α as it was.
+    let unchanged = warm.is_some_and(|w| w.len() == n && w.iter().zip(&alpha).all(|(a, b)| a == b));
     // yG = y ∘ (Qα − e) = K(y∘α) − y.
-    let mut yg: Vec<f64> = y.iter().map(|v| -v).collect();
-    for j in 0..n {
-        if alpha[j] > 0.0 {
-            let row = k.row(j);
-            let aj = alpha[j] * y[j];
-            for (g, &kv) in yg.iter_mut().zip(row) {
-                *g += aj * kv as f64;
+    let mut yg: Vec<f64> = match warm_yg {
+        Some(g) if unchanged && g.len() == n => g.to_vec(),
+        _ => {
+            let mut yg: Vec<f64> = y.iter().map(|v| -v).collect();
+            for j in 0..n {
+                if alpha[j] > 0.0 {
+                    let row = k.row(j);
+                    let aj = alpha[j] * y[j];
+                    for (g, &kv) in yg.iter_mut().zip(row) {
+                        *g += aj * kv as f64;
+                    }
+                }
             }
+            yg
         }
-    }
+    };
     let mut iterations = 0;
     let mut converged = false;
     let mut w = Work::full(k, y, &alpha, &yg, c);
@@ -179,6 +207,7 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
         iterations,
         converged,
         compactions,
+        yg,
     }
 }
 

@@ -132,3 +132,67 @@ fn shrinking_reaches_the_same_optimum() {
         );
     }
 }
+
+#[test]
+fn a_continued_solve_reuses_the_gradient_and_reaches_the_same_optimum() {
+    // Two overlapping classes; C walked upwards as the search does.
+    let mut rng = crate::rng::Rng::new(17);
+    let n = 120;
+    let y: Vec<f64> = (0..n)
+        .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
+    let x: Vec<[f64; 3]> = (0..n)
+        .map(|i| [y[i] * 0.7 + rng.normal(), rng.normal(), rng.normal()])
+        .collect();
+    let k = DenseKernel::from_fn(n, |i, j| {
+        let d: f64 = (0..3).map(|t| (x[i][t] - x[j][t]).powi(2)).sum();
+        (-0.3 * d).exp()
+    });
+    let p = |c: f64| SmoParams {
+        c,
+        eps: 1e-6,
+        max_iter: 1_000_000,
+        shrinking: true,
+    };
+    let low = solve(&k, &y, p(0.5), None);
+    let cont = solve_from(&k, &y, p(8.0), &low);
+    let warm = solve(&k, &y, p(8.0), Some(&low.alpha));
+    let cold = solve(&k, &y, p(8.0), None);
+    assert!(cont.converged && warm.converged && cold.converged);
+    // The reused gradient equals a fresh start's to rounding, so both runs reach the same
+    // optimum: the same dual objective as a fresh start's (to the tolerance's order).
+    let objective = |a: &[f64]| {
+        let mut q = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
+            }
+        }
+        0.5 * q - a.iter().sum::<f64>()
+    };
+    let (oc, ow, o0) = (
+        objective(&cont.alpha),
+        objective(&warm.alpha),
+        objective(&cold.alpha),
+    );
+    assert!(
+        (oc - ow).abs() < 1e-6 * ow.abs() && (oc - o0).abs() < 1e-5 * o0.abs(),
+        "{oc} {ow} {o0}"
+    );
+    // Every solution's gradient is exact (checked against the kernel).
+    for s in [&low, &cont, &cold] {
+        for t in 0..n {
+            let g: f64 = (0..n)
+                .map(|j| s.alpha[j] * y[j] * f64::from(k.row(t)[j]))
+                .sum::<f64>()
+                - y[t];
+            assert!((g - s.yg[t]).abs() < 1e-9, "{} vs {}", g, s.yg[t]);
+        }
+    }
+    assert!(
+        (cont.rho - cold.rho).abs() < 1e-3,
+        "{} {}",
+        cont.rho,
+        cold.rho
+    );
+}
