@@ -3,6 +3,7 @@
 use std::io::Write;
 
 use ndarray::Array2;
+use rayon::prelude::*;
 
 use super::{FeatureConfig, FeatureExtractor};
 use crate::error::{Error, Result};
@@ -54,7 +55,7 @@ impl FeatureTable {
     ) -> Result<Self> {
         crate::signal::filter::check(data, &signal.filters())?;
         let windowing = signal.windowing(data.fs)?;
-        let mut extractor: Box<dyn FeatureExtractor> =
+        let extractor: Box<dyn FeatureExtractor> =
             features.build(data.fs, windowing.len, data.channels)?;
         let width = extractor.len();
         let total: usize = data
@@ -71,35 +72,73 @@ impl FeatureTable {
                 ),
             ));
         }
-        let mut values = Array2::<f64>::zeros((total, width));
         let mut windows = Vec::with_capacity(total);
-        let mut buf = Array2::<f64>::zeros((data.channels, windowing.len));
-        let mut row = 0;
+        let mut counts = Vec::with_capacity(data.trials.len());
         for (ti, trial) in data.trials.iter().enumerate() {
-            let cal = calibrations
-                .iter()
-                .find(|(s, _)| *s == trial.subject)
-                .map(|(_, c)| c)
-                .ok_or_else(|| Error::data(trial.describe(), "no calibration for this subject"))?;
-            for (start, view) in windowing.windows(trial) {
-                cal.condition(view, buf.view_mut()).map_err(|e| {
-                    Error::data(
-                        format!("{} at sample {start}", trial.describe()),
-                        e.to_string(),
-                    )
-                })?;
-                let out = values
-                    .row_mut(row)
-                    .into_slice()
-                    .ok_or_else(|| Error::data("feature table", "row not contiguous"))?;
-                extractor.extract(buf.view(), out)?;
-                windows.push(WindowMeta {
-                    trial_index: ti,
-                    start,
-                });
-                row += 1;
-            }
+            let before = windows.len();
+            windows.extend(
+                windowing
+                    .starts(trial.samples.nrows())
+                    .map(|start| WindowMeta {
+                        trial_index: ti,
+                        start,
+                    }),
+            );
+            counts.push(windows.len() - before);
         }
+        let mut values = Array2::<f64>::zeros((total, width));
+        let mut rest = values
+            .as_slice_mut()
+            .ok_or_else(|| Error::data("feature table", "table not contiguous"))?;
+        let mut blocks = Vec::with_capacity(counts.len());
+        for &c in &counts {
+            let (block, after) = rest.split_at_mut(c * width);
+            blocks.push(block);
+            rest = after;
+        }
+        // Trials run side by side, each worker with its own extractor (built as the first
+        // was, so it cannot fail where that one did not) and window buffer; the first error
+        // in trial order is reported.
+        let channels = data.channels;
+        let done: Vec<Result<()>> = data
+            .trials
+            .par_iter()
+            .zip(blocks)
+            .map_init(
+                || {
+                    (
+                        features.build(data.fs, windowing.len, channels).ok(),
+                        Array2::<f64>::zeros((channels, windowing.len)),
+                    )
+                },
+                |(ext, buf), (trial, block)| -> Result<()> {
+                    let ext = ext
+                        .as_mut()
+                        .ok_or_else(|| Error::data("feature table", "extractor not built"))?;
+                    let cal = calibrations
+                        .iter()
+                        .find(|(s, _)| *s == trial.subject)
+                        .map(|(_, c)| c)
+                        .ok_or_else(|| {
+                            Error::data(trial.describe(), "no calibration for this subject")
+                        })?;
+                    for ((start, view), out) in windowing
+                        .windows(trial)
+                        .zip(block.chunks_exact_mut(width.max(1)))
+                    {
+                        cal.condition(view, buf.view_mut()).map_err(|e| {
+                            Error::data(
+                                format!("{} at sample {start}", trial.describe()),
+                                e.to_string(),
+                            )
+                        })?;
+                        ext.extract(buf.view(), out)?;
+                    }
+                    Ok(())
+                },
+            )
+            .collect();
+        done.into_iter().collect::<Result<()>>()?;
         Ok(FeatureTable {
             names: extractor.names(),
             windows,
@@ -121,18 +160,38 @@ impl FeatureTable {
                 .copied()
                 .chain(self.names.iter().map(String::as_str)),
         )?;
-        let mut number = ryu::Buffer::new();
-        for (meta, vals) in self.windows.iter().zip(self.values.rows()) {
-            let t = &data.trials[meta.trial_index];
-            w.write_field(&t.subject)?;
-            w.write_field(t.trial.to_string())?;
-            w.write_field(&t.label)?;
-            w.write_field(meta.start.to_string())?;
-            for &v in vals {
-                w.write_field(number.format(v))?;
-            }
-            w.write_record(None::<&[u8]>)?;
+        w.flush()?;
+        let mut out = w
+            .into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        // Rows are formatted side by side in blocks, then written in order.
+        const BLOCK: usize = 512;
+        let starts: Vec<usize> = (0..self.windows.len()).step_by(BLOCK).collect();
+        let formatted: Vec<std::io::Result<Vec<u8>>> = starts
+            .par_iter()
+            .map(|&from| {
+                let to = (from + BLOCK).min(self.windows.len());
+                let mut w = csv::Writer::from_writer(Vec::new());
+                let mut number = ryu::Buffer::new();
+                for r in from..to {
+                    let meta = &self.windows[r];
+                    let t = &data.trials[meta.trial_index];
+                    w.write_field(&t.subject)?;
+                    w.write_field(t.trial.to_string())?;
+                    w.write_field(&t.label)?;
+                    w.write_field(meta.start.to_string())?;
+                    for &v in self.values.row(r) {
+                        w.write_field(number.format(v))?;
+                    }
+                    w.write_record(None::<&[u8]>)?;
+                }
+                w.into_inner()
+                    .map_err(|e| std::io::Error::other(e.to_string()))
+            })
+            .collect();
+        for block in formatted {
+            out.write_all(&block?)?;
         }
-        w.flush()
+        out.flush()
     }
 }

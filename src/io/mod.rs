@@ -11,6 +11,7 @@ mod uci;
 use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 
@@ -74,34 +75,46 @@ impl Dataset {
         for p in paths {
             files.extend(Self::files_of(p)?);
         }
-        let mut parts = Vec::with_capacity(files.len());
-        let mut layout_rest = None;
-        for file in &files {
-            if parts.iter().any(|(f, _): &(PathBuf, Dataset)| f == file) {
+        for (i, file) in files.iter().enumerate() {
+            if files[..i].contains(file) {
                 return Err(Error::format(file, "", "given twice"));
             }
-            let part = match extension(file).as_deref() {
-                Some("mat") => {
-                    let (arrays, _skipped) = mat::read_mat(file)?;
-                    let fs = fs.unwrap_or(uci::DEFAULT_FS);
-                    if continuous::is_continuous(&arrays, io) {
-                        let (d, rest) = continuous::load(&arrays, file, fs, io)?;
-                        layout_rest.get_or_insert(rest);
-                        d
-                    } else {
-                        uci::load_arrays(&arrays, file, fs)?
+        }
+        // Files are read side by side (decompressing and parsing are per file); the first
+        // error in file order is reported, and the parts are merged in file order.
+        let loaded: Vec<Result<(Dataset, Option<&'static str>)>> = files
+            .par_iter()
+            .map(|file| -> Result<(Dataset, Option<&'static str>)> {
+                Ok(match extension(file).as_deref() {
+                    Some("mat") => {
+                        let (arrays, _skipped) = mat::read_mat(file)?;
+                        let fs = fs.unwrap_or(uci::DEFAULT_FS);
+                        if continuous::is_continuous(&arrays, io) {
+                            let (d, rest) = continuous::load(&arrays, file, fs, io)?;
+                            (d, Some(rest))
+                        } else {
+                            (uci::load_arrays(&arrays, file, fs)?, None)
+                        }
                     }
-                }
-                Some("csv") => csv_recording::load(file, fs)?,
-                Some("edf") | Some("bdf") => edf::load(file, fs)?,
-                _ => {
-                    return Err(Error::format(
-                        file,
-                        "",
-                        "unknown recording layout: expected a .mat (UCI layout), .csv, .edf or .bdf file",
-                    ))
-                }
-            };
+                    Some("csv") => (csv_recording::load(file, fs)?, None),
+                    Some("edf") | Some("bdf") => (edf::load(file, fs)?, None),
+                    _ => {
+                        return Err(Error::format(
+                            file,
+                            "",
+                            "unknown recording layout: expected a .mat (UCI layout), .csv, .edf or .bdf file",
+                        ))
+                    }
+                })
+            })
+            .collect();
+        let mut parts = Vec::with_capacity(files.len());
+        let mut layout_rest = None;
+        for (file, part) in files.iter().zip(loaded) {
+            let (part, rest) = part?;
+            if let Some(r) = rest {
+                layout_rest.get_or_insert(r);
+            }
             parts.push((file.clone(), part));
         }
         let mut all = Self::merge(parts)?;

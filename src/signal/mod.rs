@@ -5,6 +5,8 @@
 use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use serde::{Deserialize, Serialize};
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 use crate::io::{Dataset, Trial};
 
@@ -296,38 +298,44 @@ pub fn calibrate_subjects(
         None => None,
     };
     let remove = resolve_offset(signal, data);
-    let mut out = Vec::new();
-    for subject in data.subjects() {
-        let trials: Vec<&Trial> = data
-            .trials
-            .iter()
-            .filter(|t| t.subject == subject)
-            .collect();
-        let cal = match &mvc_data {
-            None if !remove => Calibration::without_offset(&trials, window)?,
-            None => Calibration::from_trials(&trials, window)?,
-            Some(m) => {
-                let mvc: Vec<&Trial> = m.trials.iter().filter(|t| t.subject == subject).collect();
-                if mvc.is_empty() {
-                    return Err(Error::config(
+    // Subjects are calibrated side by side; results (and the first error) in subject order.
+    let subjects = data.subjects();
+    let calibrated: Vec<Result<(String, Calibration)>> = subjects
+        .into_par_iter()
+        .map(|subject| -> Result<(String, Calibration)> {
+            let trials: Vec<&Trial> = data
+                .trials
+                .iter()
+                .filter(|t| t.subject == subject)
+                .collect();
+            let cal =
+                match &mvc_data {
+                    None if !remove => Calibration::without_offset(&trials, window)?,
+                    None => Calibration::from_trials(&trials, window)?,
+                    Some(m) => {
+                        let mvc: Vec<&Trial> =
+                            m.trials.iter().filter(|t| t.subject == subject).collect();
+                        if mvc.is_empty() {
+                            return Err(Error::config(
                         "signal.mvc_recording",
                         format!("the calibration recording holds no trials of subject `{subject}`"),
                     ));
-                }
-                let mut c = Calibration::with_mvc_recording(&trials, &mvc, window)?;
-                if !remove {
-                    let zero = vec![0.0; c.offset.len()];
-                    c = Calibration {
-                        mvc: peak_moving_rms(&mvc, &zero, window)?,
-                        offset: zero,
-                    };
-                }
-                c
-            }
-        };
-        out.push((subject, cal));
-    }
-    Ok(out)
+                        }
+                        let mut c = Calibration::with_mvc_recording(&trials, &mvc, window)?;
+                        if !remove {
+                            let zero = vec![0.0; c.offset.len()];
+                            c = Calibration {
+                                mvc: peak_moving_rms(&mvc, &zero, window)?,
+                                offset: zero,
+                            };
+                        }
+                        c
+                    }
+                };
+            Ok((subject, cal))
+        })
+        .collect();
+    calibrated.into_iter().collect()
 }
 
 fn channel_means(trials: &[&Trial]) -> Result<Vec<f64>> {

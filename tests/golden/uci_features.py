@@ -14,6 +14,8 @@ sEMG DB1 layout, following docs/signal.md and docs/features.md:
 Usage (from the repository root; needs numpy, scipy, pywavelets):
   python3 tests/golden/uci_features.py sample           # writes tests/golden/uci_features_sample.csv
   python3 tests/golden/uci_features.py compare OUT.csv  # checks a full `myograsp features` CSV
+  python3 tests/golden/uci_features.py full OUT.csv     # the whole table, timed (the reference
+                                                        # `myograsp features` is measured against)
 """
 import csv
 import glob
@@ -119,6 +121,20 @@ def write_sample():
     print(f"{len(rows)} windows, {len(rows[::SAMPLE_EVERY])} kept")
 
 
+def write_full(path):
+    """The whole table, as `myograsp features` writes it: the reference's wall time for #18."""
+    import time
+
+    t0 = time.perf_counter()
+    rows = all_rows()
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header())
+        for s, r, g, start, vals in rows:
+            w.writerow([s, r, g, start] + [repr(v) for v in vals])
+    print(f"{len(rows)} windows in {time.perf_counter() - t0:.2f} s")
+
+
 def compare(path):
     ref = {(s, str(r), g, str(st)): vals for s, r, g, st, vals in all_rows()}
     names = header()[4:]
@@ -146,6 +162,8 @@ def compare(path):
 if __name__ == "__main__":
     if sys.argv[1:2] == ["sample"]:
         write_sample()
+    elif sys.argv[1:2] == ["full"]:
+        write_full(sys.argv[2])
     elif sys.argv[1:2] == ["compare"]:
         compare(sys.argv[2])
     else:
