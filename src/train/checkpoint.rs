@@ -20,9 +20,10 @@ pub const CHECKPOINT_VERSION: u32 = 1;
 
 /// Revision of the code that computes a unit's results: the SMO solver and prediction. Bump
 /// it with any change that can move a single prediction (3: folds are decided by the
-/// shipped compiled classifier); a search saved by another revision is then started afresh
+/// shipped compiled classifier; 4: training kernels in `f32` through the SIMD kernel row); a
+/// search saved by another revision is then started afresh
 /// instead of being mixed with this revision's units.
-pub const RESULTS_REVISION: u32 = 3;
+pub const RESULTS_REVISION: u32 = 4;
 
 /// The results of one (fold, γ) unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,6 +42,10 @@ pub struct Unit {
     /// [`super::search::SearchBudget`]).
     #[serde(default)]
     pub budget_stops: usize,
+    /// A one-point search's pair decision values of each validation window (in the fold's
+    /// order), from which training fits the probability sigmoids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decisions: Option<Vec<Vec<f64>>>,
 }
 
 /// The saved progress of one search.
@@ -203,6 +208,7 @@ mod tests {
             predictions: vec![vec![0, 1, 2], vec![1, 1, 2]],
             unconverged: 0,
             budget_stops: 0,
+            decisions: None,
         }
     }
 

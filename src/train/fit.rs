@@ -278,13 +278,42 @@ pub fn fit_sigmoids(
             }
         }
     }
+    Ok(sigmoids_of(&dec, &pos))
+}
+
+/// Platt sigmoids from every window's held-out pair decision values (`decisions[w]`, in the
+/// order of `pairs`), as [`fit_sigmoids`] computes them from its own folds: an evaluation's
+/// out-of-fold decisions serve as well and cost no further fits. `None` if a window lacks
+/// its values.
+pub fn sigmoids_from_decisions(
+    y: &[usize],
+    decisions: &[Vec<f64>],
+    pairs: &[(usize, usize)],
+) -> Option<PairSigmoids> {
+    if decisions.len() != y.len() || decisions.iter().any(|d| d.len() != pairs.len()) {
+        return None;
+    }
+    let mut dec = vec![Vec::new(); pairs.len()];
+    let mut pos = vec![Vec::new(); pairs.len()];
+    for (&yw, dw) in y.iter().zip(decisions) {
+        for (m, (&(a, b), &d)) in pairs.iter().zip(dw).enumerate() {
+            if yw == a || yw == b {
+                dec[m].push(d);
+                pos[m].push(yw == a);
+            }
+        }
+    }
+    Some(sigmoids_of(&dec, &pos))
+}
+
+fn sigmoids_of(dec: &[Vec<f64>], pos: &[Vec<bool>]) -> PairSigmoids {
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    for (d, p) in dec.iter().zip(&pos) {
+    for (d, p) in dec.iter().zip(pos) {
         let (pa, pb) = fit_sigmoid(d, p);
         a.push(pa);
         b.push(pb);
     }
-    Ok(PairSigmoids { a, b })
+    PairSigmoids { a, b }
 }
 
 /// Fits one Platt sigmoid to decision values `dec` with labels `pos` (true = the positive

@@ -199,7 +199,25 @@ pub fn train(
         },
     };
     let (mut classifier, sv_rows) = fit_on(x_all, &prep.y, &spec)?;
-    classifier.probability = Some(fit_sigmoids(x_all, &prep.y, &prep.group, &spec, grid.seed)?);
+    // The pair sigmoids from the evaluation's held-out decision values (every window's from
+    // a model that did not see its trial, as libsvm's internal cross-validation does), or by
+    // their own 5-fold cross-validation where the evaluation came from a checkpoint without
+    // them.
+    let pairs: Vec<(usize, usize)> = classifier
+        .svm
+        .machines
+        .iter()
+        .map(|m| (m.pos, m.neg))
+        .collect();
+    let sigmoids = match cv
+        .decisions
+        .as_deref()
+        .and_then(|d| fit::sigmoids_from_decisions(&prep.y, d, &pairs))
+    {
+        Some(s) => s,
+        None => fit_sigmoids(x_all, &prep.y, &prep.group, &spec, grid.seed)?,
+    };
+    classifier.probability = Some(sigmoids);
     let kept = TrainingWindows::from_rows(x_all, &prep.y, &sv_rows);
 
     // 4. Leave-one-subject-out, on request.

@@ -68,9 +68,16 @@ pub struct CvOutcome {
     pub unconverged: usize,
     /// SMO runs that the [`SearchBudget`] stopped before the tolerance was met (by design).
     pub budget_stops: usize,
+    /// For a one-point run: every window's pair decision values (in the compiled
+    /// classifier's pair order) from the fold that held it out.
+    pub decisions: Option<Vec<Vec<f64>>>,
     /// Wall time.
     pub seconds: f64,
 }
+
+/// One point's decisions on a fold's validation windows: each window's class, and (for a
+/// one-point run) its pair decision values.
+type Decided = (Vec<u8>, Option<Vec<Vec<f64>>>);
 
 /// Inputs shared by every fold.
 pub struct CvProblem<'a> {
@@ -210,6 +217,9 @@ pub fn cross_validate_rows(
     let mut correct = vec![vec![0usize; k]; n_points];
     let mut fold_sizes = vec![0usize; k];
     let mut predictions = vec![vec![0u8; n]; n_points];
+    // A one-point run (an evaluation) also keeps every window's pair decision values.
+    let single = n_points == 1;
+    let mut decisions: Option<Vec<Vec<f64>>> = single.then(|| vec![Vec::new(); n]);
     let (mut unconverged, mut budget_stops) = (0usize, 0usize);
     let total_units = n_points * k;
     let mut done = 0usize;
@@ -245,6 +255,18 @@ pub fn cross_validate_rows(
                 correct[p][f] = u.correct[ci];
                 for (vi, &w) in val.iter().enumerate() {
                     predictions[p][w] = u.predictions[ci][vi];
+                }
+            }
+            if let Some(all) = decisions.as_mut() {
+                match &u.decisions {
+                    Some(d) if d.len() == val.len() => {
+                        for (vi, &w) in val.iter().enumerate() {
+                            all[w] = d[vi].clone();
+                        }
+                    }
+                    // Saved without them: the outcome has none, and training fits the
+                    // sigmoids by their own cross-validation.
+                    _ => decisions = None,
                 }
             }
             unconverged += u.unconverged;
@@ -331,7 +353,7 @@ pub fn cross_validate_rows(
                     by_c[ci].push(s);
                 }
             }
-            let decided: Vec<Vec<u8>> = by_c
+            let decided: Vec<Decided> = by_c
                 .into_par_iter()
                 .enumerate()
                 .map(|(ci, s)| {
@@ -342,16 +364,22 @@ pub fn cross_validate_rows(
                         probability: None,
                     }
                     .compile();
-                    val.iter()
+                    let mut decisions = single.then(|| Vec::with_capacity(val.len()));
+                    let classes = val
+                        .iter()
                         .map(|&w| {
                             let row = problem.x.row(w);
                             let class = match row.as_slice() {
                                 Some(r) => clf.predict_row(r),
                                 None => clf.predict_row(&row.to_vec()),
                             };
+                            if let Some(d) = decisions.as_mut() {
+                                d.push(clf.decisions().to_vec());
+                            }
                             class as u8
                         })
-                        .collect()
+                        .collect();
+                    (classes, decisions)
                 })
                 .collect();
             (gi, decided, unit_unconverged, unit_stopped)
@@ -368,7 +396,12 @@ pub fn cross_validate_rows(
                 let nc = rows[gi].log2_c.len();
                 unconverged += unit_unconverged;
                 budget_stops += unit_stopped;
-                for (ci, classes_of) in decided.iter().enumerate() {
+                for (ci, (classes_of, dec)) in decided.iter().enumerate() {
+                    if let (Some(all), Some(dec)) = (decisions.as_mut(), dec) {
+                        for (vi, &w) in val.iter().enumerate() {
+                            all[w] = dec[vi].clone();
+                        }
+                    }
                     let p = offset[gi] + ci;
                     for (vi, &w) in val.iter().enumerate() {
                         predictions[p][w] = classes_of[vi];
@@ -390,6 +423,9 @@ pub fn cross_validate_rows(
                             .collect(),
                         unconverged: unit_unconverged,
                         budget_stops: unit_stopped,
+                        decisions: decisions
+                            .as_ref()
+                            .map(|all| val.iter().map(|&w| all[w].clone()).collect()),
                     };
                     c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
                 }
@@ -408,6 +444,7 @@ pub fn cross_validate_rows(
         predictions,
         unconverged,
         budget_stops,
+        decisions,
         seconds: earlier_seconds + t0.elapsed().as_secs_f64(),
     })
 }
@@ -548,6 +585,73 @@ mod tests {
         )
         .unwrap();
         assert_eq!(other.points, fresh.points);
+    }
+
+    #[test]
+    fn a_one_point_run_keeps_every_windows_decisions_also_when_resumed() {
+        let (x, y, group) = small_problem();
+        let pre = PreprocessConfig {
+            reduction: crate::model::pca::ReductionKind::None,
+            ..PreprocessConfig::default()
+        };
+        let problem = CvProblem {
+            x: x.view(),
+            y: &y,
+            classes: 3,
+            matrix_rows: 1,
+            preprocess: &pre,
+        };
+        let folds = Folds::grouped_stratified(&group, &y, 4, 1).unwrap();
+        let run = |ck: Option<&Path>| {
+            cross_validate(
+                &problem,
+                &folds,
+                &[1.0],
+                &[-1.0],
+                1e-3,
+                ck,
+                &mut |_, _, _| {},
+            )
+            .unwrap()
+        };
+        let plain = run(None);
+        let d = plain
+            .decisions
+            .as_ref()
+            .expect("a one-point run keeps decisions");
+        assert_eq!(d.len(), y.len());
+        assert!(d.iter().all(|w| w.len() == 3), "three class pairs");
+        // Each window's decisions give its predicted class (one-vs-one vote).
+        let pairs = class_pairs(3);
+        for (w, dw) in d.iter().enumerate() {
+            let mut votes = [0; 3];
+            for (&(a, b), &v) in pairs.iter().zip(dw) {
+                votes[if v > 0.0 { a } else { b }] += 1;
+            }
+            let top = *votes.iter().max().unwrap();
+            assert_eq!(votes[plain.predictions[0][w] as usize], top, "window {w}");
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ck.json");
+        let first = run(Some(&path));
+        let resumed = run(Some(&path));
+        assert_eq!(first.decisions, plain.decisions);
+        assert_eq!(
+            resumed.decisions, plain.decisions,
+            "restored from the checkpoint"
+        );
+        // A grid run keeps none.
+        let grid = cross_validate(
+            &problem,
+            &folds,
+            &[1.0, 3.0],
+            &[-1.0],
+            1e-3,
+            None,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        assert!(grid.decisions.is_none());
     }
 
     #[test]
