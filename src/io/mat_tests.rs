@@ -121,6 +121,38 @@ fn decompression_bombs_stop_at_the_file_budget() {
     assert!(err.contains("allocation budget"), "{err}");
 }
 
+/// Top-level compressed elements draw on one budget: three of 40 MiB each fit alone and not
+/// together; a corrupt one is reported by its place even when a later one is fine.
+#[test]
+fn top_level_compressed_elements_share_the_budget() {
+    let packed = compress(&vec![0u8; 40 << 20]);
+    let element = |payload: &[u8]| {
+        let mut el = Vec::new();
+        el.extend_from_slice(&MI_COMPRESSED.to_le_bytes());
+        el.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        el.extend_from_slice(payload);
+        el
+    };
+    let mut one = write_mat(&[]);
+    one.extend_from_slice(&element(&packed));
+    assert!(parse_mat(&one, Path::new("one.mat")).is_ok());
+    let mut three = write_mat(&[]);
+    for _ in 0..3 {
+        three.extend_from_slice(&element(&packed));
+    }
+    let err = parse_mat(&three, Path::new("three.mat"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("allocation budget"), "{err}");
+    let mut bad = write_mat(&[]);
+    let first_at = bad.len();
+    bad.extend_from_slice(&element(b"not zlib at all"));
+    bad.extend_from_slice(&element(&compress(&[0u8; 64])));
+    let err = parse_mat(&bad, Path::new("bad.mat")).unwrap_err().to_string();
+    assert!(err.contains("corrupt compressed element"), "{err}");
+    assert!(err.contains(&format!("byte {first_at}")), "{err}");
+}
+
 #[test]
 fn not_a_mat_file() {
     let err = parse_mat(&[b'x'; 300], Path::new("n.mat")).unwrap_err();
