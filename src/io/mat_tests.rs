@@ -148,7 +148,9 @@ fn top_level_compressed_elements_share_the_budget() {
     let first_at = bad.len();
     bad.extend_from_slice(&element(b"not zlib at all"));
     bad.extend_from_slice(&element(&compress(&[0u8; 64])));
-    let err = parse_mat(&bad, Path::new("bad.mat")).unwrap_err().to_string();
+    let err = parse_mat(&bad, Path::new("bad.mat"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("corrupt compressed element"), "{err}");
     assert!(err.contains(&format!("byte {first_at}")), "{err}");
 }

@@ -235,36 +235,19 @@ fn position(axis: &[f64], v: f64) -> usize {
 
 #[cfg(test)]
 mod tests {
+    use super::super::search::fixture::Fixture;
     use super::*;
-    use crate::model::preprocess::PreprocessConfig;
 
     /// Four noisy classes in 8 features, 32 trials of 6 windows each.
-    fn problem() -> (ndarray::Array2<f64>, Vec<usize>, Vec<usize>) {
-        let mut rng = crate::rng::Rng::new(5);
-        let n = 192;
-        let group: Vec<usize> = (0..n).map(|w| w / 6).collect();
-        let y: Vec<usize> = group.iter().map(|g| g % 4).collect();
-        let x = ndarray::Array2::from_shape_fn((n, 8), |(w, j)| {
-            (if j == y[w] || j == y[w] + 4 { 0.8 } else { 0.0 }) + rng.normal()
-        });
-        (x, y, group)
+    fn fixture() -> Fixture {
+        Fixture::new(5, 4, 32, 6, 8, 0.8)
     }
 
     #[test]
     fn ends_on_a_local_optimum_of_the_grid_in_fewer_points() {
-        let (x, y, group) = problem();
-        let pre = PreprocessConfig {
-            reduction: crate::model::pca::ReductionKind::None,
-            ..PreprocessConfig::default()
-        };
-        let p = CvProblem {
-            x: x.view(),
-            y: &y,
-            classes: 4,
-            matrix_rows: 1,
-            preprocess: &pre,
-        };
-        let folds = Folds::grouped_stratified(&group, &y, 4, 3).unwrap();
+        let fx = fixture();
+        let p = fx.problem();
+        let folds = fx.folds(4, 3);
         let lc: Vec<f64> = (0..11).map(|i| -5.0 + 2.0 * i as f64).collect();
         let lg: Vec<f64> = (0..10).map(|i| -15.0 + 2.0 * i as f64).collect();
         let mut calls = 0;
@@ -338,20 +321,9 @@ mod tests {
 
     #[test]
     fn a_budget_stops_runs_and_is_counted() {
-        let (x, y, group) = problem();
-        let pre = PreprocessConfig::default();
-        let pre = PreprocessConfig {
-            reduction: crate::model::pca::ReductionKind::None,
-            ..pre
-        };
-        let p = CvProblem {
-            x: x.view(),
-            y: &y,
-            classes: 4,
-            matrix_rows: 1,
-            preprocess: &pre,
-        };
-        let folds = Folds::grouped_stratified(&group, &y, 4, 3).unwrap();
+        let fx = fixture();
+        let p = fx.problem();
+        let folds = fx.folds(4, 3);
         let run = |b: Option<usize>| {
             search(
                 &p,

@@ -489,37 +489,84 @@ fn points_from(
     out
 }
 
+/// Synthetic search problems for the tests of this module and of
+/// [`super::coarse_to_fine`].
+#[cfg(test)]
+pub(crate) mod fixture {
+    use super::{CvProblem, Folds};
+    use crate::model::pca::ReductionKind;
+    use crate::model::preprocess::PreprocessConfig;
+
+    /// `classes` noisy classes in `dim` features, trials of `per_trial` windows; the class
+    /// shows as a shift of `shift` in the features `j` with `j % classes == class`.
+    pub struct Fixture {
+        pub x: ndarray::Array2<f64>,
+        pub y: Vec<usize>,
+        pub group: Vec<usize>,
+        pub classes: usize,
+        pub pre: PreprocessConfig,
+    }
+
+    impl Fixture {
+        pub fn new(
+            seed: u64,
+            classes: usize,
+            trials: usize,
+            per_trial: usize,
+            dim: usize,
+            shift: f64,
+        ) -> Self {
+            let mut rng = crate::rng::Rng::new(seed);
+            let n = trials * per_trial;
+            let group: Vec<usize> = (0..n).map(|w| w / per_trial).collect();
+            let y: Vec<usize> = group.iter().map(|g| g % classes).collect();
+            let x = ndarray::Array2::from_shape_fn((n, dim), |(w, j)| {
+                (if j % classes == y[w] { shift } else { 0.0 }) + rng.normal()
+            });
+            Fixture {
+                x,
+                y,
+                group,
+                classes,
+                pre: PreprocessConfig {
+                    reduction: ReductionKind::None,
+                    ..PreprocessConfig::default()
+                },
+            }
+        }
+
+        /// The search problem (no reduction).
+        pub fn problem(&self) -> CvProblem<'_> {
+            CvProblem {
+                x: self.x.view(),
+                y: &self.y,
+                classes: self.classes,
+                matrix_rows: 1,
+                preprocess: &self.pre,
+            }
+        }
+
+        /// `k` grouped folds.
+        pub fn folds(&self, k: usize, seed: u64) -> Folds {
+            Folds::grouped_stratified(&self.group, &self.y, k, seed).expect("folds")
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// Three noisy classes in 6 features, 20 trials of 5 windows each.
-    fn small_problem() -> (ndarray::Array2<f64>, Vec<usize>, Vec<usize>) {
-        let mut rng = crate::rng::Rng::new(9);
-        let n = 100;
-        let group: Vec<usize> = (0..n).map(|w| w / 5).collect();
-        let y: Vec<usize> = group.iter().map(|g| g % 3).collect();
-        let x = ndarray::Array2::from_shape_fn((n, 6), |(w, j)| {
-            (if j == y[w] { 1.0 } else { 0.0 }) + rng.normal()
-        });
-        (x, y, group)
+    fn small() -> fixture::Fixture {
+        fixture::Fixture::new(9, 3, 20, 5, 6, 1.0)
     }
 
     #[test]
     fn a_resumed_search_gives_the_results_of_an_uninterrupted_one() {
-        let (x, y, group) = small_problem();
-        let pre = PreprocessConfig {
-            reduction: crate::model::pca::ReductionKind::None,
-            ..PreprocessConfig::default()
-        };
-        let problem = CvProblem {
-            x: x.view(),
-            y: &y,
-            classes: 3,
-            matrix_rows: 1,
-            preprocess: &pre,
-        };
-        let folds = Folds::grouped_stratified(&group, &y, 4, 1).unwrap();
+        let fx = small();
+        let problem = fx.problem();
+        let folds = fx.folds(4, 1);
         let (lc, lg) = ([-1.0, 1.0, 3.0], [-3.0, -1.0]);
         let run = |ck: Option<&Path>| {
             cross_validate(&problem, &folds, &lc, &lg, 1e-3, ck, &mut |_, _, _| {}).unwrap()
@@ -589,19 +636,10 @@ mod tests {
 
     #[test]
     fn a_one_point_run_keeps_every_windows_decisions_also_when_resumed() {
-        let (x, y, group) = small_problem();
-        let pre = PreprocessConfig {
-            reduction: crate::model::pca::ReductionKind::None,
-            ..PreprocessConfig::default()
-        };
-        let problem = CvProblem {
-            x: x.view(),
-            y: &y,
-            classes: 3,
-            matrix_rows: 1,
-            preprocess: &pre,
-        };
-        let folds = Folds::grouped_stratified(&group, &y, 4, 1).unwrap();
+        let fx = small();
+        let y = &fx.y;
+        let problem = fx.problem();
+        let folds = fx.folds(4, 1);
         let run = |ck: Option<&Path>| {
             cross_validate(
                 &problem,
