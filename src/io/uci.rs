@@ -104,17 +104,25 @@ pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset>
                 "trials hold no samples",
             ));
         }
-        for row in 0..rows {
-            let mut samples = Array2::<f64>::zeros((cols, n_ch));
-            for (c, (_, a)) in chans.iter().enumerate() {
-                for s in 0..cols {
-                    let v = a.at(row, s);
-                    check_finite(v, path, || {
-                        format!("array `{}`, trial row {row}, sample {s}", a.name)
-                    })?;
-                    samples[[s, c]] = v;
+        // Each array is read in its own (column-major) order, sample by sample across the
+        // trials, and scattered into the trials' row-major sample matrices.
+        let mut samples: Vec<Vec<f64>> = vec![vec![0.0; cols * n_ch]; rows];
+        for (c, (_, a)) in chans.iter().enumerate() {
+            for (s, column) in a.data.chunks_exact(rows.max(1)).take(cols).enumerate() {
+                for (row, (&v, trial)) in column.iter().zip(samples.iter_mut()).enumerate() {
+                    if !super::sample_in_range(v) {
+                        check_finite(v, path, || {
+                            format!("array `{}`, trial row {row}, sample {s}", a.name)
+                        })?;
+                    }
+                    trial[s * n_ch + c] = v;
                 }
             }
+        }
+        for (row, data) in samples.into_iter().enumerate() {
+            let samples = Array2::from_shape_vec((cols, n_ch), data).map_err(|e| {
+                Error::format(path, format!("grasp `{grasp}`"), e.to_string())
+            })?;
             trials.push(Trial {
                 subject: subject.clone(),
                 label: grasp.clone(),
