@@ -120,9 +120,8 @@ pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset>
             }
         }
         for (row, data) in samples.into_iter().enumerate() {
-            let samples = Array2::from_shape_vec((cols, n_ch), data).map_err(|e| {
-                Error::format(path, format!("grasp `{grasp}`"), e.to_string())
-            })?;
+            let samples = Array2::from_shape_vec((cols, n_ch), data)
+                .map_err(|e| Error::format(path, format!("grasp `{grasp}`"), e.to_string()))?;
             trials.push(Trial {
                 subject: subject.clone(),
                 label: grasp.clone(),

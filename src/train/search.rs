@@ -224,8 +224,12 @@ pub fn cross_validate_rows(
     let total_units = n_points * k;
     let mut done = 0usize;
     let pairs = class_pairs(problem.classes);
+    let splits: Vec<(Vec<usize>, Vec<usize>)> = (0..k).map(|f| folds.split(f)).collect();
+    // Units (fold, γ row) still to compute, and how many of each fold's.
+    let mut pending: Vec<(usize, usize)> = Vec::new();
+    let mut left = vec![0usize; k];
     for f in 0..k {
-        let (train, val) = folds.split(f);
+        let (train, val) = &splits[f];
         fold_sizes[f] = val.len();
         if train.is_empty() || val.is_empty() {
             return Err(Error::data(
@@ -234,10 +238,10 @@ pub fn cross_validate_rows(
             ));
         }
         // Units saved by an earlier run: restored, not computed.
-        let mut pending = Vec::new();
         for (gi, row) in rows.iter().enumerate() {
             let Some(u) = saved.as_ref().and_then(|c| c.unit(f, gi)) else {
-                pending.push(gi);
+                pending.push((f, gi));
+                left[f] += 1;
                 continue;
             };
             let nc = row.log2_c.len();
@@ -275,170 +279,180 @@ pub fn cross_validate_rows(
             progress(
                 done,
                 total_units,
-                best_so_far(&correct, &fold_sizes, f, &rows).as_ref(),
+                best_so_far(&correct, &fold_sizes, &left, &rows).as_ref(),
             );
         }
-        if pending.is_empty() {
-            continue;
-        }
-        let xt = problem.x.select(ndarray::Axis(0), &train);
-        let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
-        let zt = pre.transform(xt.view());
-        let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
-        for c in 0..problem.classes {
-            if !yt.contains(&c) {
-                return Err(Error::data(
-                    "cross-validation",
-                    format!("fold {f}: class {c} has no training windows"),
-                ));
-            }
-        }
-        let z_rows = row_slices(zt.view(), "cross-validation")?;
-        // The pending rows run side by side (each one's class pairs in parallel too, so
-        // the cores stay busy at the end of a row); this thread records each unit as it
-        // completes, in whatever order, into its own slots.
-        let solve_row = |gi: usize| {
-            let row = &rows[gi];
-            let nc = row.log2_c.len();
-            let gamma = row.log2_gamma.exp2();
-            // For each pair: its solution at each C (ascending, each warm-started from the
-            // previous), over the fold's training rows.
-            let solved: Vec<(Vec<SolvedPair>, usize, usize)> = pairs
-                .par_iter()
-                .map(|&(a, b)| {
-                    let (idx, sign) = pair_problem(&yt, a, b);
-                    let m = idx.len();
-                    let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| z_rows[s]).collect();
-                    let kern = DenseKernel::rbf(&pair_rows, gamma);
-                    let cap = budget
-                        .iterations_per_sample
-                        .map_or(max_iter(m), |b| b.saturating_mul(m).clamp(1, max_iter(m)));
-                    let mut prev: Option<smo::SmoSolution> = None;
-                    let mut per_c = Vec::with_capacity(nc);
-                    let (mut stuck, mut stopped) = (0, 0);
-                    for &lc in &row.log2_c {
-                        let params = SmoParams {
-                            c: lc.exp2(),
-                            eps,
-                            max_iter: cap,
-                            shrinking: true,
-                        };
-                        let sol = match &prev {
-                            Some(p) => smo::solve_from(&kern, &sign, params, p),
-                            None => smo::solve(&kern, &sign, params, None),
-                        };
-                        if !sol.converged {
-                            if cap < max_iter(m) {
-                                stopped += 1;
-                            } else {
-                                stuck += 1;
-                            }
-                        }
-                        let (sv, coef): (Vec<usize>, Vec<f64>) =
-                            support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
-                        per_c.push((a, b, sv, coef, sol.rho));
-                        prev = Some(sol);
-                    }
-                    (per_c, stuck, stopped)
-                })
-                .collect();
-            let unit_unconverged = solved.iter().map(|s| s.1).sum::<usize>();
-            let unit_stopped = solved.iter().map(|s| s.2).sum::<usize>();
-            // Each C's model, pooled and compiled as a trained model is, decides the fold's
-            // validation windows from their raw features: the figures come from the
-            // prediction code that ships.
-            let mut by_c: Vec<Vec<SolvedPair>> = vec![Vec::with_capacity(pairs.len()); nc];
-            for (per_c, _, _) in solved {
-                for (ci, s) in per_c.into_iter().enumerate() {
-                    by_c[ci].push(s);
-                }
-            }
-            let decided: Vec<Decided> = by_c
-                .into_par_iter()
-                .enumerate()
-                .map(|(ci, s)| {
-                    let (svm, _) = pool(s, &z_rows, problem.classes, row.log2_c[ci].exp2(), gamma);
-                    let mut clf = Classifier {
-                        preprocess: pre.clone(),
-                        svm,
-                        probability: None,
-                    }
-                    .compile();
-                    let mut decisions = single.then(|| Vec::with_capacity(val.len()));
-                    let classes = val
-                        .iter()
-                        .map(|&w| {
-                            let row = problem.x.row(w);
-                            let class = match row.as_slice() {
-                                Some(r) => clf.predict_row(r),
-                                None => clf.predict_row(&row.to_vec()),
-                            };
-                            if let Some(d) = decisions.as_mut() {
-                                d.push(clf.decisions().to_vec());
-                            }
-                            class as u8
-                        })
-                        .collect();
-                    (classes, decisions)
-                })
-                .collect();
-            (gi, decided, unit_unconverged, unit_stopped)
-        };
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::scope(|scope| -> Result<()> {
-            scope.spawn(|| {
-                pending.par_iter().for_each_with(tx, |tx, &gi| {
-                    // The receiver outlives the senders (it is dropped after the scope).
-                    let _ = tx.send(solve_row(gi));
-                });
-            });
-            for (gi, decided, unit_unconverged, unit_stopped) in rx.iter() {
-                let nc = rows[gi].log2_c.len();
-                unconverged += unit_unconverged;
-                budget_stops += unit_stopped;
-                for (ci, (classes_of, dec)) in decided.iter().enumerate() {
-                    if let (Some(all), Some(dec)) = (decisions.as_mut(), dec) {
-                        for (vi, &w) in val.iter().enumerate() {
-                            all[w] = dec[vi].clone();
-                        }
-                    }
-                    let p = offset[gi] + ci;
-                    for (vi, &w) in val.iter().enumerate() {
-                        predictions[p][w] = classes_of[vi];
-                        if classes_of[vi] as usize == problem.y[w] {
-                            correct[p][f] += 1;
-                        }
-                    }
-                }
-                if let Some(c) = saved.as_mut() {
-                    let unit = Unit {
-                        fold: f,
-                        gamma_index: gi,
-                        correct: (0..nc).map(|ci| correct[offset[gi] + ci][f]).collect(),
-                        predictions: (0..nc)
-                            .map(|ci| {
-                                let p = &predictions[offset[gi] + ci];
-                                val.iter().map(|&w| p[w]).collect()
-                            })
-                            .collect(),
-                        unconverged: unit_unconverged,
-                        budget_stops: unit_stopped,
-                        decisions: decisions
-                            .as_ref()
-                            .map(|all| val.iter().map(|&w| all[w].clone()).collect()),
-                    };
-                    c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
-                }
-                done += nc;
-                progress(
-                    done,
-                    total_units,
-                    best_so_far(&correct, &fold_sizes, f, &rows).as_ref(),
-                );
-            }
-            Ok(())
-        })?;
     }
+    // Each fold with pending units: its front end fitted on its training windows.
+    let prepared: Vec<Option<FoldData>> = (0..k)
+        .into_par_iter()
+        .map(|f| {
+            (left[f] > 0)
+                .then(|| FoldData::fit(problem, &splits[f].0, f))
+                .transpose()
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let fold_rows: Vec<Option<Vec<&[f64]>>> = prepared
+        .iter()
+        .map(|p| {
+            p.as_ref()
+                .map(|d| row_slices(d.zt.view(), "cross-validation"))
+                .transpose()
+        })
+        .collect::<Result<Vec<_>>>()?;
+    // Every pending unit runs side by side (each one's class pairs in parallel too, so the
+    // cores stay busy while the last, largest solves finish); this thread records each unit
+    // as it completes, in whatever order, into its own slots.
+    let solve_unit = |(f, gi): (usize, usize)| {
+        // A unit is pending only in a fold that has pending units, which were prepared.
+        let fd = prepared[f]
+            .as_ref()
+            .expect("a pending unit's fold is prepared");
+        let z_rows: &[&[f64]] = fold_rows[f].as_deref().expect("prepared with its rows");
+        let (yt, pre) = (&fd.yt, &fd.pre);
+        let val = &splits[f].1;
+        let row = &rows[gi];
+        let nc = row.log2_c.len();
+        let gamma = row.log2_gamma.exp2();
+        // For each pair: its solution at each C (ascending, each warm-started from the
+        // previous), over the fold's training rows.
+        let solved: Vec<(Vec<SolvedPair>, usize, usize)> = pairs
+            .par_iter()
+            .map(|&(a, b)| {
+                let (idx, sign) = pair_problem(yt, a, b);
+                let m = idx.len();
+                let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| z_rows[s]).collect();
+                let kern = DenseKernel::rbf(&pair_rows, gamma);
+                let cap = budget
+                    .iterations_per_sample
+                    .map_or(max_iter(m), |b| b.saturating_mul(m).clamp(1, max_iter(m)));
+                let mut prev: Option<smo::SmoSolution> = None;
+                let mut per_c = Vec::with_capacity(nc);
+                let (mut stuck, mut stopped) = (0, 0);
+                for &lc in &row.log2_c {
+                    let params = SmoParams {
+                        c: lc.exp2(),
+                        eps,
+                        max_iter: cap,
+                        shrinking: true,
+                    };
+                    let sol = match &prev {
+                        Some(p) => smo::solve_from(&kern, &sign, params, p),
+                        None => smo::solve(&kern, &sign, params, None),
+                    };
+                    if !sol.converged {
+                        if cap < max_iter(m) {
+                            stopped += 1;
+                        } else {
+                            stuck += 1;
+                        }
+                    }
+                    let (sv, coef): (Vec<usize>, Vec<f64>) =
+                        support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
+                    per_c.push((a, b, sv, coef, sol.rho));
+                    prev = Some(sol);
+                }
+                (per_c, stuck, stopped)
+            })
+            .collect();
+        let unit_unconverged = solved.iter().map(|s| s.1).sum::<usize>();
+        let unit_stopped = solved.iter().map(|s| s.2).sum::<usize>();
+        // Each C's model, pooled and compiled as a trained model is, decides the fold's
+        // validation windows from their raw features: the figures come from the
+        // prediction code that ships.
+        let mut by_c: Vec<Vec<SolvedPair>> = vec![Vec::with_capacity(pairs.len()); nc];
+        for (per_c, _, _) in solved {
+            for (ci, s) in per_c.into_iter().enumerate() {
+                by_c[ci].push(s);
+            }
+        }
+        let decided: Vec<Decided> = by_c
+            .into_par_iter()
+            .enumerate()
+            .map(|(ci, s)| {
+                let (svm, _) = pool(s, z_rows, problem.classes, row.log2_c[ci].exp2(), gamma);
+                let mut clf = Classifier {
+                    preprocess: pre.clone(),
+                    svm,
+                    probability: None,
+                }
+                .compile();
+                let mut decisions = single.then(|| Vec::with_capacity(val.len()));
+                let classes = val
+                    .iter()
+                    .map(|&w| {
+                        let row = problem.x.row(w);
+                        let class = match row.as_slice() {
+                            Some(r) => clf.predict_row(r),
+                            None => clf.predict_row(&row.to_vec()),
+                        };
+                        if let Some(d) = decisions.as_mut() {
+                            d.push(clf.decisions().to_vec());
+                        }
+                        class as u8
+                    })
+                    .collect();
+                (classes, decisions)
+            })
+            .collect();
+        (f, gi, decided, unit_unconverged, unit_stopped)
+    };
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::scope(|scope| -> Result<()> {
+        scope.spawn(|| {
+            pending.par_iter().for_each_with(tx, |tx, &unit| {
+                // The receiver outlives the senders (it is dropped after the scope).
+                let _ = tx.send(solve_unit(unit));
+            });
+        });
+        for (f, gi, decided, unit_unconverged, unit_stopped) in rx.iter() {
+            let val = &splits[f].1;
+            left[f] -= 1;
+            let nc = rows[gi].log2_c.len();
+            unconverged += unit_unconverged;
+            budget_stops += unit_stopped;
+            for (ci, (classes_of, dec)) in decided.iter().enumerate() {
+                if let (Some(all), Some(dec)) = (decisions.as_mut(), dec) {
+                    for (vi, &w) in val.iter().enumerate() {
+                        all[w] = dec[vi].clone();
+                    }
+                }
+                let p = offset[gi] + ci;
+                for (vi, &w) in val.iter().enumerate() {
+                    predictions[p][w] = classes_of[vi];
+                    if classes_of[vi] as usize == problem.y[w] {
+                        correct[p][f] += 1;
+                    }
+                }
+            }
+            if let Some(c) = saved.as_mut() {
+                let unit = Unit {
+                    fold: f,
+                    gamma_index: gi,
+                    correct: (0..nc).map(|ci| correct[offset[gi] + ci][f]).collect(),
+                    predictions: (0..nc)
+                        .map(|ci| {
+                            let p = &predictions[offset[gi] + ci];
+                            val.iter().map(|&w| p[w]).collect()
+                        })
+                        .collect(),
+                    unconverged: unit_unconverged,
+                    budget_stops: unit_stopped,
+                    decisions: decisions
+                        .as_ref()
+                        .map(|all| val.iter().map(|&w| all[w].clone()).collect()),
+                };
+                c.record(unit, earlier_seconds + t0.elapsed().as_secs_f64())?;
+            }
+            done += nc;
+            progress(
+                done,
+                total_units,
+                best_so_far(&correct, &fold_sizes, &left, &rows).as_ref(),
+            );
+        }
+        Ok(())
+    })?;
     Ok(CvOutcome {
         points: points_from(&correct, &fold_sizes, k, &rows),
         predictions,
@@ -449,16 +463,50 @@ pub fn cross_validate_rows(
     })
 }
 
-/// The best point over the folds completed before fold `f` (during fold 0: over its γ done
-/// so far), for the progress report: a mean over a fold still running would count its
-/// pending γ as wrong.
+/// One fold's front end, fitted on its training windows, and those windows transformed.
+struct FoldData {
+    pre: Preprocessor,
+    yt: Vec<usize>,
+    zt: ndarray::Array2<f64>,
+}
+
+impl FoldData {
+    /// Fits fold `f`'s front end on `train`.
+    fn fit(problem: &CvProblem<'_>, train: &[usize], f: usize) -> Result<Self> {
+        let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
+        for c in 0..problem.classes {
+            if !yt.contains(&c) {
+                return Err(Error::data(
+                    "cross-validation",
+                    format!("fold {f}: class {c} has no training windows"),
+                ));
+            }
+        }
+        let xt = problem.x.select(ndarray::Axis(0), train);
+        let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
+        let zt = pre.transform(xt.view());
+        Ok(FoldData { pre, yt, zt })
+    }
+}
+
+/// The best point over the folds with no unit left (`left[f] == 0`), for the progress
+/// report: a mean over a fold still running would count its pending γ as wrong. `None` until
+/// a fold is complete.
 fn best_so_far(
     correct: &[Vec<usize>],
     sizes: &[usize],
-    f: usize,
+    left: &[usize],
     rows: &[GammaRow],
 ) -> Option<GridPoint> {
-    let partial = points_from(correct, sizes, f.max(1), rows);
+    let complete: Vec<usize> = (0..left.len()).filter(|&f| left[f] == 0).collect();
+    if complete.is_empty() {
+        return None;
+    }
+    let mut partial = points_from(correct, sizes, left.len(), rows);
+    for p in partial.iter_mut() {
+        p.fold_accuracy = complete.iter().map(|&f| p.fold_accuracy[f]).collect();
+        p.cv_accuracy = p.fold_accuracy.iter().sum::<f64>() / complete.len() as f64;
+    }
     select_best(&partial).cloned()
 }
 
@@ -693,22 +741,21 @@ mod tests {
     }
 
     #[test]
-    fn best_so_far_ignores_the_fold_still_running() {
+    fn best_so_far_ignores_the_folds_still_running() {
         // 2 γ × 1 C, 2 folds of 10 windows. Fold 0 done: γ index 1 is better. Fold 1 has
         // only γ index 0 done (and well): counting fold 1 would make γ index 0 look best.
         let correct = vec![vec![6, 10], vec![8, 0]];
         let sizes = [10, 10];
-        let b = best_so_far(&correct, &sizes, 1, &full_grid(&[0.0], &[-1.0, 1.0])).unwrap();
+        let rows = full_grid(&[0.0], &[-1.0, 1.0]);
+        let b = best_so_far(&correct, &sizes, &[0, 1], &rows).unwrap();
         assert_eq!(b.log2_gamma, 1.0);
         assert_eq!(b.cv_accuracy, 0.8);
-        // During fold 0, its γ done so far.
-        let b = best_so_far(
-            &[vec![6, 0], vec![0, 0]],
-            &sizes,
-            0,
-            &full_grid(&[0.0], &[-1.0, 1.0]),
-        )
-        .unwrap();
+        assert_eq!(b.fold_accuracy, vec![0.8]);
+        // Only fold 1 complete: its figures alone.
+        let b = best_so_far(&correct, &sizes, &[1, 0], &rows).unwrap();
         assert_eq!(b.log2_gamma, -1.0);
+        assert_eq!(b.cv_accuracy, 1.0);
+        // No fold complete: no leader yet.
+        assert!(best_so_far(&correct, &sizes, &[1, 1], &rows).is_none());
     }
 }
