@@ -12,26 +12,14 @@ cross-validation (fitting and predicting; reading the CSV is not timed).
 """
 import argparse
 import csv
+import os
+import sys
 import time
 
 import numpy as np
-from sklearn.model_selection import StratifiedGroupKFold
-from sklearn.svm import SVC
 
-
-def wavelet_pca(z_train, rows=5, k=3):
-    n, d = z_train.shape
-    cols = d // rows
-    obs = z_train.reshape(n, rows, cols).transpose(0, 2, 1).reshape(-1, rows)
-    mean = obs.mean(axis=0)
-    vals, vecs = np.linalg.eigh(np.cov(obs - mean, rowvar=False))
-    basis = vecs[:, np.argsort(vals)[::-1][:k]].T
-
-    def project(z):
-        m = z.reshape(z.shape[0], rows, cols) - mean[None, :, None]
-        return np.einsum("kw,nwf->nkf", basis, m).reshape(z.shape[0], -1)
-
-    return project
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "tests", "golden"))
+from reference_pipeline import cross_validated_predictions  # noqa: E402
 
 
 def main():
@@ -60,14 +48,7 @@ def main():
     g = np.unique(groups, return_inverse=True)[1]
     c, gamma = 2.0**a.log2_c, 2.0**a.log2_gamma
     t0 = time.perf_counter()
-    pred = np.empty_like(y)
-    for train, test in StratifiedGroupKFold(a.folds, shuffle=True, random_state=a.seed).split(x, y, g):
-        mu, sd = x[train].mean(axis=0), x[train].std(axis=0)
-        sd[sd < 1e-12] = 1.0
-        zt, zv = (x[train] - mu) / sd, (x[test] - mu) / sd
-        project = wavelet_pca(zt)
-        clf = SVC(C=c, gamma=gamma, kernel="rbf", tol=1e-3).fit(project(zt), y[train])
-        pred[test] = clf.predict(project(zv))
+    pred = cross_validated_predictions(x, y, g, c, gamma, a.folds, a.seed)
     seconds = time.perf_counter() - t0
     print(
         f"{a.subject}: {len(y)} windows, C=2^{a.log2_c:g} gamma=2^{a.log2_gamma:g}, "

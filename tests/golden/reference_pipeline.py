@@ -40,15 +40,22 @@ def wavelet_pca(z_train, rows=5, k=3):
     return project
 
 
-def evaluate(x, y, groups):
+def cross_validated_predictions(x, y, groups, c, gamma, folds, seed):
+    """Each window's class from the fold that held it out: z-scoring, wavelet PCA and an RBF
+    SVC fitted on the fold's training windows (StratifiedGroupKFold, grouped by trial)."""
     pred = np.empty_like(y)
-    for train, test in StratifiedGroupKFold(FOLDS, shuffle=True, random_state=SEED).split(x, y, groups):
+    for train, test in StratifiedGroupKFold(folds, shuffle=True, random_state=seed).split(x, y, groups):
         mu, sd = x[train].mean(axis=0), x[train].std(axis=0)
         sd[sd < 1e-12] = 1.0
         zt, zv = (x[train] - mu) / sd, (x[test] - mu) / sd
         project = wavelet_pca(zt)
-        clf = SVC(C=C, gamma=GAMMA, kernel="rbf", tol=1e-3).fit(project(zt), y[train])
+        clf = SVC(C=c, gamma=gamma, kernel="rbf", tol=1e-3).fit(project(zt), y[train])
         pred[test] = clf.predict(project(zv))
+    return pred
+
+
+def evaluate(x, y, groups):
+    pred = cross_validated_predictions(x, y, groups, C, GAMMA, FOLDS, SEED)
     window = float(np.mean(pred == y))
     trial_ok = []
     for g in np.unique(groups):
