@@ -35,8 +35,9 @@ pub struct GridConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum GridPreset {
-    /// Coarse to fine over the libsvm grid, on an iteration budget
-    /// ([`super::coarse_to_fine`]): the libsvm grid's accuracy in a fraction of its time.
+    /// Coarse to fine over the libsvm grid, its SMO runs on an iteration budget, the leaders
+    /// confirmed to the tolerance (`docs/training.md`): the exhaustive grid's accuracy in a
+    /// fraction of its time.
     Fast,
     /// log₂ C = −5, −3, …, 15; log₂ γ = −15, −13, …, 3 (the libsvm guide's; 110 points).
     Libsvm,
