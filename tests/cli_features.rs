@@ -1,8 +1,23 @@
 //! `myograsp features` end to end, as a user runs it.
 
-use std::process::Command;
+use std::ffi::OsStr;
+use std::path::Path;
+use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
+
+/// `myograsp features --data <data> --config <cfg> --out <out>`, its output captured.
+fn run_features(data: impl AsRef<OsStr>, cfg: &Path, out: impl AsRef<OsStr>) -> Output {
+    Command::new(BIN)
+        .args(["features", "--data"])
+        .arg(data)
+        .arg("--config")
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
 
 #[test]
 fn features_of_one_uci_subject() {
@@ -60,15 +75,7 @@ fn csv_recording_with_hudgins_features() {
     )
     .unwrap();
     let out = dir.path().join("f.csv");
-    let st = Command::new(BIN)
-        .args(["features", "--data"])
-        .arg(&rec)
-        .arg("--config")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .unwrap();
+    let st = run_features(&rec, &cfg, &out).status;
     assert!(st.success());
     let text = std::fs::read_to_string(&out).unwrap();
     let header = text.lines().next().unwrap();
@@ -107,18 +114,8 @@ fn libemg_features_by_name_and_group_from_the_configuration() {
     )
     .unwrap();
     let out = dir.path().join("f.csv");
-    let o = Command::new(BIN)
-        .args([
-            "features",
-            "--data",
-            "../shared/datasets/uci-semg-db1/female_1.mat",
-            "--config",
-        ])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let uci = "../shared/datasets/uci-semg-db1/female_1.mat";
+    let o = run_features(uci, &cfg, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&out).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
@@ -172,17 +169,7 @@ fn libemg_features_by_name_and_group_from_the_configuration() {
         ),
     ] {
         std::fs::write(&cfg, body).unwrap();
-        let o = Command::new(BIN)
-            .args([
-                "features",
-                "--data",
-                "../shared/datasets/uci-semg-db1/female_1.mat",
-                "--config",
-            ])
-            .arg(&cfg)
-            .args(["--out", "-"])
-            .output()
-            .unwrap();
+        let o = run_features(uci, &cfg, "-");
         let err = String::from_utf8_lossy(&o.stderr);
         match want {
             None => {

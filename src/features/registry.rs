@@ -745,26 +745,8 @@ impl RegistryFeatures {
             "MPK" => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             // scipy.stats: undefined (NaN, then 0) where the variance is within rounding of
             // zero relative to the mean.
-            "SKEW" => {
-                let m = x.iter().sum::<f64>() / n;
-                let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
-                let m3 = x.iter().map(|v| (v - m).powi(3)).sum::<f64>() / n;
-                if m2 <= (f64::EPSILON * m).powi(2) {
-                    f64::NAN
-                } else {
-                    m3 / m2.powf(1.5)
-                }
-            }
-            "KURT" => {
-                let m = x.iter().sum::<f64>() / n;
-                let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
-                let m4 = x.iter().map(|v| (v - m).powi(4)).sum::<f64>() / n;
-                if m2 <= (f64::EPSILON * m).powi(2) {
-                    f64::NAN
-                } else {
-                    m4 / (m2 * m2)
-                }
-            }
+            "SKEW" => moment_ratio(x, 3, |m2| m2.powf(1.5)),
+            "KURT" => moment_ratio(x, 4, |m2| m2 * m2),
             "PAP" => {
                 let (m0, m2, m4) = (sum_sq(x).sqrt(), sum_sq(d1).sqrt(), sum_sq(d2).sqrt());
                 m0 / (m4 / m2)
@@ -1168,6 +1150,20 @@ impl super::FeatureExtractor for RegistryFeatures {
             .ok_or_else(|| Error::data("features", "window rows are not contiguous"))?;
         self.extract_rows(data, out);
         Ok(())
+    }
+}
+
+/// The `k`-th central moment of `x` over `norm` of the second (scipy.stats' skewness and
+/// kurtosis): NaN where the variance is within rounding of zero relative to the mean.
+fn moment_ratio(x: &[f64], k: i32, norm: impl Fn(f64) -> f64) -> f64 {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
+    let mk = x.iter().map(|v| (v - m).powi(k)).sum::<f64>() / n;
+    if m2 <= (f64::EPSILON * m).powi(2) {
+        f64::NAN
+    } else {
+        mk / norm(m2)
     }
 }
 

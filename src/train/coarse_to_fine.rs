@@ -212,7 +212,7 @@ fn rows_of(points: &[(usize, usize)], log2_c: &[f64], log2_gamma: &[f64]) -> Vec
     let mut gammas: Vec<usize> = points.iter().map(|p| p.0).collect();
     gammas.sort_unstable();
     gammas.dedup();
-    let rows: Vec<GammaRow> = gammas
+    gammas
         .iter()
         .map(|&g| GammaRow {
             log2_gamma: log2_gamma[g],
@@ -222,8 +222,7 @@ fn rows_of(points: &[(usize, usize)], log2_c: &[f64], log2_gamma: &[f64]) -> Vec
                 c.into_iter().map(|c| log2_c[c]).collect()
             },
         })
-        .collect();
-    rows
+        .collect()
 }
 
 /// Index of `v` on `axis` (the axes are the search's own, so it is there).

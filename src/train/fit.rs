@@ -255,8 +255,7 @@ pub fn fit_sigmoids(
     };
     let folds = Folds::grouped_stratified(groups, y, SIGMOID_FOLDS, seed)?;
     let pairs = class_pairs(classes);
-    let mut dec = vec![Vec::new(); pairs.len()];
-    let mut pos = vec![Vec::new(); pairs.len()];
+    let mut values = PairValues::new(pairs.len());
     for f in 0..folds.k() {
         let (train, val) = folds.split(f);
         if val.is_empty() {
@@ -270,15 +269,10 @@ pub fn fit_sigmoids(
         for &w in &val {
             buf.iter_mut().zip(x.row(w)).for_each(|(b, v)| *b = *v);
             clf.predict(&mut buf);
-            for (m, (&(a, b), &d)) in clf.pairs().iter().zip(clf.decisions()).enumerate() {
-                if y[w] == a || y[w] == b {
-                    dec[m].push(d);
-                    pos[m].push(y[w] == a);
-                }
-            }
+            values.add(clf.pairs(), y[w], clf.decisions());
         }
     }
-    Ok(sigmoids_of(&dec, &pos))
+    Ok(values.fit())
 }
 
 /// Platt sigmoids from every window's held-out pair decision values (`decisions[w]`, in the
@@ -293,27 +287,48 @@ pub fn sigmoids_from_decisions(
     if decisions.len() != y.len() || decisions.iter().any(|d| d.len() != pairs.len()) {
         return None;
     }
-    let mut dec = vec![Vec::new(); pairs.len()];
-    let mut pos = vec![Vec::new(); pairs.len()];
+    let mut values = PairValues::new(pairs.len());
     for (&yw, dw) in y.iter().zip(decisions) {
-        for (m, (&(a, b), &d)) in pairs.iter().zip(dw).enumerate() {
-            if yw == a || yw == b {
-                dec[m].push(d);
-                pos[m].push(yw == a);
+        values.add(pairs, yw, dw);
+    }
+    Some(values.fit())
+}
+
+/// Each class pair's held-out decision values and whether each came from the pair's
+/// positive class: what its Platt sigmoid is fitted on.
+struct PairValues {
+    dec: Vec<Vec<f64>>,
+    pos: Vec<Vec<bool>>,
+}
+
+impl PairValues {
+    fn new(pairs: usize) -> Self {
+        PairValues {
+            dec: vec![Vec::new(); pairs],
+            pos: vec![Vec::new(); pairs],
+        }
+    }
+
+    /// A window of class `class` with decision values `decisions` (in the order of `pairs`):
+    /// kept for the pairs it belongs to.
+    fn add(&mut self, pairs: &[(usize, usize)], class: usize, decisions: &[f64]) {
+        for (m, (&(a, b), &d)) in pairs.iter().zip(decisions).enumerate() {
+            if class == a || class == b {
+                self.dec[m].push(d);
+                self.pos[m].push(class == a);
             }
         }
     }
-    Some(sigmoids_of(&dec, &pos))
-}
 
-fn sigmoids_of(dec: &[Vec<f64>], pos: &[Vec<bool>]) -> PairSigmoids {
-    let (mut a, mut b) = (Vec::new(), Vec::new());
-    for (d, p) in dec.iter().zip(pos) {
-        let (pa, pb) = fit_sigmoid(d, p);
-        a.push(pa);
-        b.push(pb);
+    fn fit(self) -> PairSigmoids {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (d, p) in self.dec.iter().zip(&self.pos) {
+            let (pa, pb) = fit_sigmoid(d, p);
+            a.push(pa);
+            b.push(pb);
+        }
+        PairSigmoids { a, b }
     }
-    PairSigmoids { a, b }
 }
 
 /// Fits one Platt sigmoid to decision values `dec` with labels `pos` (true = the positive

@@ -411,10 +411,10 @@ pub fn cross_validate_rows(
             let nc = rows[gi].log2_c.len();
             unconverged += unit_unconverged;
             budget_stops += unit_stopped;
-            for (ci, (classes_of, dec)) in decided.iter().enumerate() {
+            for (ci, (classes_of, dec)) in decided.into_iter().enumerate() {
                 if let (Some(all), Some(dec)) = (decisions.as_mut(), dec) {
-                    for (vi, &w) in val.iter().enumerate() {
-                        all[w] = dec[vi].clone();
+                    for (&w, d) in val.iter().zip(dec) {
+                        all[w] = d;
                     }
                 }
                 let p = offset[gi] + ci;
