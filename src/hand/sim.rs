@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::kinematics::Links;
+use crate::control::kinematics::{LinkAngles, Links};
 use crate::control::shc::HandGeometry;
 use crate::control::{Drive, Finger, FingerSensors, Plant};
 use crate::rng::Rng;
@@ -158,6 +158,11 @@ struct SimFinger {
     anchors: Vec<[Option<[f64; 2]>; 3]>,
     load_kg: f64,
     force: [f64; 3],
+    /// The links' angles at `angles_at` (see [`SimFinger::angles`]).
+    angles: LinkAngles,
+    angles_at: Option<[f64; 3]>,
+    /// The last [`External`] and the posture and speed it was computed at.
+    external_at: Option<([f64; 3], [f64; 3], External)>,
 }
 
 /// The simulated hand.
@@ -187,6 +192,9 @@ impl SimHand {
                 anchors: Vec::new(),
                 load_kg: 0.0,
                 force: [0.0; 3],
+                angles: LinkAngles::new([0.0; 3]),
+                angles_at: None,
+                external_at: None,
             })
             .collect();
         SimHand {
@@ -210,6 +218,7 @@ impl SimHand {
     /// Adds an object contact for one finger.
     pub fn add_contact(&mut self, f: Finger, c: Contact) {
         self.fingers[f.index()].contacts.push(c);
+        self.fingers[f.index()].external_at = None;
         self.fingers[f.index()].anchors.push([None; 3]);
     }
 
@@ -217,6 +226,7 @@ impl SimHand {
     pub fn clear_contacts(&mut self) {
         for f in &mut self.fingers {
             f.contacts.clear();
+            f.external_at = None;
             f.anchors.clear();
         }
     }
@@ -224,6 +234,7 @@ impl SimHand {
     /// Hangs a load (kg) at a fingertip, pulling against flexion (−y in the finger frame).
     pub fn set_load(&mut self, f: Finger, kg: f64) {
         self.fingers[f.index()].load_kg = kg.max(0.0);
+        self.fingers[f.index()].external_at = None;
     }
 
     /// Places a finger at a posture, at rest (for tests that start mid-range).
@@ -262,104 +273,203 @@ impl SimHand {
     pub fn forces(&self, f: Finger) -> [f64; 3] {
         self.fingers[f.index()].force
     }
+}
 
-    fn substep(&mut self, drives: &[Drive; 5], h: f64) {
-        let p = self.p.clone();
-        let (ke, kt, jm) = (p.ke(), p.kt(), p.joint_inertia());
-        for s in &mut self.fingers {
-            let n = s.finger.joints();
-            let q3 = [s.theta[0], s.theta[1], s.theta[2]];
-            let w3 = [s.omega[0], s.omega[1], s.omega[2]];
-            let mut tau_ext = [0.0f64; 4];
-            let mut force = [0.0f64; 3];
-            // Without an object there is no contact to find, and no angle to compute.
-            if !s.contacts.is_empty() {
-                let angles = crate::control::kinematics::LinkAngles::new(q3);
-                for link in 0..3 {
-                    let pt = s.links.point_at_with(&angles, link, SENSOR_AT[link]);
-                    let jac = s.links.point_jacobian_with(&angles, link, SENSOR_AT[link]);
-                    let vel = [
-                        jac[0][0] * w3[0] + jac[0][1] * w3[1] + jac[0][2] * w3[2],
-                        jac[1][0] * w3[0] + jac[1][1] * w3[1] + jac[1][2] * w3[2],
-                    ];
-                    for (c, anchor) in s.contacts.iter().zip(s.anchors.iter_mut()) {
-                        let d = [pt[0] - c.centre[0], pt[1] - c.centre[1]];
-                        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-12);
-                        let depth = c.radius - dist;
-                        if depth <= 0.0 {
-                            anchor[link] = None;
-                            continue;
-                        }
-                        let nrm = [d[0] / dist, d[1] / dist];
-                        let rate = -(vel[0] * nrm[0] + vel[1] * nrm[1]);
-                        let f = (c.stiffness * depth + c.damping * rate).max(0.0);
-                        // Friction: a tangential spring to where the point first touched, which
-                        // slips (the anchor follows) beyond μ times the normal force.
-                        let tan = [-nrm[1], nrm[0]];
-                        let a = anchor[link].get_or_insert(pt);
-                        let slip = (pt[0] - a[0]) * tan[0] + (pt[1] - a[1]) * tan[1];
-                        let vt = vel[0] * tan[0] + vel[1] * tan[1];
-                        let mut ft = -FRICTION_STIFFNESS * slip - FRICTION_DAMPING * vt;
-                        let max_t = FRICTION_MU * f;
-                        if ft.abs() > max_t {
-                            ft = ft.signum() * max_t;
-                            let keep = -ft / FRICTION_STIFFNESS;
-                            a[0] = pt[0] - keep * tan[0];
-                            a[1] = pt[1] - keep * tan[1];
-                        }
-                        force[link] += f;
-                        let fv = [f * nrm[0] + ft * tan[0], f * nrm[1] + ft * tan[1]];
-                        for j in 0..=link {
-                            tau_ext[j] += jac[0][j] * fv[0] + jac[1][j] * fv[1];
-                        }
+/// The motor and joint constants of one sub-step of length `h`, computed once per tick.
+#[derive(Clone, Copy, Debug)]
+struct Step {
+    h: f64,
+    supply_v: f64,
+    ke: f64,
+    kt: f64,
+    viscous: f64,
+    coulomb_nm: f64,
+    spring: f64,
+    /// h / L: the current's step per volt.
+    h_over_l: f64,
+    /// 1 / (1 + h·R / L): implicit Euler's division of the current.
+    current_keep: f64,
+    /// h / J: the joint speed's step per newton-metre.
+    h_over_j: f64,
+}
+
+impl Step {
+    fn new(p: &SimParams, h: f64) -> Self {
+        let l = p.inductance_h;
+        Step {
+            h,
+            supply_v: p.supply_v,
+            ke: p.ke(),
+            kt: p.kt(),
+            viscous: p.viscous,
+            coulomb_nm: p.coulomb_nm,
+            spring: p.spring_nm_per_rad,
+            h_over_l: h / l,
+            current_keep: 1.0 / (1.0 + h * p.resistance_ohm / l),
+            h_over_j: h / p.joint_inertia(),
+        }
+    }
+}
+
+impl SimFinger {
+    /// The links' angles at posture `q3`, computed again only when the posture has moved
+    /// (a finger held by static friction keeps its posture bit for bit).
+    fn angles(&mut self, q3: [f64; 3]) -> LinkAngles {
+        if !self.angles_at.is_some_and(|at| same_bits(&at, &q3)) {
+            self.angles = LinkAngles::new(q3);
+            self.angles_at = Some(q3);
+        }
+        self.angles
+    }
+
+    /// The external joint torques (contacts and load) and the segments' contact forces at
+    /// this posture and speed, with the friction anchors they move. They are a function of
+    /// the posture, the speed and the anchors, so while a holding finger stands still
+    /// (posture and speed the same bits, anchors unmoved) the last ones are reused.
+    fn external(&mut self) -> External {
+        let q3 = [self.theta[0], self.theta[1], self.theta[2]];
+        let w3 = [self.omega[0], self.omega[1], self.omega[2]];
+        if let Some((at_q, at_w, e)) = &self.external_at {
+            if same_bits(at_q, &q3) && same_bits(at_w, &w3) && !e.anchors_moved {
+                return *e;
+            }
+        }
+        let mut e = External::default();
+        // Without an object there is no contact to find, and no angle to compute.
+        if !self.contacts.is_empty() {
+            let angles = self.angles(q3);
+            for link in 0..3 {
+                let pt = self.links.point_at_with(&angles, link, SENSOR_AT[link]);
+                // The point's Jacobian and velocity, once a contact needs them.
+                let mut motion: Option<([[f64; 3]; 3], [f64; 2])> = None;
+                for (c, anchor) in self.contacts.iter().zip(self.anchors.iter_mut()) {
+                    let d = [pt[0] - c.centre[0], pt[1] - c.centre[1]];
+                    let d2 = d[0] * d[0] + d[1] * d[1];
+                    // Clearly outside (the margin covers the rounding of r²): the same
+                    // verdict as the depth below, without its square root.
+                    let outside = d2 > c.radius * c.radius * (1.0 + 1e-9) || {
+                        let dist = d2.sqrt().max(1e-12);
+                        c.radius - dist <= 0.0
+                    };
+                    if outside {
+                        e.anchors_moved |= anchor[link].take().is_some();
+                        continue;
+                    }
+                    let dist = d2.sqrt().max(1e-12);
+                    let depth = c.radius - dist;
+                    let (jac, vel) = *motion.get_or_insert_with(|| {
+                        let jac = self
+                            .links
+                            .point_jacobian_with(&angles, link, SENSOR_AT[link]);
+                        let vel = [
+                            jac[0][0] * w3[0] + jac[0][1] * w3[1] + jac[0][2] * w3[2],
+                            jac[1][0] * w3[0] + jac[1][1] * w3[1] + jac[1][2] * w3[2],
+                        ];
+                        (jac, vel)
+                    });
+                    let nrm = [d[0] / dist, d[1] / dist];
+                    let rate = -(vel[0] * nrm[0] + vel[1] * nrm[1]);
+                    let f = (c.stiffness * depth + c.damping * rate).max(0.0);
+                    // Friction: a tangential spring to where the point first touched, which
+                    // slips (the anchor follows) beyond μ times the normal force.
+                    let tan = [-nrm[1], nrm[0]];
+                    e.anchors_moved |= anchor[link].is_none();
+                    let a = anchor[link].get_or_insert(pt);
+                    let slip = (pt[0] - a[0]) * tan[0] + (pt[1] - a[1]) * tan[1];
+                    let vt = vel[0] * tan[0] + vel[1] * tan[1];
+                    let mut ft = -FRICTION_STIFFNESS * slip - FRICTION_DAMPING * vt;
+                    let max_t = FRICTION_MU * f;
+                    if ft.abs() > max_t {
+                        ft = ft.signum() * max_t;
+                        let keep = -ft / FRICTION_STIFFNESS;
+                        let moved = [pt[0] - keep * tan[0], pt[1] - keep * tan[1]];
+                        e.anchors_moved |= !same_bits(a, &moved);
+                        *a = moved;
+                    }
+                    e.force[link] += f;
+                    let fv = [f * nrm[0] + ft * tan[0], f * nrm[1] + ft * tan[1]];
+                    for j in 0..=link {
+                        e.torque[j] += jac[0][j] * fv[0] + jac[1][j] * fv[1];
                     }
                 }
             }
-            if s.load_kg > 0.0 {
-                let jac = s.links.jacobian(q3);
-                for j in 0..3 {
-                    tau_ext[j] += jac[1][j] * (-s.load_kg * GRAVITY);
-                }
-            }
-            s.force = force;
-            for j in 0..n {
-                let u = drives[s.finger.index()].duty[j].clamp(-1.0, 1.0);
-                // Implicit Euler on the armature current.
-                let l = p.inductance_h;
-                s.current[j] = (s.current[j] + h / l * (u * p.supply_v - ke * s.omega[j]))
-                    / (1.0 + h * p.resistance_ohm / l);
-                let drive = kt * s.current[j] + tau_ext[j] - p.spring_nm_per_rad * s.theta[j];
-                let moving = s.omega[j].abs() > 1e-6;
-                let net = if !moving && drive.abs() <= p.coulomb_nm {
-                    // Static friction holds the joint.
-                    s.omega[j] = 0.0;
-                    continue;
-                } else {
-                    let dir = if moving {
-                        s.omega[j].signum()
-                    } else {
-                        drive.signum()
-                    };
-                    drive - p.viscous * s.omega[j] - p.coulomb_nm * dir
-                };
-                let before = s.omega[j];
-                s.omega[j] += net / jm * h;
-                if moving && before.signum() != s.omega[j].signum() && (drive.abs() <= p.coulomb_nm)
-                {
-                    // Friction stops the joint rather than reversing it.
-                    s.omega[j] = 0.0;
-                }
-                s.theta[j] += s.omega[j] * h;
-                if s.theta[j] < 0.0 {
-                    s.theta[j] = 0.0;
-                    s.omega[j] = s.omega[j].max(0.0);
-                } else if s.theta[j] > s.limits[j] {
-                    s.theta[j] = s.limits[j];
-                    s.omega[j] = s.omega[j].min(0.0);
-                }
+        }
+        if self.load_kg > 0.0 {
+            let angles = self.angles(q3);
+            let jac = self.links.point_jacobian_with(&angles, 2, 1.0);
+            for j in 0..3 {
+                e.torque[j] += jac[1][j] * (-self.load_kg * GRAVITY);
             }
         }
+        self.external_at = Some((q3, w3, e));
+        e
     }
+
+    /// One plant sub-step of this finger under `drive` (fingers do not touch one another,
+    /// so each advances through a tick on its own). Returns whether the finger's state
+    /// changed: a sub-step is a function of that state and the drive alone, so once one
+    /// changes nothing, every later one under the same drive changes nothing either.
+    fn substep(&mut self, drive: &Drive, c: &Step) -> bool {
+        let before = (self.theta, self.omega, self.current, self.force);
+        let ext = self.external();
+        let s = self;
+        s.force = ext.force;
+        for j in 0..s.finger.joints() {
+            let u = drive.duty[j].clamp(-1.0, 1.0);
+            // Implicit Euler on the armature current.
+            s.current[j] =
+                (s.current[j] + c.h_over_l * (u * c.supply_v - c.ke * s.omega[j])) * c.current_keep;
+            let drive = c.kt * s.current[j] + ext.torque[j] - c.spring * s.theta[j];
+            let moving = s.omega[j].abs() > 1e-6;
+            let net = if !moving && drive.abs() <= c.coulomb_nm {
+                // Static friction holds the joint.
+                s.omega[j] = 0.0;
+                continue;
+            } else {
+                let dir = if moving {
+                    s.omega[j].signum()
+                } else {
+                    drive.signum()
+                };
+                drive - c.viscous * s.omega[j] - c.coulomb_nm * dir
+            };
+            let before = s.omega[j];
+            s.omega[j] += net * c.h_over_j;
+            if moving && before.signum() != s.omega[j].signum() && (drive.abs() <= c.coulomb_nm) {
+                // Friction stops the joint rather than reversing it.
+                s.omega[j] = 0.0;
+            }
+            s.theta[j] += s.omega[j] * c.h;
+            if s.theta[j] < 0.0 {
+                s.theta[j] = 0.0;
+                s.omega[j] = s.omega[j].max(0.0);
+            } else if s.theta[j] > s.limits[j] {
+                s.theta[j] = s.limits[j];
+                s.omega[j] = s.omega[j].min(0.0);
+            }
+        }
+        ext.anchors_moved
+            || !same_bits(&s.theta, &before.0)
+            || !same_bits(&s.omega, &before.1)
+            || !same_bits(&s.current, &before.2)
+            || !same_bits(&s.force, &before.3)
+    }
+}
+
+/// What the world does to a finger at one posture and speed ([`SimFinger::external`]).
+#[derive(Clone, Copy, Debug, Default)]
+struct External {
+    /// Joint torques from contacts and load, N·m.
+    torque: [f64; 4],
+    /// Normal contact force per segment, N.
+    force: [f64; 3],
+    /// Whether computing them moved a friction anchor (so they cannot be reused).
+    anchors_moved: bool,
+}
+
+/// Equal bit for bit (so `-0.0` and `0.0` differ, as they can in what follows them).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 impl Plant for SimHand {
@@ -391,9 +501,14 @@ impl Plant for SimHand {
 
     fn actuate(&mut self, drives: &[Drive; 5], dt: f64) {
         let n = self.p.substeps.max(1);
-        let h = dt / n as f64;
-        for _ in 0..n {
-            self.substep(drives, h);
+        let step = Step::new(&self.p, dt / n as f64);
+        for s in &mut self.fingers {
+            let drive = &drives[s.finger.index()];
+            for _ in 0..n {
+                if !s.substep(drive, &step) {
+                    break;
+                }
+            }
         }
         self.time_s += dt;
     }
@@ -402,6 +517,76 @@ impl Plant for SimHand {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One tick integrated plainly: every sub-step run, nothing reused. Returns how many
+    /// sub-steps changed nothing (those the shortcut skips from).
+    fn actuate_plainly(h: &mut SimHand, drives: &[Drive; 5], dt: f64) -> usize {
+        let n = h.p.substeps.max(1);
+        let step = Step::new(&h.p, dt / n as f64);
+        let mut unchanged = 0;
+        for s in &mut h.fingers {
+            for _ in 0..n {
+                s.external_at = None;
+                s.angles_at = None;
+                unchanged += usize::from(!s.substep(&drives[s.finger.index()], &step));
+            }
+        }
+        h.time_s += dt;
+        unchanged
+    }
+
+    fn state_bits(h: &SimHand) -> Vec<u64> {
+        let mut v = Vec::new();
+        for s in &h.fingers {
+            let all = s.theta.iter().chain(&s.omega).chain(&s.current).chain(&s.force);
+            let anchors = s.anchors.iter().flatten().flatten().flatten();
+            v.extend(all.chain(anchors).map(|x| x.to_bits()));
+            v.extend(s.anchors.iter().flatten().map(|a| u64::from(a.is_some())));
+        }
+        v
+    }
+
+    #[test]
+    fn the_integration_shortcuts_change_no_bit() {
+        // Contacts that stick and slip, a load, joints held by static friction, joint limits,
+        // drives that change every tick and drives that stay: skipping a tick's remaining
+        // sub-steps and reusing contact forces must give the plain integration's state bit
+        // for bit.
+        let g = HandGeometry::default();
+        let mut fast = SimHand::new(SimParams::default(), &g);
+        let q = [0.3, 0.6, 0.4];
+        fast.add_contact(Finger::Index, Contact::touching(&g.links[1], q, 0.02, 1000.0));
+        fast.add_contact(Finger::Middle, Contact::blocking(&g.links[2], q, 1, 0.015, 800.0));
+        fast.set_load(Finger::Ring, 0.2);
+        let mut plain = fast.clone();
+        let (mut unchanged, mut pressed, mut blocked, mut at_limit) = (0, 0.0f64, 0.0f64, false);
+        for t in 0..1500 {
+            let ts = t as f64 * 1e-3;
+            let mut d = [Drive::default(); 5];
+            for (k, dk) in d.iter_mut().enumerate() {
+                let duty = match t {
+                    0..=299 => 0.6,
+                    300..=699 => 0.25 + 0.2 * (ts * (20.0 + k as f64)).sin(),
+                    700..=999 => 0.05,
+                    1000..=1199 => [-1.0, 0.0, 1.0, 0.0, -0.3][k],
+                    _ => 0.0,
+                };
+                dk.duty = [duty; 4];
+            }
+            fast.actuate(&d, 1e-3);
+            unchanged += actuate_plainly(&mut plain, &d, 1e-3);
+            assert_eq!(state_bits(&fast), state_bits(&plain), "tick {t}");
+            pressed = pressed.max(plain.forces(Finger::Index)[2]);
+            blocked = blocked.max(plain.forces(Finger::Middle)[1]);
+            let ring = &plain.fingers[Finger::Ring.index()];
+            at_limit |= ring.theta[0] == ring.limits[0];
+        }
+        // The scenario reached what it is meant to exercise.
+        assert!(pressed > 0.5, "index fingertip force {pressed}");
+        assert!(blocked > 0.1, "middle segment force {blocked}");
+        assert!(at_limit, "ring MCP never reached its limit");
+        assert!(unchanged > 1000, "{unchanged} sub-steps at a fixed point");
+    }
 
     #[test]
     fn motor_reaches_its_no_load_speed_and_stalls_at_its_torque() {
