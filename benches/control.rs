@@ -1,7 +1,9 @@
 //! SHC + LHC planning: one grasp decision turned into the five finger commands (plan from
 //! the library with Jᵀ statics, sent through the master), and one 1 kHz control tick of the
 //! master with its five finger controllers, threaded and inline. The paper budgets 40 ms
-//! for kinematics and dynamics.
+//! for kinematics and dynamics. And the simulated hand (`--hand sim`): one decision's 250
+//! ticks of controllers and plant, grasps alternating, with the fingers run apart side by
+//! side and tick by tick.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use myograsp::control::shc::HandGeometry;
@@ -52,5 +54,38 @@ fn planning(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, planning);
+fn simulated_hand(c: &mut Criterion) {
+    use myograsp::hand::system::{HandSetup, HandSystem};
+    for (name, apart) in [
+        ("sim_hand_250_ticks_apart", true),
+        ("sim_hand_250_ticks_tick_by_tick", false),
+    ] {
+        let mut hand = HandSystem::new(HandSetup {
+            threaded: false,
+            ..HandSetup::default()
+        })
+        .unwrap();
+        let grasps = ["power", "precision", "power", "hook"];
+        let mut k = 0;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                // A new grasp every fourth decision, as a wearer's stream changes.
+                k += 1;
+                if k % 4 == 0 {
+                    hand.grasp(grasps[(k / 4) % grasps.len()]).unwrap();
+                }
+                if apart {
+                    hand.run_ticks(250).unwrap();
+                } else {
+                    for _ in 0..250 {
+                        hand.run_ticks(1).unwrap();
+                    }
+                }
+                black_box(hand.plant().time_s())
+            })
+        });
+    }
+}
+
+criterion_group!(benches, planning, simulated_hand);
 criterion_main!(benches);

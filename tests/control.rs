@@ -105,6 +105,59 @@ fn threaded_and_inline_masters_give_identical_traces() {
     }
 }
 
+#[test]
+fn fingers_run_apart_give_the_tick_by_tick_hand_bit_for_bit() {
+    // Without a recording the hand's ticks between two commands run finger by finger, side
+    // by side; with one they run tick by tick for the whole hand. Grasp changes (objects
+    // placed and taken away), an emergency stop and its release, and a fuzzy task must
+    // leave both in the same state.
+    let setup = HandSetup {
+        threaded: false,
+        ..HandSetup::default()
+    };
+    let mut apart = HandSystem::new(setup.clone()).unwrap();
+    let mut ticked = HandSystem::new(setup).unwrap();
+    ticked.record();
+    let script: [(Option<Command>, u64); 9] = [
+        (Some(Command::Grasp("power".into())), 250),
+        (None, 180),
+        (Some(Command::Grasp("pinch".into())), 250),
+        (Some(Command::EmergencyStop), 120),
+        (Some(Command::RunAll), 250),
+        (Some(Command::Grasp("rest".into())), 300),
+        (Some(Command::Task("GB".into())), 400),
+        (Some(Command::Grasp("hook".into())), 250),
+        (Some(Command::Grasp("precision".into())), 333),
+    ];
+    for (cmd, ticks) in script {
+        if let Some(c) = &cmd {
+            assert_eq!(apart.execute(c), ticked.execute(c), "{c:?}");
+        }
+        apart.run_ticks(ticks).unwrap();
+        ticked.run_ticks(ticks).unwrap();
+        let (a, t) = (apart.plant(), ticked.plant());
+        assert_eq!(a.time_s().to_bits(), t.time_s().to_bits());
+        for f in Finger::ALL {
+            assert_eq!(a.joints(f), t.joints(f), "{f:?} joints after {cmd:?}");
+            assert_eq!(a.forces(f), t.forces(f), "{f:?} forces after {cmd:?}");
+        }
+        assert_eq!(apart.status(None).unwrap(), ticked.status(None).unwrap());
+    }
+    assert_eq!(apart.master().ticks(), ticked.master().ticks());
+    assert_eq!(
+        apart.plant().peak_tip_force(),
+        ticked.plant().peak_tip_force()
+    );
+    // The run held objects: the comparison covered contacts, not just open fingers.
+    assert!(ticked.plant().peak_tip_force() > 2.5);
+    let peak = ticked
+        .trace()
+        .iter()
+        .flat_map(|r| r.force)
+        .fold(0.0, f64::max);
+    assert_eq!(peak, ticked.plant().peak_tip_force());
+}
+
 fn fuzzy_setup(load_g: f64) -> HandSetup {
     let mut s = HandSetup {
         threaded: false,

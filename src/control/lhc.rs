@@ -12,6 +12,7 @@
 use std::thread::JoinHandle;
 
 use crossbeam_channel::{bounded, Receiver, Sender};
+use rayon::prelude::*;
 
 use super::finger::{
     ControllerParams, Drive, FingerCommand, FingerController, FingerSensors, FingerStatus,
@@ -26,6 +27,18 @@ pub trait Plant {
     fn sense(&mut self) -> [FingerSensors; 5];
     /// Applies the duties for one control tick of `dt` seconds.
     fn actuate(&mut self, drives: &[Drive; 5], dt: f64);
+}
+
+/// Zero duty on every joint.
+const STOPPED: Drive = Drive { duty: [0.0; 4] };
+
+/// One finger of a plant whose fingers do not act on one another (a simulated hand), which
+/// can therefore run through many ticks apart from the others ([`Master::run_apart`]).
+pub trait FingerPlant: Send {
+    /// Reads this finger's sensors.
+    fn sense(&mut self) -> FingerSensors;
+    /// Applies this finger's duties for one control tick of `dt` seconds.
+    fn actuate(&mut self, drive: &Drive, dt: f64);
 }
 
 enum ToFinger {
@@ -46,7 +59,7 @@ struct Worker {
 }
 
 enum Bus {
-    Inline(Vec<FingerController>),
+    Inline(Box<[FingerController; 5]>),
     Threads(Vec<Worker>),
 }
 
@@ -115,11 +128,9 @@ impl Master {
     /// The same five controllers run in the caller's thread.
     pub fn inline(params: &ControllerParams, geometry: &HandGeometry) -> Self {
         let ctls = Finger::ALL
-            .iter()
-            .map(|&f| FingerController::new(f, geometry.links[f.index()], params.clone()))
-            .collect();
+            .map(|f| FingerController::new(f, geometry.links[f.index()], params.clone()));
         Master {
-            bus: Bus::Inline(ctls),
+            bus: Bus::Inline(Box::new(ctls)),
             estop: false,
             failed: None,
             ticks: 0,
@@ -259,6 +270,39 @@ impl Master {
             }
         }
         Ok(std::array::from_fn(|k| out[k]))
+    }
+
+    /// `n` closed-loop ticks with every finger on its own, the fingers side by side on the
+    /// rayon pool: each controller meets only its own finger of the plant, so this is `n`
+    /// calls of [`Self::step`] on a plant whose fingers do not act on one another, with the
+    /// same result (no command, and so no emergency stop, can arrive in between). For
+    /// controllers on their own threads it runs nothing and returns `false`: those tick
+    /// through their channels, one tick for all five at a time.
+    pub fn run_apart(&mut self, fingers: [&mut dyn FingerPlant; 5], n: u64) -> Result<bool> {
+        if let Some(f) = self.failed {
+            return Err(gone(f));
+        }
+        let Bus::Inline(ctls) = &mut self.bus else {
+            return Ok(false);
+        };
+        let (estop, dt) = (self.estop, self.dt);
+        let [c0, c1, c2, c3, c4] = ctls.each_mut();
+        let [f0, f1, f2, f3, f4] = fingers;
+        let mut pairs = [(c0, f0), (c1, f1), (c2, f2), (c3, f3), (c4, f4)];
+        pairs
+            .par_iter_mut()
+            .with_max_len(1)
+            .for_each(|(ctl, plant)| {
+                for _ in 0..n {
+                    let s = plant.sense();
+                    // The controller ticks under an emergency stop too (as in `tick`); its duty
+                    // does not reach the plant.
+                    let drive = ctl.tick(&s);
+                    plant.actuate(if estop { &STOPPED } else { &drive }, dt);
+                }
+            });
+        self.ticks += n;
+        Ok(true)
     }
 
     /// One closed-loop tick against a plant: sense, control, actuate.

@@ -12,6 +12,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::kinematics::{LinkAngles, Links};
+use crate::control::lhc::FingerPlant;
 use crate::control::shc::HandGeometry;
 use crate::control::{Drive, Finger, FingerSensors, Plant};
 use crate::rng::Rng;
@@ -158,6 +159,10 @@ struct SimFinger {
     anchors: Vec<[Option<[f64; 2]>; 3]>,
     load_kg: f64,
     force: [f64; 3],
+    /// The largest fingertip force at the end of a tick so far, N.
+    peak_tip_n: f64,
+    /// The finger's own tactile noise (so that fingers can run apart, in any order).
+    rng: Rng,
     /// The links' angles at `angles_at` (see [`SimFinger::angles`]).
     angles: LinkAngles,
     angles_at: Option<[f64; 3]>,
@@ -169,9 +174,25 @@ struct SimFinger {
 #[derive(Clone, Debug)]
 pub struct SimHand {
     p: SimParams,
-    fingers: Vec<SimFinger>,
-    rng: Rng,
+    fingers: [SimFinger; 5],
     time_s: f64,
+}
+
+/// One finger of a [`SimHand`] with the hand's parameters, run apart from the others
+/// ([`SimHand::fingers_apart`]).
+pub struct SimFingerPlant<'a> {
+    finger: &'a mut SimFinger,
+    p: &'a SimParams,
+}
+
+impl FingerPlant for SimFingerPlant<'_> {
+    fn sense(&mut self) -> FingerSensors {
+        self.finger.sense(self.p.sensor_noise_n)
+    }
+
+    fn actuate(&mut self, drive: &Drive, dt: f64) {
+        self.finger.actuate(drive, self.p, dt);
+    }
 }
 
 const GRAVITY: f64 = 9.81;
@@ -179,26 +200,26 @@ const GRAVITY: f64 = 9.81;
 impl SimHand {
     /// An open hand with no objects.
     pub fn new(p: SimParams, geometry: &HandGeometry) -> Self {
-        let fingers = Finger::ALL
-            .iter()
-            .map(|&f| SimFinger {
-                finger: f,
-                links: geometry.links[f.index()],
-                limits: f.limits(),
-                theta: [0.0; 4],
-                omega: [0.0; 4],
-                current: [0.0; 4],
-                contacts: Vec::new(),
-                anchors: Vec::new(),
-                load_kg: 0.0,
-                force: [0.0; 3],
-                angles: LinkAngles::new([0.0; 3]),
-                angles_at: None,
-                external_at: None,
-            })
-            .collect();
+        // Each finger's noise from its own generator, seeded from the hand's.
+        let mut seeds = Rng::new(p.seed);
+        let fingers = Finger::ALL.map(|f| SimFinger {
+            rng: Rng::new(seeds.next_u64()),
+            peak_tip_n: 0.0,
+            finger: f,
+            links: geometry.links[f.index()],
+            limits: f.limits(),
+            theta: [0.0; 4],
+            omega: [0.0; 4],
+            current: [0.0; 4],
+            contacts: Vec::new(),
+            anchors: Vec::new(),
+            load_kg: 0.0,
+            force: [0.0; 3],
+            angles: LinkAngles::new([0.0; 3]),
+            angles_at: None,
+            external_at: None,
+        });
         SimHand {
-            rng: Rng::new(p.seed),
             p,
             fingers,
             time_s: 0.0,
@@ -267,6 +288,14 @@ impl SimHand {
     /// True joint angles, rad.
     pub fn joints(&self, f: Finger) -> [f64; 4] {
         self.fingers[f.index()].theta
+    }
+
+    /// The largest fingertip force of any finger at the end of any tick so far, N.
+    pub fn peak_tip_force(&self) -> f64 {
+        self.fingers
+            .iter()
+            .map(|s| s.peak_tip_n)
+            .fold(0.0, f64::max)
     }
 
     /// True segment contact forces (proximal, middle, fingertip), N.
@@ -472,43 +501,75 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
+impl SimFinger {
+    /// This finger's sensor frame: 10-bit potentiometers and noisy tactile sensors.
+    fn sense(&mut self, noise: f64) -> FingerSensors {
+        let mut out = FingerSensors::default();
+        for j in 0..4 {
+            let lim = self.limits[j];
+            out.joints[j] = if lim > 0.0 {
+                (self.theta[j] / lim * 1023.0).round() / 1023.0 * lim
+            } else {
+                0.0
+            };
+        }
+        for seg in 0..3 {
+            let f = self.force[seg];
+            let v = if f > 0.0 {
+                f + noise * self.rng.normal()
+            } else {
+                0.0
+            };
+            out.tactile[seg] = v.max(0.0);
+        }
+        out
+    }
+
+    /// One control tick of `dt` under `drive`: the sub-steps, until one changes nothing.
+    fn actuate(&mut self, drive: &Drive, p: &SimParams, dt: f64) {
+        let n = p.substeps.max(1);
+        let step = Step::new(p, dt / n as f64);
+        for _ in 0..n {
+            if !self.substep(drive, &step) {
+                break;
+            }
+        }
+        self.peak_tip_n = self.peak_tip_n.max(self.force[2]);
+    }
+}
+
+impl SimHand {
+    /// The five fingers apart, each with its own noise, to run side by side through the
+    /// ticks between two commands ([`crate::control::Master::run_apart`]); the hand's clock
+    /// is then moved on by [`Self::advance_clock`].
+    pub fn fingers_apart(&mut self) -> [SimFingerPlant<'_>; 5] {
+        let p = &self.p;
+        self.fingers
+            .each_mut()
+            .map(|finger| SimFingerPlant { finger, p })
+    }
+
+    /// Moves the clock on by `n` ticks of `dt`, as `n` calls of `actuate` would.
+    pub fn advance_clock(&mut self, n: u64, dt: f64) {
+        for _ in 0..n {
+            self.time_s += dt;
+        }
+    }
+}
+
 impl Plant for SimHand {
     fn sense(&mut self) -> [FingerSensors; 5] {
         let noise = self.p.sensor_noise_n;
         let mut out = [FingerSensors::default(); 5];
-        for (k, s) in self.fingers.iter().enumerate() {
-            for j in 0..4 {
-                // 10-bit potentiometers.
-                let lim = s.limits[j];
-                out[k].joints[j] = if lim > 0.0 {
-                    (s.theta[j] / lim * 1023.0).round() / 1023.0 * lim
-                } else {
-                    0.0
-                };
-            }
-            for seg in 0..3 {
-                let f = s.force[seg];
-                let v = if f > 0.0 {
-                    f + noise * self.rng.normal()
-                } else {
-                    0.0
-                };
-                out[k].tactile[seg] = v.max(0.0);
-            }
+        for (o, s) in out.iter_mut().zip(&mut self.fingers) {
+            *o = s.sense(noise);
         }
         out
     }
 
     fn actuate(&mut self, drives: &[Drive; 5], dt: f64) {
-        let n = self.p.substeps.max(1);
-        let step = Step::new(&self.p, dt / n as f64);
         for s in &mut self.fingers {
-            let drive = &drives[s.finger.index()];
-            for _ in 0..n {
-                if !s.substep(drive, &step) {
-                    break;
-                }
-            }
+            s.actuate(&drives[s.finger.index()], &self.p, dt);
         }
         self.time_s += dt;
     }
@@ -538,7 +599,12 @@ mod tests {
     fn state_bits(h: &SimHand) -> Vec<u64> {
         let mut v = Vec::new();
         for s in &h.fingers {
-            let all = s.theta.iter().chain(&s.omega).chain(&s.current).chain(&s.force);
+            let all = s
+                .theta
+                .iter()
+                .chain(&s.omega)
+                .chain(&s.current)
+                .chain(&s.force);
             let anchors = s.anchors.iter().flatten().flatten().flatten();
             v.extend(all.chain(anchors).map(|x| x.to_bits()));
             v.extend(s.anchors.iter().flatten().map(|a| u64::from(a.is_some())));
@@ -555,8 +621,14 @@ mod tests {
         let g = HandGeometry::default();
         let mut fast = SimHand::new(SimParams::default(), &g);
         let q = [0.3, 0.6, 0.4];
-        fast.add_contact(Finger::Index, Contact::touching(&g.links[1], q, 0.02, 1000.0));
-        fast.add_contact(Finger::Middle, Contact::blocking(&g.links[2], q, 1, 0.015, 800.0));
+        fast.add_contact(
+            Finger::Index,
+            Contact::touching(&g.links[1], q, 0.02, 1000.0),
+        );
+        fast.add_contact(
+            Finger::Middle,
+            Contact::blocking(&g.links[2], q, 1, 0.015, 800.0),
+        );
         fast.set_load(Finger::Ring, 0.2);
         let mut plain = fast.clone();
         let (mut unchanged, mut pressed, mut blocked, mut at_limit) = (0, 0.0f64, 0.0f64, false);

@@ -14,6 +14,10 @@ use crate::control::{
 };
 use crate::error::{Error, Result};
 
+/// The fewest ticks worth handing to the thread pool finger by finger (each hand-off costs
+/// microseconds; a tick of the whole hand costs about one).
+const APART_MIN_TICKS: u64 = 16;
+
 /// Which object a grasp meets in simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ObjectChoice {
@@ -226,6 +230,15 @@ impl HandSystem {
 
     /// Runs `n` control ticks.
     pub fn run_ticks(&mut self, n: u64) -> Result<()> {
+        if self.trace.is_none() && n >= APART_MIN_TICKS {
+            // Nothing to record tick by tick: the fingers run side by side.
+            let dt = self.master.dt();
+            let [a, b, c, d, e] = &mut self.plant.fingers_apart();
+            if self.master.run_apart([a, b, c, d, e], n)? {
+                self.plant.advance_clock(n, dt);
+                return Ok(());
+            }
+        }
         for _ in 0..n {
             self.master.step(&mut self.plant)?;
             if let Some(tr) = &mut self.trace {

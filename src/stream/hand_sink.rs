@@ -246,13 +246,8 @@ impl SimLink {
                             hand.grasp(&g)?;
                         }
                         SimCmd::Advance => {
-                            for _ in 0..ticks {
-                                hand.run_ticks(1)?;
-                                for f in crate::control::Finger::ALL {
-                                    report.max_force_n =
-                                        report.max_force_n.max(hand.plant().forces(f)[2]);
-                                }
-                            }
+                            hand.run_ticks(ticks)?;
+                            report.max_force_n = hand.plant().peak_tip_force();
                             report.seconds = hand.plant().time_s();
                         }
                         SimCmd::SafeStop => hand.safe_state(),
