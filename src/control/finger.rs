@@ -65,6 +65,20 @@ pub struct FingerController {
     speed: [f64; 4],
     /// Where each tactile-stopped joint stopped, rad.
     stopped_at: [f64; 4],
+    /// The plan's expected contact as a plane, computed once per plan ([`Self::near_contact`]).
+    contact_plane: Option<ContactPlane>,
+    /// The pad torques of a holding finger and the (potentiometer) posture they are for:
+    /// the posture changes only by whole potentiometer steps.
+    pad_torques_at: Option<([f64; 3], [f64; 3])>,
+}
+
+/// The tangent plane at a plan's expected contact: the fingertip there, the pad normal there,
+/// and how far the guarded margin reaches (the plan's margin times the fingertip's reach).
+#[derive(Clone, Copy, Debug)]
+struct ContactPlane {
+    tip: [f64; 2],
+    normal: [f64; 2],
+    margin: f64,
 }
 
 impl FingerController {
@@ -92,6 +106,8 @@ impl FingerController {
             last: FingerSensors::default(),
             speed: [0.0; 4],
             stopped_at: [0.0; 4],
+            contact_plane: None,
+            pad_torques_at: None,
         }
     }
 
@@ -126,6 +142,7 @@ impl FingerController {
             }
             FingerCommand::Setpoints(sp) => {
                 self.plan = None;
+                self.contact_plane = None;
                 self.tactile_stopped = [false; 4];
                 for j in 0..4 {
                     self.setpoints[j] = if j < self.finger.joints() {
@@ -168,6 +185,7 @@ impl FingerController {
             }
             FingerCommand::Reset => {
                 self.plan = None;
+                self.contact_plane = None;
                 self.phase = Phase::Idle;
                 self.resume = Phase::Idle;
                 self.tactile_stopped = [false; 4];
@@ -178,6 +196,20 @@ impl FingerController {
 
     fn begin_plan(&mut self, plan: FingerPlan) {
         self.plan = Some(plan);
+        self.contact_plane = plan.goal.contact.map(|c| {
+            let qc = if plan.goal.on_constraints {
+                super::kinematics::curl(c)
+            } else {
+                [c, plan.goal.joints[1], plan.goal.joints[2]]
+            };
+            let tip = self.links.points(qc)[2];
+            let reach = (tip[0] * tip[0] + tip[1] * tip[1]).sqrt();
+            ContactPlane {
+                tip,
+                normal: self.links.pad_normal(qc),
+                margin: plan.margin * reach,
+            }
+        });
         self.start = self.last.joints;
         self.lambda = 0.0;
         self.unloaded = 0;
@@ -257,7 +289,7 @@ impl FingerController {
             }
             self.ramp_n =
                 (self.ramp_n + self.p.force_ramp_n_per_s * self.dt).min(plan.goal.force_n);
-            let torques = self.links.pad_torques(q3, 1.0);
+            let torques = self.pad_torques(q3);
             let peak = torques.iter().fold(0.0f64, |m, t| m.max(t.abs())).max(1e-9);
             // The PID works on the most loaded joint's torque (mN·m) around the statics
             // feedforward; every joint gets the same fraction of its own statics torque.
@@ -305,8 +337,8 @@ impl FingerController {
                 Some(c) if plan.goal.used => {
                     let d1 = target[0] - self.start[0];
                     (d1.abs() > 1e-9 && reference[0] >= c - plan.margin)
-                        || self.near_contact(&plan, reference)
-                        || self.near_contact(&plan, q3)
+                        || self.near_contact(reference)
+                        || self.near_contact(q3)
                 }
                 _ => false,
             };
@@ -343,21 +375,26 @@ impl FingerController {
     /// expects the object: the tangent plane at the expected contact, whose distance is
     /// measured along the pad normal there. A finger retargeted from another grasp's
     /// posture reaches that plane at another MCP angle than the expected one.
-    fn near_contact(&self, plan: &FingerPlan, q: [f64; 3]) -> bool {
-        let Some(c) = plan.goal.contact else {
+    fn near_contact(&self, q: [f64; 3]) -> bool {
+        let Some(c) = &self.contact_plane else {
             return false;
         };
-        let qc = if plan.goal.on_constraints {
-            super::kinematics::curl(c)
-        } else {
-            [c, plan.goal.joints[1], plan.goal.joints[2]]
-        };
-        let pc = self.links.points(qc)[2];
-        let nc = self.links.pad_normal(qc);
         let tip = self.links.points(q)[2];
-        let reach = (pc[0] * pc[0] + pc[1] * pc[1]).sqrt();
-        let ahead = (tip[0] - pc[0]) * nc[0] + (tip[1] - pc[1]) * nc[1];
-        ahead >= -plan.margin * reach
+        let ahead = (tip[0] - c.tip[0]) * c.normal[0] + (tip[1] - c.tip[1]) * c.normal[1];
+        ahead >= -c.margin
+    }
+
+    /// [`Links::pad_torques`] for a unit force at posture `q3`, reused while the
+    /// potentiometers read the same posture.
+    fn pad_torques(&mut self, q3: [f64; 3]) -> [f64; 3] {
+        match self.pad_torques_at {
+            Some((at, t)) if at.map(f64::to_bits) == q3.map(f64::to_bits) => t,
+            _ => {
+                let t = self.links.pad_torques(q3, 1.0);
+                self.pad_torques_at = Some((q3, t));
+                t
+            }
+        }
     }
 
     /// Position servo: velocity feedforward plus a proportional correction.
@@ -392,7 +429,7 @@ impl FingerController {
         // Pressing, a quarter of it: at 1 kHz a stiff object's force rises by about a
         // newton per tick at the guarded speed, too much to stop at the tactile level.
         let governed = self.plan.is_some_and(|p| {
-            p.goal.used && self.near_contact(&p, [s.joints[0], s.joints[1], s.joints[2]])
+            p.goal.used && self.near_contact([s.joints[0], s.joints[1], s.joints[2]])
         });
         let top = if s.tactile[2] > 0.0 {
             0.25 * self.p.guarded_speed

@@ -163,7 +163,7 @@ struct SimFinger {
     peak_tip_n: f64,
     /// The finger's own tactile noise (so that fingers can run apart, in any order).
     rng: Rng,
-    /// The links' angles at `angles_at` (see [`SimFinger::angles`]).
+    /// The links' angles, at the absolute angles `angles_at` (see [`SimFinger::angles`]).
     angles: LinkAngles,
     angles_at: Option<[f64; 3]>,
     /// The last [`External`] and the posture and speed it was computed at.
@@ -341,13 +341,20 @@ impl Step {
 }
 
 impl SimFinger {
-    /// The links' angles at posture `q3`, computed again only when the posture has moved
-    /// (a finger held by static friction keeps its posture bit for bit).
+    /// The links' angles at posture `q3` ([`LinkAngles::new`]), each link's sine and cosine
+    /// computed again only when its absolute angle has moved (a joint held by static
+    /// friction keeps its angle bit for bit, and so do the links before a moving joint).
     fn angles(&mut self, q3: [f64; 3]) -> LinkAngles {
-        if !self.angles_at.is_some_and(|at| same_bits(&at, &q3)) {
-            self.angles = LinkAngles::new(q3);
-            self.angles_at = Some(q3);
+        let a = [q3[0], q3[0] + q3[1], q3[0] + q3[1] + q3[2]];
+        for k in 0..3 {
+            if self
+                .angles_at
+                .is_none_or(|at| at[k].to_bits() != a[k].to_bits())
+            {
+                (self.angles.sin[k], self.angles.cos[k]) = a[k].sin_cos();
+            }
         }
+        self.angles_at = Some(a);
         self.angles
     }
 
