@@ -164,34 +164,80 @@ impl FeatureTable {
         let mut out = w
             .into_inner()
             .map_err(|e| std::io::Error::other(e.to_string()))?;
-        // Rows are formatted side by side in blocks, then written in order.
+        // Rows are formatted side by side in blocks, then written in order. A trial's text
+        // fields go through the csv writer once (it quotes what needs quoting); numbers
+        // never need quoting, so each value is appended as ryu formats it.
         const BLOCK: usize = 512;
+        let width = self.names.len();
         let starts: Vec<usize> = (0..self.windows.len()).step_by(BLOCK).collect();
         let formatted: Vec<std::io::Result<Vec<u8>>> = starts
             .par_iter()
             .map(|&from| {
                 let to = (from + BLOCK).min(self.windows.len());
-                let mut w = csv::Writer::from_writer(Vec::new());
+                let mut buf = Vec::with_capacity((to - from) * (width + 4) * 20);
                 let mut number = ryu::Buffer::new();
+                let mut prefix: (usize, Vec<u8>) = (usize::MAX, Vec::new());
                 for r in from..to {
                     let meta = &self.windows[r];
-                    let t = &data.trials[meta.trial_index];
-                    w.write_field(&t.subject)?;
-                    w.write_field(t.trial.to_string())?;
-                    w.write_field(&t.label)?;
-                    w.write_field(meta.start.to_string())?;
-                    for &v in self.values.row(r) {
-                        w.write_field(number.format(v))?;
+                    if prefix.0 != meta.trial_index {
+                        let t = &data.trials[meta.trial_index];
+                        prefix = (
+                            meta.trial_index,
+                            trial_fields(&t.subject, t.trial, &t.label)?,
+                        );
                     }
-                    w.write_record(None::<&[u8]>)?;
+                    buf.extend_from_slice(&prefix.1);
+                    write!(buf, "{}", meta.start)?;
+                    for &v in self.values.row(r) {
+                        buf.push(b',');
+                        buf.extend_from_slice(number.format(v).as_bytes());
+                    }
+                    buf.push(b'\n');
                 }
-                w.into_inner()
-                    .map_err(|e| std::io::Error::other(e.to_string()))
+                Ok(buf)
             })
             .collect();
         for block in formatted {
             out.write_all(&block?)?;
         }
         out.flush()
+    }
+}
+
+/// A trial's `subject,trial,label,` as the csv writer writes them (quoted where needed).
+fn trial_fields(subject: &str, trial: usize, label: &str) -> std::io::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([subject, trial.to_string().as_str(), label])?;
+    let mut v = w
+        .into_inner()
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+    // The record's terminator becomes the separator before the window's start.
+    v.pop();
+    v.push(b',');
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trial_fields;
+
+    #[test]
+    fn a_trials_text_fields_are_quoted_as_the_csv_writer_quotes_them() {
+        assert_eq!(trial_fields("s1", 3, "cyl").unwrap(), b"s1,3,cyl,");
+        assert_eq!(
+            trial_fields("a,b", 12, "say \"hi\"\nnow").unwrap(),
+            b"\"a,b\",12,\"say \"\"hi\"\"\nnow\","
+        );
+        // Read back by a csv reader, the row's first fields are what was written.
+        let mut row = trial_fields("a,b", 12, "x\"y").unwrap();
+        row.extend_from_slice(b"250,1.5\n");
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(row.as_slice());
+        let rec = r.records().next().unwrap().unwrap();
+        assert_eq!(
+            rec.iter().collect::<Vec<_>>(),
+            ["a,b", "12", "x\"y", "250", "1.5"]
+        );
     }
 }
