@@ -228,7 +228,8 @@ impl HandSystem {
         }
     }
 
-    /// Runs `n` control ticks.
+    /// Runs `n` control ticks. Unless it records a trace, a run of at least 16 ticks goes
+    /// finger by finger, side by side ([`Master::run_apart`]), with the same result.
     pub fn run_ticks(&mut self, n: u64) -> Result<()> {
         if self.trace.is_none() && n >= APART_MIN_TICKS {
             // Nothing to record tick by tick: the fingers run side by side.
