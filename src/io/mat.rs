@@ -319,39 +319,35 @@ impl<'a> Parser<'a> {
             ));
         }
         let le = self.little;
-        let arr = |c: &[u8]| -> [u8; 8] {
-            let mut b = [0u8; 8];
-            b[..c.len()].copy_from_slice(c);
-            b
-        };
-        Ok(d.chunks_exact(width)
-            .map(|c| {
-                let b = arr(c);
-                macro_rules! get {
-                    ($t:ty, $n:expr) => {{
-                        let mut x = [0u8; $n];
-                        x.copy_from_slice(&b[..$n]);
-                        if le {
-                            <$t>::from_le_bytes(x) as f64
-                        } else {
-                            <$t>::from_be_bytes(x) as f64
-                        }
-                    }};
+        // One loop per element type, so each compiles to a plain conversion.
+        macro_rules! convert {
+            ($t:ty, $n:expr) => {{
+                let (whole, _) = d.as_chunks::<$n>();
+                if le {
+                    whole
+                        .iter()
+                        .map(|&b| <$t>::from_le_bytes(b) as f64)
+                        .collect()
+                } else {
+                    whole
+                        .iter()
+                        .map(|&b| <$t>::from_be_bytes(b) as f64)
+                        .collect()
                 }
-                match kind {
-                    MI_INT8 => get!(i8, 1),
-                    MI_UINT8 => get!(u8, 1),
-                    MI_INT16 => get!(i16, 2),
-                    MI_UINT16 => get!(u16, 2),
-                    MI_INT32 => get!(i32, 4),
-                    MI_UINT32 => get!(u32, 4),
-                    MI_SINGLE => get!(f32, 4),
-                    MI_INT64 => get!(i64, 8),
-                    MI_UINT64 => get!(u64, 8),
-                    _ => get!(f64, 8),
-                }
-            })
-            .collect())
+            }};
+        }
+        Ok(match kind {
+            MI_INT8 => convert!(i8, 1),
+            MI_UINT8 => convert!(u8, 1),
+            MI_INT16 => convert!(i16, 2),
+            MI_UINT16 => convert!(u16, 2),
+            MI_INT32 => convert!(i32, 4),
+            MI_UINT32 => convert!(u32, 4),
+            MI_SINGLE => convert!(f32, 4),
+            MI_INT64 => convert!(i64, 8),
+            MI_UINT64 => convert!(u64, 8),
+            _ => convert!(f64, 8),
+        })
     }
 }
 

@@ -160,3 +160,82 @@ fn not_a_mat_file() {
     let err = parse_mat(&[b'x'; 300], Path::new("n.mat")).unwrap_err();
     assert!(err.to_string().contains("endian indicator"), "{err}");
 }
+
+/// A level-5 MAT-file of one 1 × n matrix whose values are stored as `kind`, in either byte
+/// order (`bytes_of` encodes one value in that order).
+fn one_matrix(little: bool, kind: u32, values: &[u8]) -> Vec<u8> {
+    let u32b = |x: u32| {
+        if little {
+            x.to_le_bytes()
+        } else {
+            x.to_be_bytes()
+        }
+    };
+    let el = |out: &mut Vec<u8>, kind: u32, data: &[u8]| {
+        out.extend_from_slice(&u32b(kind));
+        out.extend_from_slice(&u32b(data.len() as u32));
+        out.extend_from_slice(data);
+        while !out.len().is_multiple_of(8) {
+            out.push(0);
+        }
+    };
+    let width = match kind {
+        MI_INT8 | MI_UINT8 => 1,
+        MI_INT16 | MI_UINT16 => 2,
+        MI_INT32 | MI_UINT32 | MI_SINGLE => 4,
+        _ => 8,
+    };
+    let mut m = Vec::new();
+    let flags = [u32b(6), [0; 4]].concat(); // mxDOUBLE class, real
+    el(&mut m, MI_UINT32, &flags);
+    let n = (values.len() / width) as u32;
+    el(&mut m, MI_INT32, &[u32b(1), u32b(n)].concat());
+    el(&mut m, MI_INT8, b"v");
+    el(&mut m, kind, values);
+    let mut bytes = vec![b' '; 128];
+    bytes[124..126].copy_from_slice(&if little {
+        0x0100u16.to_le_bytes()
+    } else {
+        0x0100u16.to_be_bytes()
+    });
+    bytes[126..128].copy_from_slice(if little { b"IM" } else { b"MI" });
+    el(&mut bytes, MI_MATRIX, &m);
+    bytes
+}
+
+#[test]
+fn every_numeric_storage_type_is_read_in_either_byte_order() {
+    // MATLAB stores a double matrix in the smallest type that holds its values exactly.
+    macro_rules! case {
+        ($kind:expr, $t:ty, $vals:expr) => {
+            for little in [true, false] {
+                let vals: Vec<$t> = $vals;
+                let raw: Vec<u8> = vals
+                    .iter()
+                    .flat_map(|v| {
+                        if little {
+                            v.to_le_bytes()
+                        } else {
+                            v.to_be_bytes()
+                        }
+                    })
+                    .collect();
+                let bytes = one_matrix(little, $kind, &raw);
+                let (arrays, _) = parse_mat(&bytes, Path::new("t.mat")).unwrap();
+                let want: Vec<f64> = vals.iter().map(|&v| v as f64).collect();
+                assert_eq!(arrays[0].data, want, "{} little={little}", stringify!($t));
+                assert_eq!(arrays[0].dims, vec![1, vals.len()]);
+            }
+        };
+    }
+    case!(MI_INT8, i8, vec![-128, -1, 0, 5, 127]);
+    case!(MI_UINT8, u8, vec![0, 1, 200, 255]);
+    case!(MI_INT16, i16, vec![-32768, -300, 0, 300, 32767]);
+    case!(MI_UINT16, u16, vec![0, 1, 40000, 65535]);
+    case!(MI_INT32, i32, vec![i32::MIN, -70000, 0, 70000, i32::MAX]);
+    case!(MI_UINT32, u32, vec![0, 1, 3_000_000_000, u32::MAX]);
+    case!(MI_SINGLE, f32, vec![-1.5, 0.0, 0.1, 3.4e38]);
+    case!(MI_INT64, i64, vec![-(1 << 53), -1, 0, 1 << 53]);
+    case!(MI_UINT64, u64, vec![0, 1, 1 << 53]);
+    case!(MI_DOUBLE, f64, vec![-0.25, 0.0, 1e-300, 6.02e23]);
+}
