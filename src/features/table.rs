@@ -148,9 +148,9 @@ impl FeatureTable {
         })
     }
 
-    /// Writes `subject,trial,label,start_sample,<features…>`, one row per window, through
-    /// the `csv` writer (names and labels quoted where they need it); values in the
-    /// shortest form that reads back to the same `f64` (`ryu`).
+    /// Writes `subject,trial,label,start_sample,<features…>`, one row per window, names and
+    /// labels quoted by the `csv` writer where they need it; values in the shortest form
+    /// that reads back to the same `f64` (`zmij`).
     pub fn write_csv<W: Write>(&self, data: &Dataset, out: W) -> std::io::Result<()> {
         let mut w = csv::Writer::from_writer(out);
         let header = ["subject", "trial", "label", "start_sample"];
@@ -166,7 +166,7 @@ impl FeatureTable {
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         // Rows are formatted side by side in blocks, then written in order. A trial's text
         // fields go through the csv writer once (it quotes what needs quoting); numbers
-        // never need quoting, so each value is appended as ryu formats it.
+        // never need quoting, so each value is appended as zmij formats it.
         const BLOCK: usize = 512;
         let width = self.names.len();
         let starts: Vec<usize> = (0..self.windows.len()).step_by(BLOCK).collect();
@@ -175,7 +175,7 @@ impl FeatureTable {
             .map(|&from| {
                 let to = (from + BLOCK).min(self.windows.len());
                 let mut buf = Vec::with_capacity((to - from) * (width + 4) * 20);
-                let mut number = ryu::Buffer::new();
+                let mut number = zmij::Buffer::new();
                 let mut prefix: (usize, Vec<u8>) = (usize::MAX, Vec::new());
                 for r in from..to {
                     let meta = &self.windows[r];

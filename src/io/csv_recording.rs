@@ -413,7 +413,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
 pub struct RecordingWriter<W: Write> {
     w: csv::Writer<W>,
     channels: usize,
-    number: ryu::Buffer,
+    number: zmij::Buffer,
 }
 
 impl<W: Write> RecordingWriter<W> {
@@ -450,7 +450,7 @@ impl<W: Write> RecordingWriter<W> {
         Ok(RecordingWriter {
             w,
             channels: channel_names.len(),
-            number: ryu::Buffer::new(),
+            number: zmij::Buffer::new(),
         })
     }
 
