@@ -61,9 +61,14 @@ pub struct LinkAngles {
 }
 
 impl LinkAngles {
+    /// The links' absolute angles at posture `q`: θ1, θ1 + θ2, θ1 + θ2 + θ3.
+    pub fn absolute(q: [f64; 3]) -> [f64; 3] {
+        [q[0], q[0] + q[1], q[0] + q[1] + q[2]]
+    }
+
     /// The angles of posture `q`.
     pub fn new(q: [f64; 3]) -> Self {
-        let a = [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
+        let a = Self::absolute(q);
         let (s0, c0) = a[0].sin_cos();
         let (s1, c1) = a[1].sin_cos();
         let (s2, c2) = a[2].sin_cos();

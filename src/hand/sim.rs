@@ -345,7 +345,7 @@ impl SimFinger {
     /// computed again only when its absolute angle has moved (a joint held by static
     /// friction keeps its angle bit for bit, and so do the links before a moving joint).
     fn angles(&mut self, q3: [f64; 3]) -> LinkAngles {
-        let a = [q3[0], q3[0] + q3[1], q3[0] + q3[1] + q3[2]];
+        let a = LinkAngles::absolute(q3);
         for k in 0..3 {
             if self
                 .angles_at
@@ -381,18 +381,18 @@ impl SimFinger {
                 for (c, anchor) in self.contacts.iter().zip(self.anchors.iter_mut()) {
                     let d = [pt[0] - c.centre[0], pt[1] - c.centre[1]];
                     let d2 = d[0] * d[0] + d[1] * d[1];
-                    // Clearly outside (the margin covers the rounding of r²): the same
-                    // verdict as the depth below, without its square root.
-                    let outside = d2 > c.radius * c.radius * (1.0 + 1e-9) || {
-                        let dist = d2.sqrt().max(1e-12);
-                        c.radius - dist <= 0.0
-                    };
-                    if outside {
+                    // A point clearly outside (the margin covers the rounding of r²) needs
+                    // no square root to know its depth is not positive.
+                    let inside = (d2 <= c.radius * c.radius * (1.0 + 1e-9))
+                        .then(|| {
+                            let dist = d2.sqrt().max(1e-12);
+                            (dist, c.radius - dist)
+                        })
+                        .filter(|&(_, depth)| depth > 0.0);
+                    let Some((dist, depth)) = inside else {
                         e.anchors_moved |= anchor[link].take().is_some();
                         continue;
-                    }
-                    let dist = d2.sqrt().max(1e-12);
-                    let depth = c.radius - dist;
+                    };
                     let (jac, vel) = *motion.get_or_insert_with(|| {
                         let jac = self
                             .links
@@ -490,25 +490,7 @@ impl SimFinger {
             || !same_bits(&s.current, &before.2)
             || !same_bits(&s.force, &before.3)
     }
-}
 
-/// What the world does to a finger at one posture and speed ([`SimFinger::external`]).
-#[derive(Clone, Copy, Debug, Default)]
-struct External {
-    /// Joint torques from contacts and load, N·m.
-    torque: [f64; 4],
-    /// Normal contact force per segment, N.
-    force: [f64; 3],
-    /// Whether computing them moved a friction anchor (so they cannot be reused).
-    anchors_moved: bool,
-}
-
-/// Equal bit for bit (so `-0.0` and `0.0` differ, as they can in what follows them).
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-}
-
-impl SimFinger {
     /// This finger's sensor frame: 10-bit potentiometers and noisy tactile sensors.
     fn sense(&mut self, noise: f64) -> FingerSensors {
         let mut out = FingerSensors::default();
@@ -543,6 +525,22 @@ impl SimFinger {
         }
         self.peak_tip_n = self.peak_tip_n.max(self.force[2]);
     }
+}
+
+/// What the world does to a finger at one posture and speed ([`SimFinger::external`]).
+#[derive(Clone, Copy, Debug, Default)]
+struct External {
+    /// Joint torques from contacts and load, N·m.
+    torque: [f64; 4],
+    /// Normal contact force per segment, N.
+    force: [f64; 3],
+    /// Whether computing them moved a friction anchor (so they cannot be reused).
+    anchors_moved: bool,
+}
+
+/// Equal bit for bit (so `-0.0` and `0.0` differ, as they can in what follows them).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 impl SimHand {

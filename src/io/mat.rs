@@ -305,24 +305,18 @@ impl<'a> Parser<'a> {
     }
 
     fn numbers(&self, kind: u32, d: &[u8], count: usize) -> std::result::Result<Vec<f64>, String> {
-        let width = match kind {
-            MI_INT8 | MI_UINT8 => 1,
-            MI_INT16 | MI_UINT16 => 2,
-            MI_INT32 | MI_UINT32 | MI_SINGLE => 4,
-            MI_DOUBLE | MI_INT64 | MI_UINT64 => 8,
-            other => return Err(format!("unsupported data type {other} for numeric values")),
-        };
-        if count.checked_mul(width) != Some(d.len()) {
-            return Err(format!(
-                "{} bytes of values for {count} elements of {width} bytes",
-                d.len()
-            ));
-        }
         let le = self.little;
         // One loop per element type, so each compiles to a plain conversion.
         macro_rules! convert {
-            ($t:ty, $n:expr) => {{
-                let (whole, _) = d.as_chunks::<$n>();
+            ($t:ty) => {{
+                const WIDTH: usize = std::mem::size_of::<$t>();
+                if count.checked_mul(WIDTH) != Some(d.len()) {
+                    return Err(format!(
+                        "{} bytes of values for {count} elements of {WIDTH} bytes",
+                        d.len()
+                    ));
+                }
+                let (whole, _) = d.as_chunks::<WIDTH>();
                 if le {
                     whole
                         .iter()
@@ -337,16 +331,17 @@ impl<'a> Parser<'a> {
             }};
         }
         Ok(match kind {
-            MI_INT8 => convert!(i8, 1),
-            MI_UINT8 => convert!(u8, 1),
-            MI_INT16 => convert!(i16, 2),
-            MI_UINT16 => convert!(u16, 2),
-            MI_INT32 => convert!(i32, 4),
-            MI_UINT32 => convert!(u32, 4),
-            MI_SINGLE => convert!(f32, 4),
-            MI_INT64 => convert!(i64, 8),
-            MI_UINT64 => convert!(u64, 8),
-            _ => convert!(f64, 8),
+            MI_INT8 => convert!(i8),
+            MI_UINT8 => convert!(u8),
+            MI_INT16 => convert!(i16),
+            MI_UINT16 => convert!(u16),
+            MI_INT32 => convert!(i32),
+            MI_UINT32 => convert!(u32),
+            MI_SINGLE => convert!(f32),
+            MI_DOUBLE => convert!(f64),
+            MI_INT64 => convert!(i64),
+            MI_UINT64 => convert!(u64),
+            other => return Err(format!("unsupported data type {other} for numeric values")),
         })
     }
 }
