@@ -10,7 +10,7 @@ use std::path::Path;
 use criterion::{criterion_group, criterion_main, Criterion};
 use myograsp::config::Config;
 use myograsp::io::Dataset;
-use myograsp::model::isa::Isa;
+use myograsp::isa::Isa;
 use myograsp::model::svm::{PairMachine, SvmModel};
 use myograsp::model::{Adaptation, Decoder};
 use myograsp::rng::Rng;

@@ -23,6 +23,7 @@ pub mod features;
 pub mod fuzzing;
 pub mod hand;
 pub mod io;
+pub mod isa;
 pub mod metrics;
 pub mod model;
 pub mod record;

@@ -9,6 +9,7 @@ use std::path::Path;
 const LAYERS: &[(&str, u32)] = &[
     ("error", 0),
     ("rng", 0),
+    ("isa", 0),
     ("io", 1),
     ("metrics", 1),
     ("control", 1),

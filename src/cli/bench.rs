@@ -62,7 +62,7 @@ pub struct BenchReport {
     pub windows: usize,
     /// Support vectors of the model.
     pub support_vectors: usize,
-    /// The instruction set prediction's hot loops ran with (`model::isa::Isa::name`).
+    /// The instruction set prediction's hot loops ran with (`isa::Isa::name`).
     pub isa: String,
     /// Where the windows came from.
     pub data: String,

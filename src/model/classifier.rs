@@ -4,11 +4,11 @@
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
-use super::isa::Isa;
 use super::preprocess::Preprocessor;
 use super::probability::{Coupling, PairSigmoids};
 use super::svm::{CompiledSvm, SvmModel};
 use crate::error::{Error, Result};
+use crate::isa::Isa;
 
 /// Scaler → reduction → SVM.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -4,8 +4,8 @@
 //! 4 or 12 bytes instead of 12, and these sums stream from memory alongside the support
 //! vectors, so bytes are time. Gathers run in SIMD lanes per [`Isa`].
 
-use super::isa::Isa;
 use super::svm::PairMachine;
+use crate::isa::Isa;
 
 /// One machine's slices of [`PairSums`]'s arrays.
 #[derive(Clone, Debug)]

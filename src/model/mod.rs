@@ -10,7 +10,6 @@ pub mod decision;
 pub mod decoder;
 pub mod file;
 pub mod grasps;
-pub mod isa;
 pub mod pca;
 pub mod preprocess;
 pub mod probability;

@@ -6,7 +6,7 @@
 //! L2 cache holds, the time is set by how fast they stream in, not by the arithmetic.
 
 use super::aligned::AlignedF32;
-use super::isa::Isa;
+use crate::isa::Isa;
 
 /// e^x in `f32` for x ≤ 0: within 1.5e-7 relative of the exact value above −87 (see the
 /// tests), 0 below −87, where e^x < 1.7e-38 and cannot change a decision value. (The input

@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::decision::PairSums;
-use super::isa::Isa;
 use crate::error::{Error, Result};
+use crate::isa::Isa;
 
 /// One binary machine: class `pos` (decision > 0) against class `neg`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

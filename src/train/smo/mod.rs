@@ -9,7 +9,7 @@ mod scan;
 
 pub use kernel::DenseKernel;
 
-use crate::model::isa::Isa;
+use crate::isa::Isa;
 use scan::{scan_low, scan_up, update_gradient};
 
 /// Solver settings.

@@ -2,7 +2,7 @@
 //! and AVX2 + FMA versions chosen by the [`Isa`] the solve runs with.
 
 use super::TAU;
-use crate::model::isa::Isa;
+use crate::isa::Isa;
 
 /// The first half of WSS2: the largest −yG over I_up (`up`) and its sample, ties to the
 /// later one (`usize::MAX` if I_up is empty).

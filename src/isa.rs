@@ -1,6 +1,7 @@
 //! The instruction sets the hot loops (prediction's kernel row and sums, the training
-//! solver's scans) are compiled for, chosen at run time: the same source compiled once per
-//! set, and the widest the CPU has is used. This is the one place the CPU is asked. Tests and
+//! solver's scans, the DWT's lanes, the feature registry's exponentials, logarithms and bit
+//! counts) are compiled for, chosen at run time: the same source compiled once per set, and
+//! the widest the CPU has is used. This is the one place the CPU is asked. Tests and
 //! benchmarks can ask for each set by name, so every compiled variant is checked on a
 //! machine that has it.
 
@@ -63,6 +64,14 @@ impl Isa {
             Isa::Avx2Fma => "avx2+fma",
             Isa::Avx512 => "avx512",
         }
+    }
+
+    /// Whether this CPU counts the bits of a word in one instruction (`popcnt`).
+    pub fn has_popcnt() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return std::arch::is_x86_feature_detected!("popcnt");
+        #[cfg(not(target_arch = "x86_64"))]
+        false
     }
 
     /// Whether the variant includes AVX2 and FMA (the training solver's SIMD scans).
