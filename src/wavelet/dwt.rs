@@ -19,6 +19,11 @@ pub struct DwtPlan {
     hi_rev: Vec<f64>,
     /// Symmetrically extended input of one level (length `len + 2 (taps − 1)`).
     ext: Vec<f64>,
+    /// Whether outputs are computed in AVX2 lanes (from `even` and `odd`).
+    lanes: bool,
+    /// `ext`'s even- and odd-indexed samples.
+    even: Vec<f64>,
+    odd: Vec<f64>,
     /// Approximation of the current level, and of the one before (ping-pong).
     approx: [Vec<f64>; 2],
     /// Which of `approx` holds the final approximation after a run.
@@ -56,6 +61,9 @@ impl DwtPlan {
             lo_rev: rev(wavelet.dec_lo()),
             hi_rev: rev(wavelet.dec_hi()),
             ext: vec![0.0; longest_in + 2 * (taps - 1)],
+            lanes: taps >= 4 && crate::isa::Isa::detect().has_avx2_fma(),
+            even: vec![0.0; (longest_in + 2 * (taps - 1)).div_ceil(2)],
+            odd: vec![0.0; (longest_in + 2 * (taps - 1)) / 2],
             approx: [vec![0.0; longest_out], vec![0.0; longest_out]],
             last: 0,
             details: lens.iter().map(|&l| vec![0.0; l]).collect(),
@@ -138,12 +146,29 @@ impl DwtPlan {
                 };
                 extend_symmetric(src, taps - 1, &mut self.ext[..src_len + 2 * (taps - 1)]);
             }
-            let ext = &self.ext[..src_len + 2 * (taps - 1)];
+            let ext_len = src_len + 2 * (taps - 1);
+            let ext = &self.ext[..ext_len];
+            let (even, odd) = (
+                &mut self.even[..ext_len.div_ceil(2)],
+                &mut self.odd[..ext_len / 2],
+            );
+            if self.lanes {
+                deinterleave(ext, even, odd);
+            }
+            let (even, odd) = (&*even, &*odd);
             let (a0, a1) = self.approx.split_at_mut(1);
             let dst = if cur == 0 { &mut a0[0] } else { &mut a1[0] };
-            convolve_down(ext, &self.lo_rev, &mut dst[..out_len]);
+            let lanes = self.lanes;
+            convolve_down(lanes, ext, even, odd, &self.lo_rev, &mut dst[..out_len]);
             if with_details {
-                convolve_down(ext, &self.hi_rev, &mut self.details[l][..out_len]);
+                convolve_down(
+                    lanes,
+                    ext,
+                    even,
+                    odd,
+                    &self.hi_rev,
+                    &mut self.details[l][..out_len],
+                );
             }
             self.last = cur;
             src_len = out_len;
@@ -158,6 +183,16 @@ impl DwtPlan {
 fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
     let n = src.len();
     ext[pad..pad + n].copy_from_slice(src);
+    if pad <= n {
+        // One reflection on each side: the mirror images, without the modulo below.
+        for (e, s) in ext[..pad].iter_mut().zip(src[..pad].iter().rev()) {
+            *e = *s;
+        }
+        for (e, s) in ext[pad + n..pad + n + pad].iter_mut().zip(src.iter().rev()) {
+            *e = *s;
+        }
+        return;
+    }
     let period = 2 * n;
     let mirror = |i: isize| -> f64 {
         let m = i.rem_euclid(period as isize) as usize;
@@ -175,16 +210,39 @@ fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
 
 /// `out[k] = Σ_j h[j] · x[2k + 1 − j]` (j ascending, PyWavelets' summation order), where
 /// `filt_rev` is h reversed and `ext` the extended signal: the taps of output k are the
-/// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. Common filter
-/// lengths get a fully unrolled loop.
-fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
+/// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. `even` and `odd`
+/// hold `ext`'s even and odd samples: for the filter lengths of the supported wavelets,
+/// [`OUT_LANES`] outputs are computed side by side from them, each with the same products
+/// added in the same order as the one-output loop, so the values are the same to the bit.
+fn convolve_down(
+    lanes: bool,
+    ext: &[f64],
+    even: &[f64],
+    odd: &[f64],
+    filt_rev: &[f64],
+    out: &mut [f64],
+) {
+    macro_rules! fixed {
+        ($t:literal) => {{
+            #[cfg(target_arch = "x86_64")]
+            if lanes {
+                // SAFETY: `lanes` is set only when the CPU has AVX2 (`DwtPlan::new`).
+                return unsafe { convolve_fixed_avx2::<$t>(ext, even, odd, filt_rev, out) };
+            }
+            convolve_fixed::<$t>(false, ext, even, odd, filt_rev, out)
+        }};
+    }
     match filt_rev.len() {
-        2 => convolve_fixed::<2>(ext, filt_rev, out),
-        4 => convolve_fixed::<4>(ext, filt_rev, out),
-        6 => convolve_fixed::<6>(ext, filt_rev, out),
-        8 => convolve_fixed::<8>(ext, filt_rev, out),
-        10 => convolve_fixed::<10>(ext, filt_rev, out),
-        12 => convolve_fixed::<12>(ext, filt_rev, out),
+        2 => fixed!(2),
+        4 => fixed!(4),
+        6 => fixed!(6),
+        8 => fixed!(8),
+        10 => fixed!(10),
+        12 => fixed!(12),
+        14 => fixed!(14),
+        16 => fixed!(16),
+        18 => fixed!(18),
+        20 => fixed!(20),
         taps => {
             for (k, o) in out.iter_mut().enumerate() {
                 let s = &ext[2 * k + 1..2 * k + 1 + taps];
@@ -199,18 +257,82 @@ fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
     }
 }
 
-fn convolve_fixed<const T: usize>(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
+/// [`convolve_fixed`] in lanes, compiled for AVX2 (products and sums stay separate
+/// instructions: no FMA, whose single rounding would change the values).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn convolve_fixed_avx2<const T: usize>(
+    ext: &[f64],
+    even: &[f64],
+    odd: &[f64],
+    filt_rev: &[f64],
+    out: &mut [f64],
+) {
+    convolve_fixed::<T>(true, ext, even, odd, filt_rev, out)
+}
+
+/// Outputs computed side by side in [`convolve_down`].
+const OUT_LANES: usize = 16;
+
+#[inline(always)]
+fn convolve_fixed<const T: usize>(
+    lanes: bool,
+    ext: &[f64],
+    even: &[f64],
+    odd: &[f64],
+    filt_rev: &[f64],
+    out: &mut [f64],
+) {
     let mut h = [0.0; T];
     h.copy_from_slice(filt_rev);
-    for (k, o) in out.iter_mut().enumerate() {
-        let s: &[f64; T] = ext[2 * k + 1..2 * k + 1 + T]
-            .try_into()
-            .expect("slice of length T");
-        let mut acc = 0.0;
-        for t in (0..T).rev() {
-            acc += s[t] * h[t];
+    let len = out.len();
+    if !lanes || len < OUT_LANES {
+        for (k, o) in out.iter_mut().enumerate() {
+            let s: &[f64; T] = ext[2 * k + 1..2 * k + 1 + T]
+                .try_into()
+                .expect("slice of length T");
+            let mut acc = 0.0;
+            for t in (0..T).rev() {
+                acc += s[t] * h[t];
+            }
+            *o = acc;
         }
-        *o = acc;
+        return;
+    }
+    // Tap t of output k is ext[2k + 1 + t]: even[k + (t + 1) / 2] for odd t, odd[k + t / 2]
+    // for even t, so tap t of OUT_LANES consecutive outputs is a contiguous run. Blocks
+    // start every OUT_LANES outputs; the last one ends at the last output, overlapping the
+    // block before it (which computes the shared outputs identically).
+    let last = len - OUT_LANES;
+    for k0 in (0..last).step_by(OUT_LANES).chain(std::iter::once(last)) {
+        // The block's inputs, sliced once so that every index below is a constant offset.
+        let e = &even[k0..k0 + OUT_LANES + T / 2];
+        let o = &odd[k0..k0 + OUT_LANES + T / 2 - 1];
+        let mut acc = [0.0f64; OUT_LANES];
+        // Taps from the last (odd) down, two at a time: 2p + 1 from `even`, 2p from `odd`.
+        for p in (0..T / 2).rev() {
+            let (se, so) = (&e[p + 1..p + 1 + OUT_LANES], &o[p..p + OUT_LANES]);
+            let (he, ho) = (h[2 * p + 1], h[2 * p]);
+            for l in 0..OUT_LANES {
+                acc[l] += se[l] * he;
+            }
+            for l in 0..OUT_LANES {
+                acc[l] += so[l] * ho;
+            }
+        }
+        out[k0..k0 + OUT_LANES].copy_from_slice(&acc);
+    }
+}
+
+/// Splits `ext` into its even- and odd-indexed samples.
+fn deinterleave(ext: &[f64], even: &mut [f64], odd: &mut [f64]) {
+    let (pairs, rest) = ext.as_chunks::<2>();
+    for ((e, o), p) in even.iter_mut().zip(odd.iter_mut()).zip(pairs) {
+        *e = p[0];
+        *o = p[1];
+    }
+    if let ([v], Some(e)) = (rest, even.get_mut(pairs.len())) {
+        *e = *v;
     }
 }
 
@@ -240,10 +362,14 @@ mod tests {
     }
 
     #[test]
-    fn matches_naive_convolution_on_short_and_long_signals() {
-        for name in ["haar", "db4", "coif5", "bior6.8", "sym10"] {
+    fn matches_naive_convolution_to_the_bit_on_short_and_long_signals() {
+        // Every filter length the lanes are compiled for (2 … 20), and longer ones (coif5: 30).
+        for name in [
+            "haar", "db2", "db3", "db4", "bior4.4", "coif2", "db7", "sym8", "db9", "sym10",
+            "coif5", "bior6.8",
+        ] {
             let w = Wavelet::by_name(name).unwrap();
-            for n in [1usize, 2, 3, 7, 30, 31, 125] {
+            for n in [1usize, 2, 3, 7, 30, 31, 64, 125, 250] {
                 let x: Vec<f64> = (0..n).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.3).collect();
                 let mut plan = DwtPlan::new(n, w, 2).unwrap();
                 plan.decompose(&x).unwrap();
@@ -258,7 +384,7 @@ mod tests {
                 ] {
                     assert_eq!(got.len(), want.len(), "{name} n={n}");
                     for (g, w) in got.iter().zip(want.iter()) {
-                        assert!((g - w).abs() <= 1e-12 * (1.0 + w.abs()), "{name} n={n}");
+                        assert_eq!(g.to_bits(), w.to_bits(), "{name} n={n}: {g} against {w}");
                     }
                 }
             }
