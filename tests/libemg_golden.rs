@@ -51,6 +51,7 @@ fn every_libemg_feature_matches_libemg_on_real_windows() {
     let doc = doc();
     let mut worst: Vec<(f64, String)> = Vec::new();
     let mut compared = 0usize;
+    let mut exact = 0usize;
     for case in doc["cases"].as_array().unwrap() {
         let name = case["name"].as_str().unwrap();
         let fs = case["fs"].as_f64().unwrap();
@@ -72,6 +73,7 @@ fn every_libemg_feature_matches_libemg_on_real_windows() {
                         // around 0 (a slope of two equal halves: 1e-17 against 0).
                         let err = (got - want).abs() / want.abs().max(1e-3);
                         assert!(err <= tol, "{place}: {got} vs LibEMG {want} ({err:e})");
+                        exact += usize::from(got == want);
                         worst.push((err, place.clone()));
                     };
                     // The edge windows' constants and silences leave values made of
@@ -113,8 +115,10 @@ fn every_libemg_feature_matches_libemg_on_real_windows() {
     }
     worst.sort_by(|a, b| b.0.total_cmp(&a.0));
     eprintln!(
-        "{compared} values compared; worst {:?}",
-        &worst[..3.min(worst.len())]
+        "{compared} values compared, {exact} of the continuous ones equal to the bit; worst {:?}; \
+         worst on the real windows {:?}",
+        &worst[..3.min(worst.len())],
+        worst.iter().find(|(_, p)| !p.starts_with("edge"))
     );
     assert!(compared > 5000, "{compared}");
 }

@@ -7,8 +7,10 @@
 
 mod hudgins;
 pub mod registry;
+mod sampen;
 mod stats;
 mod table;
+mod vmath;
 mod wavelet_features;
 
 pub use hudgins::TimeDomain;

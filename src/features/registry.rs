@@ -17,7 +17,10 @@ use std::sync::Arc;
 use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 
+use super::sampen::SampleEntropy;
+use super::vmath::{exp_into, ln_into, sum_by, sum_by2};
 use crate::error::{Error, Result};
+use crate::isa::Isa;
 use crate::wavelet::{DwtPlan, Wavelet};
 
 /// LibEMG's feature parameters (`[features.libemg]`), by LibEMG's names and defaults.
@@ -309,7 +312,11 @@ pub struct RegistryFeatures {
     features: Vec<Planned>,
     len: usize,
     needs: Needs,
+    /// The instruction set of the logarithm and exponential lanes.
+    isa: Isa,
     // Scratch, sized once.
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
     d1: Vec<f64>,
     d2: Vec<f64>,
     sorted: Vec<f64>,
@@ -336,6 +343,7 @@ pub struct RegistryFeatures {
     fwd: Vec<f64>,
     bwd: Vec<f64>,
     patterns: Vec<f64>,
+    sampen: SampleEntropy,
     rms: Vec<f64>,
     rms_d: Vec<f64>,
     wl: Vec<f64>,
@@ -452,6 +460,15 @@ impl RegistryFeatures {
         } else {
             None
         };
+        // `tmp` and `tmp2` hold a window or one wavelet band, which is longer than a very
+        // short window.
+        let scratch_n = dwt.as_ref().map_or(n, |p| {
+            (1..=p.level())
+                .filter_map(|l| p.detail(l).map(<[f64]>::len))
+                .chain([p.approx_len(), n])
+                .max()
+                .unwrap_or(n)
+        });
         let ar_order = params.AR_order.max(params.CC_order);
         let dim = params.SAMPEN_dim.max(params.FUZZYEN_dim) + 1;
         Ok(RegistryFeatures {
@@ -463,6 +480,9 @@ impl RegistryFeatures {
             features,
             len,
             needs,
+            isa: Isa::detect(),
+            tmp: vec![0.0; scratch_n],
+            tmp2: vec![0.0; scratch_n],
             d1: vec![0.0; n - 1],
             d2: vec![0.0; n - 2],
             sorted: vec![0.0; n],
@@ -507,6 +527,7 @@ impl RegistryFeatures {
             fwd: vec![0.0; n],
             bwd: vec![0.0; n],
             patterns: vec![0.0; dim * n],
+            sampen: SampleEntropy::new(n),
             rms: vec![0.0; channels],
             rms_d: vec![0.0; channels],
             wl: vec![0.0; channels],
@@ -598,10 +619,10 @@ impl RegistryFeatures {
             if self.needs.phasor {
                 // Per-channel magnitudes for the phasor features.
                 let n = x.len() as f64;
-                self.rms[c] = (x.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
-                self.rms_d[c] = (self.d1.iter().map(|v| v * v).sum::<f64>() / (n - 1.0)).sqrt();
-                self.wl[c] = self.d1.iter().map(|v| v.abs()).sum();
-                self.wl_d[c] = self.d2.iter().map(|v| v.abs()).sum();
+                self.rms[c] = (sum_by(x, |v| v * v) / n).sqrt();
+                self.rms_d[c] = (sum_by(&self.d1, |v| v * v) / (n - 1.0)).sqrt();
+                self.wl[c] = sum_by(&self.d1, f64::abs);
+                self.wl_d[c] = sum_by(&self.d2, f64::abs);
             }
         }
         for f in self.features.iter().filter(|f| f.layout == Layout::Pairs) {
@@ -632,12 +653,8 @@ impl RegistryFeatures {
 
     /// The per-channel work every feature of this plan shares.
     fn prepare(&mut self, x: &[f64]) {
-        for i in 0..x.len() - 1 {
-            self.d1[i] = x[i + 1] - x[i];
-        }
-        for i in 0..x.len() - 2 {
-            self.d2[i] = self.d1[i + 1] - self.d1[i];
-        }
+        differences(x, &mut self.d1);
+        differences(&self.d1, &mut self.d2);
         if self.needs.sorted {
             // Sorted through order-preserving integer keys (faster than a float comparator).
             for (k, &v) in self.sort_keys.iter_mut().zip(x) {
@@ -652,15 +669,12 @@ impl RegistryFeatures {
         }
         if self.needs.log_square {
             let eps = f64::EPSILON;
-            for (l, &v) in self.logsq.iter_mut().zip(x) {
-                *l = (v * v + eps).ln();
+            for (t, &v) in self.tmp.iter_mut().zip(x) {
+                *t = v * v + eps;
             }
-            for i in 0..x.len() - 1 {
-                self.logsq_d1[i] = self.logsq[i + 1] - self.logsq[i];
-            }
-            for i in 0..x.len() - 2 {
-                self.logsq_d2[i] = self.logsq_d1[i + 1] - self.logsq_d1[i];
-            }
+            ln_into(self.isa, &self.tmp, &mut self.logsq);
+            differences(&self.logsq, &mut self.logsq_d1);
+            differences(&self.logsq_d1, &mut self.logsq_d2);
         }
         if let Some(fft) = &self.fft {
             if self.needs.spectrum {
@@ -674,7 +688,7 @@ impl RegistryFeatures {
                 }
             }
             if self.needs.eeg {
-                let mean = x.iter().sum::<f64>() / x.len() as f64;
+                let mean = sum_by(x, |v| v) / x.len() as f64;
                 for (k, s) in self.eeg_spec.iter_mut().enumerate() {
                     *s = Complex::new(x.get(k).map_or(0.0, |v| v - mean), 0.0);
                 }
@@ -692,11 +706,11 @@ impl RegistryFeatures {
         let n = x.len() as f64;
         let d1 = &self.d1;
         let d2 = &self.d2;
-        let sum_sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
+        let sum_sq = |v: &[f64]| sum_by(v, |a| a * a);
         let p = &self.params;
         match name {
-            "MAV" => x.iter().map(|v| v.abs()).sum::<f64>() / n,
-            "MEAN" => x.iter().sum::<f64>() / n,
+            "MAV" => sum_by(x, f64::abs) / n,
+            "MEAN" => sum_by(x, |v| v) / n,
             "ZC" => x
                 .windows(2)
                 .filter(|w| (sign(w[1]) - sign(w[0])).abs() == 2.0)
@@ -705,10 +719,10 @@ impl RegistryFeatures {
                 .windows(3)
                 .filter(|w| (w[1] - w[0]) * (w[1] - w[2]) >= p.SSC_threshold)
                 .count() as f64,
-            "WL" => d1.iter().map(|v| v.abs()).sum(),
+            "WL" => sum_by(d1, f64::abs),
             "LS" => {
                 let s = &self.sorted;
-                let b0 = x.iter().sum::<f64>() / n;
+                let b0 = sum_by(x, |v| v) / n;
                 let b1 = s
                     .iter()
                     .enumerate()
@@ -718,7 +732,7 @@ impl RegistryFeatures {
                     / n;
                 2.0 * b1 - b0
             }
-            "MFL" => d1.iter().map(|v| v.abs()).sum::<f64>().log10(),
+            "MFL" => sum_by(d1, f64::abs).log10(),
             "MSR" => {
                 // The mean of the principal complex square root.
                 let (re, im) = x.iter().fold((0.0, 0.0), |(r, i), &v| {
@@ -732,16 +746,41 @@ impl RegistryFeatures {
             }
             "WAMP" => d1.iter().filter(|v| v.abs() > p.WAMP_threshold).count() as f64,
             "RMS" => (sum_sq(x) / n).sqrt(),
-            "IAV" => x.iter().map(|v| v.abs()).sum(),
+            "IAV" => sum_by(x, f64::abs),
             "DASDV" => (sum_sq(d1) / (n - 1.0)).sqrt(),
             "VAR" => variance(x),
             "M0" | "M2" | "M4" | "SPARSI" | "IRF" | "WLF" => {
-                let ebp = tdpsd(name, x, d1, d2);
-                let efp = tdpsd(name, &self.logsq, &self.logsq_d1, &self.logsq_d2);
+                let (ebp, efp) = if name == "WLF" {
+                    (
+                        waveform_ratio(d1, d2),
+                        waveform_ratio(&self.logsq_d1, &self.logsq_d2),
+                    )
+                } else {
+                    // The six moments' 0.1-th powers, as exp(0.1 · ln v), in lanes together.
+                    let mut m = [0.0f64; 6];
+                    m[..3].copy_from_slice(&tdpsd_bases(x, d1, d2));
+                    m[3..].copy_from_slice(&tdpsd_bases(
+                        &self.logsq,
+                        &self.logsq_d1,
+                        &self.logsq_d2,
+                    ));
+                    let mut l = [0.0f64; 6];
+                    ln_into(self.isa, &m, &mut l);
+                    l.iter_mut().for_each(|v| *v *= 0.1);
+                    exp_into(self.isa, &l, &mut m);
+                    let m = m.map(|v| v / 0.1);
+                    (tdpsd(name, m[0], m[1], m[2]), tdpsd(name, m[3], m[4], m[5]))
+                };
                 -2.0 * efp * ebp / (efp * efp + ebp * ebp)
             }
-            "LD" => (x.iter().map(|v| (v.abs() + 1.0).ln()).sum::<f64>() / n).exp(),
-            "MAVFD" => d1.iter().map(|v| v.abs()).sum::<f64>() / (n - 1.0),
+            "LD" => {
+                for (t, &v) in self.tmp.iter_mut().zip(x) {
+                    *t = v.abs() + 1.0;
+                }
+                ln_into(self.isa, &self.tmp, &mut self.tmp2);
+                (sum_by(&self.tmp2, |v| v) / n).exp()
+            }
+            "MAVFD" => sum_by(d1, f64::abs) / (n - 1.0),
             "MPK" => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             // scipy.stats: undefined (NaN, then 0) where the variance is within rounding of
             // zero relative to the mean.
@@ -752,24 +791,27 @@ impl RegistryFeatures {
                 m0 / (m4 / m2)
             }
             "MZP" => (sum_sq(d1) / n).sqrt(),
-            "TM" => x.iter().map(|v| v.powi(p.TM_order).abs()).sum::<f64>() / n,
+            "TM" => sum_by(x, |v| v.powi(p.TM_order).abs()) / n,
             "ISD" => sum_sq(x),
             "COR" => {
                 let isd = sum_sq(x);
                 (sum_sq(d1) / n) / ((sum_sq(d2) / n) * isd)
             }
             "MDIFF" => sum_sq(d1) / n,
-            "MLK" => (x.iter().map(|v| v.abs()).sum::<f64>() + f64::EPSILON).ln() / n,
+            "MLK" => (sum_by(x, f64::abs) + f64::EPSILON).ln() / n,
             "ACT" => sum_sq(x) / n,
             "MOB" => ((sum_sq(d1) / n) / (sum_sq(x) / n)).sqrt(),
             "COMP" => ((sum_sq(d2) / n) / (sum_sq(d1) / n)).sqrt(),
-            "SAMPEN" => sample_entropy(x, p.SAMPEN_dim, p.SAMPEN_tolerance, &mut self.patterns),
+            "SAMPEN" => self.sampen.compute(x, p.SAMPEN_dim, p.SAMPEN_tolerance),
             "FUZZYEN" => fuzzy_entropy(
+                self.isa,
                 x,
                 p.FUZZYEN_dim,
                 p.FUZZYEN_tolerance,
                 p.FUZZYEN_win,
                 &mut self.patterns,
+                &mut self.tmp,
+                &mut self.tmp2,
             ),
             "MDF" | "MNF" | "MNP" | "SM" => self.spectral(name),
             _ => self.eeg(name),
@@ -836,7 +878,7 @@ impl RegistryFeatures {
     fn eeg(&self, name: &str) -> f64 {
         let band = EEG_FEATURES.iter().position(|n| *n == name).unwrap_or(0) % 5;
         if name.starts_with('R') {
-            self.bands[band] / self.bands.iter().sum::<f64>()
+            self.bands[band] / sum_by(&self.bands, |v| v)
         } else {
             self.bands[band]
         }
@@ -892,7 +934,7 @@ impl RegistryFeatures {
                 let m = (x.len() as f64 / seg as f64).round_ties_even() as usize;
                 let mav = |i: usize| {
                     let s = &x[(i * m).min(x.len())..((i + 1) * m).min(x.len())];
-                    s.iter().map(|v| v.abs()).sum::<f64>() / s.len() as f64
+                    sum_by(s, f64::abs) / s.len() as f64
                 };
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = finite(mav(i + 1) - mav(i));
@@ -911,7 +953,11 @@ impl RegistryFeatures {
                     } else {
                         plan.detail(level + 1 - i).unwrap_or(&[])
                     };
-                    *o = finite(wavelet_feature(name, c));
+                    *o = finite(if name == "WENT" {
+                        wavelet_entropy(self.isa, c, &mut self.tmp, &mut self.tmp2)
+                    } else {
+                        wavelet_feature(name, c)
+                    });
                 }
             }
         }
@@ -920,6 +966,14 @@ impl RegistryFeatures {
 
 /// DFTR's upper bin edges in Hz (LibEMG); the first bin starts at 20 Hz.
 const DFTR_UPPER: [f64; 6] = [92.0, 163.0, 235.0, 305.0, 378.0, 450.0];
+
+/// `out[i] = x[i + 1] − x[i]` (`out` one shorter than `x`), over slices so that the loop
+/// runs in lanes.
+fn differences(x: &[f64], out: &mut [f64]) {
+    for ((o, a), b) in out.iter_mut().zip(x).zip(&x[1..]) {
+        *o = b - a;
+    }
+}
 
 fn dftr_bins(fs: f64) -> usize {
     DFTR_UPPER.iter().filter(|&&u| u < fs / 2.0).count()
@@ -943,34 +997,45 @@ fn sign(v: f64) -> f64 {
     }
 }
 
-fn variance(x: &[f64]) -> f64 {
+/// The population variance (NumPy's `var`).
+pub(super) fn variance(x: &[f64]) -> f64 {
     let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n
+    let m = sum_by(x, |v| v) / n;
+    sum_by(x, |v| (v - m) * (v - m)) / n
 }
 
-/// The log-moment of Khushaba's TD-PSD features, as LibEMG's `closure`.
-fn tdpsd(name: &str, w: &[f64], d1: &[f64], d2: &[f64]) -> f64 {
-    let n = w.len() as f64;
-    let sum_sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
-    let m0 = (sum_sq(w).sqrt() / (n - 1.0)).powf(0.1) / 0.1;
-    let m2 = || ((sum_sq(d1) / (n - 1.0)).sqrt()).powf(0.1) / 0.1;
-    let m4 = || ((sum_sq(d2) / (n - 1.0)).sqrt()).powf(0.1) / 0.1;
+/// The log-moment of Khushaba's TD-PSD features, as LibEMG's `closure`, from the three
+/// moments after their 0.1-th power and division by 0.1.
+fn tdpsd(name: &str, m0: f64, m2: f64, m4: f64) -> f64 {
     match name {
         "M0" => m0.abs().ln(),
-        "M2" => (m0 - m2()).abs().ln(),
-        "M4" => (m0 - m4()).abs().ln(),
+        "M2" => (m0 - m2).abs().ln(),
+        "M4" => (m0 - m4).abs().ln(),
         "SPARSI" => {
-            let s = ((m0 - m2()) * (m0 - m4())).abs().sqrt() / m0;
+            let s = ((m0 - m2) * (m0 - m4)).abs().sqrt() / m0;
             s.abs().ln()
         }
-        "IRF" => (m2() / (m0 * m4()).sqrt()).abs().ln(),
-        _ => {
-            let a: f64 = d1.iter().map(|v| v.abs()).sum();
-            let b: f64 = d2.iter().map(|v| v.abs()).sum();
-            (a / b).sqrt().abs().ln()
-        }
+        _ => (m2 / (m0 * m4).sqrt()).abs().ln(),
     }
+}
+
+/// The three root moments of the TD-PSD family before LibEMG's 0.1-th power: of the signal
+/// `w` and of its first and second differences.
+fn tdpsd_bases(w: &[f64], d1: &[f64], d2: &[f64]) -> [f64; 3] {
+    let n = w.len() as f64;
+    let sum_sq = |v: &[f64]| sum_by(v, |a| a * a);
+    [
+        sum_sq(w).sqrt() / (n - 1.0),
+        (sum_sq(d1) / (n - 1.0)).sqrt(),
+        (sum_sq(d2) / (n - 1.0)).sqrt(),
+    ]
+}
+
+/// WLF's term: the root of the first differences' length over the second's.
+fn waveform_ratio(d1: &[f64], d2: &[f64]) -> f64 {
+    let a: f64 = sum_by(d1, f64::abs);
+    let b: f64 = sum_by(d2, f64::abs);
+    (a / b).sqrt().abs().ln()
 }
 
 /// Burg's method as `librosa.lpc`: the AR coefficients of `order` into `ar` (coefficient 0
@@ -995,20 +1060,10 @@ fn burg(
     let mut len = n - 1;
     fwd[..len].copy_from_slice(&x[1..]);
     bwd[..len].copy_from_slice(&x[..n - 1]);
-    let mut den: f64 = fwd[..len]
-        .iter()
-        .zip(&bwd[..len])
-        .map(|(f, b)| f * f + b * b)
-        .sum();
+    let mut den = sum_by2(&fwd[..len], &bwd[..len], |f, b| f * f + b * b);
     let mut swapped = false;
     for i in 0..order {
-        let k = -2.0
-            * fwd[i..i + len]
-                .iter()
-                .zip(&bwd[..len])
-                .map(|(f, b)| b * f)
-                .sum::<f64>()
-            / (den + eps);
+        let k = -2.0 * sum_by2(&fwd[i..i + len], &bwd[..len], |f, b| b * f) / (den + eps);
         std::mem::swap(&mut ar, &mut prev);
         swapped = !swapped;
         for j in 1..=i + 1 {
@@ -1030,108 +1085,138 @@ fn burg(
     }
 }
 
-/// LibEMG's SAMPEN: the window z-scored, templates of length m and m + 1 compared by the
-/// Chebyshev distance.
-fn sample_entropy(x: &[f64], dim: usize, tol: f64, scratch: &mut [f64]) -> f64 {
-    let n = x.len();
-    let nf = n as f64;
-    let mean = x.iter().sum::<f64>() / nf;
-    let std = variance(x).sqrt();
-    for (z, v) in scratch.iter_mut().zip(x) {
-        *z = (v - mean) / std;
-    }
-    let z = &scratch[..n];
-    let close = |a: usize, b: usize, m: usize| (0..m).all(|r| (z[a + r] - z[b + r]).abs() <= tol);
-    let mut results = [0.0f64; 2];
-    for (j, r) in results.iter_mut().enumerate() {
-        let m = dim + j;
-        // LibEMG counts, for each of the first n − m templates, the matches among all
-        // n − m + 1 (itself excluded). A match is symmetric: each pair among the first
-        // n − m counts twice, a pair with the last template once.
-        let last = n - m;
-        let mut total = 0usize;
-        for k in 0..last {
-            for c in k + 1..last {
-                if close(k, c, m) {
-                    total += 2;
-                }
-            }
-            if close(k, last, m) {
-                total += 1;
-            }
-        }
-        *r = total as f64 / (nf - dim as f64 - 1.0) / last as f64;
-    }
-    ((results[0] + f64::EPSILON) / (results[1] + f64::EPSILON)).ln()
-}
-
 /// LibEMG's FUZZYEN: templates with their own mean removed, an exponential membership of
-/// the Chebyshev distance.
-fn fuzzy_entropy(x: &[f64], dim: usize, tol: f64, win: i32, scratch: &mut [f64]) -> f64 {
+/// the Chebyshev distance. `centred` holds (dim + 1) · n values, `args` and `member` n each.
+/// Each template's row of pairs is computed in lanes: distances, then the memberships'
+/// exponentials together ([`super::vmath::exp_into`]).
+#[allow(clippy::too_many_arguments)]
+fn fuzzy_entropy(
+    isa: Isa,
+    x: &[f64],
+    dim: usize,
+    tol: f64,
+    win: i32,
+    centred: &mut [f64],
+    args: &mut [f64],
+    member: &mut [f64],
+) -> f64 {
     let n = x.len();
     let r = tol * variance(x).sqrt();
     let mut results = [0.0f64; 2];
     for (j, res) in results.iter_mut().enumerate() {
         let m = dim + j;
         let last = n - m;
-        // Template means, in the scratch.
+        // Row `row` of the centred templates: x[c + row] minus template c's mean.
         for c in 0..=last {
-            scratch[c] = x[c..c + m].iter().sum::<f64>() / m as f64;
-        }
-        let simi = |k: usize, c: usize| {
-            let mut d = 0.0f64;
+            let mean = x[c..c + m].iter().sum::<f64>() / m as f64;
             for row in 0..m {
-                let a = x[c + row] - scratch[c];
-                let b = x[k + row] - scratch[k];
-                d = d.max((a - b).abs());
+                centred[row * n + c] = x[c + row] - mean;
             }
-            (-(d.powi(win)) / r).exp()
-        };
+        }
         // LibEMG sums, for each of the first n − m templates, the membership of all
         // n − m + 1 (itself, 1, excluded). The membership is symmetric: each pair among the
         // first n − m counts twice, a pair with the last template once.
         let mut total = 0.0;
         for k in 0..last {
-            let mut row = 0.0;
-            for c in k + 1..last {
-                row += simi(k, c);
-            }
-            total += 2.0 * row + simi(k, last);
+            let span = k + 1..last + 1;
+            fuzzy_arguments(
+                isa,
+                &centred[..m * n],
+                n,
+                k,
+                win,
+                r,
+                &mut args[span.clone()],
+            );
+            let out = &mut member[span.clone()];
+            exp_into(isa, &args[span], out);
+            let (inner, edge) = out.split_at(out.len() - 1);
+            total += 2.0 * sum_by(inner, |v| v) + edge[0];
         }
         *res = total / (n as f64 - m as f64 - 1.0) / last as f64;
     }
     ((results[0] + f64::EPSILON) / (results[1] + f64::EPSILON)).ln()
 }
 
-fn wavelet_feature(name: &str, c: &[f64]) -> f64 {
-    let sq = |v: &f64| v * v;
-    match name {
-        "WENG" => (c.iter().map(sq).sum::<f64>() + 1e-10).ln(),
-        "WV" => {
-            let n = c.len() as f64;
-            let m = c.iter().map(sq).sum::<f64>() / n;
-            (c.iter().map(|v| (v * v - m).powi(2)).sum::<f64>() / n + 1e-10).ln()
-        }
-        "WWL" => (c
-            .windows(2)
-            .map(|w| (w[1] * w[1] - w[0] * w[0]).abs())
-            .sum::<f64>()
-            + 1e-10)
-            .ln(),
-        _ => {
-            let total: f64 = c.iter().map(sq).sum();
-            -c.iter()
-                .map(|v| {
-                    let p = v * v / total;
-                    if p > 0.0 {
-                        p * p.ln()
-                    } else {
-                        0.0
-                    }
-                })
-                .sum::<f64>()
+/// FUZZYEN's exponents −dᵂ / r of template k against templates k + 1 … (one per value of
+/// `out`), d the Chebyshev distance of the centred templates (`centred`: m rows of `n`).
+fn fuzzy_arguments(
+    isa: Isa,
+    centred: &[f64],
+    n: usize,
+    k: usize,
+    win: i32,
+    r: f64,
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if isa.has_avx2_fma() {
+        // SAFETY: `isa` comes from `Isa::detect`: the CPU has AVX2 and FMA.
+        return unsafe { fuzzy_arguments_avx2(centred, n, k, win, r, out) };
+    }
+    fuzzy_arguments_generic(centred, n, k, win, r, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fuzzy_arguments_avx2(
+    centred: &[f64],
+    n: usize,
+    k: usize,
+    win: i32,
+    r: f64,
+    out: &mut [f64],
+) {
+    fuzzy_arguments_generic(centred, n, k, win, r, out)
+}
+
+#[inline(always)]
+fn fuzzy_arguments_generic(centred: &[f64], n: usize, k: usize, win: i32, r: f64, out: &mut [f64]) {
+    out.fill(0.0);
+    let others = k + 1..k + 1 + out.len();
+    for t in centred.chunks_exact(n) {
+        let tk = t[k];
+        for (d, &v) in out.iter_mut().zip(&t[others.clone()]) {
+            *d = d.max((v - tk).abs());
         }
     }
+    if win == 2 {
+        for d in out.iter_mut() {
+            *d = -(*d * *d) / r;
+        }
+    } else {
+        for d in out.iter_mut() {
+            *d = -d.powi(win) / r;
+        }
+    }
+}
+
+fn wavelet_feature(name: &str, c: &[f64]) -> f64 {
+    match name {
+        "WENG" => (sum_by(c, |v| v * v) + 1e-10).ln(),
+        "WV" => {
+            let n = c.len() as f64;
+            let m = sum_by(c, |v| v * v) / n;
+            (sum_by(c, |v| (v * v - m).powi(2)) / n + 1e-10).ln()
+        }
+        "WWL" => {
+            let (a, b) = (&c[..c.len().saturating_sub(1)], c.get(1..).unwrap_or(&[]));
+            (sum_by2(a, b, |u, v| (v * v - u * u).abs()) + 1e-10).ln()
+        }
+        _ => 0.0,
+    }
+}
+
+/// WENT of one band `c`: the entropy −Σ p ln p of its energy shares p = c² / Σc² (0 · ln 0
+/// taken as 0), the logarithms in lanes (`p` and `ln_p` are scratch at least as long as `c`).
+fn wavelet_entropy(isa: Isa, c: &[f64], p: &mut [f64], ln_p: &mut [f64]) -> f64 {
+    let (p, ln_p) = (&mut p[..c.len()], &mut ln_p[..c.len()]);
+    let total: f64 = sum_by(c, |v| v * v);
+    for (p, v) in p.iter_mut().zip(c) {
+        *p = v * v / total;
+    }
+    ln_into(isa, p, ln_p);
+    -sum_by2(p, ln_p, |p, l| if p > 0.0 { p * l } else { 0.0 })
 }
 
 impl super::FeatureExtractor for RegistryFeatures {
@@ -1157,9 +1242,9 @@ impl super::FeatureExtractor for RegistryFeatures {
 /// kurtosis): NaN where the variance is within rounding of zero relative to the mean.
 fn moment_ratio(x: &[f64], k: i32, norm: impl Fn(f64) -> f64) -> f64 {
     let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let m2 = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n;
-    let mk = x.iter().map(|v| (v - m).powi(k)).sum::<f64>() / n;
+    let m = sum_by(x, |v| v) / n;
+    let m2 = sum_by(x, |v| (v - m).powi(2)) / n;
+    let mk = sum_by(x, |v| (v - m).powi(k)) / n;
     if m2 <= (f64::EPSILON * m).powi(2) {
         f64::NAN
     } else {
