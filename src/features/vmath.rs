@@ -17,21 +17,14 @@ pub fn ln_into(isa: Isa, x: &[f64], out: &mut [f64]) {
     if isa.has_avx2_fma() {
         // SAFETY: `isa` comes from `Isa::detect` or `or_portable`, so the CPU has AVX2 and
         // FMA, which the function enables.
-        unsafe { ln_avx2(x, out) };
-        return fix(
-            x,
-            out,
-            |v| !(f64::MIN_POSITIVE..f64::INFINITY).contains(&v),
-            f64::ln,
-        );
+        if unsafe { ln_avx2(x, out) } {
+            fix(x, out, ln_outside, f64::ln);
+        }
+        return;
     }
-    ln_generic::<false>(x, out);
-    fix(
-        x,
-        out,
-        |v| !(f64::MIN_POSITIVE..f64::INFINITY).contains(&v),
-        f64::ln,
-    );
+    if ln_generic::<false>(x, out) {
+        fix(x, out, ln_outside, f64::ln);
+    }
 }
 
 /// `out[i] = e^x[i]`. The slices must have the same length.
@@ -39,11 +32,14 @@ pub fn exp_into(isa: Isa, x: &[f64], out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if isa.has_avx2_fma() {
         // SAFETY: as in `ln_into`.
-        unsafe { exp_avx2(x, out) };
-        return fix(x, out, |v| !(EXP_LO..=EXP_HI).contains(&v), f64::exp);
+        if unsafe { exp_avx2(x, out) } {
+            fix(x, out, exp_outside, f64::exp);
+        }
+        return;
     }
-    exp_generic::<false>(x, out);
-    fix(x, out, |v| !(EXP_LO..=EXP_HI).contains(&v), f64::exp);
+    if exp_generic::<false>(x, out) {
+        fix(x, out, exp_outside, f64::exp);
+    }
 }
 
 /// Σ f(xᵢ) in NumPy's pairwise order (`pairwise_sum` of its `add.reduce`, which LibEMG's
@@ -104,13 +100,8 @@ fn pairwise_outlined(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64 + Copy) -
     pairwise(a, b, f)
 }
 
-/// The second pass: `std` for the inputs the lanes do not handle (first checked for all of
-/// them at once, in lanes, since there are usually none).
-#[inline(always)]
-fn fix(x: &[f64], out: &mut [f64], outside: impl Fn(f64) -> bool, f: fn(f64) -> f64) {
-    if !x.iter().fold(false, |any, &v| any | outside(v)) {
-        return;
-    }
+/// The second pass, when the lanes met an input outside their range: `std` for those.
+fn fix(x: &[f64], out: &mut [f64], outside: fn(f64) -> bool, f: fn(f64) -> f64) {
     for (o, &v) in out.iter_mut().zip(x) {
         if outside(v) {
             *o = f(v);
@@ -120,13 +111,13 @@ fn fix(x: &[f64], out: &mut [f64], outside: impl Fn(f64) -> bool, f: fn(f64) -> 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn ln_avx2(x: &[f64], out: &mut [f64]) {
+unsafe fn ln_avx2(x: &[f64], out: &mut [f64]) -> bool {
     ln_generic::<true>(x, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn exp_avx2(x: &[f64], out: &mut [f64]) {
+unsafe fn exp_avx2(x: &[f64], out: &mut [f64]) -> bool {
     exp_generic::<true>(x, out)
 }
 
@@ -145,11 +136,21 @@ const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 /// 2^52 + 2^51: adding it rounds to an integer held in the low mantissa bits.
 const ROUND: f64 = 6_755_399_441_055_744.0;
 
+/// Whether `ln_normal` does not handle `v`.
 #[inline(always)]
-fn ln_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) {
+fn ln_outside(v: f64) -> bool {
+    !(f64::MIN_POSITIVE..f64::INFINITY).contains(&v)
+}
+
+/// The lanes; true if some input is outside their range.
+#[inline(always)]
+fn ln_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
+    let mut outside = 0u64;
     for (o, &v) in out.iter_mut().zip(x) {
         *o = ln_normal::<FMA>(v);
+        outside |= u64::from(ln_outside(v));
     }
+    outside != 0
 }
 
 /// musl's `log` for a positive normal finite `x` (other inputs give garbage, which
@@ -190,8 +191,16 @@ const EXP_HI: f64 = 709.782_712_893_384;
 /// independent, so one's multiply-adds do not wait on another's.
 const EXP_BLOCK: usize = 16;
 
+/// Whether `exp_normal` does not handle `v`.
 #[inline(always)]
-fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) {
+fn exp_outside(v: f64) -> bool {
+    !(EXP_LO..=EXP_HI).contains(&v)
+}
+
+/// The lanes; true if some input is outside their range.
+#[inline(always)]
+fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
+    let mut outside = 0u64;
     let n = x.len().min(out.len());
     let body = n - n % EXP_BLOCK;
     for (o, v) in out[..body]
@@ -201,16 +210,19 @@ fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) {
         let mut block = [0.0f64; EXP_BLOCK];
         block.copy_from_slice(v);
         for b in block.iter_mut() {
+            outside |= u64::from(exp_outside(*b));
             *b = exp_normal::<FMA>(*b);
         }
         o.copy_from_slice(&block);
     }
     for (o, &v) in out[body..n].iter_mut().zip(&x[body..n]) {
+        outside |= u64::from(exp_outside(v));
         *o = exp_normal::<FMA>(v);
     }
+    outside != 0
 }
 
-/// e^x for x in [EXP_LO, EXP_HI]: x = k·ln 2 + r with |r| ≤ ln2/2, e^r by a degree-13
+/// e^x for x in [EXP_LO, EXP_HI]: x = k·ln 2 + r with |r| ≤ ln2/2, e^r by its degree-13
 /// Taylor polynomial (truncation below 4e-18 relative), 2^k written into the exponent bits
 /// (split in two factors so that k = 1024 and k = −1022 stay representable).
 #[inline(always)]
@@ -220,6 +232,7 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
     let t = madd::<FMA>(xc, LOG2E, ROUND);
     let kf = t - ROUND;
     let r = madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, xc));
+    // 1 / i! for i = 13 down to 1.
     const C: [f64; 13] = [
         1.0 / 6_227_020_800.0,
         1.0 / 479_001_600.0,
@@ -235,11 +248,18 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
         0.5,
         1.0,
     ];
-    let mut p = C[0];
-    for &c in &C[1..] {
-        p = madd::<FMA>(p, r, c);
-    }
-    let e = madd::<FMA>(p, r, 1.0);
+    // The terms r³/3! … r¹³/13! by Estrin's scheme (pairs, then pairs of pairs: a chain of
+    // four multiply-adds), the last three by Horner's, whose final steps keep the error
+    // within 1 ulp.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let pair = |a: f64, b: f64| madd::<FMA>(b, r, a);
+    let s0 = madd::<FMA>(pair(C[8], C[7]), r2, pair(C[10], C[9]));
+    let s1 = madd::<FMA>(pair(C[4], C[3]), r2, pair(C[6], C[5]));
+    let s2 = madd::<FMA>(C[0], r2, pair(C[2], C[1]));
+    let high = madd::<FMA>(s2, r8, madd::<FMA>(s1, r4, s0));
+    let e = madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, 1.0), r, 1.0);
     // k sits in t's low mantissa bits; 2^k as 2^(k − h) · 2^h with h = k / 2.
     let k = (t.to_bits().wrapping_sub(ROUND.to_bits())) as i64;
     let h = k >> 1;
