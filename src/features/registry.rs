@@ -669,10 +669,11 @@ impl RegistryFeatures {
         }
         if self.needs.log_square {
             let eps = f64::EPSILON;
-            for (t, &v) in self.tmp.iter_mut().zip(x) {
+            let t = &mut self.tmp[..x.len()];
+            for (t, &v) in t.iter_mut().zip(x) {
                 *t = v * v + eps;
             }
-            ln_into(self.isa, &self.tmp, &mut self.logsq);
+            ln_into(self.isa, t, &mut self.logsq);
             differences(&self.logsq, &mut self.logsq_d1);
             differences(&self.logsq_d1, &mut self.logsq_d2);
         }
@@ -774,11 +775,13 @@ impl RegistryFeatures {
                 -2.0 * efp * ebp / (efp * efp + ebp * ebp)
             }
             "LD" => {
-                for (t, &v) in self.tmp.iter_mut().zip(x) {
+                // The scratch can be longer than the window (it also holds wavelet bands).
+                let (t, l) = (&mut self.tmp[..x.len()], &mut self.tmp2[..x.len()]);
+                for (t, &v) in t.iter_mut().zip(x) {
                     *t = v.abs() + 1.0;
                 }
-                ln_into(self.isa, &self.tmp, &mut self.tmp2);
-                (sum_by(&self.tmp2, |v| v) / n).exp()
+                ln_into(self.isa, t, l);
+                (sum_by(l, |v| v) / n).exp()
             }
             "MAVFD" => sum_by(d1, f64::abs) / (n - 1.0),
             "MPK" => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
@@ -1339,6 +1342,43 @@ mod tests {
             }
         }
         assert!(planned > 1000, "{planned}");
+    }
+
+    #[test]
+    fn a_feature_planned_with_all_others_gives_what_it_gives_alone() {
+        // Shared scratch must not carry one feature's values into another's (the scratch
+        // also holds wavelet bands, longer than a very short window).
+        let mut rng = crate::rng::Rng::new(21);
+        let names = all();
+        for (n, fs) in [(5usize, 1000.0), (9, 500.0), (125, 500.0)] {
+            let channels = 2;
+            let data: Vec<f64> = (0..n * channels).map(|_| rng.normal() * 0.1).collect();
+            let p = LibemgParams {
+                AR_order: 2,
+                CC_order: 2,
+                MAVSLP_segment: 2,
+                ..LibemgParams::default()
+            };
+            let mut together =
+                RegistryFeatures::new("libemg", &names, &p, fs, n, channels).unwrap();
+            let mut all_out = vec![0.0; together.len()];
+            together.extract_rows(&data, &mut all_out);
+            let all_names = together.names();
+            for name in &names {
+                let mut alone =
+                    RegistryFeatures::new("libemg", &[name.clone()], &p, fs, n, channels).unwrap();
+                let mut out = vec![0.0; alone.len()];
+                alone.extract_rows(&data, &mut out);
+                for (col, v) in alone.names().iter().zip(&out) {
+                    let at = all_names.iter().position(|c| c == col).unwrap();
+                    assert_eq!(
+                        v.to_bits(),
+                        all_out[at].to_bits(),
+                        "{col}, n = {n}: {v} alone"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
