@@ -87,24 +87,14 @@ impl SampleEntropy {
     fn narrow(&mut self, n: usize, dim: usize, tol: f64) -> [usize; 2] {
         self.sort(n);
         let (z, order) = (&self.z[..n], &self.order[..n]);
-        let at = |p: usize| z[order[p].1 as usize];
         let mut prefix = [0u128; 129];
         for (s, &(_, i)) in order.iter().enumerate() {
             prefix[s + 1] = prefix[s] | (1u128 << i);
         }
         let mut rows = [0u128; 128];
-        let (mut lo, mut hi) = (0usize, 0usize);
-        for p in 0..n {
-            let v = at(p);
-            while (v - at(lo)).abs() > tol {
-                lo += 1;
-            }
-            hi = hi.max(p);
-            while hi + 1 < n && (at(hi + 1) - v).abs() <= tol {
-                hi += 1;
-            }
-            rows[order[p].1 as usize] = prefix[hi + 1] & !prefix[lo];
-        }
+        neighbour_runs(z, order, tol, |i, lo, hi| {
+            rows[i] = prefix[hi + 1] & !prefix[lo]
+        });
         // Bits c in (k, last): below `last`, above k.
         let inside = |k: usize, last: usize| ((1u128 << last) - 1) & !((2u128 << k) - 1);
         let mut totals = [0usize; 2];
@@ -140,25 +130,14 @@ impl SampleEntropy {
             }
             rest[i as usize / 64] |= 1u64 << (i % 64);
         }
-        // Each sorted position's run [lo, hi] by two pointers (both only move forward).
-        let at = |p: usize| z[order[p].1 as usize];
-        let (mut lo, mut hi) = (0usize, 0usize);
-        for p in 0..n {
-            let v = at(p);
-            while (v - at(lo)).abs() > tol {
-                lo += 1;
-            }
-            hi = hi.max(p);
-            while hi + 1 < n && (at(hi + 1) - v).abs() <= tol {
-                hi += 1;
-            }
-            let i = order[p].1 as usize;
-            let row = &mut self.rows[i * w..(i + 1) * w];
-            let (below, upto) = (&self.prefix[lo * w..], &self.prefix[(hi + 1) * w..]);
+        let (rows, prefix) = (&mut self.rows, &self.prefix);
+        neighbour_runs(z, order, tol, |i, lo, hi| {
+            let row = &mut rows[i * w..(i + 1) * w];
+            let (below, upto) = (&prefix[lo * w..], &prefix[(hi + 1) * w..]);
             for ((r, &b), &u) in row.iter_mut().zip(below).zip(upto) {
                 *r = u & !b;
             }
-        }
+        });
     }
 
     /// LibEMG's counts (see [`direct_count`]) for templates of length `dim` and `dim + 1`,
@@ -239,6 +218,31 @@ fn count_row(acc: &[u64], k: usize, last: usize) -> usize {
         inner += word.count_ones() as usize;
     }
     2 * inner + ((acc[last / 64] >> (last % 64)) & 1) as usize
+}
+
+/// For each sorted position p, the run [lo, hi] of sorted positions within `tol` of it
+/// (`f(sample, lo, hi)`), by two pointers that only move forward: `z` is finite and sorted
+/// through `order`, and the rounded difference is monotone in either operand.
+fn neighbour_runs(
+    z: &[f64],
+    order: &[(i64, u32)],
+    tol: f64,
+    mut f: impl FnMut(usize, usize, usize),
+) {
+    let n = order.len();
+    let at = |p: usize| z[order[p].1 as usize];
+    let (mut lo, mut hi) = (0usize, 0usize);
+    for p in 0..n {
+        let v = at(p);
+        while (v - at(lo)).abs() > tol {
+            lo += 1;
+        }
+        hi = hi.max(p);
+        while hi + 1 < n && (at(hi + 1) - v).abs() <= tol {
+            hi += 1;
+        }
+        f(order[p].1 as usize, lo, hi);
+    }
 }
 
 /// SAMPEN from the counts of length `dim` and `dim + 1` (`count(m)`), as LibEMG divides them.
