@@ -1365,8 +1365,15 @@ mod tests {
             together.extract_rows(&data, &mut all_out);
             let all_names = together.names();
             for name in &names {
-                let mut alone =
-                    RegistryFeatures::new("libemg", &[name.clone()], &p, fs, n, channels).unwrap();
+                let mut alone = RegistryFeatures::new(
+                    "libemg",
+                    std::slice::from_ref(name),
+                    &p,
+                    fs,
+                    n,
+                    channels,
+                )
+                .unwrap();
                 let mut out = vec![0.0; alone.len()];
                 alone.extract_rows(&data, &mut out);
                 for (col, v) in alone.names().iter().zip(&out) {
