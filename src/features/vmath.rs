@@ -1,13 +1,14 @@
-//! `exp` and `ln` over slices of `f64`, branch-free so the compiler runs them in SIMD lanes,
-//! compiled once per instruction set ([`Isa`]). The registry's logarithmic features take 125
-//! logarithms per channel and FUZZYEN two exponentials per template pair; through libm one at
-//! a time those cost more than the rest of the feature.
+//! The registry's arithmetic over a window: sums in NumPy's pairwise order ([`sum_by`]),
+//! and `exp` and `ln` over slices of `f64`, branch-free so the compiler runs them in SIMD
+//! lanes, compiled once per instruction set ([`Isa`]). The registry's logarithmic features
+//! take 125 logarithms per channel and FUZZYEN two exponentials per template pair; through
+//! libm one at a time those cost more than the rest of the feature.
 //!
-//! Both follow fdlibm's algorithms (musl's `log`, fdlibm's `exp` reduction with a Taylor
-//! polynomial): within 1 ulp of the correctly rounded value on the finite range, tested
-//! against `std` below. Inputs outside it (zero, negative, subnormal, infinite, NaN for `ln`;
-//! below −708.39 or above 709.78, NaN for `exp`) are handed to `std` in a second pass, so
-//! every input gets `std`'s answer there.
+//! `ln` is musl's `log`; `exp` is fdlibm's reduction with a Taylor polynomial. Both are within
+//! 1 ulp of `std`'s value on their lanes' range (tested below on every instruction set).
+//! Inputs outside it (zero, negative, subnormal, infinite, NaN for `ln`; below −708.39 or
+//! above 709.78, NaN for `exp`) are handed to `std` in a second pass, so every input gets
+//! `std`'s answer there.
 
 use crate::isa::Isa;
 
