@@ -18,7 +18,7 @@ use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 
 use super::sampen::SampleEntropy;
-use super::vmath::{exp_into, ln_into, sum_by, sum_by2};
+use super::vmath::{exp_into, from_order_key, ln_into, order_key, sum_by, sum_by2};
 use crate::error::{Error, Result};
 use crate::isa::Isa;
 use crate::wavelet::{DwtPlan, Wavelet};
@@ -658,13 +658,11 @@ impl RegistryFeatures {
         if self.needs.sorted {
             // Sorted through order-preserving integer keys (faster than a float comparator).
             for (k, &v) in self.sort_keys.iter_mut().zip(x) {
-                let b = v.to_bits() as i64;
-                *k = b ^ (((b >> 63) as u64) >> 1) as i64;
+                *k = order_key(v);
             }
             self.sort_keys.sort_unstable();
             for (s, &k) in self.sorted.iter_mut().zip(&self.sort_keys) {
-                let b = k ^ (((k >> 63) as u64) >> 1) as i64;
-                *s = f64::from_bits(b as u64);
+                *s = from_order_key(k);
             }
         }
         if self.needs.log_square {
@@ -956,11 +954,13 @@ impl RegistryFeatures {
                     } else {
                         plan.detail(level + 1 - i).unwrap_or(&[])
                     };
-                    *o = finite(if name == "WENT" {
-                        wavelet_entropy(self.isa, c, &mut self.tmp, &mut self.tmp2)
-                    } else {
-                        wavelet_feature(name, c)
-                    });
+                    *o = finite(wavelet_feature(
+                        name,
+                        c,
+                        self.isa,
+                        &mut self.tmp,
+                        &mut self.tmp2,
+                    ));
                 }
             }
         }
@@ -1194,7 +1194,9 @@ fn fuzzy_arguments_generic(centred: &[f64], n: usize, k: usize, win: i32, r: f64
     }
 }
 
-fn wavelet_feature(name: &str, c: &[f64]) -> f64 {
+/// WENG, WV, WWL or WENT of one band `c` (`p` and `ln_p`: scratch for WENT, at least as
+/// long as `c`).
+fn wavelet_feature(name: &str, c: &[f64], isa: Isa, p: &mut [f64], ln_p: &mut [f64]) -> f64 {
     match name {
         "WENG" => (sum_by(c, |v| v * v) + 1e-10).ln(),
         "WV" => {
@@ -1206,7 +1208,7 @@ fn wavelet_feature(name: &str, c: &[f64]) -> f64 {
             let (a, b) = (&c[..c.len().saturating_sub(1)], c.get(1..).unwrap_or(&[]));
             (sum_by2(a, b, |u, v| (v * v - u * u).abs()) + 1e-10).ln()
         }
-        _ => 0.0,
+        _ => wavelet_entropy(isa, c, p, ln_p),
     }
 }
 

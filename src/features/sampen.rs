@@ -10,7 +10,7 @@
 //! all. The comparisons are exactly the direct method's (`(zₐ − z_b).abs() <= tol`), so the
 //! counts, and the value, are the same to the bit (tested against [`direct`]).
 
-use super::vmath::sum_by;
+use super::vmath::{order_key, sum_by};
 
 /// Planned scratch for one window length.
 pub struct SampleEntropy {
@@ -76,8 +76,7 @@ impl SampleEntropy {
     /// Sorts the z-scored samples (with their indices) into `order`.
     fn sort(&mut self, n: usize) {
         for (o, (i, &v)) in self.order.iter_mut().zip(self.z[..n].iter().enumerate()) {
-            let b = v.to_bits() as i64;
-            *o = (b ^ (((b >> 63) as u64) >> 1) as i64, i as u32);
+            *o = (order_key(v), i as u32);
         }
         self.order[..n].sort_unstable();
     }
@@ -168,32 +167,33 @@ unsafe fn counts_popcnt(
 #[inline(always)]
 fn counts_generic(rows: &[u64], acc: &mut [u64], w: usize, n: usize, dim: usize) -> [usize; 2] {
     let mut totals = [0usize; 2];
-    // Template k exists for length dim + j while k ≤ n − dim − j.
     for k in 0..n - dim {
-        for (a, &r) in acc.iter_mut().zip(&rows[k * w..(k + 1) * w]) {
-            *a = r;
+        let row = |i: usize| &rows[i * w..(i + 1) * w];
+        // (A loop: for a row of a few words `copy_from_slice` is a `memmove` call.)
+        for (a, &v) in acc.iter_mut().zip(row(k)) {
+            *a = v;
         }
-        for r in 1..=dim {
-            if r == dim {
-                // acc now holds the matches of length dim.
-                let last = n - dim;
-                totals[0] += count_row(acc, k, last);
-                if k + 1 > n - dim - 1 {
-                    break;
-                }
-            }
-            let row = &rows[(k + r) * w..(k + r + 1) * w];
-            // acc &= row >> r (bit c + r of the row lands on bit c).
-            for q in 0..w {
-                let hi = if q + 1 < w { row[q + 1] << (64 - r) } else { 0 };
-                acc[q] &= (row[q] >> r) | hi;
-            }
-            if r == dim {
-                totals[1] += count_row(acc, k, n - dim - 1);
-            }
+        for r in 1..dim {
+            and_shifted(acc, row(k + r), r);
+        }
+        totals[0] += count_row(acc, k, n - dim);
+        // Template k exists for length dim + 1 while k < n − dim − 1.
+        if k + 1 < n - dim {
+            and_shifted(acc, row(k + dim), dim);
+            totals[1] += count_row(acc, k, n - dim - 1);
         }
     }
     totals
+}
+
+/// acc &= row >> r over the multi-word rows (bit c + r of the row lands on bit c), 0 < r < 64.
+#[inline(always)]
+fn and_shifted(acc: &mut [u64], row: &[u64], r: usize) {
+    let w = acc.len();
+    for q in 0..w {
+        let hi = if q + 1 < w { row[q + 1] << (64 - r) } else { 0 };
+        acc[q] &= (row[q] >> r) | hi;
+    }
 }
 
 /// Matches c of template k: those with k < c < last count twice, c = last once.

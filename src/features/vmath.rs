@@ -1,5 +1,5 @@
-//! The registry's arithmetic over a window: sums in NumPy's pairwise order ([`sum_by`]),
-//! and `exp` and `ln` over slices of `f64`, branch-free so the compiler runs them in SIMD
+//! The registry's arithmetic over a window: sums in NumPy's pairwise order ([`sum_by`]), an
+//! order-preserving integer key for sorting ([`order_key`]), and `exp` and `ln` over slices of `f64`, branch-free so the compiler runs them in SIMD
 //! lanes, compiled once per instruction set ([`Isa`]). The registry's logarithmic features
 //! take 125 logarithms per channel and FUZZYEN two exponentials per template pair; through
 //! libm one at a time those cost more than the rest of the feature.
@@ -101,6 +101,20 @@ fn pairwise_outlined(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64 + Copy) -
     pairwise(a, b, f)
 }
 
+/// An integer key that orders as the `f64` does (`-0.0` before `0.0`; NaN at the ends):
+/// sorting these is faster than sorting the floats with a comparator.
+#[inline(always)]
+pub fn order_key(v: f64) -> i64 {
+    let b = v.to_bits() as i64;
+    b ^ (((b >> 63) as u64) >> 1) as i64
+}
+
+/// The `f64` of an [`order_key`] (the mapping is its own inverse).
+#[inline(always)]
+pub fn from_order_key(k: i64) -> f64 {
+    f64::from_bits(order_key(f64::from_bits(k as u64)) as u64)
+}
+
 /// The second pass, when the lanes met an input outside their range: `std` for those.
 fn fix(x: &[f64], out: &mut [f64], outside: fn(f64) -> bool, f: fn(f64) -> f64) {
     for (o, &v) in out.iter_mut().zip(x) {
@@ -188,10 +202,6 @@ fn ln_normal<const FMA: bool>(x: f64) -> f64 {
 const EXP_LO: f64 = -708.396_418_532_264;
 const EXP_HI: f64 = 709.782_712_893_384;
 
-/// Values per block of [`exp_generic`]: several SIMD vectors whose polynomial chains are
-/// independent, so one's multiply-adds do not wait on another's.
-const EXP_BLOCK: usize = 16;
-
 /// Whether `exp_normal` does not handle `v`.
 #[inline(always)]
 fn exp_outside(v: f64) -> bool {
@@ -202,23 +212,9 @@ fn exp_outside(v: f64) -> bool {
 #[inline(always)]
 fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
     let mut outside = 0u64;
-    let n = x.len().min(out.len());
-    let body = n - n % EXP_BLOCK;
-    for (o, v) in out[..body]
-        .chunks_exact_mut(EXP_BLOCK)
-        .zip(x[..body].chunks_exact(EXP_BLOCK))
-    {
-        let mut block = [0.0f64; EXP_BLOCK];
-        block.copy_from_slice(v);
-        for b in block.iter_mut() {
-            outside |= u64::from(exp_outside(*b));
-            *b = exp_normal::<FMA>(*b);
-        }
-        o.copy_from_slice(&block);
-    }
-    for (o, &v) in out[body..n].iter_mut().zip(&x[body..n]) {
-        outside |= u64::from(exp_outside(v));
+    for (o, &v) in out.iter_mut().zip(x) {
         *o = exp_normal::<FMA>(v);
+        outside |= u64::from(exp_outside(v));
     }
     outside != 0
 }
@@ -260,7 +256,7 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
     let s1 = madd::<FMA>(pair(C[4], C[3]), r2, pair(C[6], C[5]));
     let s2 = madd::<FMA>(C[0], r2, pair(C[2], C[1]));
     let high = madd::<FMA>(s2, r8, madd::<FMA>(s1, r4, s0));
-    let e = madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, 1.0), r, 1.0);
+    let e = madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, C[12]), r, 1.0);
     // k sits in t's low mantissa bits; 2^k as 2^(k − h) · 2^h with h = k / 2.
     let k = (t.to_bits().wrapping_sub(ROUND.to_bits())) as i64;
     let h = k >> 1;

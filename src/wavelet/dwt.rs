@@ -19,7 +19,8 @@ pub struct DwtPlan {
     hi_rev: Vec<f64>,
     /// Symmetrically extended input of one level (length `len + 2 (taps − 1)`).
     ext: Vec<f64>,
-    /// Whether outputs are computed in AVX2 lanes (from `even` and `odd`).
+    /// Whether outputs are computed in AVX2 lanes (from `even` and `odd`): with AVX2 and a
+    /// filter of 4 taps or more (for haar's 2 the split costs more than it saves).
     lanes: bool,
     /// `ext`'s even- and odd-indexed samples.
     even: Vec<f64>,
@@ -211,7 +212,7 @@ fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
 /// `out[k] = Σ_j h[j] · x[2k + 1 − j]` (j ascending, PyWavelets' summation order), where
 /// `filt_rev` is h reversed and `ext` the extended signal: the taps of output k are the
 /// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. `even` and `odd`
-/// hold `ext`'s even and odd samples: for the filter lengths of the supported wavelets,
+/// hold `ext`'s even and odd samples: for filter lengths 2 to 20 (with `lanes`),
 /// [`OUT_LANES`] outputs are computed side by side from them, each with the same products
 /// added in the same order as the one-output loop, so the values are the same to the bit.
 fn convolve_down(
