@@ -112,9 +112,9 @@ impl Sweep {
     }
 }
 
-/// exp(−γ‖x − sv‖²) for the (up to) [`LANES`] vectors of one block into `out`.
+/// ‖x − sv‖² in `f32` for the [`LANES`] vectors of one block (padding lanes included).
 #[inline(always)]
-fn block_kernel<const FMA: bool>(x: &[f64], block: &[f32], gamma: f32, out: &mut [f32]) {
+fn block_distances<const FMA: bool>(x: &[f64], block: &[f32]) -> [f32; LANES] {
     // Two accumulators per lane (even and odd components): with one, each lane's chain of
     // dependent multiply-adds, not the arithmetic, would set the pace.
     let mut even = [0.0f32; LANES];
@@ -137,12 +137,39 @@ fn block_kernel<const FMA: bool>(x: &[f64], block: &[f32], gamma: f32, out: &mut
             even[l] = madd::<FMA>(d, d, even[l]);
         }
     }
+    for l in 0..LANES {
+        even[l] += odd[l];
+    }
+    even
+}
+
+/// exp(−γ‖x − sv‖²) for the (up to) [`LANES`] vectors of one block into `out`.
+#[inline(always)]
+fn block_kernel<const FMA: bool>(x: &[f64], block: &[f32], gamma: f32, out: &mut [f32]) {
+    let d = block_distances::<FMA>(x, block);
     // The whole block in lanes (a fixed count vectorises fully), then the used part out.
     let mut k = [0.0f32; LANES];
     for l in 0..LANES {
-        k[l] = exp_nonpositive::<FMA>(-gamma * (even[l] + odd[l]));
+        k[l] = exp_nonpositive::<FMA>(-gamma * d[l]);
     }
     out.copy_from_slice(&k[..out.len()]);
+}
+
+#[inline(always)]
+fn distances_generic<const FMA: bool>(x: &[f64], svs: &Blocked, out: &mut [f32]) {
+    let per_block = LANES * svs.dim.max(1);
+    for (b, chunk) in out.chunks_mut(LANES).enumerate() {
+        let d = block_distances::<FMA>(x, &svs.data[b * per_block..(b + 1) * per_block]);
+        chunk.copy_from_slice(&d[..chunk.len()]);
+    }
+}
+
+#[inline(always)]
+fn exp_generic<const FMA: bool>(values: &mut [f32], gamma: f64) {
+    let gamma = gamma as f32;
+    for v in values.iter_mut() {
+        *v = exp_nonpositive::<FMA>(-gamma * *v);
+    }
 }
 
 #[inline(always)]
@@ -182,6 +209,43 @@ unsafe fn row_avx2(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep:
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 unsafe fn row_avx512(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
     row_generic::<true>(x, svs, gamma, out, sweep)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn distances_avx2(x: &[f64], svs: &Blocked, out: &mut [f32]) {
+    distances_generic::<true>(x, svs, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn exp_avx2(values: &mut [f32], gamma: f64) {
+    exp_generic::<true>(values, gamma)
+}
+
+/// The squared distances ‖x − sv_s‖² that [`kernel_row_with`] computes for `isa`, into
+/// `out`: with [`kernel_from_distances`] for the same `isa`, the same kernel values to the
+/// bit, so distances computed once serve every γ.
+pub fn distance_row_with(isa: Isa, x: &[f64], svs: &Blocked, out: &mut [f32]) {
+    debug_assert!(x.len() == svs.dim && out.len() == svs.count);
+    match isa.or_portable() {
+        // SAFETY (both): `or_portable` has just checked that the CPU has the features
+        // (AVX-512 implies AVX2 and FMA, and the AVX-512 kernel row uses the FMA variant).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 | Isa::Avx2Fma => unsafe { distances_avx2(x, svs, out) },
+        _ => distances_generic::<false>(x, svs, out),
+    }
+}
+
+/// Replaces each squared distance d in `values` by exp(−γ·d), as [`kernel_row_with`] takes
+/// it for `isa`.
+pub fn kernel_from_distances(isa: Isa, values: &mut [f32], gamma: f64) {
+    match isa.or_portable() {
+        // SAFETY: as in `distance_row_with`.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 | Isa::Avx2Fma => unsafe { exp_avx2(values, gamma) },
+        _ => exp_generic::<false>(values, gamma),
+    }
 }
 
 /// Writes exp(−γ‖x − sv_s‖²) for every support vector `s` into `out` (`svs.count()` long;
@@ -275,6 +339,15 @@ mod tests {
                             "{isa:?}, dim {dim}, sv {s}, γ {gamma}: {k} vs {want} (bound {bound:e})"
                         );
                     }
+                    let mut d = vec![0.0f32; count];
+                    distance_row_with(isa, &x, &blocked, &mut d);
+                    let mut from_d = d.clone();
+                    kernel_from_distances(isa, &mut from_d, gamma);
+                    assert_eq!(
+                        out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        from_d.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        "{isa:?}: the kernel from cached distances is the kernel row"
+                    );
                     let mut back = vec![0.0f32; count];
                     kernel_row_with(isa, &x, &blocked, gamma, &mut back, Sweep::Backward);
                     assert_eq!(out, back, "{isa:?}: the sweep direction changes no value");

@@ -26,7 +26,7 @@ use std::time::Instant;
 
 use super::folds::Folds;
 use super::grid::select_best;
-use super::search::{cross_validate_rows, CvProblem, GammaRow, SearchBudget};
+use super::search::{cross_validate_prepared, CvProblem, GammaRow, PreparedFolds, SearchBudget};
 use crate::error::{Error, Result};
 use crate::model::report::{GridPoint, SearchStage};
 
@@ -82,14 +82,17 @@ pub fn search(
         .flat_map(|&g| ci0.iter().map(move |&c| (g, c)))
         .collect();
     let mut stage = 0;
+    // Every stage runs on the same folds: their front ends are fitted once.
+    let mut prepared = PreparedFolds::default();
     while !pending.is_empty() {
         let t = Instant::now();
         let rows = rows_of(&pending, log2_c, log2_gamma);
         let base = points.len() * folds.k();
         let earlier = select_best(&points).cloned();
-        let out = cross_validate_rows(
+        let out = cross_validate_prepared(
             problem,
             folds,
+            &mut prepared,
             &rows,
             eps,
             budget,
@@ -154,9 +157,10 @@ pub fn search(
         let lead = leaders(&points);
         let chosen: Vec<(usize, usize)> = lead.iter().map(|&p| index_of[p]).collect();
         let rows = rows_of(&chosen, log2_c, log2_gamma);
-        let out = cross_validate_rows(
+        let out = cross_validate_prepared(
             problem,
             folds,
+            &mut prepared,
             &rows,
             eps,
             SearchBudget::default(),

@@ -143,6 +143,7 @@ impl SvmModel {
                         eps: p.eps,
                         max_iter: max_iter(idx.len()),
                         shrinking: true,
+                        newton: true,
                     },
                     None,
                 );

@@ -57,7 +57,7 @@ impl Default for GridConfig {
             eval_folds: 10,
             seed: 42,
             eps: 1e-3,
-            iterations_per_sample: 20,
+            iterations_per_sample: 10,
         }
     }
 }

@@ -20,7 +20,7 @@ use super::checkpoint::{Checkpoint, Fingerprint, Unit, RESULTS_REVISION};
 use super::fit::{max_iter, pair_problem, pool, row_slices, support_of, SolvedPair};
 use super::folds::Folds;
 use super::grid::select_best;
-use super::smo::{self, DenseKernel, SmoParams};
+use super::smo::{self, DenseKernel, Distances, SmoParams};
 use crate::error::{Error, Result};
 use crate::model::classifier::Classifier;
 use crate::model::preprocess::{PreprocessConfig, Preprocessor};
@@ -166,6 +166,41 @@ pub fn cross_validate_rows(
     checkpoint: Option<&Path>,
     progress: &mut dyn FnMut(usize, usize, Option<&GridPoint>),
 ) -> Result<CvOutcome> {
+    cross_validate_prepared(
+        problem,
+        folds,
+        &mut PreparedFolds::default(),
+        rows,
+        eps,
+        budget,
+        checkpoint,
+        progress,
+    )
+}
+
+/// Each fold's front end, fitted on its training windows, with the transformed windows and
+/// (memory permitting) their distances: what every search over the same problem and folds
+/// shares, so the stages of the coarse-to-fine search fit it once.
+#[derive(Default)]
+pub struct PreparedFolds {
+    /// The folds' assignment they were fitted for (a different one starts afresh).
+    assignment: Vec<usize>,
+    folds: Vec<Option<FoldData>>,
+}
+
+/// [`cross_validate_rows`] with the folds' front ends taken from `prepared`, and those it
+/// lacks fitted into it. `prepared` must only ever be used with one `problem`.
+#[allow(clippy::too_many_arguments)]
+pub fn cross_validate_prepared(
+    problem: &CvProblem<'_>,
+    folds: &Folds,
+    prepared: &mut PreparedFolds,
+    rows: &[GammaRow],
+    eps: f64,
+    budget: SearchBudget,
+    checkpoint: Option<&Path>,
+    progress: &mut dyn FnMut(usize, usize, Option<&GridPoint>),
+) -> Result<CvOutcome> {
     let t0 = Instant::now();
     // Each row's C ascending: the order of the warm starts and of the results.
     let rows: Vec<GammaRow> = rows
@@ -283,15 +318,25 @@ pub fn cross_validate_rows(
             );
         }
     }
-    // Each fold with pending units: its front end fitted on its training windows.
-    let prepared: Vec<Option<FoldData>> = (0..k)
+    // Each fold with pending units and not yet prepared: its front end fitted on its training
+    // windows, and its distances if every fold's fit.
+    if prepared.assignment != folds.assignment() || prepared.folds.len() != k {
+        prepared.assignment = folds.assignment().to_vec();
+        prepared.folds = (0..k).map(|_| None).collect();
+    }
+    let cache = (0..k)
+        .map(|f| Distances::bytes(splits[f].0.len()))
+        .fold(0usize, usize::saturating_add)
+        <= DISTANCE_CACHE_BYTES;
+    let fitted: Vec<(usize, FoldData)> = (0..k)
         .into_par_iter()
-        .map(|f| {
-            (left[f] > 0)
-                .then(|| FoldData::fit(problem, &splits[f].0, f))
-                .transpose()
-        })
+        .filter(|&f| left[f] > 0 && prepared.folds[f].is_none())
+        .map(|f| Ok((f, FoldData::fit(problem, &splits[f].0, f, cache)?)))
         .collect::<Result<Vec<_>>>()?;
+    for (f, d) in fitted {
+        prepared.folds[f] = Some(d);
+    }
+    let prepared = &prepared.folds;
     let fold_rows: Vec<Option<Vec<&[f64]>>> = prepared
         .iter()
         .map(|p| {
@@ -321,8 +366,13 @@ pub fn cross_validate_rows(
             .map(|&(a, b)| {
                 let (idx, sign) = pair_problem(yt, a, b);
                 let m = idx.len();
-                let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| z_rows[s]).collect();
-                let kern = DenseKernel::rbf(&pair_rows, gamma);
+                let kern = match &fd.distances {
+                    Some(d) => DenseKernel::rbf_from_distances(d, &idx, gamma),
+                    None => {
+                        let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| z_rows[s]).collect();
+                        DenseKernel::rbf(&pair_rows, gamma)
+                    }
+                };
                 let cap = budget
                     .iterations_per_sample
                     .map_or(max_iter(m), |b| b.saturating_mul(m).clamp(1, max_iter(m)));
@@ -335,6 +385,7 @@ pub fn cross_validate_rows(
                         eps,
                         max_iter: cap,
                         shrinking: true,
+                        newton: true,
                     };
                     let sol = match &prev {
                         Some(p) => smo::solve_from(&kern, &sign, params, p),
@@ -468,11 +519,19 @@ struct FoldData {
     pre: Preprocessor,
     yt: Vec<usize>,
     zt: ndarray::Array2<f64>,
+    /// The transformed windows' squared distances, when every fold's fit in
+    /// [`DISTANCE_CACHE_BYTES`].
+    distances: Option<Distances>,
 }
 
+/// The most memory the folds' cached distances may take together. UCI DB1 per subject with
+/// five folds takes 240 MB; a pooled fold alone would take 1.2 GB, so pooled searches
+/// compute each pair's kernel from its rows.
+const DISTANCE_CACHE_BYTES: usize = 512 << 20;
+
 impl FoldData {
-    /// Fits fold `f`'s front end on `train`.
-    fn fit(problem: &CvProblem<'_>, train: &[usize], f: usize) -> Result<Self> {
+    /// Fits fold `f`'s front end on `train`, and with `cache`, computes the distances.
+    fn fit(problem: &CvProblem<'_>, train: &[usize], f: usize, cache: bool) -> Result<Self> {
         let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
         for c in 0..problem.classes {
             if !yt.contains(&c) {
@@ -485,7 +544,17 @@ impl FoldData {
         let xt = problem.x.select(ndarray::Axis(0), train);
         let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
         let zt = pre.transform(xt.view());
-        Ok(FoldData { pre, yt, zt })
+        let distances = if cache {
+            Some(Distances::of(&row_slices(zt.view(), "cross-validation")?))
+        } else {
+            None
+        };
+        Ok(FoldData {
+            pre,
+            yt,
+            zt,
+            distances,
+        })
     }
 }
 
@@ -608,6 +677,80 @@ mod tests {
     /// Three noisy classes in 6 features, 20 trials of 5 windows each.
     fn small() -> fixture::Fixture {
         fixture::Fixture::new(9, 3, 20, 5, 6, 1.0)
+    }
+
+    #[test]
+    fn folds_prepared_once_give_what_fresh_ones_give() {
+        let fx = small();
+        let problem = fx.problem();
+        let folds = fx.folds(4, 1);
+        let rows = |lg: f64, lc: &[f64]| {
+            vec![GammaRow {
+                log2_gamma: lg,
+                log2_c: lc.to_vec(),
+            }]
+        };
+        let fresh = |r: &[GammaRow]| {
+            cross_validate_rows(
+                &problem,
+                &folds,
+                r,
+                1e-3,
+                SearchBudget::default(),
+                None,
+                &mut |_, _, _| {},
+            )
+            .unwrap()
+        };
+        let mut prepared = PreparedFolds::default();
+        let mut shared = |r: &[GammaRow]| {
+            cross_validate_prepared(
+                &problem,
+                &folds,
+                &mut prepared,
+                r,
+                1e-3,
+                SearchBudget::default(),
+                None,
+                &mut |_, _, _| {},
+            )
+            .unwrap()
+        };
+        for r in [
+            rows(-3.0, &[-1.0, 1.0]),
+            rows(-1.0, &[3.0]),
+            rows(-3.0, &[5.0]),
+        ] {
+            let (a, b) = (fresh(&r), shared(&r));
+            assert_eq!(a.points, b.points);
+            assert_eq!(a.predictions, b.predictions);
+        }
+        // Other folds: the preparation starts afresh instead of using the old folds'.
+        let other = fx.folds(4, 2);
+        let r = rows(-1.0, &[1.0]);
+        let a = cross_validate_rows(
+            &problem,
+            &other,
+            &r,
+            1e-3,
+            SearchBudget::default(),
+            None,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        let b = cross_validate_prepared(
+            &problem,
+            &other,
+            &mut prepared,
+            &r,
+            1e-3,
+            SearchBudget::default(),
+            None,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        assert_eq!(a.points, b.points);
+        assert_eq!(a.predictions, b.predictions);
     }
 
     #[test]

@@ -1,5 +1,51 @@
 //! The precomputed kernel matrix the solver iterates on.
 
+use crate::isa::Isa;
+use crate::model::rbf::{distance_row_with, Blocked};
+
+/// Squared distances among a set of samples, `n × n` row-major in `f32`, as the RBF kernel
+/// row computes them: the part of a kernel that does not depend on γ, computed once for
+/// every γ of a search.
+#[derive(Clone, Debug)]
+pub struct Distances {
+    n: usize,
+    data: Vec<f32>,
+    isa: Isa,
+}
+
+impl Distances {
+    /// Bytes the distances of `n` samples take.
+    pub fn bytes(n: usize) -> usize {
+        n.saturating_mul(n)
+            .saturating_mul(std::mem::size_of::<f32>())
+    }
+
+    /// The distances among `rows` (each `dim` long, rounded to `f32` as
+    /// [`DenseKernel::rbf`] rounds them).
+    pub fn of(rows: &[&[f64]]) -> Self {
+        let isa = Isa::detect();
+        let n = rows.len();
+        let dim = rows.first().map_or(0, |r| r.len());
+        let flat: Vec<f64> = rows
+            .iter()
+            .flat_map(|r| r.iter().map(|&v| f64::from(v as f32)))
+            .collect();
+        let blocked = Blocked::new(&flat, dim);
+        let mut data = vec![0f32; n * n];
+        if dim > 0 {
+            for (x, out) in flat.chunks_exact(dim).zip(data.chunks_exact_mut(n)) {
+                distance_row_with(isa, x, &blocked, out);
+            }
+        }
+        Distances { n, data, isa }
+    }
+
+    /// Distances of sample `i` to every sample.
+    pub fn row(&self, i: usize) -> &[f32] {
+        &self.data[i * self.n..(i + 1) * self.n]
+    }
+}
+
 /// A dense symmetric kernel matrix over the training set, row-major, stored in `f32` to
 /// halve memory (the solver accumulates in `f64`).
 #[derive(Clone, Debug)]
@@ -27,7 +73,7 @@ impl DenseKernel {
     /// distances and exp, as the matrix is stored). The inputs are rounded to `f32` first, so
     /// the matrix is exactly symmetric.
     pub fn rbf(rows: &[&[f64]], gamma: f64) -> Self {
-        use crate::model::rbf::{kernel_row, Blocked, Sweep};
+        use crate::model::rbf::{kernel_row_with, Blocked, Sweep};
         let n = rows.len();
         let dim = rows.first().map_or(0, |r| r.len());
         let flat: Vec<f64> = rows
@@ -35,13 +81,39 @@ impl DenseKernel {
             .flat_map(|r| r.iter().map(|&v| f64::from(v as f32)))
             .collect();
         let blocked = Blocked::new(&flat, dim);
+        let isa = Isa::detect();
         let mut data = vec![0f32; n * n];
         if dim == 0 {
             data.fill(1.0);
         } else {
             for (x, out) in flat.chunks_exact(dim).zip(data.chunks_exact_mut(n)) {
-                kernel_row(x, &blocked, gamma, out, Sweep::Forward);
+                kernel_row_with(isa, x, &blocked, gamma, out, Sweep::Forward);
             }
+        }
+        DenseKernel { n, data }
+    }
+
+    /// The RBF kernel of the samples `idx` of `distances`: the same matrix, to the bit, as
+    /// [`DenseKernel::rbf`] of those samples' rows, for the cost of an exp per entry.
+    pub fn rbf_from_distances(distances: &Distances, idx: &[usize], gamma: f64) -> Self {
+        use crate::model::rbf::kernel_from_distances;
+        let n = idx.len();
+        // The runs of consecutive samples in `idx` (a class pair's samples come in runs, one
+        // per trial or class): each row is copied run by run.
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        for (at, &j) in idx.iter().enumerate() {
+            match runs.last_mut() {
+                Some((start, from, len)) if *from + *len == j && *start + *len == at => *len += 1,
+                _ => runs.push((at, j, 1)),
+            }
+        }
+        let mut data = vec![0f32; n * n];
+        for (out, &i) in data.chunks_exact_mut(n.max(1)).zip(idx) {
+            let src = distances.row(i);
+            for &(at, from, len) in &runs {
+                out[at..at + len].copy_from_slice(&src[from..from + len]);
+            }
+            kernel_from_distances(distances.isa, out, gamma);
         }
         DenseKernel { n, data }
     }

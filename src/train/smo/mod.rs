@@ -5,9 +5,10 @@
 //! lets C be walked upwards with warm starts (α feasible for C is feasible for any C' ≥ C).
 
 mod kernel;
+mod newton;
 mod scan;
 
-pub use kernel::DenseKernel;
+pub use kernel::{DenseKernel, Distances};
 
 use crate::isa::Isa;
 use scan::{scan_low, scan_up, update_gradient};
@@ -23,6 +24,9 @@ pub struct SmoParams {
     pub max_iter: usize,
     /// libsvm's shrinking heuristic: same optimum and stopping rule, fewer operations.
     pub shrinking: bool,
+    /// Newton steps on the free multipliers between iterations ([`newton`]): same optimum
+    /// and stopping rule, far fewer iterations at large C.
+    pub newton: bool,
 }
 
 /// The dual solution.
@@ -38,6 +42,8 @@ pub struct SmoSolution {
     pub converged: bool,
     /// Times the working set was compacted to the active samples (a diagnostic).
     pub compactions: usize,
+    /// Newton steps taken (a diagnostic).
+    pub newton_steps: usize,
     /// y ∘ (Qα − e) at `alpha`, every sample's (what [`solve_from`] starts from).
     pub yg: Vec<f64>,
 }
@@ -127,13 +133,21 @@ fn solve_inner(
     let mut compactions = 0;
     let mut unshrunk = false;
     let mut counter = SHRINK_EVERY.min(n).max(1);
+    let mut newton = newton::Schedule::new();
+    let periodic = p.shrinking || p.newton;
     while iterations < p.max_iter {
-        // (Counted only when shrinking: without, the counter would run below zero.)
-        if p.shrinking && counter > 0 {
+        // (Counted only when something is periodic: otherwise it would run below zero.)
+        if periodic && counter > 0 {
             counter -= 1;
         }
-        if p.shrinking && counter == 0 {
+        if p.newton {
+            newton.iterated(w.active);
+        }
+        let due = periodic && counter == 0;
+        if due {
             counter = SHRINK_EVERY.min(n).max(1);
+        }
+        if due && p.shrinking {
             let (gmax1, gmax2) = w.violation();
             if !unshrunk && gmax1 + gmax2 <= p.eps * 10.0 {
                 // Near the end: once, restore the whole problem, as libsvm does, so the final
@@ -148,6 +162,9 @@ fn solve_inner(
                 w = w.compact(&mut alpha, &mut yg);
                 compactions += 1;
             }
+        }
+        if due && p.newton {
+            newton.maybe_step(&mut w, c);
         }
         let Some(pair) = w.select(p.eps) else {
             if w.active < n {
@@ -207,6 +224,7 @@ fn solve_inner(
         iterations,
         converged,
         compactions,
+        newton_steps: newton.taken,
         yg,
     }
 }

@@ -17,6 +17,7 @@ fn separable_problem_is_solved_with_margin() {
             eps: 1e-6,
             max_iter: 10_000,
             shrinking: true,
+            newton: false,
         },
         None,
     );
@@ -41,6 +42,7 @@ fn separable_problem_is_solved_with_margin() {
             eps: 1e-6,
             max_iter: 10_000,
             shrinking: true,
+            newton: false,
         },
         Some(&s.alpha),
     );
@@ -84,6 +86,7 @@ fn shrinking_reaches_the_same_optimum() {
                     eps: 1e-4,
                     max_iter: 1_000_000,
                     shrinking,
+                    newton: false,
                 },
                 None,
             )
@@ -153,6 +156,7 @@ fn a_continued_solve_reuses_the_gradient_and_reaches_the_same_optimum() {
         eps: 1e-6,
         max_iter: 1_000_000,
         shrinking: true,
+        newton: false,
     };
     let low = solve(&k, &y, p(0.5), None);
     let cont = solve_from(&k, &y, p(8.0), &low);
@@ -195,4 +199,130 @@ fn a_continued_solve_reuses_the_gradient_and_reaches_the_same_optimum() {
         cont.rho,
         cold.rho
     );
+}
+
+#[test]
+fn newton_steps_reach_the_same_optimum_in_fewer_iterations() {
+    // Overlapping classes, a wide kernel and a large C: the badly conditioned dual that SMO
+    // crawls on.
+    let mut rng = crate::rng::Rng::new(23);
+    let n = 400;
+    let y: Vec<f64> = (0..n)
+        .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
+    let x: Vec<[f64; 4]> = (0..n)
+        .map(|i| {
+            [
+                y[i] * 0.5 + rng.normal(),
+                rng.normal(),
+                y[i] * 0.3 + rng.normal(),
+                rng.normal(),
+            ]
+        })
+        .collect();
+    let k = DenseKernel::from_fn(n, |i, j| {
+        let d: f64 = (0..4).map(|t| (x[i][t] - x[j][t]).powi(2)).sum();
+        (-0.05 * d).exp()
+    });
+    let objective = |a: &[f64]| {
+        let mut q = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
+            }
+        }
+        0.5 * q - a.iter().sum::<f64>()
+    };
+    for c in [64.0, 4096.0] {
+        let run = |newton| {
+            solve(
+                &k,
+                &y,
+                SmoParams {
+                    c,
+                    eps: 1e-3,
+                    max_iter: 10_000_000,
+                    shrinking: true,
+                    newton,
+                },
+                None,
+            )
+        };
+        let (plain, fast) = (run(false), run(true));
+        println!(
+            "C={c}: {} iterations, {} Newton steps; {} without",
+            fast.iterations, fast.newton_steps, plain.iterations
+        );
+        assert!(plain.converged && fast.converged);
+        assert_eq!(plain.newton_steps, 0);
+        assert!(fast.newton_steps > 0, "C={c}: no Newton step was taken");
+        assert!(
+            fast.iterations * 3 < plain.iterations * if c > 1000.0 { 1 } else { 2 },
+            "C={c}: {} iterations with Newton steps, {} without",
+            fast.iterations,
+            plain.iterations
+        );
+        let (op, of) = (objective(&plain.alpha), objective(&fast.alpha));
+        assert!((op - of).abs() <= 1e-4 * op.abs(), "C={c}: {op} vs {of}");
+        // Feasible, with an exact gradient, and optimal by the stopping rule.
+        let balance: f64 = (0..n).map(|i| y[i] * fast.alpha[i]).sum();
+        assert!(balance.abs() < 1e-9 * c, "C={c}: yᵀα = {balance}");
+        assert!(fast.alpha.iter().all(|&a| (0.0..=c).contains(&a)));
+        let yg: Vec<f64> = (0..n)
+            .map(|t| {
+                (0..n)
+                    .map(|j| fast.alpha[j] * y[j] * f64::from(k.row(t)[j]))
+                    .sum::<f64>()
+                    - y[t]
+            })
+            .collect();
+        for t in 0..n {
+            assert!((yg[t] - fast.yg[t]).abs() < 1e-6 * c, "C={c}: gradient {t}");
+        }
+        let m_up = (0..n)
+            .filter(|&t| in_up(fast.alpha[t], y[t], c))
+            .map(|t| -yg[t])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let m_low = (0..n)
+            .filter(|&t| in_low(fast.alpha[t], y[t], c))
+            .map(|t| yg[t])
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            m_up + m_low < 1e-3 + 1e-6,
+            "C={c}: violation {}",
+            m_up + m_low
+        );
+        assert!(
+            (plain.rho - fast.rho).abs() < 1e-2,
+            "C={c}: ρ {} vs {}",
+            plain.rho,
+            fast.rho
+        );
+    }
+}
+
+#[test]
+fn a_kernel_from_cached_distances_is_the_kernel_of_the_rows_to_the_bit() {
+    let mut rng = crate::rng::Rng::new(5);
+    let (n, dim) = (90, 7);
+    let x: Vec<Vec<f64>> = (0..n)
+        .map(|_| (0..dim).map(|_| 2.0 * rng.normal()).collect())
+        .collect();
+    let rows: Vec<&[f64]> = x.iter().map(|r| r.as_slice()).collect();
+    let distances = Distances::of(&rows);
+    // A subset in runs and single samples, as a class pair's samples are.
+    let idx: Vec<usize> = (0..n).filter(|i| i % 7 < 3 || i % 11 == 0).collect();
+    let sub: Vec<&[f64]> = idx.iter().map(|&i| rows[i]).collect();
+    for gamma in [2f64.powi(-13), 0.05, 3.0] {
+        let want = DenseKernel::rbf(&sub, gamma);
+        let got = DenseKernel::rbf_from_distances(&distances, &idx, gamma);
+        assert_eq!(got.len(), idx.len());
+        for i in 0..idx.len() {
+            let (a, b) = (want.row(i), got.row(i));
+            assert!(
+                a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits()),
+                "γ {gamma}, row {i}"
+            );
+        }
+    }
 }
