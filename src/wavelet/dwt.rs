@@ -160,16 +160,17 @@ impl DwtPlan {
             let (a0, a1) = self.approx.split_at_mut(1);
             let dst = if cur == 0 { &mut a0[0] } else { &mut a1[0] };
             let lanes = self.lanes;
-            convolve_down(lanes, ext, even, odd, &self.lo_rev, &mut dst[..out_len]);
             if with_details {
-                convolve_down(
+                convolve_down_pair(
                     lanes,
                     ext,
                     even,
                     odd,
-                    &self.hi_rev,
-                    &mut self.details[l][..out_len],
+                    [&self.lo_rev, &self.hi_rev],
+                    [&mut dst[..out_len], &mut self.details[l][..out_len]],
                 );
+            } else {
+                convolve_down(lanes, ext, even, odd, &self.lo_rev, &mut dst[..out_len]);
             }
             self.last = cur;
             src_len = out_len;
@@ -255,6 +256,100 @@ fn convolve_down(
                     .sum();
             }
         }
+    }
+}
+
+/// [`convolve_down`] of both filters of a level (`filt_rev` = [low, high] reversed) into
+/// `out` = [approximation, detail]: in lanes, the two filters share each block's loads and
+/// their sums run as independent chains side by side (one filter's chains alone leave half
+/// the adders idle waiting on their latency). The values are [`convolve_down`]'s, to the bit.
+fn convolve_down_pair(
+    lanes: bool,
+    ext: &[f64],
+    even: &[f64],
+    odd: &[f64],
+    filt_rev: [&[f64]; 2],
+    out: [&mut [f64]; 2],
+) {
+    macro_rules! fixed {
+        ($t:literal) => {{
+            #[cfg(target_arch = "x86_64")]
+            if lanes {
+                // SAFETY: `lanes` is set only when the CPU has AVX2 (`DwtPlan::new`).
+                return unsafe { convolve_pair_avx2::<$t>(even, odd, filt_rev, out) };
+            }
+        }};
+    }
+    if filt_rev[0].len() == filt_rev[1].len()
+        && out[0].len() == out[1].len()
+        && out[0].len() >= OUT_LANES
+    {
+        match filt_rev[0].len() {
+            2 => fixed!(2),
+            4 => fixed!(4),
+            6 => fixed!(6),
+            8 => fixed!(8),
+            10 => fixed!(10),
+            12 => fixed!(12),
+            14 => fixed!(14),
+            16 => fixed!(16),
+            18 => fixed!(18),
+            20 => fixed!(20),
+            _ => {}
+        }
+    }
+    let [lo, hi] = out;
+    convolve_down(lanes, ext, even, odd, filt_rev[0], lo);
+    convolve_down(lanes, ext, even, odd, filt_rev[1], hi);
+}
+
+/// [`convolve_pair`] compiled for AVX2 (no FMA, as in [`convolve_fixed_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn convolve_pair_avx2<const T: usize>(
+    even: &[f64],
+    odd: &[f64],
+    filt_rev: [&[f64]; 2],
+    out: [&mut [f64]; 2],
+) {
+    convolve_pair::<T>(even, odd, filt_rev, out)
+}
+
+/// The lane path of [`convolve_fixed`] for two filters at once: each output's products
+/// added in the same order as there.
+#[inline(always)]
+fn convolve_pair<const T: usize>(
+    even: &[f64],
+    odd: &[f64],
+    filt_rev: [&[f64]; 2],
+    out: [&mut [f64]; 2],
+) {
+    let (mut h, mut g) = ([0.0; T], [0.0; T]);
+    h.copy_from_slice(filt_rev[0]);
+    g.copy_from_slice(filt_rev[1]);
+    let [lo, hi] = out;
+    let len = lo.len();
+    let last = len - OUT_LANES;
+    for k0 in (0..last).step_by(OUT_LANES).chain(std::iter::once(last)) {
+        let e = &even[k0..k0 + OUT_LANES + T / 2];
+        let o = &odd[k0..k0 + OUT_LANES + T / 2 - 1];
+        let mut acc = [0.0f64; OUT_LANES];
+        let mut acd = [0.0f64; OUT_LANES];
+        for p in (0..T / 2).rev() {
+            let (se, so) = (&e[p + 1..p + 1 + OUT_LANES], &o[p..p + OUT_LANES]);
+            let (he, ho) = (h[2 * p + 1], h[2 * p]);
+            let (ge, go) = (g[2 * p + 1], g[2 * p]);
+            for l in 0..OUT_LANES {
+                acc[l] += se[l] * he;
+                acd[l] += se[l] * ge;
+            }
+            for l in 0..OUT_LANES {
+                acc[l] += so[l] * ho;
+                acd[l] += so[l] * go;
+            }
+        }
+        lo[k0..k0 + OUT_LANES].copy_from_slice(&acc);
+        hi[k0..k0 + OUT_LANES].copy_from_slice(&acd);
     }
 }
 
