@@ -44,6 +44,8 @@ pub struct SmoSolution {
     pub compactions: usize,
     /// Newton steps taken (a diagnostic).
     pub newton_steps: usize,
+    /// The C it was solved at.
+    pub c: f64,
     /// y ∘ (Qα − e) at `alpha`, every sample's (what [`solve_from`] starts from).
     pub yg: Vec<f64>,
 }
@@ -90,8 +92,37 @@ pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> 
 /// [`solve`] warm-started from `prev`, a solution of the same problem (same kernel and
 /// labels) at a C no larger: its α is feasible as it stands, and its gradient is reused
 /// instead of recomputed from the kernel (O(n · support vectors) saved per solve of a C
-/// path).
+/// path). α scaled by C / C_prev is feasible too (the bounds scale, yᵀα stays 0) and its
+/// gradient follows in O(n): yG = s·(yG_prev + y) − y. The start with the lower dual
+/// objective is taken (the scaled one keeps the multipliers at the old bound at the new one,
+/// which is where most of them end at large C).
 pub fn solve_from(k: &DenseKernel, y: &[f64], p: SmoParams, prev: &SmoSolution) -> SmoSolution {
+    let s = p.c / prev.c;
+    if s > 1.0 && s.is_finite() && prev.alpha.len() == y.len() && prev.yg.len() == y.len() {
+        // ½αᵀQα − eᵀα = ½ Σ αᵢ (yᵢ·yGᵢ − 1), since yᵢ·yGᵢ = (Qα)ᵢ − 1.
+        let objective = |alpha: &[f64], yg: &[f64]| -> f64 {
+            0.5 * alpha
+                .iter()
+                .zip(yg)
+                .zip(y)
+                .map(|((a, g), y)| a * (y * g - 1.0))
+                .sum::<f64>()
+        };
+        let alpha: Vec<f64> = prev
+            .alpha
+            .iter()
+            .map(|&a| if a >= prev.c { p.c } else { (a * s).min(p.c) })
+            .collect();
+        let yg: Vec<f64> = prev
+            .yg
+            .iter()
+            .zip(y)
+            .map(|(g, y)| s * (g + y) - y)
+            .collect();
+        if objective(&alpha, &yg) < objective(&prev.alpha, &prev.yg) {
+            return solve_inner(k, y, p, Some(&alpha), Some(&yg));
+        }
+    }
     solve_inner(k, y, p, Some(&prev.alpha), Some(&prev.yg))
 }
 
@@ -226,6 +257,7 @@ fn solve_inner(
         compactions,
         newton_steps: newton.taken,
         yg,
+        c,
     }
 }
 

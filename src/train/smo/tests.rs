@@ -158,47 +158,53 @@ fn a_continued_solve_reuses_the_gradient_and_reaches_the_same_optimum() {
         shrinking: true,
         newton: false,
     };
-    let low = solve(&k, &y, p(0.5), None);
-    let cont = solve_from(&k, &y, p(8.0), &low);
-    let warm = solve(&k, &y, p(8.0), Some(&low.alpha));
-    let cold = solve(&k, &y, p(8.0), None);
-    assert!(cont.converged && warm.converged && cold.converged);
-    // The reused gradient equals a fresh start's to rounding, so both runs reach the same
-    // optimum: the same dual objective as a fresh start's (to the tolerance's order).
-    let objective = |a: &[f64]| {
-        let mut q = 0.0;
-        for i in 0..n {
-            for j in 0..n {
-                q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
+    for (c_low, c_high, scaled_start) in [(0.5, 8.0, false), (0.01, 0.16, true)] {
+        let low = solve(&k, &y, p(c_low), None);
+        let cont = solve_from(&k, &y, p(c_high), &low);
+        let warm = solve(&k, &y, p(c_high), Some(&low.alpha));
+        let cold = solve(&k, &y, p(c_high), None);
+        assert!(cont.converged && warm.converged && cold.converged);
+        // The reused gradient equals a fresh start's to rounding, so both runs reach the same
+        // optimum: the same dual objective as a fresh start's (to the tolerance's order).
+        let objective = |a: &[f64]| {
+            let mut q = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
+                }
+            }
+            0.5 * q - a.iter().sum::<f64>()
+        };
+        // Which start the continued solve took: low's α scaled to the new C when its objective
+        // is lower (the second pair of C), low's α as it stands otherwise (the first).
+        let scaled: Vec<f64> = low.alpha.iter().map(|a| a * c_high / c_low).collect();
+        assert_eq!(objective(&scaled) < objective(&low.alpha), scaled_start);
+        let (oc, ow, o0) = (
+            objective(&cont.alpha),
+            objective(&warm.alpha),
+            objective(&cold.alpha),
+        );
+        assert!(
+            (oc - ow).abs() < 1e-6 * ow.abs() && (oc - o0).abs() < 1e-5 * o0.abs(),
+            "{oc} {ow} {o0}"
+        );
+        // Every solution's gradient is exact (checked against the kernel).
+        for s in [&low, &cont, &cold] {
+            for t in 0..n {
+                let g: f64 = (0..n)
+                    .map(|j| s.alpha[j] * y[j] * f64::from(k.row(t)[j]))
+                    .sum::<f64>()
+                    - y[t];
+                assert!((g - s.yg[t]).abs() < 1e-9, "{} vs {}", g, s.yg[t]);
             }
         }
-        0.5 * q - a.iter().sum::<f64>()
-    };
-    let (oc, ow, o0) = (
-        objective(&cont.alpha),
-        objective(&warm.alpha),
-        objective(&cold.alpha),
-    );
-    assert!(
-        (oc - ow).abs() < 1e-6 * ow.abs() && (oc - o0).abs() < 1e-5 * o0.abs(),
-        "{oc} {ow} {o0}"
-    );
-    // Every solution's gradient is exact (checked against the kernel).
-    for s in [&low, &cont, &cold] {
-        for t in 0..n {
-            let g: f64 = (0..n)
-                .map(|j| s.alpha[j] * y[j] * f64::from(k.row(t)[j]))
-                .sum::<f64>()
-                - y[t];
-            assert!((g - s.yg[t]).abs() < 1e-9, "{} vs {}", g, s.yg[t]);
-        }
+        assert!(
+            (cont.rho - cold.rho).abs() < 1e-3,
+            "{} {}",
+            cont.rho,
+            cold.rho
+        );
     }
-    assert!(
-        (cont.rho - cold.rho).abs() < 1e-3,
-        "{} {}",
-        cont.rho,
-        cold.rho
-    );
 }
 
 #[test]
