@@ -683,74 +683,42 @@ mod tests {
     fn folds_prepared_once_give_what_fresh_ones_give() {
         let fx = small();
         let problem = fx.problem();
-        let folds = fx.folds(4, 1);
         let rows = |lg: f64, lc: &[f64]| {
             vec![GammaRow {
                 log2_gamma: lg,
                 log2_c: lc.to_vec(),
             }]
         };
-        let fresh = |r: &[GammaRow]| {
-            cross_validate_rows(
-                &problem,
-                &folds,
-                r,
-                1e-3,
-                SearchBudget::default(),
-                None,
-                &mut |_, _, _| {},
-            )
-            .unwrap()
-        };
         let mut prepared = PreparedFolds::default();
-        let mut shared = |r: &[GammaRow]| {
-            cross_validate_prepared(
+        let mut check = |folds: &Folds, r: &[GammaRow]| {
+            let budget = SearchBudget::default();
+            let fresh =
+                cross_validate_rows(&problem, folds, r, 1e-3, budget, None, &mut |_, _, _| {})
+                    .unwrap();
+            let shared = cross_validate_prepared(
                 &problem,
-                &folds,
+                folds,
                 &mut prepared,
                 r,
                 1e-3,
-                SearchBudget::default(),
+                budget,
                 None,
                 &mut |_, _, _| {},
             )
-            .unwrap()
+            .unwrap();
+            assert_eq!(fresh.points, shared.points);
+            assert_eq!(fresh.predictions, shared.predictions);
         };
+        let folds = fx.folds(4, 1);
         for r in [
             rows(-3.0, &[-1.0, 1.0]),
             rows(-1.0, &[3.0]),
             rows(-3.0, &[5.0]),
         ] {
-            let (a, b) = (fresh(&r), shared(&r));
-            assert_eq!(a.points, b.points);
-            assert_eq!(a.predictions, b.predictions);
+            check(&folds, &r);
         }
         // Other folds: the preparation starts afresh instead of using the old folds'.
-        let other = fx.folds(4, 2);
-        let r = rows(-1.0, &[1.0]);
-        let a = cross_validate_rows(
-            &problem,
-            &other,
-            &r,
-            1e-3,
-            SearchBudget::default(),
-            None,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
-        let b = cross_validate_prepared(
-            &problem,
-            &other,
-            &mut prepared,
-            &r,
-            1e-3,
-            SearchBudget::default(),
-            None,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
-        assert_eq!(a.points, b.points);
-        assert_eq!(a.predictions, b.predictions);
+        check(&fx.folds(4, 2), &rows(-1.0, &[1.0]));
     }
 
     #[test]

@@ -210,6 +210,26 @@ fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
     }
 }
 
+/// `$fixed!(T)` for the filter lengths with a fixed-size loop (even, 2 to 20), `$other`
+/// for the rest.
+macro_rules! by_taps {
+    ($taps:expr, $fixed:ident, $other:expr) => {
+        match $taps {
+            2 => $fixed!(2),
+            4 => $fixed!(4),
+            6 => $fixed!(6),
+            8 => $fixed!(8),
+            10 => $fixed!(10),
+            12 => $fixed!(12),
+            14 => $fixed!(14),
+            16 => $fixed!(16),
+            18 => $fixed!(18),
+            20 => $fixed!(20),
+            _ => $other,
+        }
+    };
+}
+
 /// `out[k] = Σ_j h[j] · x[2k + 1 − j]` (j ascending, PyWavelets' summation order), where
 /// `filt_rev` is h reversed and `ext` the extended signal: the taps of output k are the
 /// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. `even` and `odd`
@@ -234,29 +254,18 @@ fn convolve_down(
             convolve_fixed::<$t>(false, ext, even, odd, filt_rev, out)
         }};
     }
-    match filt_rev.len() {
-        2 => fixed!(2),
-        4 => fixed!(4),
-        6 => fixed!(6),
-        8 => fixed!(8),
-        10 => fixed!(10),
-        12 => fixed!(12),
-        14 => fixed!(14),
-        16 => fixed!(16),
-        18 => fixed!(18),
-        20 => fixed!(20),
-        taps => {
-            for (k, o) in out.iter_mut().enumerate() {
-                let s = &ext[2 * k + 1..2 * k + 1 + taps];
-                *o = s
-                    .iter()
-                    .rev()
-                    .zip(filt_rev.iter().rev())
-                    .map(|(a, b)| a * b)
-                    .sum();
-            }
+    by_taps!(filt_rev.len(), fixed, {
+        let taps = filt_rev.len();
+        for (k, o) in out.iter_mut().enumerate() {
+            let s = &ext[2 * k + 1..2 * k + 1 + taps];
+            *o = s
+                .iter()
+                .rev()
+                .zip(filt_rev.iter().rev())
+                .map(|(a, b)| a * b)
+                .sum();
         }
-    }
+    })
 }
 
 /// [`convolve_down`] of both filters of a level (`filt_rev` = [low, high] reversed) into
@@ -284,19 +293,7 @@ fn convolve_down_pair(
         && out[0].len() == out[1].len()
         && out[0].len() >= OUT_LANES
     {
-        match filt_rev[0].len() {
-            2 => fixed!(2),
-            4 => fixed!(4),
-            6 => fixed!(6),
-            8 => fixed!(8),
-            10 => fixed!(10),
-            12 => fixed!(12),
-            14 => fixed!(14),
-            16 => fixed!(16),
-            18 => fixed!(18),
-            20 => fixed!(20),
-            _ => {}
-        }
+        by_taps!(filt_rev[0].len(), fixed, {})
     }
     let [lo, hi] = out;
     convolve_down(lanes, ext, even, odd, filt_rev[0], lo);

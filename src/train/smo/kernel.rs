@@ -3,6 +3,16 @@
 use crate::isa::Isa;
 use crate::model::rbf::{distance_row_with, Blocked};
 
+/// `rows` side by side, each value rounded to `f32` (kept as `f64`), and their length.
+fn rounded_rows(rows: &[&[f64]]) -> (Vec<f64>, usize) {
+    let dim = rows.first().map_or(0, |r| r.len());
+    let flat = rows
+        .iter()
+        .flat_map(|r| r.iter().map(|&v| f64::from(v as f32)))
+        .collect();
+    (flat, dim)
+}
+
 /// Squared distances among a set of samples, `n × n` row-major in `f32`, as the RBF kernel
 /// row computes them: the part of a kernel that does not depend on γ, computed once for
 /// every γ of a search.
@@ -25,11 +35,7 @@ impl Distances {
     pub fn of(rows: &[&[f64]]) -> Self {
         let isa = Isa::detect();
         let n = rows.len();
-        let dim = rows.first().map_or(0, |r| r.len());
-        let flat: Vec<f64> = rows
-            .iter()
-            .flat_map(|r| r.iter().map(|&v| f64::from(v as f32)))
-            .collect();
+        let (flat, dim) = rounded_rows(rows);
         let blocked = Blocked::new(&flat, dim);
         let mut data = vec![0f32; n * n];
         if dim > 0 {
@@ -75,11 +81,7 @@ impl DenseKernel {
     pub fn rbf(rows: &[&[f64]], gamma: f64) -> Self {
         use crate::model::rbf::{kernel_row_with, Blocked, Sweep};
         let n = rows.len();
-        let dim = rows.first().map_or(0, |r| r.len());
-        let flat: Vec<f64> = rows
-            .iter()
-            .flat_map(|r| r.iter().map(|&v| f64::from(v as f32)))
-            .collect();
+        let (flat, dim) = rounded_rows(rows);
         let blocked = Blocked::new(&flat, dim);
         let isa = Isa::detect();
         let mut data = vec![0f32; n * n];

@@ -2,6 +2,34 @@
 
 use super::*;
 
+/// yG = K(y∘α) − y computed from the kernel, and the maximal KKT violation
+/// max_{I_up} −yG + max_{I_low} yG it gives (what the stopping rule bounds).
+fn exact_gradient_and_violation(
+    k: &DenseKernel,
+    y: &[f64],
+    alpha: &[f64],
+    c: f64,
+) -> (Vec<f64>, f64) {
+    let n = y.len();
+    let yg: Vec<f64> = (0..n)
+        .map(|t| {
+            (0..n)
+                .map(|j| alpha[j] * y[j] * f64::from(k.row(t)[j]))
+                .sum::<f64>()
+                - y[t]
+        })
+        .collect();
+    let m_up = (0..n)
+        .filter(|&t| in_up(alpha[t], y[t], c))
+        .map(|t| -yg[t])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let m_low = (0..n)
+        .filter(|&t| in_low(alpha[t], y[t], c))
+        .map(|t| yg[t])
+        .fold(f64::NEG_INFINITY, f64::max);
+    (yg, m_up + m_low)
+}
+
 #[test]
 fn separable_problem_is_solved_with_margin() {
     // Two clusters on a line; RBF kernel.
@@ -114,25 +142,8 @@ fn shrinking_reaches_the_same_optimum() {
         let balance: f64 = (0..n).map(|i| y[i] * shrunk.alpha[i]).sum();
         assert!(balance.abs() < 1e-9);
         // The shrunk solution satisfies the stopping rule on the whole problem.
-        let mut yg: Vec<f64> = y.iter().map(|v| -v).collect();
-        for j in 0..n {
-            for t in 0..n {
-                yg[t] += shrunk.alpha[j] * y[j] * k.row(j)[t] as f64;
-            }
-        }
-        let m_up = (0..n)
-            .filter(|&t| in_up(shrunk.alpha[t], y[t], c))
-            .map(|t| -yg[t])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let m_low = (0..n)
-            .filter(|&t| in_low(shrunk.alpha[t], y[t], c))
-            .map(|t| yg[t])
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert!(
-            m_up + m_low < 1e-4 + 1e-9,
-            "C={c}: violation {}",
-            m_up + m_low
-        );
+        let (_, violation) = exact_gradient_and_violation(&k, &y, &shrunk.alpha, c);
+        assert!(violation < 1e-4 + 1e-9, "C={c}: violation {violation}");
     }
 }
 
@@ -274,30 +285,11 @@ fn newton_steps_reach_the_same_optimum_in_fewer_iterations() {
         let balance: f64 = (0..n).map(|i| y[i] * fast.alpha[i]).sum();
         assert!(balance.abs() < 1e-9 * c, "C={c}: yᵀα = {balance}");
         assert!(fast.alpha.iter().all(|&a| (0.0..=c).contains(&a)));
-        let yg: Vec<f64> = (0..n)
-            .map(|t| {
-                (0..n)
-                    .map(|j| fast.alpha[j] * y[j] * f64::from(k.row(t)[j]))
-                    .sum::<f64>()
-                    - y[t]
-            })
-            .collect();
+        let (yg, violation) = exact_gradient_and_violation(&k, &y, &fast.alpha, c);
         for t in 0..n {
             assert!((yg[t] - fast.yg[t]).abs() < 1e-6 * c, "C={c}: gradient {t}");
         }
-        let m_up = (0..n)
-            .filter(|&t| in_up(fast.alpha[t], y[t], c))
-            .map(|t| -yg[t])
-            .fold(f64::NEG_INFINITY, f64::max);
-        let m_low = (0..n)
-            .filter(|&t| in_low(fast.alpha[t], y[t], c))
-            .map(|t| yg[t])
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert!(
-            m_up + m_low < 1e-3 + 1e-6,
-            "C={c}: violation {}",
-            m_up + m_low
-        );
+        assert!(violation < 1e-3 + 1e-6, "C={c}: violation {violation}");
         assert!(
             (plain.rho - fast.rho).abs() < 1e-2,
             "C={c}: ρ {} vs {}",
