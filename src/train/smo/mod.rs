@@ -24,7 +24,7 @@ pub struct SmoParams {
     pub max_iter: usize,
     /// libsvm's shrinking heuristic: same optimum and stopping rule, fewer operations.
     pub shrinking: bool,
-    /// Newton steps on the free multipliers between iterations ([`newton`]): same optimum
+    /// Newton steps on the free multipliers between iterations (`smo::newton`): same optimum
     /// and stopping rule, far fewer iterations at large C.
     pub newton: bool,
 }
