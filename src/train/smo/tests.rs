@@ -2,6 +2,18 @@
 
 use super::*;
 
+/// The dual objective ½ Σᵢⱼ αᵢαⱼyᵢyⱼKᵢⱼ − Σ αᵢ, from the kernel.
+fn dual_objective(k: &DenseKernel, y: &[f64], a: &[f64]) -> f64 {
+    let n = y.len();
+    let mut q = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
+        }
+    }
+    0.5 * q - a.iter().sum::<f64>()
+}
+
 /// yG = K(y∘α) − y computed from the kernel, and the maximal KKT violation
 /// max_{I_up} −yG + max_{I_low} yG it gives (what the stopping rule bounds).
 fn exact_gradient_and_violation(
@@ -95,15 +107,7 @@ fn shrinking_reaches_the_same_optimum() {
         let (a, b) = (pts[i], pts[j]);
         (-g * ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2))).exp()
     });
-    let dual = |a: &[f64]| -> f64 {
-        let mut q = 0.0;
-        for i in 0..n {
-            for j in 0..n {
-                q += a[i] * a[j] * y[i] * y[j] * k.row(i)[j] as f64;
-            }
-        }
-        0.5 * q - a.iter().sum::<f64>()
-    };
+    let dual = |a: &[f64]| dual_objective(&k, &y, a);
     for c in [0.5, 4.0, 64.0] {
         let run = |shrinking| {
             solve(
@@ -177,15 +181,7 @@ fn a_continued_solve_reuses_the_gradient_and_reaches_the_same_optimum() {
         assert!(cont.converged && warm.converged && cold.converged);
         // The reused gradient equals a fresh start's to rounding, so both runs reach the same
         // optimum: the same dual objective as a fresh start's (to the tolerance's order).
-        let objective = |a: &[f64]| {
-            let mut q = 0.0;
-            for i in 0..n {
-                for j in 0..n {
-                    q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
-                }
-            }
-            0.5 * q - a.iter().sum::<f64>()
-        };
+        let objective = |a: &[f64]| dual_objective(&k, &y, a);
         // Which start the continued solve took: low's α scaled to the new C when its objective
         // is lower (the second pair of C), low's α as it stands otherwise (the first).
         let scaled: Vec<f64> = low.alpha.iter().map(|a| a * c_high / c_low).collect();
@@ -201,12 +197,9 @@ fn a_continued_solve_reuses_the_gradient_and_reaches_the_same_optimum() {
         );
         // Every solution's gradient is exact (checked against the kernel).
         for s in [&low, &cont, &cold] {
+            let (g, _) = exact_gradient_and_violation(&k, &y, &s.alpha, c_high);
             for t in 0..n {
-                let g: f64 = (0..n)
-                    .map(|j| s.alpha[j] * y[j] * f64::from(k.row(t)[j]))
-                    .sum::<f64>()
-                    - y[t];
-                assert!((g - s.yg[t]).abs() < 1e-9, "{} vs {}", g, s.yg[t]);
+                assert!((g[t] - s.yg[t]).abs() < 1e-9, "{} vs {}", g[t], s.yg[t]);
             }
         }
         assert!(
@@ -241,15 +234,7 @@ fn newton_steps_reach_the_same_optimum_in_fewer_iterations() {
         let d: f64 = (0..4).map(|t| (x[i][t] - x[j][t]).powi(2)).sum();
         (-0.05 * d).exp()
     });
-    let objective = |a: &[f64]| {
-        let mut q = 0.0;
-        for i in 0..n {
-            for j in 0..n {
-                q += a[i] * a[j] * y[i] * y[j] * f64::from(k.row(i)[j]);
-            }
-        }
-        0.5 * q - a.iter().sum::<f64>()
-    };
+    let objective = |a: &[f64]| dual_objective(&k, &y, a);
     for c in [64.0, 4096.0] {
         let run = |newton| {
             solve(
