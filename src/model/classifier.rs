@@ -139,6 +139,13 @@ impl CompiledClassifier {
         class
     }
 
+    /// The class of an input already through the front end, from its squared distance to
+    /// each support vector ([`CompiledSvm::predict_from_distances`]): what a search uses
+    /// to score many models of one fold on distances computed once.
+    pub fn predict_from_distances(&mut self, distance: impl Fn(usize) -> f32) -> usize {
+        self.svm.predict_from_distances(distance)
+    }
+
     /// The class and its confidence for a raw feature vector (overwritten by its scaled
     /// form).
     pub fn decide(&mut self, features: &mut [f64]) -> Decision {

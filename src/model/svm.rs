@@ -228,6 +228,25 @@ impl CompiledSvm {
             self.sweep,
         );
         self.sweep = self.sweep.reversed();
+        self.vote()
+    }
+
+    /// Predicts the class of the input whose squared distance to support vector `s` (as
+    /// [`super::rbf::distance_row_with`] computes it for [`Self::isa`]) is `distance(s)`:
+    /// with distances computed once, each model of a search decides from them alone. The
+    /// class and decisions are those of [`Self::predict`] on that input, to the bit.
+    /// Allocates nothing.
+    pub fn predict_from_distances(&mut self, distance: impl Fn(usize) -> f32) -> usize {
+        let count = self.blocked.count();
+        for (s, k) in self.kernel[..count].iter_mut().enumerate() {
+            *k = distance(s);
+        }
+        super::rbf::kernel_from_distances(self.isa, &mut self.kernel[..count], self.gamma);
+        self.vote()
+    }
+
+    /// The decision values and the vote from the kernel row in `self.kernel`.
+    fn vote(&mut self) -> usize {
         self.sums
             .decisions_with(self.isa, &self.kernel, &mut self.decisions);
         self.votes.iter_mut().for_each(|v| *v = 0);
@@ -294,6 +313,21 @@ mod tests {
                     for (fast, direct) in compiled.decisions().iter().zip(&d) {
                         assert!((fast - direct).abs() < 1e-6, "{isa:?}: {fast} vs {direct}");
                     }
+                    // From distances computed apart: the same class and decisions to the bit.
+                    let decisions = compiled.decisions().to_vec();
+                    let svs = super::super::rbf::Blocked::new(&model.support_vectors, 6);
+                    let mut dist = vec![0f32; model.support_count()];
+                    super::super::rbf::distance_row_with(compiled.isa(), &q, &svs, &mut dist);
+                    assert_eq!(compiled.predict_from_distances(|s| dist[s]), class);
+                    assert_eq!(
+                        compiled
+                            .decisions()
+                            .iter()
+                            .map(|v| v.to_bits())
+                            .collect::<Vec<_>>(),
+                        decisions.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        "{isa:?}"
+                    );
                 }
                 checked += 1;
             }

@@ -324,14 +324,26 @@ pub fn cross_validate_prepared(
         prepared.assignment = folds.assignment().to_vec();
         prepared.folds = (0..k).map(|_| None).collect();
     }
-    let cache = (0..k)
-        .map(|f| Distances::bytes(splits[f].0.len()))
-        .fold(0usize, usize::saturating_add)
-        <= DISTANCE_CACHE_BYTES;
+    // Bytes of each kind of cached distance over all folds: (training, validation).
+    let (training_bytes, validation_bytes) =
+        splits.iter().fold((0usize, 0usize), |(a, b), (t, v)| {
+            (
+                a.saturating_add(Distances::bytes(t.len(), t.len())),
+                b.saturating_add(Distances::bytes(v.len(), t.len())),
+            )
+        });
+    let cache = Cache {
+        training: training_bytes <= DISTANCE_CACHE_BYTES,
+        // Worth it only when several models score the same validation windows.
+        validation: n_points > 1 && validation_bytes <= DISTANCE_CACHE_BYTES,
+    };
     let fitted: Vec<(usize, FoldData)> = (0..k)
         .into_par_iter()
         .filter(|&f| left[f] > 0 && prepared.folds[f].is_none())
-        .map(|f| Ok((f, FoldData::fit(problem, &splits[f].0, f, cache)?)))
+        .map(|f| {
+            let (train, val) = &splits[f];
+            Ok((f, FoldData::fit(problem, train, val, f, cache)?))
+        })
         .collect::<Result<Vec<_>>>()?;
     for (f, d) in fitted {
         prepared.folds[f] = Some(d);
@@ -421,7 +433,7 @@ pub fn cross_validate_prepared(
             .into_par_iter()
             .enumerate()
             .map(|(ci, s)| {
-                let (svm, _) = pool(s, z_rows, problem.classes, row.log2_c[ci].exp2(), gamma);
+                let (svm, sv_rows) = pool(s, z_rows, problem.classes, row.log2_c[ci].exp2(), gamma);
                 let mut clf = Classifier {
                     preprocess: pre.clone(),
                     svm,
@@ -431,11 +443,20 @@ pub fn cross_validate_prepared(
                 let mut decisions = single.then(|| Vec::with_capacity(val.len()));
                 let classes = val
                     .iter()
-                    .map(|&w| {
-                        let row = problem.x.row(w);
-                        let class = match row.as_slice() {
-                            Some(r) => clf.predict_row(r),
-                            None => clf.predict_row(&row.to_vec()),
+                    .enumerate()
+                    .map(|(vi, &w)| {
+                        let class = match &fd.val_distances {
+                            Some(d) if d.isa() == clf.isa() => {
+                                let d = d.row(vi);
+                                clf.predict_from_distances(|s| d[sv_rows[s]])
+                            }
+                            _ => {
+                                let row = problem.x.row(w);
+                                match row.as_slice() {
+                                    Some(r) => clf.predict_row(r),
+                                    None => clf.predict_row(&row.to_vec()),
+                                }
+                            }
                         };
                         if let Some(d) = decisions.as_mut() {
                             d.push(clf.decisions().to_vec());
@@ -522,16 +543,34 @@ struct FoldData {
     /// The transformed windows' squared distances, when every fold's fit in
     /// [`DISTANCE_CACHE_BYTES`].
     distances: Option<Distances>,
+    /// The validation windows' squared distances (through the front end) to the training
+    /// windows, when several points are scored and every fold's fit in
+    /// [`DISTANCE_CACHE_BYTES`]: each model of the fold decides from them.
+    val_distances: Option<Distances>,
 }
 
-/// The most memory the folds' cached distances may take together. UCI DB1 per subject with
-/// five folds takes 240 MB; a pooled fold alone would take 1.2 GB, so pooled searches
-/// compute each pair's kernel from its rows.
+/// Which distances the folds keep.
+#[derive(Clone, Copy)]
+struct Cache {
+    training: bool,
+    validation: bool,
+}
+
+/// The most memory the folds' cached distances of each kind may take together. UCI DB1
+/// per subject with five folds takes 240 MB among training windows and 60 MB from the
+/// validation ones; a pooled fold alone would take 1.2 GB among its training windows, so
+/// pooled searches compute each pair's kernel from its rows.
 const DISTANCE_CACHE_BYTES: usize = 512 << 20;
 
 impl FoldData {
-    /// Fits fold `f`'s front end on `train`, and with `cache`, computes the distances.
-    fn fit(problem: &CvProblem<'_>, train: &[usize], f: usize, cache: bool) -> Result<Self> {
+    /// Fits fold `f`'s front end on `train`, and computes the distances `cache` asks for.
+    fn fit(
+        problem: &CvProblem<'_>,
+        train: &[usize],
+        val: &[usize],
+        f: usize,
+        cache: Cache,
+    ) -> Result<Self> {
         let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
         for c in 0..problem.classes {
             if !yt.contains(&c) {
@@ -544,16 +583,32 @@ impl FoldData {
         let xt = problem.x.select(ndarray::Axis(0), train);
         let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
         let zt = pre.transform(xt.view());
-        let distances = if cache {
-            Some(Distances::of(&row_slices(zt.view(), "cross-validation")?))
-        } else {
-            None
-        };
+        let train_rows = row_slices(zt.view(), "cross-validation")?;
+        let distances = cache.training.then(|| Distances::of(&train_rows));
+        // Each validation window through the front end as the compiled classifier takes it
+        // (`Preprocessor::apply` on a copy of its raw features).
+        let val_distances = cache.validation.then(|| {
+            let mut raw = vec![0.0; problem.x.ncols()];
+            let reduced: Vec<Vec<f64>> = val
+                .iter()
+                .map(|&w| {
+                    raw.iter_mut()
+                        .zip(problem.x.row(w))
+                        .for_each(|(r, &v)| *r = v);
+                    let mut out = vec![0.0; zt.ncols()];
+                    pre.apply(&mut raw, &mut out);
+                    out
+                })
+                .collect();
+            let from: Vec<&[f64]> = reduced.iter().map(Vec::as_slice).collect();
+            Distances::between(&from, &train_rows)
+        });
         Ok(FoldData {
             pre,
             yt,
             zt,
             distances,
+            val_distances,
         })
     }
 }
@@ -673,10 +728,66 @@ pub(crate) mod fixture {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::pca::ReductionKind;
+    use crate::model::preprocess::PreprocessConfig;
 
     /// Three noisy classes in 6 features, 20 trials of 5 windows each.
     fn small() -> fixture::Fixture {
         fixture::Fixture::new(9, 3, 20, 5, 6, 1.0)
+    }
+
+    #[test]
+    fn models_scored_from_cached_distances_decide_as_the_classifier_does() {
+        // Several points: each fold's validation windows are scored from distances computed
+        // once. A one-point run scores them through the compiled classifier's own
+        // `predict_row`. Rows of one C each solve the same problems either way, so every
+        // window's class must be the same. With a feature PCA, so the front end matters.
+        let mut fx = small();
+        fx.pre = PreprocessConfig {
+            reduction: ReductionKind::Feature,
+            components: 4,
+            explained_variance: None,
+        };
+        let problem = fx.problem();
+        let folds = fx.folds(4, 1);
+        let points = [(-3.0, 1.0), (-1.0, 3.0), (0.0, 7.0)];
+        let rows: Vec<GammaRow> = points
+            .iter()
+            .map(|&(lg, lc)| GammaRow {
+                log2_gamma: lg,
+                log2_c: vec![lc],
+            })
+            .collect();
+        let budget = SearchBudget::default();
+        let many = cross_validate_rows(
+            &problem,
+            &folds,
+            &rows,
+            1e-3,
+            budget,
+            None,
+            &mut |_, _, _| {},
+        )
+        .unwrap();
+        assert!(many.decisions.is_none(), "a many-point run");
+        for (p, row) in rows.iter().enumerate() {
+            let one = cross_validate_rows(
+                &problem,
+                &folds,
+                std::slice::from_ref(row),
+                1e-3,
+                budget,
+                None,
+                &mut |_, _, _| {},
+            )
+            .unwrap();
+            assert!(one.decisions.is_some(), "a one-point run");
+            assert_eq!(one.predictions[0], many.predictions[p], "{row:?}");
+            assert_eq!(one.points[0], many.points[p]);
+        }
+        // The classes are not all one: the comparison can fail.
+        let first = many.predictions[1][0];
+        assert!(many.predictions[1].iter().any(|&c| c != first));
     }
 
     #[test]

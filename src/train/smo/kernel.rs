@@ -13,42 +13,57 @@ fn rounded_rows(rows: &[&[f64]]) -> (Vec<f64>, usize) {
     (flat, dim)
 }
 
-/// Squared distances among a set of samples, `n × n` row-major in `f32`, as the RBF kernel
-/// row computes them: the part of a kernel that does not depend on γ, computed once for
-/// every γ of a search.
+/// Squared distances from one set of samples to another (`rows × cols` row-major, `f32`), as
+/// the RBF kernel row computes them: the part of a kernel that does not depend on γ,
+/// computed once for every γ of a search. Among one set ([`Distances::of`]) they build the
+/// training kernels; from validation windows to training ones
+/// ([`Distances::between`]), they score every model of a fold
+/// ([`crate::model::classifier::CompiledClassifier::predict_from_distances`]).
 #[derive(Clone, Debug)]
 pub struct Distances {
-    n: usize,
+    cols: usize,
     data: Vec<f32>,
     isa: Isa,
 }
 
 impl Distances {
-    /// Bytes the distances of `n` samples take.
-    pub fn bytes(n: usize) -> usize {
-        n.saturating_mul(n)
+    /// Bytes the distances from `rows` samples to `cols` take.
+    pub fn bytes(rows: usize, cols: usize) -> usize {
+        rows.saturating_mul(cols)
             .saturating_mul(std::mem::size_of::<f32>())
     }
 
     /// The distances among `rows` (each `dim` long, rounded to `f32` as
     /// [`DenseKernel::rbf`] rounds them).
     pub fn of(rows: &[&[f64]]) -> Self {
+        Self::between(rows, rows)
+    }
+
+    /// The distance from each of `from` to each of `to` (all the same length), as
+    /// [`crate::model::rbf::distance_row_with`] computes it with `to` as the support
+    /// vectors.
+    pub fn between(from: &[&[f64]], to: &[&[f64]]) -> Self {
         let isa = Isa::detect();
-        let n = rows.len();
-        let (flat, dim) = rounded_rows(rows);
+        let cols = to.len();
+        let (flat, dim) = rounded_rows(to);
         let blocked = Blocked::new(&flat, dim);
-        let mut data = vec![0f32; n * n];
-        if dim > 0 {
-            for (x, out) in flat.chunks_exact(dim).zip(data.chunks_exact_mut(n)) {
+        let mut data = vec![0f32; from.len() * cols];
+        if dim > 0 && cols > 0 {
+            for (x, out) in from.iter().zip(data.chunks_exact_mut(cols)) {
                 distance_row_with(isa, x, &blocked, out);
             }
         }
-        Distances { n, data, isa }
+        Distances { cols, data, isa }
     }
 
     /// Distances of sample `i` to every sample.
     pub fn row(&self, i: usize) -> &[f32] {
-        &self.data[i * self.n..(i + 1) * self.n]
+        &self.data[i * self.cols..(i + 1) * self.cols]
+    }
+
+    /// The instruction set they were computed with.
+    pub fn isa(&self) -> Isa {
+        self.isa
     }
 }
 
