@@ -209,3 +209,37 @@ fn outputs_in_a_missing_directory_are_refused_before_training() {
     // The check before the search says so; a failed save after it would name the OS error.
     assert!(!err.contains("No such file"), "{err}");
 }
+
+#[test]
+fn a_closed_stdout_loses_the_summary_not_the_files() {
+    // `myograsp train … | head -1`: the reader is gone before the summary is printed.
+    let dir = tempfile::tempdir().unwrap();
+    let data = recording(dir.path(), "s1.csv", 2);
+    let cfg = dir.path().join("cfg.toml");
+    std::fs::write(
+        &cfg,
+        "[grid]\npreset = \"custom\"\nlog2_c = [3.0]\nlog2_gamma = [-3.0]\nfolds = 4\neval_folds = 4\n",
+    )
+    .unwrap();
+    let (model, report) = (dir.path().join("m.json"), dir.path().join("r.json"));
+    let mut child = Command::new(BIN)
+        .arg("train")
+        .arg("--data")
+        .arg(&data)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&model)
+        .arg("--report")
+        .arg(&report)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(model.exists() && report.exists());
+}

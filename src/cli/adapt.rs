@@ -83,7 +83,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
     let adapted = adapt_labelled(&model, &session, keep)?;
     adapted.save(&a.out)?;
     if let Some(r) = &adapted.adaptation {
-        println!(
+        outln!(
             "{subject}: calibration {from}; {} labelled windows ({} repetition(s) per class), stored model {:.1} % right on them; {} training windows kept; {} support vectors; model {}",
             r.labelled_windows,
             r.repetitions,

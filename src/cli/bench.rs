@@ -227,7 +227,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         isa: isa.name().to_string(),
         data: source,
     };
-    println!(
+    outln!(
         "{} windows of {} ({} support vectors, {} threads available, prediction compiled for {})",
         report.windows,
         report.data,
@@ -237,16 +237,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
             .unwrap_or(1),
         report.isa
     );
-    println!(
+    outln!(
         "{:<28} {:>10} {:>10} {:>10} {:>14}",
-        "stage (per decision)", "p50 µs", "p99 µs", "max µs", "p99 of 250 ms"
+        "stage (per decision)",
+        "p50 µs",
+        "p99 µs",
+        "max µs",
+        "p99 of 250 ms"
     );
     let mut rows: Vec<(&String, &StageFigures)> =
         order.iter().map(|k| (k, &report.stages[k])).collect();
     let e2e = "pipeline decision latency".to_string();
     rows.push((&e2e, &report.end_to_end));
     for (name, f) in rows {
-        println!(
+        outln!(
             "{:<28} {:>10.2} {:>10.2} {:>10.2} {:>13.4} %",
             name,
             f.p50_us,
@@ -255,7 +259,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             100.0 * f.budget_share_p99
         );
     }
-    println!(
+    outln!(
         "replay throughput: {:.0} × real time (--speed max, threaded pipeline)",
         report.realtime_factor
     );

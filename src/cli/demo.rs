@@ -52,7 +52,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let training = simulate(&train_cfg)?;
     super::simulate::write(&train_path, &training, &train_cfg.subject)?;
     super::simulate::write(&test_path, &simulate(&test_cfg)?, &test_cfg.subject)?;
-    println!(
+    outln!(
         "1. simulated {} training trials and a separate session (5 trials per grasp, 1 s rest before each; {} grasps, 2 channels, 500 Hz) in {}",
         training.trials.len(),
         training.classes.len(),
@@ -81,7 +81,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .report
         .as_ref()
         .ok_or_else(|| Error::data("demo", "no report"))?;
-    println!(
+    outln!(
         "2. trained: grid {} points → C = 2^{:.0}, γ = 2^{:.0}; 10-fold grouped CV window accuracy {:.1} %, trial {:.1} %; rest gate at MAV {:.3}",
         r.grid.points, r.grid.best.log2_c, r.grid.best.log2_gamma, 100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote, rest_mav
     );
@@ -101,18 +101,18 @@ pub fn run(a: DemoArgs) -> Result<()> {
         config: Some(stream_cfg),
     };
     let s = super::stream::execute(&args)?;
-    println!("3. streamed the unseen session through the live pipeline (--speed max):");
-    print!("   ");
+    outln!("3. streamed the unseen session through the live pipeline (--speed max):");
+    out!("   ");
     super::stream::print_summary(&s);
     let log = std::fs::read_to_string(&commands).map_err(|e| Error::io(&commands, e))?;
     let first: Vec<&str> = log.lines().take(6).collect();
-    println!(
+    outln!(
         "4. hand commands ({} written to {}), first: {}",
         log.lines().count(),
         commands.display(),
         first.join("  ")
     );
-    println!("done in {:.1} s", t0.elapsed().as_secs_f64());
+    outln!("done in {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
 }
 

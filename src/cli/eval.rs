@@ -131,7 +131,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     )?;
     let mut source = BTreeMap::new();
     for r in cals.resolved() {
-        println!("calibration of {}: {}", r.subject, r.origin);
+        outln!("calibration of {}: {}", r.subject, r.origin);
         let kind = match a.calibration {
             CalibrationSource::Model => "model",
             CalibrationSource::Session => "session",
@@ -223,7 +223,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             },
         ),
     };
-    println!(
+    outln!(
         "adaptation: {}{}",
         adaptation.kind,
         if adaptation.kind == "labelled" {
@@ -306,16 +306,16 @@ pub fn run(a: EvalArgs) -> Result<()> {
         }
     }
     for n in &notes {
-        println!("note: {n}");
+        outln!("note: {n}");
     }
-    println!(
+    outln!(
         "{} windows scored, {} trials: window accuracy {:.1} %, trial (majority vote) {:.1} %",
         scores.windows,
         scores.trials,
         100.0 * scores.accuracy_window,
         100.0 * scores.accuracy_trial_vote
     );
-    println!(
+    outln!(
         "LibEMG metrics (reject below {reject_below}): CA {:.1} %, AER {}, INS {:.3}, rejection {:.1} %",
         100.0 * metrics.ca,
         metrics
@@ -325,7 +325,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         metrics.ins,
         100.0 * metrics.rejection_rate
     );
-    println!(
+    outln!(
         "error on accepted windows: {}",
         curve
             .iter()

@@ -58,16 +58,16 @@ pub struct FeatureListArgs {}
 /// parameters it reads.
 pub fn list(_a: FeatureListArgs) -> Result<()> {
     use crate::features::registry::{named_sets, parameters, EEG_FEATURES, LIBEMG_FEATURES};
-    println!("Named sets ([features] lines; docs/features.md):");
+    outln!("Named sets ([features] lines; docs/features.md):");
     for s in named_sets() {
-        println!(
+        outln!(
             "  {:<10} {:<34} {}",
             s.name,
             s.selects.replace('\n', "; "),
             s.features.join(", ")
         );
     }
-    println!("\nRegistry features (set = \"libemg\" or \"eeg\", names = [...]); parameters in [features.libemg]:");
+    outln!("\nRegistry features (set = \"libemg\" or \"eeg\", names = [...]); parameters in [features.libemg]:");
     for f in LIBEMG_FEATURES.iter().chain(EEG_FEATURES.iter()) {
         let p: Vec<&str> = parameters(f)
             .iter()
@@ -79,7 +79,7 @@ pub fn list(_a: FeatureListArgs) -> Result<()> {
                 }
             })
             .collect();
-        println!("{}", format!("  {f:<10} {}", p.join(", ")).trim_end());
+        outln!("{}", format!("  {f:<10} {}", p.join(", ")).trim_end());
     }
     Ok(())
 }

@@ -1,6 +1,24 @@
 //! The subcommands. Each parses its arguments here and calls library code; nothing else
 //! lives in `main`.
 
+/// `println!` for the terminal summaries that cannot panic: with stdout closed
+/// (`myograsp train … | head -1`) the rest of the summary is dropped, and the command still
+/// writes every file it was asked for and exits as it would have.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!` as [`outln!`] prints lines.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod adapt;
 mod bench;
 mod demo;

@@ -54,26 +54,29 @@ pub fn run(a: SimArgs) -> Result<()> {
     setup.load_kg = a.load_g / 1000.0;
     let (report, trace) = run_grasp(&setup, &a.grasp, a.ms / 1000.0)?;
     let ms = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.0} ms"));
-    println!(
+    outln!(
         "grasp {} ({:?} controller, load {} g, {} ms simulated)",
-        report.grasp, report.controller, report.load_g, report.duration_ms
+        report.grasp,
+        report.controller,
+        report.load_g,
+        report.duration_ms
     );
     let fuzzy = report.controller == crate::control::ControlMode::Fuzzy;
     if fuzzy {
         // A position controller with tactile stops: it regulates no force, so "formed" is
         // the hand coming to rest, and the force figures are what contact left.
-        println!(
+        outln!(
             "  formed (every used finger stopped, at contact or its set point): {}",
             ms(report.still_ms)
         );
         for (id, c) in &report.contact_ms {
-            println!(
+            outln!(
                 "  finger {id}: contact {}, final force {:.2} N (not regulated)",
                 ms(*c),
                 report.force_n[id]
             );
         }
-        println!(
+        outln!(
             "  max force {:.2} N (limit {:.1} N); joint ratios on the approach {:.0} % from θ1/θ2 = 0.5, θ2/θ3 = 1.5 (each joint runs to its own set point; the PID controller's reference follows the ratios); unused fingers ≤ {:.1}°",
             report.max_force_n,
             report.limit_n,
@@ -81,16 +84,16 @@ pub fn run(a: SimArgs) -> Result<()> {
             report.unused_max_deg
         );
     } else {
-        println!("  formed: {}", ms(report.formed_ms));
+        outln!("  formed: {}", ms(report.formed_ms));
         for (id, c) in &report.contact_ms {
-            println!(
+            outln!(
                 "  finger {id}: contact {}, settled {} after contact, final force {:.2} N",
                 ms(*c),
                 ms(report.settle_ms.get(id).copied().flatten()),
                 report.force_n[id]
             );
         }
-        println!(
+        outln!(
             "  max force {:.2} N (limit {:.1} N); steady-state error {:.3} N; constraint error {:.2} %; unused fingers ≤ {:.1}°",
             report.max_force_n,
             report.limit_n,

@@ -113,7 +113,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     let input = Input::parse(&a.input)?;
     if let Input::Replay(p) = &input {
         if model.holds_training_recordings(p) {
-            println!(
+            outln!(
                 "note: {} holds the model's training recordings: its accuracy figures are in-sample",
                 p.display()
             );
@@ -136,7 +136,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         decisions,
         status: stream::status_wanted(),
     };
-    println!(
+    outln!(
         "calibration: {}; adaptation: {}",
         match a.calibration {
             crate::model::CalibrationSource::Model => "model",
@@ -151,39 +151,45 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
 
 /// Prints the summary table.
 pub fn print_summary(s: &Summary) {
-    println!(
+    outln!(
         "{} decisions over {:.1} s of signal in {:.2} s ({:.0} × real time); latency p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} over the 250 ms budget; {} overruns",
         s.decisions, s.stream_seconds, s.wall_seconds, s.realtime_factor, s.latency_us.p50, s.latency_us.p99, s.latency_us.max, s.over_budget, s.overruns
     );
     if let Some(acc) = s.accuracy_raw {
-        println!(
+        outln!(
             "window accuracy against the recording's labels: {:.1} %",
             100.0 * acc
         );
     }
     if let (Some(acc), Some(_)) = (s.accuracy_decided, s.grasps.get("rest")) {
-        println!(
+        outln!(
             "grasp sent to the hand right (rest windows included): {:.1} %",
             100.0 * acc
         );
     }
     if let Some(f) = &s.source.frames {
-        println!(
+        outln!(
             "frames: {} good, {} bad checksum, {} bad channel count, {} missing, {} bytes skipped",
-            f.frames, f.bad_checksum, f.bad_channels, f.missing, f.skipped_bytes
+            f.frames,
+            f.bad_checksum,
+            f.bad_channels,
+            f.missing,
+            f.skipped_bytes
         );
     }
     if s.invalid_windows > 0 {
-        println!(
+        outln!(
             "{} windows held unusable samples and were rejected",
             s.invalid_windows
         );
     }
     if s.hand.commands > 0 {
-        println!(
+        outln!(
             "hand: {} grasp commands; largest fingertip force {:.2} N over {:.1} s of hand time",
-            s.hand.commands, s.hand.max_force_n, s.hand.seconds
+            s.hand.commands,
+            s.hand.max_force_n,
+            s.hand.seconds
         );
     }
-    println!("source: {}", s.source.ended);
+    outln!("source: {}", s.source.ended);
 }

@@ -113,7 +113,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
                     &report.classes,
                     &report.cv.metrics.confusion,
                 )?;
-                println!("  confusion matrix: {}", one.display());
+                outln!("  confusion matrix: {}", one.display());
             }
             subjects.insert(s, report);
         }
@@ -135,7 +135,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
             subjects,
             seconds: t0.elapsed().as_secs_f64(),
         };
-        println!(
+        outln!(
             "mean over {} subjects: window {:.1} %, trial (vote) {:.1} %",
             report.subjects.len(),
             100.0 * report.mean.accuracy_window,
@@ -168,15 +168,15 @@ pub fn run(a: TrainArgs) -> Result<()> {
         &report.cv.metrics.recall,
     );
     if let Some(l) = &report.loso {
-        println!("leave-one-subject-out:");
+        outln!("leave-one-subject-out:");
         for (s, m) in &l.subjects {
-            println!(
+            outln!(
                 "  {s:<12} window {:5.1} %  trial {:5.1} %",
                 100.0 * m.accuracy_window,
                 100.0 * m.accuracy_trial_vote
             );
         }
-        println!(
+        outln!(
             "  {:<12} window {:5.1} %  trial {:5.1} %",
             "mean",
             100.0 * l.mean_accuracy_window,
@@ -193,7 +193,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
 }
 
 fn print_summary(scope: &str, r: &TrainReport, out: &Path) {
-    println!(
+    outln!(
         "{scope}: {} windows, {} trials; grid {} ({} points × {} folds) in {:.1} s → C = 2^{:.1}, γ = 2^{:.1} (CV {:.1} %)",
         r.windows,
         r.trials,
@@ -205,7 +205,7 @@ fn print_summary(scope: &str, r: &TrainReport, out: &Path) {
         r.grid.best.log2_gamma,
         100.0 * r.grid.best.cv_accuracy
     );
-    println!(
+    outln!(
         "  {}-fold grouped CV: window {:.1} %, trial (majority vote) {:.1} %; {} support vectors; model {}",
         r.cv.folds,
         100.0 * r.cv.metrics.accuracy_window,
@@ -214,7 +214,7 @@ fn print_summary(scope: &str, r: &TrainReport, out: &Path) {
         out.display()
     );
     if r.grid.unconverged > 0 {
-        println!(
+        outln!(
             "  note: {} binary SMO runs stopped at the iteration cap",
             r.grid.unconverged
         );
@@ -223,17 +223,17 @@ fn print_summary(scope: &str, r: &TrainReport, out: &Path) {
 
 /// Prints a confusion matrix (rows = true class) with recall per row.
 pub fn print_confusion(classes: &[String], confusion: &[Vec<usize>], recall: &[f64]) {
-    print!("  {:>8} |", "true\\pred");
+    out!("  {:>8} |", "true\\pred");
     for c in classes {
-        print!("{c:>7}");
+        out!("{c:>7}");
     }
-    println!(" | recall");
+    outln!(" | recall");
     for (i, row) in confusion.iter().enumerate() {
-        print!("  {:>9} |", classes[i]);
+        out!("  {:>9} |", classes[i]);
         for v in row {
-            print!("{v:>7}");
+            out!("{v:>7}");
         }
-        println!(" | {:5.1} %", 100.0 * recall[i]);
+        outln!(" | {:5.1} %", 100.0 * recall[i]);
     }
 }
 
