@@ -28,6 +28,11 @@ pub struct GridReport {
     /// The stages of a coarse-to-fine search (empty for an exhaustive grid).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<SearchStage>,
+    /// A coarse-to-fine search's screening points, trained on part of each fold's windows:
+    /// they chose where the search went on, and are not candidates themselves (`table` has
+    /// those).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub screening: Vec<GridPoint>,
 }
 
 /// One stage of a coarse-to-fine search.
@@ -41,6 +46,14 @@ pub struct SearchStage {
     pub seconds: f64,
     /// Binary SMO runs the iteration budget stopped before the tolerance.
     pub budget_stops: usize,
+    /// Its runs trained on every `window_stride`-th training window of each fold (1: all;
+    /// more: a screening stage, whose points are in [`GridReport::screening`]).
+    #[serde(default = "one")]
+    pub window_stride: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// Cross-validated figures at the chosen (C, γ).

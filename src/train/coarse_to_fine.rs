@@ -1,15 +1,20 @@
 //! The default search: coarse to fine over a (C, γ) grid, each SMO run on an iteration
 //! budget.
 //!
-//! 1. **Coarse**: every other value of each axis of the grid (for the libsvm grid, log₂ C =
-//!    −5, −1, …, 15 and log₂ γ = −15, −11, …, 1: 30 of its 110 points).
-//! 2. **Fine**, repeated: the grid neighbours (one step along either axis or both) of the
-//!    leaders not yet evaluated, where the leaders are the points within
+//! 1. **Coarse, screening**: every other value of each axis of the grid (for the libsvm
+//!    grid, log₂ C = −5, −1, …, 15 and log₂ γ = −15, −11, …, 1: 30 of its 110 points),
+//!    each run trained on every other training window of its fold
+//!    ([`super::search::SearchBudget::window_stride`]): a solve costs about a quarter, and
+//!    the ranking is nearly that of all windows, since neighbouring windows of one
+//!    contraction are alike. These points only choose where to look: they are reported apart
+//!    and are never the winner.
+//! 2. **Fine**, repeated, on all windows: first the screening leaders themselves and their
+//!    grid neighbours (one step along either axis or both); then the neighbours, not yet
+//!    evaluated, of the leaders, where the leaders are the points within
 //!    [`LEADER_MARGIN`] of the best so far (at most [`MAX_LEADERS`]). The search stops when
 //!    every neighbour of every leader has been evaluated: the winner is a local optimum of
-//!    the grid, chosen among all evaluated points by the same rule as the exhaustive search
+//!    the grid among all-window points, chosen by the same rule as the exhaustive search
 //!    ([`super::grid::select_best`]).
-//!
 //! 3. **Confirm**: the final leaders again, every run to the tolerance; their converged
 //!    figures replace the budgeted ones before the winner is chosen.
 //!
@@ -19,7 +24,7 @@
 //! over-fitted points at large C (which the exhaustive search spends most of its time on),
 //! and can leave a good large-C point a few tenths of a point below its converged figure,
 //! which is what the confirm stage is for. The chosen point's own figures (the 10-fold
-//! evaluation, the final model) are computed without a budget.
+//! evaluation, the final model) are computed without a budget, on all windows.
 
 use std::path::Path;
 use std::time::Instant;
@@ -42,8 +47,12 @@ const MAX_FINE_STAGES: usize = 8;
 /// What a coarse-to-fine search produced.
 #[derive(Clone, Debug)]
 pub struct CoarseToFine {
-    /// Every evaluated point, coarse first, then each fine stage's.
+    /// Every point evaluated on all training windows (the candidates), in the order the
+    /// stages evaluated them.
     pub points: Vec<GridPoint>,
+    /// A screening coarse stage's points (trained on part of the windows): they chose the
+    /// first fine stage's points. Empty when the coarse stage trained on all windows.
+    pub screening: Vec<GridPoint>,
     /// What each stage evaluated and how long it took.
     pub stages: Vec<SearchStage>,
     /// SMO runs stopped at the solver's own iteration cap.
@@ -53,7 +62,12 @@ pub struct CoarseToFine {
 }
 
 /// Searches the grid `log2_c` × `log2_gamma` (each ascending) coarse to fine over `folds`.
-/// `progress(units_done, leader)` is called as (point, fold) units complete.
+/// The coarse stage trains on every `coarse_window_stride`-th training window of each fold
+/// (1: all; see [`SearchBudget::window_stride`]); with more than 1 its points only screen,
+/// and the first fine stage evaluates its leaders again on all windows, with their
+/// neighbours. It falls back to all windows when a fold would keep fewer than
+/// [`MIN_SCREENING_WINDOWS`] of some class. `progress(units_done, leader)` is called as
+/// (point, fold) units complete.
 #[allow(clippy::too_many_arguments)]
 pub fn search(
     problem: &CvProblem<'_>,
@@ -62,6 +76,7 @@ pub fn search(
     log2_gamma: &[f64],
     eps: f64,
     budget: SearchBudget,
+    coarse_window_stride: usize,
     checkpoint: Option<&Path>,
     progress: &mut dyn FnMut(usize, Option<&GridPoint>),
 ) -> Result<CoarseToFine> {
@@ -71,23 +86,26 @@ pub fn search(
     }
     let coarse = |axis: &[f64]| -> Vec<usize> { (0..axis.len()).step_by(2).collect() };
     let (ci0, gi0) = (coarse(log2_c), coarse(log2_gamma));
-    // Which grid points (γ index, C index) have been evaluated, and their results.
+    // Which grid points (γ index, C index) have been evaluated on all windows, and their
+    // results.
     let mut evaluated = vec![vec![false; log2_c.len()]; log2_gamma.len()];
     let mut points: Vec<GridPoint> = Vec::new();
     let mut index_of: Vec<(usize, usize)> = Vec::new();
+    let mut screening: Vec<GridPoint> = Vec::new();
     let mut stages = Vec::new();
     let mut unconverged = 0;
     let mut pending: Vec<(usize, usize)> = gi0
         .iter()
         .flat_map(|&g| ci0.iter().map(move |&c| (g, c)))
         .collect();
+    let mut stride = screening_stride(problem, folds, coarse_window_stride);
     let mut stage = 0;
     // Every stage runs on the same folds: their front ends are fitted once.
     let mut prepared = PreparedFolds::default();
     while !pending.is_empty() {
         let t = Instant::now();
         let rows = rows_of(&pending, log2_c, log2_gamma);
-        let base = points.len() * folds.k();
+        let base = (points.len() + screening.len()) * folds.k();
         let earlier = select_best(&points).cloned();
         let out = cross_validate_prepared(
             problem,
@@ -95,7 +113,10 @@ pub fn search(
             &mut prepared,
             &rows,
             eps,
-            budget,
+            SearchBudget {
+                window_stride: stride,
+                ..budget
+            },
             checkpoint,
             &mut |done, _, best| {
                 let leader = match (best, earlier.as_ref()) {
@@ -106,12 +127,6 @@ pub fn search(
             },
         )?;
         unconverged += out.unconverged;
-        for p in &out.points {
-            let gi = position(log2_gamma, p.log2_gamma);
-            let ci = position(log2_c, p.log2_c);
-            evaluated[gi][ci] = true;
-            index_of.push((gi, ci));
-        }
         stages.push(SearchStage {
             name: if stage == 0 {
                 "coarse".into()
@@ -121,31 +136,37 @@ pub fn search(
             points: out.points.len(),
             seconds: t.elapsed().as_secs_f64(),
             budget_stops: out.budget_stops,
+            window_stride: stride,
         });
-        points.extend(out.points);
         stage += 1;
+        if stride > 1 {
+            // Screening: its leaders and their neighbours are evaluated next, on all windows.
+            screening = out.points;
+            stride = 1;
+            pending = Vec::new();
+            for p in leaders(&screening) {
+                let at = (
+                    position(log2_gamma, screening[p].log2_gamma),
+                    position(log2_c, screening[p].log2_c),
+                );
+                add_with_neighbours(&mut pending, at, true, &evaluated);
+            }
+            continue;
+        }
+        for p in &out.points {
+            let gi = position(log2_gamma, p.log2_gamma);
+            let ci = position(log2_c, p.log2_c);
+            evaluated[gi][ci] = true;
+            index_of.push((gi, ci));
+        }
+        points.extend(out.points);
         if stage > MAX_FINE_STAGES {
             break;
         }
         // The leaders' neighbours not yet evaluated.
         pending = Vec::new();
-        for &(gi, ci) in leaders(&points).iter().map(|&p| &index_of[p]) {
-            for dg in [-1isize, 0, 1] {
-                for dc in [-1isize, 0, 1] {
-                    let (g, c) = (gi as isize + dg, ci as isize + dc);
-                    if g < 0
-                        || c < 0
-                        || g as usize >= log2_gamma.len()
-                        || c as usize >= log2_c.len()
-                    {
-                        continue;
-                    }
-                    let (g, c) = (g as usize, c as usize);
-                    if !evaluated[g][c] && !pending.contains(&(g, c)) {
-                        pending.push((g, c));
-                    }
-                }
-            }
+        for &at in leaders(&points).iter().map(|&p| &index_of[p]) {
+            add_with_neighbours(&mut pending, at, false, &evaluated);
         }
     }
     // Confirm: the leaders again without a budget (each row's C walked upwards from the
@@ -165,7 +186,9 @@ pub fn search(
             eps,
             SearchBudget::default(),
             checkpoint,
-            &mut |done, _, best| progress(points.len() * folds.k() + done, best),
+            &mut |done, _, best| {
+                progress((points.len() + screening.len()) * folds.k() + done, best)
+            },
         )?;
         unconverged += out.unconverged;
         stages.push(SearchStage {
@@ -173,6 +196,7 @@ pub fn search(
             points: out.points.len(),
             seconds: t.elapsed().as_secs_f64(),
             budget_stops: out.budget_stops,
+            window_stride: 1,
         });
         for q in out.points {
             if let Some(p) = points
@@ -185,10 +209,66 @@ pub fn search(
     }
     Ok(CoarseToFine {
         points,
+        screening,
         stages,
         unconverged,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// Adds to `pending` the grid neighbours of `at` (γ index, C index: one step along either
+/// axis or both), and `at` itself if `itself`, that are not evaluated or pending yet.
+fn add_with_neighbours(
+    pending: &mut Vec<(usize, usize)>,
+    (gi, ci): (usize, usize),
+    itself: bool,
+    evaluated: &[Vec<bool>],
+) {
+    for dg in [-1isize, 0, 1] {
+        for dc in [-1isize, 0, 1] {
+            if (dg, dc) == (0, 0) && !itself {
+                continue;
+            }
+            let (g, c) = (gi as isize + dg, ci as isize + dc);
+            if g < 0 || c < 0 {
+                continue;
+            }
+            let (g, c) = (g as usize, c as usize);
+            let inside = evaluated.get(g).is_some_and(|row| c < row.len());
+            if inside && !evaluated[g][c] && !pending.contains(&(g, c)) {
+                pending.push((g, c));
+            }
+        }
+    }
+}
+
+/// A screening stage keeps at least this many training windows of every class in every
+/// fold, or trains on all of them.
+pub const MIN_SCREENING_WINDOWS: usize = 20;
+
+/// `stride`, or 1 when some fold would keep fewer than [`MIN_SCREENING_WINDOWS`] training
+/// windows of some class with it.
+fn screening_stride(problem: &CvProblem<'_>, folds: &Folds, stride: usize) -> usize {
+    if stride <= 1 {
+        return 1;
+    }
+    let enough = (0..folds.k()).all(|f| {
+        let (train, _) = folds.split(f);
+        let mut kept = vec![0usize; problem.classes];
+        for (i, &w) in train.iter().enumerate() {
+            if i.is_multiple_of(stride) {
+                if let Some(n) = kept.get_mut(problem.y[w]) {
+                    *n += 1;
+                }
+            }
+        }
+        kept.iter().all(|&n| n >= MIN_SCREENING_WINDOWS)
+    });
+    if enough {
+        stride
+    } else {
+        1
+    }
 }
 
 /// Indices into `points` of the leaders: within [`LEADER_MARGIN`] of the best, best first
@@ -261,6 +341,7 @@ mod tests {
             &lg,
             1e-3,
             SearchBudget::default(),
+            1,
             None,
             &mut |_, _| calls += 1,
         )
@@ -336,7 +417,9 @@ mod tests {
                 1e-3,
                 SearchBudget {
                     iterations_per_sample: b,
+                    window_stride: 1,
                 },
+                1,
                 None,
                 &mut |_, _| {},
             )
@@ -347,5 +430,82 @@ mod tests {
         assert_eq!(free.stages.iter().map(|s| s.budget_stops).sum::<usize>(), 0);
         assert!(tight.stages.iter().map(|s| s.budget_stops).sum::<usize>() > 0);
         assert_eq!(tight.unconverged, 0, "budget stops are not solver failures");
+    }
+
+    #[test]
+    fn a_screening_coarse_stage_hands_its_leaders_to_the_fine_stages() {
+        // 4 classes, 48 trials of 8 windows: 4 folds keep 72 training windows a class, 36
+        // of them at a stride of 2.
+        let fx = Fixture::new(5, 4, 48, 8, 8, 0.8);
+        let p = fx.problem();
+        let folds = fx.folds(4, 3);
+        let lc: Vec<f64> = (0..11).map(|i| -5.0 + 2.0 * i as f64).collect();
+        let lg: Vec<f64> = (0..10).map(|i| -15.0 + 2.0 * i as f64).collect();
+        let run = |stride| {
+            search(
+                &p,
+                &folds,
+                &lc,
+                &lg,
+                1e-3,
+                SearchBudget::default(),
+                stride,
+                None,
+                &mut |_, _| {},
+            )
+            .unwrap()
+        };
+        let out = run(2);
+        assert_eq!(out.stages[0].window_stride, 2);
+        assert_eq!(out.screening.len(), 30, "the coarse points screen");
+        assert!(out.stages[1..].iter().all(|s| s.window_stride == 1));
+        // The screening leaders are candidates only once evaluated on all windows.
+        let lead = leaders(&out.screening);
+        assert!(!lead.is_empty());
+        for &l in &lead {
+            let q = &out.screening[l];
+            let full = out
+                .points
+                .iter()
+                .find(|p| (p.log2_c, p.log2_gamma) == (q.log2_c, q.log2_gamma))
+                .expect("a screening leader evaluated again");
+            assert_ne!(
+                full.fold_accuracy, q.fold_accuracy,
+                "trained on other windows"
+            );
+        }
+        // Those figures are the all-window ones: those of a search that never screened, but
+        // for a window a fold where another C walk warm-started the solver.
+        let plain = run(1);
+        let mut common = 0;
+        for q in &out.points {
+            if let Some(r) = plain
+                .points
+                .iter()
+                .find(|r| (r.log2_c, r.log2_gamma) == (q.log2_c, q.log2_gamma))
+            {
+                for (a, b) in q.fold_accuracy.iter().zip(&r.fold_accuracy) {
+                    assert!((a - b).abs() <= 1.01 / 96.0, "{a} vs {b}");
+                }
+                common += 1;
+            }
+        }
+        assert!(common >= 9, "{common} points in common");
+        // The winner is a local optimum of the grid among all-window points.
+        let best = select_best(&out.points).unwrap();
+        let (bg, bc) = (position(&lg, best.log2_gamma), position(&lc, best.log2_c));
+        for g in bg.saturating_sub(1)..=(bg + 1).min(lg.len() - 1) {
+            for c in bc.saturating_sub(1)..=(bc + 1).min(lc.len() - 1) {
+                let q = out
+                    .points
+                    .iter()
+                    .find(|q| q.log2_gamma == lg[g] && q.log2_c == lc[c])
+                    .unwrap_or_else(|| panic!("neighbour ({}, {}) not evaluated", lc[c], lg[g]));
+                assert!(q.cv_accuracy <= best.cv_accuracy + 1e-12);
+            }
+        }
+        // Too few windows a class at that stride: all windows.
+        assert_eq!(screening_stride(&p, &folds, 2), 2);
+        assert_eq!(screening_stride(&p, &folds, 4), 1, "18 windows a class");
     }
 }

@@ -29,6 +29,9 @@ pub struct GridConfig {
     /// training sample if the tolerance is not met by then (the chosen point's evaluation
     /// and final model always run to the tolerance).
     pub iterations_per_sample: usize,
+    /// `fast` only: the coarse stage trains on every n-th training window of each fold
+    /// (1: all) and only screens; its leaders are evaluated again on all windows.
+    pub coarse_window_stride: usize,
 }
 
 /// The built-in grids.
@@ -58,6 +61,7 @@ impl Default for GridConfig {
             seed: 42,
             eps: 1e-3,
             iterations_per_sample: 10,
+            coarse_window_stride: 2,
         }
     }
 }
@@ -77,6 +81,12 @@ impl GridConfig {
             self.iterations_per_sample as f64,
             1.0,
             1e6,
+        )?;
+        range(
+            "grid.coarse_window_stride",
+            self.coarse_window_stride as f64,
+            1.0,
+            64.0,
         )?;
         if self.log2_c.len() > 1000 || self.log2_gamma.len() > 1000 {
             return Err(Error::config("grid", "at most 1000 values per axis"));

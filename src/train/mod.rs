@@ -263,6 +263,7 @@ pub fn train(
             unconverged: search.unconverged,
             table: search.points,
             stages: search.stages,
+            screening: search.screening,
         },
         cv: CvReport {
             folds: grid.eval_folds,
@@ -310,6 +311,7 @@ pub fn train(
 /// What the search stage of training found.
 struct Searched {
     points: Vec<GridPoint>,
+    screening: Vec<GridPoint>,
     stages: Vec<crate::model::report::SearchStage>,
     unconverged: usize,
     seconds: f64,
@@ -335,7 +337,9 @@ fn search(
             grid.eps,
             SearchBudget {
                 iterations_per_sample: Some(grid.iterations_per_sample),
+                window_stride: 1,
             },
+            grid.coarse_window_stride,
             opts.checkpoint.as_deref(),
             &mut |done, best| {
                 bar.set_position(done as u64);
@@ -352,6 +356,7 @@ fn search(
         bar.finish_and_clear();
         return Ok(Searched {
             points: out.points,
+            screening: out.screening,
             stages: out.stages,
             unconverged: out.unconverged,
             seconds: out.seconds,
@@ -390,6 +395,7 @@ fn search(
     bar.finish_and_clear();
     Ok(Searched {
         points: out.points,
+        screening: Vec::new(),
         stages: Vec::new(),
         unconverged: out.unconverged,
         seconds: out.seconds,

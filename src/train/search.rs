@@ -47,14 +47,30 @@ pub fn full_grid(log2_c: &[f64], log2_gamma: &[f64]) -> Vec<GammaRow> {
         .collect()
 }
 
-/// How hard each binary SMO run of a search may work.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// How hard each binary SMO run of a search may work, and on how much of its fold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SearchBudget {
     /// Stop each run after this many iterations per training sample of its class pair and use
     /// the α reached (`None`: run to the tolerance, with only the solver's generous cap). The
     /// iterations a run spends after its decisions have settled move CV accuracy by hundredths
     /// of a point, and they are most of the cost of over-fitted (large C) points.
     pub iterations_per_sample: Option<usize>,
+    /// Train on every `window_stride`-th training window of each fold, in recording order
+    /// (1: all; 0 is taken as 1). The front end is still fitted on all of them, and every
+    /// validation window is scored. With 2, a solve costs about a quarter: a screening
+    /// stage's ranking, not a final figure (neighbouring windows of a contraction are alike,
+    /// so half of them rank (C, γ) much as all of them do).
+    pub window_stride: usize,
+}
+
+impl Default for SearchBudget {
+    /// Every run to the tolerance, on every training window.
+    fn default() -> Self {
+        SearchBudget {
+            iterations_per_sample: None,
+            window_stride: 1,
+        }
+    }
 }
 
 /// Everything a cross-validation run produced.
@@ -121,7 +137,10 @@ pub fn search_fingerprint(
             .f64s(r.log2_c.iter().copied());
     }
     h.f64s([eps])
-        .usizes([budget.iterations_per_sample.map_or(0, |k| k + 1)])
+        .usizes([
+            budget.iterations_per_sample.map_or(0, |k| k + 1),
+            budget.window_stride.max(1),
+        ])
         .bytes(
             serde_json::to_string(problem.preprocess)
                 .unwrap_or_default()
@@ -360,6 +379,7 @@ pub fn cross_validate_prepared(
     // Every pending unit runs side by side (each one's class pairs in parallel too, so the
     // cores stay busy while the last, largest solves finish); this thread records each unit
     // as it completes, in whatever order, into its own slots.
+    let stride = budget.window_stride.max(1);
     let solve_unit = |(f, gi): (usize, usize)| {
         // A unit is pending only in a fold that has pending units, which were prepared.
         let fd = prepared[f]
@@ -376,7 +396,17 @@ pub fn cross_validate_prepared(
         let solved: Vec<(Vec<SolvedPair>, usize, usize)> = pairs
             .par_iter()
             .map(|&(a, b)| {
-                let (idx, sign) = pair_problem(yt, a, b);
+                let (mut idx, mut sign) = pair_problem(yt, a, b);
+                if stride > 1 {
+                    let keep = |i: &usize| i.is_multiple_of(stride);
+                    sign = idx
+                        .iter()
+                        .zip(&sign)
+                        .filter(|(i, _)| keep(i))
+                        .map(|p| *p.1)
+                        .collect();
+                    idx.retain(keep);
+                }
                 let m = idx.len();
                 let kern = match &fd.distances {
                     Some(d) => DenseKernel::rbf_from_distances(d, &idx, gamma),
