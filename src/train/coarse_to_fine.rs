@@ -3,11 +3,11 @@
 //!
 //! 1. **Coarse, screening**: every other value of each axis of the grid (for the libsvm
 //!    grid, log₂ C = −5, −1, …, 15 and log₂ γ = −15, −11, …, 1: 30 of its 110 points),
-//!    each run trained on every other training window of its fold
-//!    ([`super::search::SearchBudget::window_stride`]): a solve costs about a quarter, and
-//!    the ranking is nearly that of all windows, since neighbouring windows of one
-//!    contraction are alike. These points only choose where to look: they are reported apart
-//!    and are never the winner.
+//!    each run trained on every third training window of its fold (`grid.coarse_window_stride`,
+//!    [`super::search::SearchBudget::window_stride`]): a solve costs about a ninth, and the
+//!    ranking is close to that of all windows, since neighbouring windows of one contraction
+//!    are alike. These points only choose where to look: they are reported apart and are
+//!    never the winner.
 //! 2. **Fine**, repeated, on all windows: first the screening leaders themselves and their
 //!    grid neighbours (one step along either axis or both); then the neighbours, not yet
 //!    evaluated, of the leaders, where the leaders are the points within

@@ -61,7 +61,7 @@ impl Default for GridConfig {
             seed: 42,
             eps: 1e-3,
             iterations_per_sample: 10,
-            coarse_window_stride: 2,
+            coarse_window_stride: 3,
         }
     }
 }

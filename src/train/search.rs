@@ -57,9 +57,9 @@ pub struct SearchBudget {
     pub iterations_per_sample: Option<usize>,
     /// Train on every `window_stride`-th training window of each fold, in recording order
     /// (1: all; 0 is taken as 1). The front end is still fitted on all of them, and every
-    /// validation window is scored. With 2, a solve costs about a quarter: a screening
-    /// stage's ranking, not a final figure (neighbouring windows of a contraction are alike,
-    /// so half of them rank (C, γ) much as all of them do).
+    /// validation window is scored. With s, a solve costs about 1/s² of one on all windows:
+    /// a screening stage's ranking, not a final figure (neighbouring windows of a
+    /// contraction are alike, so a third of them rank (C, γ) much as all of them do).
     pub window_stride: usize,
 }
 
