@@ -326,6 +326,26 @@ mod tests {
         Fixture::new(5, 4, 32, 6, 8, 0.8)
     }
 
+    /// The winner of `points`, after checking that every grid neighbour of it (and at least
+    /// four points around it) was evaluated and none is better.
+    fn assert_local_optimum<'a>(points: &'a [GridPoint], lc: &[f64], lg: &[f64]) -> &'a GridPoint {
+        let best = select_best(points).unwrap();
+        let (bg, bc) = (position(lg, best.log2_gamma), position(lc, best.log2_c));
+        let mut neighbours = 0;
+        for g in bg.saturating_sub(1)..=(bg + 1).min(lg.len() - 1) {
+            for c in bc.saturating_sub(1)..=(bc + 1).min(lc.len() - 1) {
+                let q = points
+                    .iter()
+                    .find(|q| q.log2_gamma == lg[g] && q.log2_c == lc[c])
+                    .unwrap_or_else(|| panic!("neighbour ({}, {}) not evaluated", lc[c], lg[g]));
+                assert!(q.cv_accuracy <= best.cv_accuracy + 1e-12);
+                neighbours += 1;
+            }
+        }
+        assert!(neighbours >= 4);
+        best
+    }
+
     #[test]
     fn ends_on_a_local_optimum_of_the_grid_in_fewer_points() {
         let fx = fixture();
@@ -366,22 +386,7 @@ mod tests {
                 assert!((a.log2_c, a.log2_gamma) != (b.log2_c, b.log2_gamma));
             }
         }
-        // Every grid neighbour of the winner was evaluated, and none is better.
-        let best = select_best(&out.points).unwrap();
-        let (bg, bc) = (position(&lg, best.log2_gamma), position(&lc, best.log2_c));
-        let mut neighbours = 0;
-        for g in bg.saturating_sub(1)..=(bg + 1).min(lg.len() - 1) {
-            for c in bc.saturating_sub(1)..=(bc + 1).min(lc.len() - 1) {
-                let q = out
-                    .points
-                    .iter()
-                    .find(|q| q.log2_gamma == lg[g] && q.log2_c == lc[c])
-                    .unwrap_or_else(|| panic!("neighbour ({}, {}) not evaluated", lc[c], lg[g]));
-                assert!(q.cv_accuracy <= best.cv_accuracy + 1e-12);
-                neighbours += 1;
-            }
-        }
-        assert!(neighbours >= 4);
+        let best = assert_local_optimum(&out.points, &lc, &lg);
         // The exhaustive grid on the same folds finds no better point than the local optimum
         // by more than a fold's window or two.
         let full = super::super::search::cross_validate(
@@ -492,18 +497,7 @@ mod tests {
         }
         assert!(common >= 9, "{common} points in common");
         // The winner is a local optimum of the grid among all-window points.
-        let best = select_best(&out.points).unwrap();
-        let (bg, bc) = (position(&lg, best.log2_gamma), position(&lc, best.log2_c));
-        for g in bg.saturating_sub(1)..=(bg + 1).min(lg.len() - 1) {
-            for c in bc.saturating_sub(1)..=(bc + 1).min(lc.len() - 1) {
-                let q = out
-                    .points
-                    .iter()
-                    .find(|q| q.log2_gamma == lg[g] && q.log2_c == lc[c])
-                    .unwrap_or_else(|| panic!("neighbour ({}, {}) not evaluated", lc[c], lg[g]));
-                assert!(q.cv_accuracy <= best.cv_accuracy + 1e-12);
-            }
-        }
+        assert_local_optimum(&out.points, &lc, &lg);
         // Too few windows a class at that stride: all windows.
         assert_eq!(screening_stride(&p, &folds, 2), 2);
         assert_eq!(screening_stride(&p, &folds, 4), 1, "18 windows a class");

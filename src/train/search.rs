@@ -788,29 +788,23 @@ mod tests {
                 log2_c: vec![lc],
             })
             .collect();
-        let budget = SearchBudget::default();
-        let many = cross_validate_rows(
-            &problem,
-            &folds,
-            &rows,
-            1e-3,
-            budget,
-            None,
-            &mut |_, _, _| {},
-        )
-        .unwrap();
-        assert!(many.decisions.is_none(), "a many-point run");
-        for (p, row) in rows.iter().enumerate() {
-            let one = cross_validate_rows(
+        let run = |rows: &[GammaRow]| {
+            let budget = SearchBudget::default();
+            cross_validate_rows(
                 &problem,
                 &folds,
-                std::slice::from_ref(row),
+                rows,
                 1e-3,
                 budget,
                 None,
                 &mut |_, _, _| {},
             )
-            .unwrap();
+            .unwrap()
+        };
+        let many = run(&rows);
+        assert!(many.decisions.is_none(), "a many-point run");
+        for (p, row) in rows.iter().enumerate() {
+            let one = run(std::slice::from_ref(row));
             assert!(one.decisions.is_some(), "a one-point run");
             assert_eq!(one.predictions[0], many.predictions[p], "{row:?}");
             assert_eq!(one.points[0], many.points[p]);
