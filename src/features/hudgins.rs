@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 /// Names of the Hudgins features per channel, in output order.
 pub const HUDGINS_FEATURES: [&str; 4] = ["mav", "zc", "ssc", "wl"];
 
-/// A time-domain set: the first `per_channel` of [`HUDGINS_FEATURES`] for each channel,
+/// A time-domain set: the first `per_channel` of `HUDGINS_FEATURES` (mav, zc, ssc, wl) for each channel,
 /// channel-major, named `<set>.ch<k>.<feature>`. ZC and SSC use no amplitude threshold (the
 /// same definitions as the paper's `zc` and `tp`).
 #[derive(Clone, Debug)]

@@ -39,7 +39,7 @@ pub struct Resolved {
     pub subject: String,
     /// Its calibration.
     pub calibration: Calibration,
-    /// `model (`<subject>`)` or `session (derived from this recording)`.
+    /// ``model (`<subject>`)`` or `session (derived from this recording)`.
     pub origin: String,
 }
 

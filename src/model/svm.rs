@@ -1,5 +1,5 @@
 //! Multi-class RBF-SVM: one-vs-one over all class pairs (as libsvm), each pair solved by
-//! [`super::smo`]; support vectors pooled so prediction evaluates each kernel value once.
+//! [`crate::train::smo`]; support vectors pooled so prediction evaluates each kernel value once.
 
 use serde::{Deserialize, Serialize};
 

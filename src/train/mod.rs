@@ -44,7 +44,7 @@ pub struct TrainOptions {
     pub loso: bool,
     /// Draw a progress bar on stderr.
     pub progress: bool,
-    /// Save the searches' progress here and resume from it (see [`super::checkpoint`]).
+    /// Save the searches' progress here and resume from it (see [`checkpoint`]).
     pub checkpoint: Option<std::path::PathBuf>,
 }
 
