@@ -98,12 +98,14 @@ pub fn search(
         .iter()
         .flat_map(|&g| ci0.iter().map(move |&c| (g, c)))
         .collect();
-    let mut stride = screening_stride(problem, folds, coarse_window_stride);
+    let coarse_stride = screening_stride(problem, folds, coarse_window_stride);
     let mut stage = 0;
     // Every stage runs on the same folds: their front ends are fitted once.
     let mut prepared = PreparedFolds::default();
     while !pending.is_empty() {
         let t = Instant::now();
+        // Only the coarse stage may screen.
+        let stride = if stage == 0 { coarse_stride } else { 1 };
         let rows = rows_of(&pending, log2_c, log2_gamma);
         let base = (points.len() + screening.len()) * folds.k();
         let earlier = select_best(&points).cloned();
@@ -142,7 +144,6 @@ pub fn search(
         if stride > 1 {
             // Screening: its leaders and their neighbours are evaluated next, on all windows.
             screening = out.points;
-            stride = 1;
             pending = Vec::new();
             for p in leaders(&screening) {
                 let at = (
@@ -252,11 +253,15 @@ fn screening_stride(problem: &CvProblem<'_>, folds: &Folds, stride: usize) -> us
     if stride <= 1 {
         return 1;
     }
+    let budget = SearchBudget {
+        window_stride: stride,
+        ..SearchBudget::default()
+    };
     let enough = (0..folds.k()).all(|f| {
         let (train, _) = folds.split(f);
         let mut kept = vec![0usize; problem.classes];
         for (i, &w) in train.iter().enumerate() {
-            if i.is_multiple_of(stride) {
+            if budget.trains_on(i) {
                 if let Some(n) = kept.get_mut(problem.y[w]) {
                     *n += 1;
                 }
@@ -326,6 +331,14 @@ mod tests {
         Fixture::new(5, 4, 32, 6, 8, 0.8)
     }
 
+    /// The libsvm guide's axes: log₂ C = −5, −3, …, 15 and log₂ γ = −15, −13, …, 3.
+    fn libsvm_axes() -> (Vec<f64>, Vec<f64>) {
+        (
+            (0..11).map(|i| -5.0 + 2.0 * i as f64).collect(),
+            (0..10).map(|i| -15.0 + 2.0 * i as f64).collect(),
+        )
+    }
+
     /// The winner of `points`, after checking that every grid neighbour of it (and at least
     /// four points around it) was evaluated and none is better.
     fn assert_local_optimum<'a>(points: &'a [GridPoint], lc: &[f64], lg: &[f64]) -> &'a GridPoint {
@@ -351,8 +364,7 @@ mod tests {
         let fx = fixture();
         let p = fx.problem();
         let folds = fx.folds(4, 3);
-        let lc: Vec<f64> = (0..11).map(|i| -5.0 + 2.0 * i as f64).collect();
-        let lg: Vec<f64> = (0..10).map(|i| -15.0 + 2.0 * i as f64).collect();
+        let (lc, lg) = libsvm_axes();
         let mut calls = 0;
         let out = search(
             &p,
@@ -444,8 +456,7 @@ mod tests {
         let fx = Fixture::new(5, 4, 48, 8, 8, 0.8);
         let p = fx.problem();
         let folds = fx.folds(4, 3);
-        let lc: Vec<f64> = (0..11).map(|i| -5.0 + 2.0 * i as f64).collect();
-        let lg: Vec<f64> = (0..10).map(|i| -15.0 + 2.0 * i as f64).collect();
+        let (lc, lg) = libsvm_axes();
         let run = |stride| {
             search(
                 &p,

@@ -63,6 +63,14 @@ pub struct SearchBudget {
     pub window_stride: usize,
 }
 
+impl SearchBudget {
+    /// Whether the run trains on the training window at `position` in its fold's training
+    /// list ([`Self::window_stride`]).
+    pub fn trains_on(&self, position: usize) -> bool {
+        position.is_multiple_of(self.window_stride.max(1))
+    }
+}
+
 impl Default for SearchBudget {
     /// Every run to the tolerance, on every training window.
     fn default() -> Self {
@@ -379,7 +387,6 @@ pub fn cross_validate_prepared(
     // Every pending unit runs side by side (each one's class pairs in parallel too, so the
     // cores stay busy while the last, largest solves finish); this thread records each unit
     // as it completes, in whatever order, into its own slots.
-    let stride = budget.window_stride.max(1);
     let solve_unit = |(f, gi): (usize, usize)| {
         // A unit is pending only in a fold that has pending units, which were prepared.
         let fd = prepared[f]
@@ -396,17 +403,13 @@ pub fn cross_validate_prepared(
         let solved: Vec<(Vec<SolvedPair>, usize, usize)> = pairs
             .par_iter()
             .map(|&(a, b)| {
-                let (mut idx, mut sign) = pair_problem(yt, a, b);
-                if stride > 1 {
-                    let keep = |i: &usize| i.is_multiple_of(stride);
-                    sign = idx
-                        .iter()
-                        .zip(&sign)
-                        .filter(|(i, _)| keep(i))
-                        .map(|p| *p.1)
-                        .collect();
-                    idx.retain(keep);
-                }
+                let (idx, sign): (Vec<usize>, Vec<f64>) = {
+                    let (idx, sign) = pair_problem(yt, a, b);
+                    idx.into_iter()
+                        .zip(sign)
+                        .filter(|&(i, _)| budget.trains_on(i))
+                        .unzip()
+                };
                 let m = idx.len();
                 let kern = match &fd.distances {
                     Some(d) => DenseKernel::rbf_from_distances(d, &idx, gamma),
