@@ -46,8 +46,9 @@ pub(super) struct Schedule {
 /// (5 760 samples per pair, γ = 2^−9 and 2^−7, C = 2^−5 … 2^15) the search took 137, 117,
 /// 123 and 113 s at 16, 32, 64 and 128 (375 s with nalgebra's Cholesky at 4): SMO there
 /// stalls at a violation of about 1e-2 with 1 700 free multipliers, where a step gains a
-/// factor of ten. Per UCI subject, 16 and 32 left the default training time as it was and
-/// 128 made it 20–30 % slower (steps on a few hundred free multipliers do not pay as often).
+/// factor of ten. Per UCI subject, 128 made the default training 20–30 % slower (steps on a
+/// few hundred free multipliers do not pay as often); at 16 and 32, female_1 and male_2 were
+/// as fast or faster, and female_2 2 s slower through its search's path (`docs/training.md`).
 const FACTOR_AFTER_SUCCESS: f64 = 32.0;
 /// The lowest factor, after tries that were not kept.
 const FACTOR_MIN: f64 = 1.0 / 16.0;
