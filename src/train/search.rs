@@ -448,6 +448,7 @@ pub fn cross_validate_prepared(
                     per_c.push((a, b, sv, coef, sol.rho));
                     prev = Some(sol);
                 }
+                kern.recycle();
                 (per_c, stuck, stopped)
             })
             .collect();
@@ -558,6 +559,7 @@ pub fn cross_validate_prepared(
         }
         Ok(())
     })?;
+    smo::release_buffers();
     Ok(CvOutcome {
         points: points_from(&correct, &fold_sizes, k, &rows),
         predictions,

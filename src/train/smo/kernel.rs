@@ -67,6 +67,24 @@ impl Distances {
     }
 }
 
+thread_local! {
+    /// The buffer of the last kernel this thread recycled.
+    static SPARE: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// Frees this thread's recycled buffer.
+pub(super) fn release_spare() {
+    SPARE.take();
+}
+
+/// `len` zeros, in this thread's recycled buffer if it has one.
+fn zeroed_buffer(len: usize) -> Vec<f32> {
+    let mut data = SPARE.take();
+    data.clear();
+    data.resize(len, 0.0);
+    data
+}
+
 /// A dense symmetric kernel matrix over the training set, row-major, stored in `f32` to
 /// halve memory (the solver accumulates in `f64`).
 #[derive(Clone, Debug)]
@@ -99,7 +117,7 @@ impl DenseKernel {
         let (flat, dim) = rounded_rows(rows);
         let blocked = Blocked::new(&flat, dim);
         let isa = Isa::detect();
-        let mut data = vec![0f32; n * n];
+        let mut data = zeroed_buffer(n * n);
         if dim == 0 {
             data.fill(1.0);
         } else {
@@ -124,7 +142,7 @@ impl DenseKernel {
                 _ => runs.push((at, j, 1)),
             }
         }
-        let mut data = vec![0f32; n * n];
+        let mut data = zeroed_buffer(n * n);
         for (out, &i) in data.chunks_exact_mut(n.max(1)).zip(idx) {
             let src = distances.row(i);
             for &(at, from, len) in &runs {
@@ -133,6 +151,19 @@ impl DenseKernel {
             kernel_from_distances(distances.isa, out, gamma);
         }
         DenseKernel { n, data }
+    }
+
+    /// Gives the matrix's buffer to this thread for its next [`DenseKernel::rbf`] or
+    /// [`DenseKernel::rbf_from_distances`]: a search builds one kernel per class pair and γ
+    /// (133 MB each for a pooled UCI fold), and fresh pages for each cost more than filling
+    /// them.
+    pub fn recycle(self) {
+        let spare = SPARE.take();
+        SPARE.set(if spare.capacity() > self.data.capacity() {
+            spare
+        } else {
+            self.data
+        });
     }
 
     /// Wraps row-major `data` of an `n × n` matrix.

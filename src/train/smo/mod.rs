@@ -48,6 +48,8 @@ pub struct SmoSolution {
     pub c: f64,
     /// y ∘ (Qα − e) at `alpha`, every sample's (what [`solve_from`] starts from).
     pub yg: Vec<f64>,
+    /// The last Newton step's factored system, which [`solve_from`] starts from.
+    newton: newton::Carry,
 }
 
 const TAU: f64 = 1e-12;
@@ -86,7 +88,7 @@ fn dot_f32_f64(a: &[f32], b: &[f64]) -> f64 {
 /// outside the working set go stale and are rebuilt from the kernel rows before the solution
 /// is declared optimal, so shrinking changes the speed, never the stopping criterion.
 pub fn solve(k: &DenseKernel, y: &[f64], p: SmoParams, warm: Option<&[f64]>) -> SmoSolution {
-    solve_inner(k, y, p, warm, None)
+    solve_inner(k, y, p, warm, None, &newton::Carry::empty())
 }
 
 /// [`solve`] warm-started from `prev`, a solution of the same problem (same kernel and
@@ -120,10 +122,10 @@ pub fn solve_from(k: &DenseKernel, y: &[f64], p: SmoParams, prev: &SmoSolution) 
             .map(|(g, y)| s * (g + y) - y)
             .collect();
         if objective(&alpha, &yg) < objective(&prev.alpha, &prev.yg) {
-            return solve_inner(k, y, p, Some(&alpha), Some(&yg));
+            return solve_inner(k, y, p, Some(&alpha), Some(&yg), &prev.newton);
         }
     }
-    solve_inner(k, y, p, Some(&prev.alpha), Some(&prev.yg))
+    solve_inner(k, y, p, Some(&prev.alpha), Some(&prev.yg), &prev.newton)
 }
 
 fn solve_inner(
@@ -132,6 +134,7 @@ fn solve_inner(
     p: SmoParams,
     warm: Option<&[f64]>,
     warm_yg: Option<&[f64]>,
+    carry: &newton::Carry,
 ) -> SmoSolution {
     let n = k.len();
     let c = p.c;
@@ -164,7 +167,7 @@ fn solve_inner(
     let mut compactions = 0;
     let mut unshrunk = false;
     let mut counter = SHRINK_EVERY.min(n).max(1);
-    let mut newton = newton::Schedule::new();
+    let mut newton = newton::Schedule::new(carry);
     let periodic = p.shrinking || p.newton;
     while iterations < p.max_iter {
         // (Counted only when something is periodic: otherwise it would run below zero.)
@@ -172,7 +175,7 @@ fn solve_inner(
             counter -= 1;
         }
         if p.newton {
-            newton.iterated(w.active);
+            newton.iterated(w.active, w.crossed);
         }
         let due = periodic && counter == 0;
         if due {
@@ -195,7 +198,7 @@ fn solve_inner(
             }
         }
         if due && p.newton {
-            newton.maybe_step(&mut w, c);
+            newton.maybe_step(&mut w, k, c);
         }
         let Some(pair) = w.select(p.eps) else {
             if w.active < n {
@@ -218,6 +221,7 @@ fn solve_inner(
     if w.len() < n {
         w.rebuild_outside(k, y, &alpha, &mut yg);
     }
+    w.recycle();
     // ρ: the average of yᵢGᵢ over free vectors, else the middle of the feasible interval.
     let (mut ub, mut lb, mut sum_free, mut n_free) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
     for t in 0..n {
@@ -256,9 +260,26 @@ fn solve_inner(
         converged,
         compactions,
         newton_steps: newton.taken,
+        newton: newton.into_carry(),
         yg,
         c,
     }
+}
+
+/// Frees the kernel buffers every thread of the global pool keeps for reuse
+/// ([`DenseKernel::recycle`], compactions): for the end of a search.
+pub fn release_buffers() {
+    rayon::broadcast(|_| {
+        SPARE_KERNEL.take();
+        kernel::release_spare();
+    });
+    SPARE_KERNEL.take();
+    kernel::release_spare();
+}
+
+thread_local! {
+    /// The buffer of the last compacted kernel this thread dropped.
+    static SPARE_KERNEL: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 /// Iterations between two shrinking passes (libsvm's `min(l, 1000)`).
@@ -317,6 +338,8 @@ struct Work<'k> {
     /// Whether each sample is active, and how many are.
     is_active: Vec<bool>,
     active: usize,
+    /// How many of the last step's pair entered or left the free set.
+    crossed: usize,
 }
 
 impl<'k> Work<'k> {
@@ -343,6 +366,7 @@ impl<'k> Work<'k> {
             low,
             is_active: vec![true; n],
             active: n,
+            crossed: 0,
         }
     }
 
@@ -376,35 +400,75 @@ impl<'k> Work<'k> {
         }
     }
 
-    /// The active samples become the working set, with a copy of their kernel.
+    /// The active samples become the working set, with a copy of their kernel: made in
+    /// place from a compacted one, and into this thread's spare buffer from the caller's
+    /// (a pooled problem compacts thousands of times, and fresh pages for each copy cost
+    /// more than the copy).
     fn compact(self, alpha: &mut [f64], yg: &mut [f64]) -> Self {
         self.write_back(alpha, yg);
         let keep: Vec<usize> = (0..self.len()).filter(|&l| self.is_active[l]).collect();
         let m = keep.len();
-        let old = self.kernel();
-        let mut data = vec![0f32; m * m];
-        for (row, &a) in data.chunks_exact_mut(m.max(1)).zip(&keep) {
-            let src = old.row(a);
-            for (v, &b) in row.iter_mut().zip(&keep) {
-                *v = src[b];
-            }
-        }
         let pick = |v: &[f64]| keep.iter().map(|&l| v[l]).collect::<Vec<f64>>();
         let pick_b = |v: &[bool]| keep.iter().map(|&l| v[l]).collect::<Vec<bool>>();
+        let ids = keep.iter().map(|&l| self.ids[l]).collect();
+        let (y, alpha, yg, diag) = (
+            pick(&self.y),
+            pick(&self.alpha),
+            pick(&self.yg),
+            pick(&self.diag),
+        );
+        let (up, low) = (pick_b(&self.up), pick_b(&self.low));
+        let (sel_up, sel_low) = (pick_b(&self.sel_up), pick_b(&self.sel_low));
+        let data = match self.kernel {
+            WorkKernel::Compact(DenseKernel { n, mut data }) => {
+                // Entry (r, c) moves from (keep[r], keep[c]): to an index no larger than its
+                // own, and after every entry before it was read, since `keep` ascends.
+                for (r, &a) in keep.iter().enumerate() {
+                    for (col, &b) in keep.iter().enumerate() {
+                        data[r * m + col] = data[a * n + b];
+                    }
+                }
+                data.truncate(m * m);
+                data
+            }
+            WorkKernel::Full(k) => {
+                let mut data = SPARE_KERNEL.take();
+                data.clear();
+                data.reserve(m * m);
+                for &a in &keep {
+                    let src = k.row(a);
+                    data.extend(keep.iter().map(|&b| src[b]));
+                }
+                data
+            }
+        };
         Work {
             isa: self.isa,
-            ids: keep.iter().map(|&l| self.ids[l]).collect(),
+            ids,
             kernel: WorkKernel::Compact(DenseKernel { n: m, data }),
-            y: pick(&self.y),
-            alpha: pick(&self.alpha),
-            yg: pick(&self.yg),
-            diag: pick(&self.diag),
-            up: pick_b(&self.up),
-            low: pick_b(&self.low),
-            sel_up: pick_b(&self.sel_up),
-            sel_low: pick_b(&self.sel_low),
+            y,
+            alpha,
+            yg,
+            diag,
+            up,
+            low,
+            sel_up,
+            sel_low,
             is_active: vec![true; m],
             active: m,
+            crossed: 0,
+        }
+    }
+
+    /// Gives a compacted kernel's buffer to this thread's spare, for the next compaction.
+    fn recycle(self) {
+        if let WorkKernel::Compact(k) = self.kernel {
+            let spare = SPARE_KERNEL.take();
+            SPARE_KERNEL.set(if spare.capacity() > k.data.capacity() {
+                spare
+            } else {
+                k.data
+            });
         }
     }
 
@@ -420,6 +484,7 @@ impl<'k> Work<'k> {
     ) -> Self {
         self.write_back(alpha, yg);
         self.rebuild_outside(k, y, alpha, yg);
+        self.recycle();
         Work::full(k, y, alpha, yg, c)
     }
 
@@ -544,6 +609,9 @@ impl<'k> Work<'k> {
         }
         alpha[i] = ai;
         alpha[j] = aj;
+        let free = |a: f64| a > 0.0 && a < c;
+        self.crossed =
+            usize::from(free(old_ai) != free(ai)) + usize::from(free(old_aj) != free(aj));
         for t in [i, j] {
             self.up[t] = in_up(alpha[t], y[t], c);
             self.low[t] = in_low(alpha[t], y[t], c);

@@ -309,3 +309,37 @@ fn a_kernel_from_cached_distances_is_the_kernel_of_the_rows_to_the_bit() {
         }
     }
 }
+
+#[test]
+fn compacting_twice_keeps_each_kept_samples_kernel_entries() {
+    // The first compaction copies from the caller's kernel, the second compacts its own
+    // buffer in place.
+    let n = 37;
+    let k = DenseKernel::from_fn(n, |i, j| ((i * 31 + j * 17) % 101) as f64 / 100.0);
+    let (y, alpha, yg) = (vec![1.0; n], vec![0.0; n], vec![-1.0; n]);
+    let (mut a, mut g) = (alpha.clone(), yg.clone());
+    let mut w = Work::full(&k, &y, &alpha, &yg, 1.0);
+    for dropped in [[3usize, 5, 30], [0, 1, 20]] {
+        for l in dropped {
+            w.is_active[l] = false;
+            w.active -= 1;
+        }
+        w = w.compact(&mut a, &mut g);
+        let m = w.len();
+        for r in 0..m {
+            for col in 0..m {
+                assert_eq!(w.kernel().row(r)[col], k.row(w.ids[r])[w.ids[col]]);
+            }
+        }
+    }
+    assert_eq!(w.len(), n - 6);
+    // Its buffer becomes this thread's spare, which the next compaction from a full kernel
+    // fills from empty.
+    w.recycle();
+    let mut w = Work::full(&k, &y, &alpha, &yg, 1.0);
+    w.is_active[36] = false;
+    w.active -= 1;
+    let w = w.compact(&mut a, &mut g);
+    assert_eq!(w.kernel().row(35)[0], k.row(35)[0]);
+    assert_eq!(w.kernel().data.len(), 36 * 36);
+}
