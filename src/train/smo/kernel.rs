@@ -72,6 +72,19 @@ thread_local! {
     static SPARE: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
+/// Keeps the larger of `spare`'s buffer and `data` in `spare` (this thread's).
+pub(super) fn keep_larger(
+    spare: &'static std::thread::LocalKey<std::cell::Cell<Vec<f32>>>,
+    data: Vec<f32>,
+) {
+    let old = spare.take();
+    spare.set(if old.capacity() > data.capacity() {
+        old
+    } else {
+        data
+    });
+}
+
 /// Frees this thread's recycled buffer.
 pub(super) fn release_spare() {
     SPARE.take();
@@ -158,12 +171,7 @@ impl DenseKernel {
     /// (133 MB each for a pooled UCI fold), and fresh pages for each cost more than filling
     /// them.
     pub fn recycle(self) {
-        let spare = SPARE.take();
-        SPARE.set(if spare.capacity() > self.data.capacity() {
-            spare
-        } else {
-            self.data
-        });
+        keep_larger(&SPARE, self.data);
     }
 
     /// Wraps row-major `data` of an `n × n` matrix.

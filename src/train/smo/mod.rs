@@ -463,12 +463,7 @@ impl<'k> Work<'k> {
     /// Gives a compacted kernel's buffer to this thread's spare, for the next compaction.
     fn recycle(self) {
         if let WorkKernel::Compact(k) = self.kernel {
-            let spare = SPARE_KERNEL.take();
-            SPARE_KERNEL.set(if spare.capacity() > k.data.capacity() {
-                spare
-            } else {
-                k.data
-            });
+            kernel::keep_larger(&SPARE_KERNEL, k.data);
         }
     }
 

@@ -311,8 +311,7 @@ impl FreeSystem {
     /// factored again.
     fn remove(&mut self, positions: &[usize]) -> bool {
         let (p, r) = (self.ids.len(), self.removed.len());
-        let added = p - self.base;
-        if (added + r + positions.len()) as f64 > CHANGED_BEFORE_REFACTOR * self.base as f64 {
+        if !self.updatable(r + positions.len()) {
             return false;
         }
         let e = Mat::<f64>::from_fn(p, positions.len(), |i, j| {
@@ -389,23 +388,21 @@ impl Work<'_> {
             .take()
             .and_then(|s| s.update(full, &free_ids))
             .or_else(|| FreeSystem::factor(full, &free_ids));
-        // Samples put on a bound (local index), and their change of β.
+        // Samples put on a bound (local index), and their change of β; and per local index,
+        // whether it is one of them.
         let mut bounded: Vec<(usize, f64)> = Vec::new();
+        let mut on_bound = vec![false; self.len()];
         // The last solved round's whole move: the samples put on bounds before it, and its
         // step of the others (balanced: Σ Δβ = 0).
         let mut moves: Vec<(usize, f64)> = Vec::new();
         for _ in 0..ROUNDS {
             if sys.is_none() {
-                // Too many changes for the last factor: the free samples left, afresh.
+                // Too many changes for the last factor: the free samples not yet put on a
+                // bound, afresh.
                 let ids: Vec<usize> = free_ids
                     .iter()
                     .copied()
-                    .filter(|&g| {
-                        let l = local[g];
-                        self.alpha[l] > 0.0
-                            && self.alpha[l] < c
-                            && !bounded.iter().any(|b| b.0 == l)
-                    })
+                    .filter(|&g| !on_bound[local[g]])
                     .collect();
                 if ids.len() < 2 {
                     break;
@@ -460,6 +457,9 @@ impl Work<'_> {
             }
             if out.is_empty() {
                 break;
+            }
+            for &(l, _) in &out {
+                on_bound[l] = true;
             }
             bounded.extend(out);
             if let Some(s) = sys.as_mut() {
