@@ -80,6 +80,11 @@ impl Blocked {
     pub fn count(&self) -> usize {
         self.count
     }
+
+    /// Values per vector.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
 }
 
 #[inline(always)]
@@ -113,8 +118,17 @@ impl Sweep {
 }
 
 /// ‖x − sv‖² in `f32` for the [`LANES`] vectors of one block (padding lanes included).
+///
+/// With `FMA` (instantiated only inside functions compiled for AVX2 and FMA) the explicit
+/// AVX2 body runs ([`block_distances_avx2`]).
 #[inline(always)]
 fn block_distances<const FMA: bool>(x: &[f64], block: &[f32]) -> [f32; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if FMA {
+        // SAFETY: `FMA` is true only in the `*_avx2` and `*_avx512` entry points, whose
+        // callers have checked that the CPU has AVX2 and FMA.
+        return unsafe { block_distances_avx2(x, block) };
+    }
     // Two accumulators per lane (even and odd components): with one, each lane's chain of
     // dependent multiply-adds, not the arithmetic, would set the pace.
     let mut even = [0.0f32; LANES];
@@ -141,6 +155,44 @@ fn block_distances<const FMA: bool>(x: &[f64], block: &[f32]) -> [f32; LANES] {
         even[l] += odd[l];
     }
     even
+}
+
+/// [`block_distances`] in AVX2 registers: the 64 lanes' sums in 8 registers, one chain of
+/// multiply-adds per register and component, 8 independent chains (enough to hide the
+/// multiply-add latency), and nothing spills. The plain loop's even and odd sums would take
+/// 16 registers, all AVX2 has, and the compiler kept them on the stack. The sum over the
+/// components runs in order, so the values differ from the portable loop's in the last
+/// bits; every AVX2 path (kernel rows, cached distances, training kernels) shares this one,
+/// and so do the AVX-512 entry points (this machine has no AVX-512 to measure a wider body
+/// on).
+///
+/// # Safety
+/// The CPU has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn block_distances_avx2(x: &[f64], block: &[f32]) -> [f32; LANES] {
+    use std::arch::x86_64::*;
+    let dim = x.len();
+    assert!(
+        block.len() >= dim * LANES,
+        "a block holds dim × LANES values"
+    );
+    let mut acc = [_mm256_setzero_ps(); LANES / 8];
+    for (j, &xj) in x.iter().enumerate() {
+        let xj = _mm256_set1_ps(xj as f32);
+        // SAFETY: lanes 8v..8v + 8 ≤ 64 of component row j < dim (asserted above).
+        let col = block.as_ptr().add(j * LANES);
+        for (v, a) in acc.iter_mut().enumerate() {
+            let d = _mm256_sub_ps(xj, _mm256_loadu_ps(col.add(8 * v)));
+            *a = _mm256_fmadd_ps(d, d, *a);
+        }
+    }
+    let mut d = [0.0f32; LANES];
+    for (v, a) in acc.iter().enumerate() {
+        _mm256_storeu_ps(d.as_mut_ptr().add(8 * v), *a);
+    }
+    d
 }
 
 /// exp(−γ‖x − sv‖²) for the (up to) [`LANES`] vectors of one block into `out`.
@@ -197,6 +249,58 @@ fn row_generic<const FMA: bool>(
             &mut out[b * LANES..end],
         );
     }
+}
+
+/// [`row_generic`] for several inputs at once (`xs` row-major, `svs.dim` apart; row `r`'s
+/// values into `out[r · stride..][..svs.count]`): each block of support vectors is read
+/// once for all of them while it is in L1, instead of once per input from wherever the
+/// whole set fits.
+#[inline(always)]
+fn rows_generic<const FMA: bool>(
+    xs: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f32],
+    stride: usize,
+    first_block: usize,
+) {
+    let dim = svs.dim.max(1);
+    let per_block = LANES * dim;
+    let count = svs.count;
+    for b in first_block..count.div_ceil(LANES) {
+        let block = &svs.data[b * per_block..(b + 1) * per_block];
+        let (start, end) = (b * LANES, count.min((b + 1) * LANES));
+        for (r, x) in xs.chunks_exact(dim).enumerate() {
+            let at = r * stride;
+            block_kernel::<FMA>(x, block, gamma as f32, &mut out[at + start..at + end]);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn rows_avx2(
+    xs: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f32],
+    stride: usize,
+    first: usize,
+) {
+    rows_generic::<true>(xs, svs, gamma, out, stride, first)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+unsafe fn rows_avx512(
+    xs: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f32],
+    stride: usize,
+    first: usize,
+) {
+    rows_generic::<true>(xs, svs, gamma, out, stride, first)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -280,6 +384,63 @@ pub fn kernel_row_with(
     }
 }
 
+/// Inputs per call of [`kernel_rows_with`] that keep the work per support vector read
+/// high while the rows written stay in L2 (8 rows of 17 280 values: 550 KB).
+pub const ROWS_AT_ONCE: usize = 8;
+
+/// [`kernel_row_with`] for several inputs (`xs` row-major, `dim` values each; best in
+/// groups of [`ROWS_AT_ONCE`]): input `r`'s kernel row into `out[r · stride..][..count]`,
+/// the same values to the bit. Allocates nothing.
+///
+/// # Panics
+/// If `xs` is not a whole number of inputs or `out` is too short for them.
+pub fn kernel_rows_with(
+    isa: Isa,
+    xs: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f32],
+    stride: usize,
+) {
+    kernel_rows_from(isa, xs, svs, gamma, out, stride, 0)
+}
+
+/// [`kernel_rows_with`] for the support vectors from `first` on only (rounded down to a
+/// multiple of [`LANES`]; the values before it in `out` are left as they are): for a
+/// symmetric matrix, whose lower triangle is a copy of the upper.
+///
+/// # Panics
+/// As [`kernel_rows_with`].
+pub fn kernel_rows_from(
+    isa: Isa,
+    xs: &[f64],
+    svs: &Blocked,
+    gamma: f64,
+    out: &mut [f32],
+    stride: usize,
+    first: usize,
+) {
+    let dim = svs.dim.max(1);
+    let rows = xs.len() / dim;
+    assert!(
+        xs.len().is_multiple_of(dim)
+            && stride >= svs.count
+            && (rows == 0 || out.len() >= (rows - 1) * stride + svs.count),
+        "kernel rows: {} values for inputs of {dim}, {} out for stride {stride}",
+        xs.len(),
+        out.len()
+    );
+    let first = first / LANES;
+    match isa.or_portable() {
+        // SAFETY (both): `or_portable` has just checked that the CPU has the features.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { rows_avx512(xs, svs, gamma, out, stride, first) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2Fma => unsafe { rows_avx2(xs, svs, gamma, out, stride, first) },
+        _ => rows_generic::<false>(xs, svs, gamma, out, stride, first),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -351,6 +512,26 @@ mod tests {
                     let mut back = vec![0.0f32; count];
                     kernel_row_with(isa, &x, &blocked, gamma, &mut back, Sweep::Backward);
                     assert_eq!(out, back, "{isa:?}: the sweep direction changes no value");
+                    // Three inputs at once, x second, rows 7 values apart past the count.
+                    let others: Vec<f64> = (0..2 * dim).map(|_| 3.0 * rng.normal()).collect();
+                    let xs = [&others[..dim], &x[..], &others[dim..]].concat();
+                    let stride = count + 7;
+                    let mut rows = vec![f32::NAN; 3 * stride];
+                    kernel_rows_with(isa, &xs, &blocked, gamma, &mut rows, stride);
+                    for (r, input) in xs.chunks_exact(dim).enumerate() {
+                        let mut one = vec![0.0f32; count];
+                        kernel_row_with(isa, input, &blocked, gamma, &mut one, Sweep::Forward);
+                        let got = &rows[r * stride..r * stride + count];
+                        assert_eq!(
+                            got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                            one.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                            "{isa:?}: input {r} of three is its own kernel row"
+                        );
+                        if r < 2 {
+                            let gap = &rows[r * stride + count..(r + 1) * stride];
+                            assert!(gap.iter().all(|v| v.is_nan()), "{isa:?}: the gap is kept");
+                        }
+                    }
                 }
             }
         }

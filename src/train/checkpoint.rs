@@ -21,10 +21,10 @@ pub const CHECKPOINT_VERSION: u32 = 1;
 /// Revision of the code that computes a unit's results: the SMO solver and prediction. Bump
 /// it with any change that can move a single prediction (3: folds are decided by the
 /// shipped compiled classifier; 4: training kernels in `f32` through the SIMD kernel row;
-/// 5: Newton steps in the solver); a
-/// search saved by another revision is then started afresh
-/// instead of being mixed with this revision's units.
-pub const RESULTS_REVISION: u32 = 5;
+/// 5: Newton steps in the solver; 6: AVX2 distances summed in component order); a search
+/// saved by another revision is then started afresh instead of being mixed with this
+/// revision's units.
+pub const RESULTS_REVISION: u32 = 6;
 
 /// The results of one (fold, γ) unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

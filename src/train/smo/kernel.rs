@@ -120,12 +120,16 @@ impl DenseKernel {
         DenseKernel { n, data }
     }
 
-    /// The RBF kernel exp(−γ‖xᵢ − xⱼ‖²) of `rows` (each `dim` long), one row at a time
-    /// through the prediction's SIMD kernel row ([`crate::model::rbf::kernel_row`]: `f32`
-    /// distances and exp, as the matrix is stored). The inputs are rounded to `f32` first, so
-    /// the matrix is exactly symmetric.
+    /// The RBF kernel exp(−γ‖xᵢ − xⱼ‖²) of `rows` (each `dim` long), [`ROWS_AT_ONCE`] rows
+    /// at a time through the prediction's SIMD kernel rows
+    /// ([`crate::model::rbf::kernel_rows_from`]: `f32` distances and exp, as the matrix is
+    /// stored). The inputs are rounded to `f32` first, so the matrix is exactly symmetric:
+    /// each row is computed from the block of columns holding its diagonal on, and the rest
+    /// copied from the rows above.
+    ///
+    /// [`ROWS_AT_ONCE`]: crate::model::rbf::ROWS_AT_ONCE
     pub fn rbf(rows: &[&[f64]], gamma: f64) -> Self {
-        use crate::model::rbf::{kernel_row_with, Blocked, Sweep};
+        use crate::model::rbf::{kernel_rows_from, Blocked, LANES, ROWS_AT_ONCE};
         let n = rows.len();
         let (flat, dim) = rounded_rows(rows);
         let blocked = Blocked::new(&flat, dim);
@@ -133,9 +137,28 @@ impl DenseKernel {
         let mut data = zeroed_buffer(n * n);
         if dim == 0 {
             data.fill(1.0);
-        } else {
-            for (x, out) in flat.chunks_exact(dim).zip(data.chunks_exact_mut(n)) {
-                kernel_row_with(isa, x, &blocked, gamma, out, Sweep::Forward);
+            return DenseKernel { n, data };
+        }
+        for (g, (xs, out)) in flat
+            .chunks(ROWS_AT_ONCE * dim)
+            .zip(data.chunks_mut(ROWS_AT_ONCE * n))
+            .enumerate()
+        {
+            kernel_rows_from(isa, xs, &blocked, gamma, out, n, g * ROWS_AT_ONCE);
+        }
+        // Row r was computed from column start(r) on (its group's first row, rounded down
+        // to a block), which is at most r: the columns before it come from column r of the
+        // rows above, which were computed there. In tiles, to read the rows above in runs.
+        const TILE: usize = 64;
+        let start = |r: usize| r / ROWS_AT_ONCE * ROWS_AT_ONCE / LANES * LANES;
+        for r0 in (0..n).step_by(TILE) {
+            let last = (r0 + TILE).min(n) - 1;
+            for c0 in (0..start(last)).step_by(TILE) {
+                for r in r0..(r0 + TILE).min(n) {
+                    for c in c0..(c0 + TILE).min(start(r)) {
+                        data[r * n + c] = data[c * n + r];
+                    }
+                }
             }
         }
         DenseKernel { n, data }

@@ -287,7 +287,9 @@ fn newton_steps_reach_the_same_optimum_in_fewer_iterations() {
 #[test]
 fn a_kernel_from_cached_distances_is_the_kernel_of_the_rows_to_the_bit() {
     let mut rng = crate::rng::Rng::new(5);
-    let (n, dim) = (90, 7);
+    // About 140 samples in the subset: rows past the first block of columns, whose lower
+    // part `rbf` copies from the rows above instead of computing it.
+    let (n, dim) = (300, 7);
     let x: Vec<Vec<f64>> = (0..n)
         .map(|_| (0..dim).map(|_| 2.0 * rng.normal()).collect())
         .collect();
