@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::preprocess::Preprocessor;
 use super::probability::{Coupling, PairSigmoids};
+use super::rbf::ROWS_AT_ONCE;
 use super::svm::{CompiledSvm, SvmModel};
 use crate::error::{Error, Result};
 use crate::isa::Isa;
@@ -90,7 +91,7 @@ impl Classifier {
             probability: self.probability.clone(),
             pairs: self.svm.machines.iter().map(|m| (m.pos, m.neg)).collect(),
             coupling: Coupling::new(classes),
-            reduced: vec![0.0; self.preprocess.output_len()],
+            reduced: vec![0.0; ROWS_AT_ONCE * self.preprocess.output_len()],
             scratch: vec![0.0; self.preprocess.scaler.len()],
             classes,
         }
@@ -126,8 +127,9 @@ pub struct CompiledClassifier {
 impl CompiledClassifier {
     /// The class of a raw feature vector (overwritten by its scaled form).
     pub fn predict(&mut self, features: &mut [f64]) -> usize {
-        self.preprocess.apply(features, &mut self.reduced);
-        self.svm.predict(&self.reduced)
+        let reduced = &mut self.reduced[..self.preprocess.output_len()];
+        self.preprocess.apply(features, reduced);
+        self.svm.predict(reduced)
     }
 
     /// The class of a raw feature vector (left unchanged).
@@ -167,13 +169,52 @@ impl CompiledClassifier {
 
     /// The class of every row of a raw feature matrix.
     pub fn predict_rows(&mut self, x: ArrayView2<'_, f64>) -> Vec<usize> {
-        x.rows()
-            .into_iter()
-            .map(|r| match r.as_slice() {
-                Some(s) => self.predict_row(s),
-                None => self.predict_row(&r.to_vec()),
-            })
-            .collect()
+        let mut classes = Vec::with_capacity(x.nrows());
+        self.predict_each(x, |_, class, _| classes.push(class));
+        classes
+    }
+
+    /// Predicts every row of a raw feature matrix as [`Self::predict_row`] would, to the bit,
+    /// calling `each(row, class, decisions)` in row order. Rows go through the SVM in groups
+    /// ([`CompiledSvm::predict_each`]), which reads the support vectors once per group.
+    /// Allocates nothing.
+    ///
+    /// # Panics
+    /// If the rows are not as wide as the classifier's input.
+    pub fn predict_each(
+        &mut self,
+        x: ArrayView2<'_, f64>,
+        mut each: impl FnMut(usize, usize, &[f64]),
+    ) {
+        assert_eq!(x.ncols(), self.scratch.len(), "features per row");
+        let out = self.preprocess.output_len();
+        if out == 0 {
+            // Nothing to group (a model `validate` rejects): one at a time.
+            for (i, row) in x.rows().into_iter().enumerate() {
+                self.scratch.iter_mut().zip(row).for_each(|(s, &v)| *s = v);
+                let mut buf = std::mem::take(&mut self.scratch);
+                let class = self.predict(&mut buf);
+                self.scratch = buf;
+                each(i, class, self.svm.decisions());
+            }
+            return;
+        }
+        let mut first = 0;
+        while first < x.nrows() {
+            let group = (x.nrows() - first).min(ROWS_AT_ONCE);
+            for (r, reduced) in self.reduced.chunks_exact_mut(out).take(group).enumerate() {
+                for (s, &v) in self.scratch.iter_mut().zip(x.row(first + r)) {
+                    *s = v;
+                }
+                self.preprocess
+                    .apply(&mut self.scratch, &mut reduced[..out]);
+            }
+            self.svm
+                .predict_each(&self.reduced[..group * out], |r, class, decisions| {
+                    each(first + r, class, decisions)
+                });
+            first += group;
+        }
     }
 
     /// Machine decision values of the latest prediction, in machine order.

@@ -120,6 +120,55 @@ impl PairSums {
         }
     }
 
+    /// Whether [`Self::decisions_of_four`] has a body for `isa` (AVX2).
+    pub fn has_four(isa: Isa) -> bool {
+        cfg!(target_arch = "x86_64") && isa.or_portable() == Isa::Avx2Fma
+    }
+
+    /// Each machine's decision value for four inputs at once, from their kernel rows
+    /// interleaved (`kernel4[4s + w]`: input `w`'s value for vector `s`, for `s` up to and
+    /// including the trailing zero, [`Self::kernel_len`] of them), into `out[4m + w]`. The
+    /// same values, to the bit, as [`Self::decisions_with`] for AVX2 on each input's row:
+    /// each of the eight partial sums that path keeps in lanes is kept here too, for four
+    /// inputs side by side, so an entry is one load of four values instead of a gather per
+    /// input. Only AVX2 has this body ([`Self::has_four`]); for another `isa` nothing is
+    /// written and it returns false.
+    ///
+    /// # Panics
+    /// If `kernel4` is shorter than 4 × [`Self::kernel_len`] or `out` than 4 × [`Self::len`].
+    pub fn decisions_of_four(&self, isa: Isa, kernel4: &[f32], out: &mut [f64]) -> bool {
+        assert!(kernel4.len() >= 4 * self.kernel_len() && out.len() >= 4 * self.machines.len());
+        #[cfg(target_arch = "x86_64")]
+        if Self::has_four(isa) {
+            // SAFETY: the CPU has AVX2 and FMA (`or_portable` kept the variant), and every
+            // index is at most `count` (`new` clamps them), so 4·index + 3 < kernel4.len().
+            unsafe { self.four_avx2(kernel4, out) };
+            return true;
+        }
+        false
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn four_avx2(&self, kernel4: &[f32], out: &mut [f64]) {
+        use std::arch::x86_64::*;
+        let bound = _mm256_set1_pd(self.bound);
+        for (m, o) in self.machines.iter().zip(out.chunks_exact_mut(4)) {
+            let up = sum_of_four::<false>(&self.index[m.upper.0..m.upper.1], &[], kernel4);
+            let low = sum_of_four::<false>(&self.index[m.lower.0..m.lower.1], &[], kernel4);
+            let free = sum_of_four::<true>(
+                &self.index[m.free.0..m.free.1],
+                &self.coef[m.free.0 - m.coef_shift..m.free.1 - m.coef_shift],
+                kernel4,
+            );
+            let d = _mm256_sub_pd(
+                _mm256_add_pd(_mm256_mul_pd(bound, _mm256_sub_pd(up, low)), free),
+                _mm256_set1_pd(m.rho),
+            );
+            _mm256_storeu_pd(o.as_mut_ptr(), d);
+        }
+    }
+
     /// The sums with gathers `G`. Safety: every index < `kernel.len()`.
     #[inline(always)]
     unsafe fn run<G: Gather>(&self, kernel: &[f32], out: &mut [f64]) {
@@ -231,6 +280,57 @@ impl Gather for Avx2 {
     }
 }
 
+/// [`Avx2::sum`] for four interleaved kernel rows (`kernel4[4s + w]`), lane `w` of the
+/// result for row `w`: the same eight partial sums (entry `e` of each group of eight in
+/// partial `e mod 8`), combined in the same order, then the same sequential tail.
+/// Safety: 4·index + 3 < `kernel4.len()` for every index, `coef` as long as `idx` when
+/// weighted, and the CPU has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn sum_of_four<const WEIGHTED: bool>(
+    idx: &[u32],
+    coef: &[f64],
+    kernel4: &[f32],
+) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let mut acc = [_mm256_setzero_pd(); 8];
+    let body = idx.len() / 8 * 8;
+    let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel4.as_ptr());
+    // Plain loops and no closures: a closure could be compiled without the target features.
+    for i in (0..body).step_by(8) {
+        for (l, a) in acc.iter_mut().enumerate() {
+            let kv = _mm256_cvtps_pd(_mm_loadu_ps(k.add(4 * *p.add(i + l) as usize)));
+            *a = if WEIGHTED {
+                _mm256_fmadd_pd(_mm256_set1_pd(*c.add(i + l)), kv, *a)
+            } else {
+                _mm256_add_pd(*a, kv)
+            };
+        }
+    }
+    // Avx2::sum: v = a0 + a1, then (v0 + v2) + (v1 + v3).
+    let v = [
+        _mm256_add_pd(acc[0], acc[4]),
+        _mm256_add_pd(acc[1], acc[5]),
+        _mm256_add_pd(acc[2], acc[6]),
+        _mm256_add_pd(acc[3], acc[7]),
+    ];
+    let total = _mm256_add_pd(_mm256_add_pd(v[0], v[2]), _mm256_add_pd(v[1], v[3]));
+    let mut tail = _mm256_setzero_pd();
+    for e in body..idx.len() {
+        let kv = _mm256_cvtps_pd(_mm_loadu_ps(k.add(4 * *p.add(e) as usize)));
+        tail = _mm256_add_pd(
+            tail,
+            if WEIGHTED {
+                _mm256_mul_pd(_mm256_set1_pd(*c.add(e)), kv)
+            } else {
+                kv
+            },
+        );
+    }
+    _mm256_add_pd(total, tail)
+}
+
 /// AVX-512 gathers, 8 lanes × 2 accumulators.
 #[cfg(target_arch = "x86_64")]
 struct Avx512;
@@ -322,6 +422,39 @@ mod tests {
             }
         }
         assert_eq!(sums.classes_of(4), (1, 3));
+        // Four rows at once: each one's AVX2 sums, to the bit.
+        let rows: Vec<Vec<f32>> = (0..4)
+            .map(|_| {
+                let mut row: Vec<f32> = (0..count).map(|_| rng.uniform() as f32).collect();
+                row.push(0.0);
+                row
+            })
+            .collect();
+        let mut kernel4 = vec![0.0f32; 4 * sums.kernel_len()];
+        for (w, row) in rows.iter().enumerate() {
+            for (s, &k) in row.iter().enumerate() {
+                kernel4[4 * s + w] = k;
+            }
+        }
+        for isa in Isa::available() {
+            let mut four = vec![f64::NAN; 4 * machines.len()];
+            let done = sums.decisions_of_four(isa, &kernel4, &mut four);
+            assert_eq!(done, PairSums::has_four(isa), "{isa:?}");
+            if !done {
+                continue;
+            }
+            for (w, row) in rows.iter().enumerate() {
+                let mut one = vec![f64::NAN; machines.len()];
+                sums.decisions_with(isa, row, &mut one);
+                for (m, &d) in one.iter().enumerate() {
+                    assert_eq!(
+                        d.to_bits(),
+                        four[4 * m + w].to_bits(),
+                        "{isa:?}, row {w}, machine {m}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -176,12 +176,43 @@ impl SvmModel {
             gamma: self.gamma,
             blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             sweep: super::rbf::Sweep::Forward,
-            kernel: vec![0.0f32; sums.kernel_len()],
+            kernel: vec![0.0f32; super::rbf::ROWS_AT_ONCE * sums.kernel_len()],
+            kernel4: if PairSums::has_four(isa) {
+                vec![0.0f32; 4 * sums.kernel_len()]
+            } else {
+                Vec::new()
+            },
+            decisions4: vec![0.0; 4 * sums.len()],
             decisions: vec![0.0; sums.len()],
             sums,
             votes: vec![0; self.classes],
         }
     }
+}
+
+/// The machines' decision values from `kernel` into `decisions`, their votes into `votes`,
+/// and the class with the most.
+fn vote(
+    sums: &PairSums,
+    isa: Isa,
+    kernel: &[f32],
+    decisions: &mut [f64],
+    votes: &mut [u32],
+) -> usize {
+    sums.decisions_with(isa, kernel, decisions);
+    tally(sums, decisions, votes)
+}
+
+/// The machines' votes for `decisions` into `votes`, and the class with the most.
+fn tally(sums: &PairSums, decisions: &[f64], votes: &mut [u32]) -> usize {
+    votes.iter_mut().for_each(|v| *v = 0);
+    for (m, &d) in decisions.iter().enumerate() {
+        let (pos, neg) = sums.classes_of(m);
+        if let Some(v) = votes.get_mut(if d > 0.0 { pos } else { neg }) {
+            *v += 1;
+        }
+    }
+    most_votes(votes)
 }
 
 /// The class with the most votes, ties to the lowest index.
@@ -205,9 +236,14 @@ pub struct CompiledSvm {
     gamma: f64,
     blocked: super::rbf::Blocked,
     sweep: super::rbf::Sweep,
-    /// The kernel row, one value per support vector and a trailing zero (`f32`: the values
-    /// are computed in `f32`, so storing them wider would add nothing).
+    /// [`super::rbf::ROWS_AT_ONCE`] kernel rows, each one value per support vector and a
+    /// trailing zero (`f32`: the values are computed in `f32`, so storing them wider would
+    /// add nothing). A single prediction uses the first.
     kernel: Vec<f32>,
+    /// Four of those rows interleaved, for [`PairSums::decisions_of_four`] (empty where
+    /// the instruction set has no four-input sums), and the four inputs' decisions.
+    kernel4: Vec<f32>,
+    decisions4: Vec<f64>,
     sums: PairSums,
     decisions: Vec<f64>,
     votes: Vec<u32>,
@@ -245,18 +281,87 @@ impl CompiledSvm {
         self.vote()
     }
 
-    /// The decision values and the vote from the kernel row in `self.kernel`.
-    fn vote(&mut self) -> usize {
-        self.sums
-            .decisions_with(self.isa, &self.kernel, &mut self.decisions);
-        self.votes.iter_mut().for_each(|v| *v = 0);
-        for (m, &d) in self.decisions.iter().enumerate() {
-            let (pos, neg) = self.sums.classes_of(m);
-            if let Some(v) = self.votes.get_mut(if d > 0.0 { pos } else { neg }) {
-                *v += 1;
+    /// Predicts each input of `xs` (row-major, [`Self::dim`] values each) as
+    /// [`Self::predict`] would, to the bit, calling `each(i, class, decisions)` for input `i`
+    /// in order. The inputs go through the kernel [`super::rbf::ROWS_AT_ONCE`] at a time, so
+    /// each support vector is read once per group instead of once per input. Allocates
+    /// nothing.
+    ///
+    /// # Panics
+    /// If `xs` is not a whole number of inputs.
+    pub fn predict_each(&mut self, xs: &[f64], mut each: impl FnMut(usize, usize, &[f64])) {
+        let dim = self.dim().max(1);
+        assert!(
+            xs.len().is_multiple_of(dim),
+            "{} values for inputs of {dim}",
+            xs.len()
+        );
+        let (count, len) = (self.blocked.count(), self.sums.kernel_len());
+        let mut i = 0;
+        for group in xs.chunks(super::rbf::ROWS_AT_ONCE * dim) {
+            super::rbf::kernel_rows_with(
+                self.isa,
+                group,
+                &self.blocked,
+                self.gamma,
+                &mut self.kernel,
+                len,
+            );
+            let rows = group.len() / dim;
+            if self.kernel4.is_empty() {
+                for r in 0..rows {
+                    let row = &self.kernel[r * len..(r + 1) * len];
+                    debug_assert!(row[count] == 0.0);
+                    let class = vote(
+                        &self.sums,
+                        self.isa,
+                        row,
+                        &mut self.decisions,
+                        &mut self.votes,
+                    );
+                    each(i, class, &self.decisions);
+                    i += 1;
+                }
+                continue;
+            }
+            for first in (0..rows).step_by(4) {
+                let four = (rows - first).min(4);
+                // Rows past the group's last keep older values: their sums are not read.
+                for w in 0..four {
+                    let row = &self.kernel[(first + w) * len..(first + w + 1) * len];
+                    for (s, &k) in row.iter().enumerate() {
+                        self.kernel4[4 * s + w] = k;
+                    }
+                }
+                let done =
+                    self.sums
+                        .decisions_of_four(self.isa, &self.kernel4, &mut self.decisions4);
+                debug_assert!(
+                    done,
+                    "kernel4 is allocated only where there are four-input sums"
+                );
+                for w in 0..four {
+                    for (m, d) in self.decisions.iter_mut().enumerate() {
+                        *d = self.decisions4[4 * m + w];
+                    }
+                    let class = tally(&self.sums, &self.decisions, &mut self.votes);
+                    each(i, class, &self.decisions);
+                    i += 1;
+                }
             }
         }
-        most_votes(&self.votes)
+    }
+
+    /// The decision values and the vote from the kernel row in `self.kernel`.
+    fn vote(&mut self) -> usize {
+        let len = self.sums.kernel_len();
+        vote(
+            &self.sums,
+            self.isa,
+            &self.kernel[..len],
+            &mut self.decisions,
+            &mut self.votes,
+        )
     }
 
     /// Decision values of the machines from the latest prediction, in machine order.
@@ -272,6 +377,11 @@ impl CompiledSvm {
     /// The instruction set the hot loops run with.
     pub fn isa(&self) -> Isa {
         self.isa
+    }
+
+    /// Values per input.
+    pub fn dim(&self) -> usize {
+        self.blocked.dim()
     }
 }
 
@@ -333,6 +443,44 @@ mod tests {
             }
         }
         assert!(checked > 490, "only {checked} queries had clear margins");
+    }
+
+    #[test]
+    fn inputs_predicted_in_groups_get_what_each_gets_alone() {
+        let mut rng = Rng::new(5);
+        let (x, y) = problem(&mut rng);
+        let p = FitParams {
+            c: 2.0,
+            gamma: 0.2,
+            eps: 1e-3,
+        };
+        let model = SvmModel::fit(x.view(), &y, 3, p).unwrap();
+        // Two full groups and a part of one.
+        let count = 2 * super::super::rbf::ROWS_AT_ONCE + 5;
+        let xs: Vec<f64> = (0..count * 6).map(|_| 2.0 * rng.normal()).collect();
+        for isa in Isa::available() {
+            let mut alone = model.compile_for(isa);
+            let want: Vec<(usize, Vec<u64>)> = xs
+                .chunks_exact(6)
+                .map(|q| {
+                    let class = alone.predict(q);
+                    (
+                        class,
+                        alone.decisions().iter().map(|v| v.to_bits()).collect(),
+                    )
+                })
+                .collect();
+            let mut grouped = model.compile_for(isa);
+            let mut got = Vec::new();
+            grouped.predict_each(&xs, |i, class, d| {
+                got.push((i, class, d.iter().map(|v| v.to_bits()).collect::<Vec<_>>()))
+            });
+            assert_eq!(got.len(), count, "{isa:?}: one call per input");
+            for (i, (at, class, d)) in got.into_iter().enumerate() {
+                assert_eq!(at, i, "{isa:?}: in order");
+                assert_eq!((class, d), want[i].clone(), "{isa:?}: input {i}");
+            }
+        }
     }
 
     #[test]

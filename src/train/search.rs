@@ -475,29 +475,28 @@ pub fn cross_validate_prepared(
                 }
                 .compile();
                 let mut decisions = single.then(|| Vec::with_capacity(val.len()));
-                let classes = val
-                    .iter()
-                    .enumerate()
-                    .map(|(vi, &w)| {
-                        let class = match &fd.val_distances {
-                            Some(d) if d.isa() == clf.isa() => {
-                                let d = d.row(vi);
-                                clf.predict_from_distances(|s| d[sv_rows[s]])
-                            }
-                            _ => {
-                                let row = problem.x.row(w);
-                                match row.as_slice() {
-                                    Some(r) => clf.predict_row(r),
-                                    None => clf.predict_row(&row.to_vec()),
-                                }
-                            }
-                        };
-                        if let Some(d) = decisions.as_mut() {
-                            d.push(clf.decisions().to_vec());
-                        }
-                        class as u8
-                    })
-                    .collect();
+                let mut keep = |class: usize, d: &[f64]| {
+                    if let Some(all) = decisions.as_mut() {
+                        all.push(d.to_vec());
+                    }
+                    class as u8
+                };
+                let classes: Vec<u8> = match &fd.val_distances {
+                    Some(d) if d.isa() == clf.isa() => (0..val.len())
+                        .map(|vi| {
+                            let d = d.row(vi);
+                            let class = clf.predict_from_distances(|s| d[sv_rows[s]]);
+                            keep(class, clf.decisions())
+                        })
+                        .collect(),
+                    _ => {
+                        let mut classes = Vec::with_capacity(val.len());
+                        clf.predict_each(fd.val_x.view(), |_, class, d| {
+                            classes.push(keep(class, d))
+                        });
+                        classes
+                    }
+                };
                 (classes, decisions)
             })
             .collect();
@@ -575,6 +574,8 @@ struct FoldData {
     pre: Preprocessor,
     yt: Vec<usize>,
     zt: ndarray::Array2<f64>,
+    /// The validation windows' raw features, in fold order.
+    val_x: ndarray::Array2<f64>,
     /// The transformed windows' squared distances, when every fold's fit in
     /// [`DISTANCE_CACHE_BYTES`].
     distances: Option<Distances>,
@@ -639,6 +640,7 @@ impl FoldData {
             Distances::between(&from, &train_rows)
         });
         Ok(FoldData {
+            val_x: problem.x.select(ndarray::Axis(0), val),
             pre,
             yt,
             zt,
