@@ -11,7 +11,7 @@ mod scan;
 pub use kernel::{DenseKernel, Distances};
 
 use crate::isa::Isa;
-use scan::{scan_low, scan_up, update_gradient};
+use scan::{scan_low, scan_up, update_gradient, Diagonal};
 
 /// Solver settings.
 #[derive(Clone, Copy, Debug)]
@@ -329,6 +329,9 @@ struct Work<'k> {
     /// The kernel's diagonal, read once: reading it through the rows inside the selection
     /// loop would touch a new cache line per candidate.
     diag: Vec<f64>,
+    /// The diagonal's one value when every sample has it (an RBF kernel's 1): the selection
+    /// scan then reads nothing of it per sample.
+    uniform_diag: Option<f64>,
     /// I_up (α can move in the +y direction) and I_low (in the −y direction).
     up: Vec<bool>,
     low: Vec<bool>,
@@ -352,6 +355,11 @@ impl<'k> Work<'k> {
             .zip(y)
             .map(|(&a, &y)| in_low(a, y, c))
             .collect();
+        let diag: Vec<f64> = (0..n).map(|t| k.row(t)[t] as f64).collect();
+        let uniform_diag = diag
+            .first()
+            .copied()
+            .filter(|&d0| diag.iter().all(|&d| d == d0));
         Work {
             isa: Isa::detect(),
             ids: (0..n).collect(),
@@ -359,7 +367,8 @@ impl<'k> Work<'k> {
             y: y.to_vec(),
             alpha: alpha.to_vec(),
             yg: yg.to_vec(),
-            diag: (0..n).map(|t| k.row(t)[t] as f64).collect(),
+            diag,
+            uniform_diag,
             sel_up: up.clone(),
             sel_low: low.clone(),
             up,
@@ -450,6 +459,7 @@ impl<'k> Work<'k> {
             alpha,
             yg,
             diag,
+            uniform_diag: self.uniform_diag,
             up,
             low,
             sel_up,
@@ -531,7 +541,11 @@ impl<'k> Work<'k> {
             return None;
         }
         let ki = &self.kernel().row(i)[..yg.len()];
-        let (gmax2, j) = scan_low(self.isa, yg, low, diag, ki, gmax, diag[i]);
+        let d = match self.uniform_diag {
+            Some(u) => Diagonal::All(u),
+            None => Diagonal::Each(diag),
+        };
+        let (gmax2, j) = scan_low(self.isa, yg, low, d, ki, gmax, diag[i]);
         if gmax + gmax2 < eps || j == usize::MAX {
             return None;
         }

@@ -127,7 +127,7 @@ pub fn scan_low(
     isa: Isa,
     yg: &[f64],
     low: &[bool],
-    diag: &[f64],
+    diag: Diagonal<'_>,
     ki: &[f32],
     gmax: f64,
     kii: f64,
@@ -135,24 +135,64 @@ pub fn scan_low(
     #[cfg(target_arch = "x86_64")]
     if isa.has_avx2_fma() {
         // SAFETY: as in `scan_up`: the CPU has AVX2 and FMA.
-        return unsafe { scan_low_avx2(yg, low, diag, ki, gmax, kii) };
+        return unsafe {
+            match diag {
+                Diagonal::Each(d) => scan_low_avx2::<false>(yg, low, d, 0.0, ki, gmax, kii),
+                Diagonal::All(u) => scan_low_avx2::<true>(yg, low, &[], u, ki, gmax, kii),
+            }
+        };
     }
     scan_low_generic(yg, low, diag, ki, gmax, kii)
 }
 
+/// The kernel's diagonal Kₜₜ as [`scan_low`] reads it.
+#[derive(Clone, Copy, Debug)]
+pub enum Diagonal<'a> {
+    /// One value per sample.
+    Each(&'a [f64]),
+    /// One value for every sample (1 in an RBF kernel): nothing to read per sample, which
+    /// takes 8 of the 21 bytes the scan reads per sample.
+    All(f64),
+}
+
+impl Diagonal<'_> {
+    /// Kₜₜ.
+    #[inline(always)]
+    fn at(&self, t: usize) -> f64 {
+        match self {
+            Diagonal::Each(d) => d[t],
+            Diagonal::All(u) => *u,
+        }
+    }
+
+    /// How many samples it covers, at most (`usize::MAX` for [`Diagonal::All`]).
+    fn len(&self) -> usize {
+        match self {
+            Diagonal::Each(d) => d.len(),
+            Diagonal::All(_) => usize::MAX,
+        }
+    }
+}
+
+/// The AVX2 body of [`scan_low`]: with `UNIFORM`, Kₜₜ is `uniform` for every sample and
+/// `diag` is not read.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn scan_low_avx2(
+unsafe fn scan_low_avx2<const UNIFORM: bool>(
     yg: &[f64],
     low: &[bool],
     diag: &[f64],
+    uniform: f64,
     ki: &[f32],
     gmax: f64,
     kii: f64,
 ) -> (f64, usize) {
     use std::arch::x86_64::*;
     const L: usize = SCAN_LANES;
-    let n = yg.len().min(low.len()).min(diag.len()).min(ki.len());
+    let mut n = yg.len().min(low.len()).min(ki.len());
+    if !UNIFORM {
+        n = n.min(diag.len());
+    }
     let body = n - n % L;
     let neg_inf = _mm256_set1_pd(f64::NEG_INFINITY);
     let (vgmax, vkii, vtau, two) = (
@@ -161,6 +201,8 @@ unsafe fn scan_low_avx2(
         _mm256_set1_pd(TAU),
         _mm256_set1_pd(2.0),
     );
+    // Kᵢᵢ + Kₜₜ when it is the same for every t.
+    let vsum = _mm256_add_pd(vkii, _mm256_set1_pd(uniform));
     let zero = _mm256_setzero_pd();
     // Two independent sets of four lanes (samples base..base+4 and base+4..base+8), so the
     // blends of one do not wait on the other's.
@@ -179,12 +221,16 @@ unsafe fn scan_low_avx2(
             let at = base + 4 * h;
             // SAFETY: at + 3 < body ≤ the length of every slice read.
             let v = _mm256_loadu_pd(yg.as_ptr().add(at));
-            let d = _mm256_loadu_pd(diag.as_ptr().add(at));
+            let sum = if UNIFORM {
+                vsum
+            } else {
+                _mm256_add_pd(vkii, _mm256_loadu_pd(diag.as_ptr().add(at)))
+            };
             let k = _mm256_cvtps_pd(_mm_loadu_ps(ki.as_ptr().add(at)));
             let lo = mask4(&low[at..at + 4]);
             g2[h] = _mm256_max_pd(g2[h], _mm256_blendv_pd(neg_inf, v, lo));
             let diff = _mm256_add_pd(vgmax, v);
-            let quad = _mm256_max_pd(_mm256_fnmadd_pd(two, k, _mm256_add_pd(vkii, d)), vtau);
+            let quad = _mm256_max_pd(_mm256_fnmadd_pd(two, k, sum), vtau);
             let sq = _mm256_mul_pd(diff, diff);
             let better =
                 _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_mul_pd(sq, den[h]), _mm256_mul_pd(num[h], quad));
@@ -211,10 +257,15 @@ unsafe fn scan_low_avx2(
         den: a_den,
         idx: a_idx.map(|i| if i < 0.0 { usize::MAX } else { i as usize }),
     };
+    let diag = if UNIFORM {
+        Diagonal::All(uniform)
+    } else {
+        Diagonal::Each(&diag[body..n])
+    };
     lanes.finish(
         &yg[body..n],
         &low[body..n],
-        &diag[body..n],
+        diag,
         &ki[body..n],
         body,
         gmax,
@@ -270,14 +321,16 @@ impl LaneBests {
         mut self,
         yg: &[f64],
         low: &[bool],
-        diag: &[f64],
+        diag: Diagonal<'_>,
         ki: &[f32],
         first: usize,
         gmax: f64,
         kii: f64,
     ) -> (f64, usize) {
-        for (o, (((&v, &lo), &d), &k)) in yg.iter().zip(low).zip(diag).zip(ki).enumerate() {
-            self.push(o % SCAN_LANES, first + o, (lo, v, d, k), gmax, kii);
+        let n = yg.len().min(low.len()).min(ki.len()).min(diag.len());
+        for o in 0..n {
+            let sample = (low[o], yg[o], diag.at(o), ki[o]);
+            self.push(o % SCAN_LANES, first + o, sample, gmax, kii);
         }
         let (mut gmax2, mut j, mut bn, mut bd) = (f64::NEG_INFINITY, usize::MAX, 0.0, 1.0);
         for l in 0..SCAN_LANES {
@@ -294,16 +347,16 @@ impl LaneBests {
     }
 }
 
+/// [`scan_low`] in plain loops: the portable path, and what the SIMD one is tested against.
 pub fn scan_low_generic(
     yg: &[f64],
     low: &[bool],
-    diag: &[f64],
+    diag: Diagonal<'_>,
     ki: &[f32],
     gmax: f64,
     kii: f64,
 ) -> (f64, usize) {
-    let n = yg.len().min(low.len()).min(diag.len()).min(ki.len());
-    LaneBests::new().finish(&yg[..n], &low[..n], &diag[..n], &ki[..n], 0, gmax, kii)
+    LaneBests::new().finish(yg, low, diag, ki, 0, gmax, kii)
 }
 
 #[cfg(test)]
@@ -333,13 +386,22 @@ mod tests {
             }
             assert_eq!(scalar_up, want);
             for gmax in [0.3, 0.75] {
-                let fast = scan_low_generic(&yg, &low, &diag, &ki, gmax, 1.0);
+                let fast = scan_low_generic(&yg, &low, Diagonal::Each(&diag), &ki, gmax, 1.0);
                 for isa in Isa::available() {
-                    assert_eq!(
-                        fast,
-                        scan_low(isa, &yg, &low, &diag, &ki, gmax, 1.0),
-                        "{isa:?}"
-                    );
+                    for d in [Diagonal::Each(&diag), Diagonal::All(1.0)] {
+                        assert_eq!(
+                            fast,
+                            scan_low(isa, &yg, &low, d, &ki, gmax, 1.0),
+                            "{isa:?}, {d:?}"
+                        );
+                    }
+                }
+                // A diagonal that differs per sample is read per sample.
+                let varied: Vec<f64> = (0..n).map(|_| 0.5 + 0.5 * rng.below(3) as f64).collect();
+                let plain = scan_low_generic(&yg, &low, Diagonal::Each(&varied), &ki, gmax, 1.0);
+                for isa in Isa::available() {
+                    let got = scan_low(isa, &yg, &low, Diagonal::Each(&varied), &ki, gmax, 1.0);
+                    assert_eq!(got, plain, "{isa:?}, varied diagonal");
                 }
                 // The plain definition, by division: the last sample of the largest gain.
                 let (mut g2, mut best, mut j) = (f64::NEG_INFINITY, f64::NEG_INFINITY, usize::MAX);
