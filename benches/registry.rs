@@ -76,6 +76,43 @@ fn bench(c: &mut Criterion) {
         });
     }
     groups.finish();
+    // Features that branch on the data, on 460 different windows in turn (channel 1): the
+    // time per window a stream sees, where the CPU cannot learn one window's branches.
+    let (raw, cal, _) = common::windows(460);
+    let stream: Vec<Vec<f64>> = raw
+        .iter()
+        .map(|w| {
+            let mut buf = cal.buffer(125);
+            cal.condition(w.view(), buf.view_mut()).expect("condition");
+            buf.row(0).to_vec()
+        })
+        .collect();
+    let mut distinct = c.benchmark_group("registry feature, 460 different windows in turn");
+    distinct
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(800))
+        .sample_size(30);
+    for name in ["SAMPEN", "MDF", "FUZZYEN"] {
+        let mut ex = RegistryFeatures::new(
+            "libemg",
+            &[name.to_string()],
+            &LibemgParams::default(),
+            500.0,
+            125,
+            1,
+        )
+        .expect("plan");
+        let mut out = vec![0.0; ex.len()];
+        let mut next = 0usize;
+        distinct.bench_function(name, |b| {
+            b.iter(|| {
+                ex.extract_rows(black_box(&stream[next]), &mut out);
+                next = (next + 1) % stream.len();
+                black_box(&out);
+            })
+        });
+    }
+    distinct.finish();
 }
 
 criterion_group!(benches, bench);

@@ -27,3 +27,37 @@ pub fn window() -> (Array2<f64>, Calibration, &'static str) {
     };
     (w, cal, "simulated")
 }
+
+/// `k` different raw 125-sample, 2-channel windows with their subject's calibration: UCI DB1
+/// female_1's trials cut into consecutive windows when ../shared is present, seeded simulator
+/// bursts otherwise; and which it is. For features whose time depends on the data (a branch
+/// the CPU learns on one repeated window but not on a stream).
+#[allow(dead_code)] // the registry benchmark's; `features` shares this module
+pub fn windows(k: usize) -> (Vec<Array2<f64>>, Calibration, &'static str) {
+    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
+    if let Ok(data) = Dataset::load(path, Some(500.0)) {
+        let trials: Vec<_> = data.trials.iter().collect();
+        let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+        let w: Vec<_> = data
+            .trials
+            .iter()
+            .flat_map(|t| {
+                (0..t.samples.nrows() / 125).map(move |i| {
+                    t.samples
+                        .slice(ndarray::s![i * 125..(i + 1) * 125, ..])
+                        .to_owned()
+                })
+            })
+            .take(k)
+            .collect();
+        return (w, cal, "uci female_1");
+    }
+    let w = (0..k as u64)
+        .map(|seed| myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, seed + 1))
+        .collect();
+    let cal = Calibration {
+        offset: vec![0.14; 2],
+        mvc: vec![1.0; 2],
+    };
+    (w, cal, "simulated")
+}

@@ -9,8 +9,16 @@
 //! r < m: m shifted ANDs of bit rows and a population count per template, O(n²/64) words in
 //! all. The comparisons are exactly the direct method's (`(zₐ − z_b).abs() <= tol`), so the
 //! counts, and the value, are the same to the bit (tested against [`direct`]).
+//!
+//! With AVX2 and a window of at most 128 samples the rows are not found through the sort:
+//! every pair above the diagonal is compared in lanes, eight pairs to a byte of the row. That
+//! is n²/2 comparisons against the sort's n log n, but without a branch: the sort's and the
+//! two pointers' branches depend on the data, and on real windows, one after another, the
+//! CPU mispredicts them (the counting reads only bits above the diagonal, see
+//! [`SampleEntropy::narrow`]).
 
 use super::vmath::{order_key, sum_by};
+use crate::isa::Isa;
 
 /// Planned scratch for one window length.
 pub struct SampleEntropy {
@@ -28,11 +36,21 @@ pub struct SampleEntropy {
     acc: Vec<u64>,
     /// Whether the CPU counts bits in one instruction.
     popcnt: bool,
+    /// The instruction set the rows of narrow windows are compared in.
+    isa: Isa,
+    /// The z-scored window in blocks of eight in the lane order of [`upper_rows_avx2`],
+    /// NaN past the window (no pair with NaN is within the tolerance).
+    lanes: [f64; 128],
 }
 
 impl SampleEntropy {
-    /// Scratch for `n`-sample windows.
+    /// Scratch for `n`-sample windows, on the widest instruction set of this CPU.
     pub fn new(n: usize) -> Self {
+        Self::with_isa(n, Isa::detect())
+    }
+
+    /// Scratch for `n`-sample windows on `isa` (the portable variant if this CPU lacks it).
+    pub fn with_isa(n: usize, isa: Isa) -> Self {
         let words = n.div_ceil(64).max(1);
         SampleEntropy {
             n,
@@ -42,7 +60,9 @@ impl SampleEntropy {
             prefix: vec![0; (n + 1) * words],
             rows: vec![0; n * words],
             acc: vec![0; words],
-            popcnt: crate::isa::Isa::has_popcnt(),
+            popcnt: Isa::has_popcnt(),
+            isa: isa.or_portable(),
+            lanes: [f64::NAN; 128],
         }
     }
 
@@ -82,37 +102,36 @@ impl SampleEntropy {
     }
 
     /// Windows of at most 128 samples: a bit row is one `u128`, the counts as in
-    /// [`Self::neighbour_rows`] and [`Self::counts`].
+    /// [`Self::neighbour_rows`] and [`Self::counts`], but each row holds only the bits above
+    /// its own (template k's matches c > k read bit c + r of row k + r).
     fn narrow(&mut self, n: usize, dim: usize, tol: f64) -> [usize; 2] {
+        let mut rows = [0u128; 128];
+        #[cfg(target_arch = "x86_64")]
+        if self.isa.has_avx2_fma() {
+            // SAFETY: `isa` is supported by this CPU (`with_isa`), so it has AVX2; n <= 128.
+            unsafe { upper_rows_avx2(&self.z[..n], tol, &mut self.lanes, &mut rows) };
+            return self.narrow_counts(&rows, n, dim);
+        }
         self.sort(n);
         let (z, order) = (&self.z[..n], &self.order[..n]);
         let mut prefix = [0u128; 129];
         for (s, &(_, i)) in order.iter().enumerate() {
             prefix[s + 1] = prefix[s] | (1u128 << i);
         }
-        let mut rows = [0u128; 128];
         neighbour_runs(z, order, tol, |i, lo, hi| {
-            rows[i] = prefix[hi + 1] & !prefix[lo]
+            rows[i] = prefix[hi + 1] & !prefix[lo] & above(i)
         });
-        // Bits c in (k, last): below `last`, above k.
-        let inside = |k: usize, last: usize| ((1u128 << last) - 1) & !((2u128 << k) - 1);
-        let mut totals = [0usize; 2];
-        for k in 0..n - dim {
-            let mut acc = rows[k];
-            for r in 1..dim {
-                acc &= rows[k + r] >> r;
-            }
-            let last = n - dim;
-            totals[0] +=
-                2 * (acc & inside(k, last)).count_ones() as usize + ((acc >> last) & 1) as usize;
-            if k + 1 < n - dim {
-                acc &= rows[k + dim] >> dim;
-                let last = n - dim - 1;
-                totals[1] += 2 * (acc & inside(k, last)).count_ones() as usize
-                    + ((acc >> last) & 1) as usize;
-            }
+        self.narrow_counts(&rows, n, dim)
+    }
+
+    /// [`narrow_counts`], its bit counts in one instruction where the CPU has it.
+    fn narrow_counts(&self, rows: &[u128; 128], n: usize, dim: usize) -> [usize; 2] {
+        #[cfg(target_arch = "x86_64")]
+        if self.popcnt {
+            // SAFETY: `popcnt` is set only when the CPU has the instruction (`with_isa`).
+            return unsafe { narrow_counts_popcnt(rows, n, dim) };
         }
-        totals
+        narrow_counts(rows, n, dim)
     }
 
     /// Fills `rows` from the sorted order.
@@ -220,6 +239,84 @@ fn count_row(acc: &[u64], k: usize, last: usize) -> usize {
     2 * inner + ((acc[last / 64] >> (last % 64)) & 1) as usize
 }
 
+/// The counts of [`direct_count`] for lengths `dim` and `dim + 1` from the bit rows of a
+/// window of n <= 128 samples, row i holding only bits j with i < j < n.
+///
+/// Template k's match row (the AND of row k + r shifted by r, r < m) then holds only
+/// matches c with k < c <= n − m: bit c of the last shifted row is bit c + m − 1 of a row,
+/// zero from c = n − m + 1 on. Matches below the last template count twice, the last once.
+#[inline(always)]
+fn narrow_counts(rows: &[u128; 128], n: usize, dim: usize) -> [usize; 2] {
+    let count =
+        |acc: u128, last: usize| 2 * acc.count_ones() as usize - ((acc >> last) & 1) as usize;
+    let mut totals = [0usize; 2];
+    for k in 0..n - dim {
+        let mut acc = rows[k];
+        for r in 1..dim {
+            acc &= rows[k + r] >> r;
+        }
+        totals[0] += count(acc, n - dim);
+        if k + 1 < n - dim {
+            acc &= rows[k + dim] >> dim;
+            totals[1] += count(acc, n - dim - 1);
+        }
+    }
+    totals
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "popcnt")]
+unsafe fn narrow_counts_popcnt(rows: &[u128; 128], n: usize, dim: usize) -> [usize; 2] {
+    narrow_counts(rows, n, dim)
+}
+
+/// The bits of a `u128` row above bit i.
+#[inline(always)]
+fn above(i: usize) -> u128 {
+    !(u128::MAX >> (127 - i))
+}
+
+/// Row i of `rows`: bit j set when `(z[i] - z[j]).abs() <= tol`, for i < j < n = `z.len()`
+/// <= 128, every other bit clear. `lanes` is scratch.
+///
+/// Eight pairs at a time: two vectors of four differences, compared, and the two masks'
+/// low halves packed by one shuffle into a byte for one `movemask`. The shuffle takes
+/// elements 0, 1 of the first vector, 0, 1 of the second, then 2, 3 of each, so `lanes`
+/// holds each block of eight samples as j0 j1 j4 j5 | j2 j3 j6 j7 and the byte comes out
+/// in sample order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn upper_rows_avx2(z: &[f64], tol: f64, lanes: &mut [f64; 128], rows: &mut [u128; 128]) {
+    use std::arch::x86_64::*;
+    const SLOT: [usize; 8] = [0, 1, 4, 5, 2, 3, 6, 7];
+    let n = z.len();
+    debug_assert!(n <= 128);
+    for (s, v) in lanes.iter_mut().enumerate() {
+        let j = s / 8 * 8 + SLOT[s % 8];
+        *v = if j < n { z[j] } else { f64::NAN };
+    }
+    let sign = _mm256_set1_pd(-0.0);
+    let t = _mm256_set1_pd(tol);
+    let blocks = n.div_ceil(8);
+    for (i, row) in rows.iter_mut().enumerate().take(n) {
+        let zi = _mm256_set1_pd(z[i]);
+        let mut bytes = [0u8; 16];
+        // (A range, not `iter().enumerate().skip()`: that adapter was not inlined here.)
+        for b in (i + 1) / 8..blocks {
+            // In bounds: b < blocks <= 16, so b * 8 + 8 <= 128.
+            let p = lanes.as_ptr().add(b * 8);
+            let (a, c) = (_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)));
+            let da = _mm256_andnot_pd(sign, _mm256_sub_pd(zi, a));
+            let dc = _mm256_andnot_pd(sign, _mm256_sub_pd(zi, c));
+            let lo = _mm256_castpd_ps(_mm256_cmp_pd::<_CMP_LE_OQ>(da, t));
+            let hi = _mm256_castpd_ps(_mm256_cmp_pd::<_CMP_LE_OQ>(dc, t));
+            bytes[b] = _mm256_movemask_ps(_mm256_shuffle_ps::<0b10_00_10_00>(lo, hi)) as u8;
+        }
+        // The first block also compared samples at or below i.
+        *row = u128::from_le_bytes(bytes) & above(i);
+    }
+}
+
 /// For each sorted position p, the run [lo, hi] of sorted positions within `tol` of it
 /// (`f(sample, lo, hi)`), by two pointers that only move forward: `z` is finite and sorted
 /// through `order`, and the rounded difference is monotone in either operand.
@@ -294,8 +391,11 @@ mod tests {
     #[test]
     fn bit_rows_count_exactly_the_pairs_the_definition_counts() {
         let mut rng = crate::rng::Rng::new(3);
-        for n in [5usize, 7, 63, 64, 65, 125, 128, 129, 300] {
-            let mut plan = SampleEntropy::new(n);
+        for (n, isa) in [5usize, 7, 8, 9, 63, 64, 65, 125, 127, 128, 129, 300]
+            .into_iter()
+            .flat_map(|n| Isa::available().into_iter().map(move |isa| (n, isa)))
+        {
+            let mut plan = SampleEntropy::with_isa(n, isa);
             for case in 0..6 {
                 let x: Vec<f64> = (0..n)
                     .map(|i| match case {
@@ -320,7 +420,8 @@ mod tests {
                     assert_eq!(
                         got.to_bits(),
                         want.to_bits(),
-                        "n = {n}, case {case}, dim {dim}, tol {tol}: {got} against {want}"
+                        "n = {n}, {}, case {case}, dim {dim}, tol {tol}: {got} against {want}",
+                        isa.name()
                     );
                 }
             }
