@@ -2,7 +2,8 @@
 //! reads: per machine, the support vectors at the box bound (coefficient exactly ±C, about
 //! half of them) as bare index lists, the others as (index, coefficient). Each entry is then
 //! 4 or 12 bytes instead of 12, and these sums stream from memory alongside the support
-//! vectors, so bytes are time. Gathers run in SIMD lanes per [`Isa`].
+//! vectors, so bytes are time. The indexed sums run per [`Isa`]: AVX-512 gathers, AVX2 loads
+//! into eight partial sums, portable scalar loads.
 
 use super::svm::PairMachine;
 use crate::isa::Isa;
@@ -129,9 +130,8 @@ impl PairSums {
     /// interleaved (`kernel4[4s + w]`: input `w`'s value for vector `s`, for `s` up to and
     /// including the trailing zero, [`Self::kernel_len`] of them), into `out[4m + w]`. The
     /// same values, to the bit, as [`Self::decisions_with`] for AVX2 on each input's row:
-    /// each of the eight partial sums that path keeps in lanes is kept here too, for four
-    /// inputs side by side, so an entry is one load of four values instead of a gather per
-    /// input. Only AVX2 has this body ([`Self::has_four`]); for another `isa` nothing is
+    /// each of the eight partial sums that path keeps is kept here too, for four inputs side
+    /// by side, so an entry is one load of four values instead of four loads. Only AVX2 has this body ([`Self::has_four`]); for another `isa` nothing is
     /// written and it returns false.
     ///
     /// # Panics
@@ -169,7 +169,7 @@ impl PairSums {
         }
     }
 
-    /// The sums with gathers `G`. Safety: every index < `kernel.len()`.
+    /// The sums by the indexed sums `G`. Safety: every index < `kernel.len()`.
     #[inline(always)]
     unsafe fn run<G: Gather>(&self, kernel: &[f32], out: &mut [f64]) {
         for (m, o) in self.machines.iter().zip(out.iter_mut()) {
@@ -248,12 +248,49 @@ impl Gather for Portable {
     }
 }
 
-/// AVX2 gathers, 4 lanes × 2 accumulators.
+/// AVX2 with FMA: eight partial sums (entry `e` of each group of eight in partial `e mod 8`),
+/// as two vectors of four lanes would keep them, each entry loaded on its own. The same value
+/// to the bit as the hardware gathers into those lanes ([`Avx2Gather`], tested): the same
+/// fused multiply-adds per partial, combined in the same order. Loads, because on AMD Zen 3
+/// a gather of four is microcoded and slower than four loads (2026-12-18, `benches/predict`).
+/// Safety: as [`Gather::sum`], and the caller has FMA (else `mul_add` is a library call).
 #[cfg(target_arch = "x86_64")]
 struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
 impl Gather for Avx2 {
+    #[inline(always)]
+    unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
+        let mut acc = [0.0f64; 8];
+        let body = idx.len() / 8 * 8;
+        // Plain loops and no closures: a closure could be compiled without the target features.
+        for i in (0..body).step_by(8) {
+            for (l, a) in acc.iter_mut().enumerate() {
+                let k = f64::from(*kernel.get_unchecked(*idx.get_unchecked(i + l) as usize));
+                *a = if WEIGHTED {
+                    (*coef.get_unchecked(i + l)).mul_add(k, *a)
+                } else {
+                    *a + k
+                };
+            }
+        }
+        // Two vectors' lanes added (partials l and l + 4), then (v0 + v2) + (v1 + v3).
+        let v = [
+            acc[0] + acc[4],
+            acc[1] + acc[5],
+            acc[2] + acc[6],
+            acc[3] + acc[7],
+        ];
+        ((v[0] + v[2]) + (v[1] + v[3])) + scalar_tail::<WEIGHTED>(idx, coef, kernel, body)
+    }
+}
+
+/// [`Avx2`]'s sums through AVX2 gathers, 4 lanes × 2 accumulators: what the loads are held to.
+#[cfg(all(test, target_arch = "x86_64"))]
+struct Avx2Gather;
+
+#[cfg(all(test, target_arch = "x86_64"))]
+impl Gather for Avx2Gather {
     #[inline(always)]
     unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
         use std::arch::x86_64::*;
@@ -380,13 +417,10 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn every_variant_gives_the_direct_sums() {
-        let mut rng = Rng::new(5);
-        let (count, c) = (700, 2.0);
-        // Lengths around the SIMD widths, so bodies and tails both run; about half the
-        // coefficients at ±C as in a trained model.
-        let machines: Vec<PairMachine> = (0..12)
+    /// Machines over `count` vectors with lengths around the SIMD widths, so bodies and tails
+    /// both run; about half the coefficients at ±`c` as in a trained model.
+    fn random_machines(rng: &mut Rng, count: usize, c: f64) -> Vec<PairMachine> {
+        (0..12)
             .map(|m| {
                 let n = [0, 1, 7, 8, 15, 16, 17, 33, 64, 99, 300, 650][m];
                 let sv = (0..n).map(|_| rng.below(count) as u32).collect();
@@ -405,7 +439,14 @@ mod tests {
                     rho: rng.normal(),
                 }
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn every_variant_gives_the_direct_sums() {
+        let mut rng = Rng::new(5);
+        let (count, c) = (700, 2.0);
+        let machines = random_machines(&mut rng, count, c);
         let sums = PairSums::new(&machines, c, count);
         let mut kernel: Vec<f32> = (0..count).map(|_| rng.uniform() as f32).collect();
         kernel.push(0.0);
@@ -453,6 +494,40 @@ mod tests {
                         "{isa:?}, row {w}, machine {m}"
                     );
                 }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_gathers(sums: &PairSums, kernel: &[f32], out: &mut [f64]) {
+        sums.run::<Avx2Gather>(kernel, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_loads_sum_what_the_hardware_gathers_sum_to_the_bit() {
+        if !Isa::Avx2Fma.supported() {
+            return;
+        }
+        let mut rng = Rng::new(9);
+        for (count, c) in [(700, 2.0), (5_000, 1e3), (40, 0.01)] {
+            let machines = random_machines(&mut rng, count, c);
+            let sums = PairSums::new(&machines, c, count);
+            let mut kernel: Vec<f32> = (0..count)
+                .map(|_| (rng.uniform() as f32).powi(1 + rng.below(6) as i32))
+                .collect();
+            kernel.push(0.0);
+            let (mut loads, mut gathers) = (vec![0.0; 12], vec![1.0; 12]);
+            sums.decisions_with(Isa::Avx2Fma, &kernel, &mut loads);
+            // SAFETY: the CPU has AVX2 and FMA (checked above); `new` clamps every index.
+            unsafe { run_gathers(&sums, &kernel, &mut gathers) };
+            for (m, (l, g)) in loads.iter().zip(&gathers).enumerate() {
+                assert_eq!(
+                    l.to_bits(),
+                    g.to_bits(),
+                    "{count} vectors, machine {m}: {l} vs {g}"
+                );
             }
         }
     }
