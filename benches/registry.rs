@@ -22,6 +22,19 @@ fn channel() -> Vec<f64> {
     buf.row(0).to_vec()
 }
 
+/// The registry planned for the one feature `name` on 125-sample windows of `channels`.
+fn one_feature(name: &str, channels: usize) -> RegistryFeatures {
+    RegistryFeatures::new(
+        "libemg",
+        &[name.to_string()],
+        &LibemgParams::default(),
+        500.0,
+        125,
+        channels,
+    )
+    .expect("plan")
+}
+
 fn bench(c: &mut Criterion) {
     let x = channel();
     let mut group = c.benchmark_group("registry feature, 125 samples x 1 channel");
@@ -33,15 +46,7 @@ fn bench(c: &mut Criterion) {
         // The phasor features compare channel pairs: timed on two channels, per channel.
         let channels = if name.ends_with("PHASOR") { 2 } else { 1 };
         let data: Vec<f64> = (0..channels).flat_map(|_| x.iter().copied()).collect();
-        let mut ex = RegistryFeatures::new(
-            "libemg",
-            &[name.to_string()],
-            &LibemgParams::default(),
-            500.0,
-            125,
-            channels,
-        )
-        .expect("plan");
+        let mut ex = one_feature(name, channels);
         let mut out = vec![0.0; ex.len()];
         group.bench_function(*name, |b| {
             b.iter(|| {
@@ -93,15 +98,7 @@ fn bench(c: &mut Criterion) {
         .measurement_time(Duration::from_millis(800))
         .sample_size(30);
     for name in ["SAMPEN", "MDF", "FUZZYEN"] {
-        let mut ex = RegistryFeatures::new(
-            "libemg",
-            &[name.to_string()],
-            &LibemgParams::default(),
-            500.0,
-            125,
-            1,
-        )
-        .expect("plan");
+        let mut ex = one_feature(name, 1);
         let mut out = vec![0.0; ex.len()];
         let mut next = 0usize;
         distinct.bench_function(name, |b| {
