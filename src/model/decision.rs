@@ -131,8 +131,9 @@ impl PairSums {
     /// including the trailing zero, [`Self::kernel_len`] of them), into `out[4m + w]`. The
     /// same values, to the bit, as [`Self::decisions_with`] for AVX2 on each input's row:
     /// each of the eight partial sums that path keeps is kept here too, for four inputs side
-    /// by side, so an entry is one load of four values instead of four loads. Only AVX2 has this body ([`Self::has_four`]); for another `isa` nothing is
-    /// written and it returns false.
+    /// by side, so an entry is one load of four values instead of four loads. Only AVX2 has
+    /// this body ([`Self::has_four`]); for another `isa` nothing is written and it returns
+    /// false.
     ///
     /// # Panics
     /// If `kernel4` is shorter than 4 × [`Self::kernel_len`] or `out` than 4 × [`Self::len`].
