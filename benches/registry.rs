@@ -13,9 +13,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 mod common;
 use myograsp::features::registry::{LibemgParams, RegistryFeatures, EEG_FEATURES, LIBEMG_FEATURES};
 
-/// Channel 1 of the benchmarks' window, conditioned.
-fn channel() -> Vec<f64> {
-    let (raw, cal, _) = common::window();
+/// Channel 1 of a raw 125-sample window, conditioned by `cal`.
+fn channel_1(raw: &ndarray::Array2<f64>, cal: &myograsp::signal::Calibration) -> Vec<f64> {
     let mut buf = cal.buffer(125);
     cal.condition(raw.view(), buf.view_mut())
         .expect("condition");
@@ -36,7 +35,8 @@ fn one_feature(name: &str, channels: usize) -> RegistryFeatures {
 }
 
 fn bench(c: &mut Criterion) {
-    let x = channel();
+    let (raw, cal, _) = common::window();
+    let x = channel_1(&raw, &cal);
     let mut group = c.benchmark_group("registry feature, 125 samples x 1 channel");
     group
         .warm_up_time(Duration::from_millis(300))
@@ -84,14 +84,7 @@ fn bench(c: &mut Criterion) {
     // Features that branch on the data, on 460 different windows in turn (channel 1): the
     // time per window a stream sees, where the CPU cannot learn one window's branches.
     let (raw, cal, _) = common::windows(460);
-    let stream: Vec<Vec<f64>> = raw
-        .iter()
-        .map(|w| {
-            let mut buf = cal.buffer(125);
-            cal.condition(w.view(), buf.view_mut()).expect("condition");
-            buf.row(0).to_vec()
-        })
-        .collect();
+    let stream: Vec<Vec<f64>> = raw.iter().map(|w| channel_1(w, &cal)).collect();
     let mut distinct = c.benchmark_group("registry feature, 460 different windows in turn");
     distinct
         .warm_up_time(Duration::from_millis(300))

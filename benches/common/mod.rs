@@ -1,4 +1,4 @@
-//! Shared by the feature benchmarks: the window they time.
+//! Shared by the feature benchmarks: the windows they time.
 
 use std::path::Path;
 
@@ -6,14 +6,28 @@ use myograsp::io::Dataset;
 use myograsp::signal::Calibration;
 use ndarray::Array2;
 
+/// UCI DB1 female_1 with its calibration for 125-sample windows, when ../shared is present.
+fn female_1() -> Option<(Dataset, Calibration)> {
+    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
+    let data = Dataset::load(path, Some(500.0)).ok()?;
+    let trials: Vec<_> = data.trials.iter().collect();
+    let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+    Some((data, cal))
+}
+
+/// The calibration of the simulator's bursts (its DC offset, unit MVC).
+fn simulated_calibration() -> Calibration {
+    Calibration {
+        offset: vec![0.14; 2],
+        mvc: vec![1.0; 2],
+    }
+}
+
 /// A raw 125-sample, 2-channel window (250 ms at 500 Hz) with its subject's calibration: UCI
 /// DB1 female_1's first trial at sample 1000 when ../shared is present, the simulator
 /// otherwise; and which it is.
 pub fn window() -> (Array2<f64>, Calibration, &'static str) {
-    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
-    if let Ok(data) = Dataset::load(path, Some(500.0)) {
-        let trials: Vec<_> = data.trials.iter().collect();
-        let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+    if let Some((data, cal)) = female_1() {
         let w = data.trials[0]
             .samples
             .slice(ndarray::s![1000..1125, ..])
@@ -21,11 +35,7 @@ pub fn window() -> (Array2<f64>, Calibration, &'static str) {
         return (w, cal, "uci female_1");
     }
     let w = myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, 1);
-    let cal = Calibration {
-        offset: vec![0.14; 2],
-        mvc: vec![1.0; 2],
-    };
-    (w, cal, "simulated")
+    (w, simulated_calibration(), "simulated")
 }
 
 /// `k` different raw 125-sample, 2-channel windows with their subject's calibration: UCI DB1
@@ -34,10 +44,7 @@ pub fn window() -> (Array2<f64>, Calibration, &'static str) {
 /// the CPU learns on one repeated window but not on a stream).
 #[allow(dead_code)] // the registry benchmark's; `features` shares this module
 pub fn windows(k: usize) -> (Vec<Array2<f64>>, Calibration, &'static str) {
-    let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
-    if let Ok(data) = Dataset::load(path, Some(500.0)) {
-        let trials: Vec<_> = data.trials.iter().collect();
-        let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+    if let Some((data, cal)) = female_1() {
         let w: Vec<_> = data
             .trials
             .iter()
@@ -55,9 +62,5 @@ pub fn windows(k: usize) -> (Vec<Array2<f64>>, Calibration, &'static str) {
     let w = (0..k as u64)
         .map(|seed| myograsp::emgsim::burst(500.0, 125, &[0.6, 0.25], 0.01, 0.14, seed + 1))
         .collect();
-    let cal = Calibration {
-        offset: vec![0.14; 2],
-        mvc: vec![1.0; 2],
-    };
-    (w, cal, "simulated")
+    (w, simulated_calibration(), "simulated")
 }
