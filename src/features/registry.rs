@@ -460,14 +460,14 @@ impl RegistryFeatures {
         } else {
             None
         };
-        // `tmp` and `tmp2` hold a window or one wavelet band, which is longer than a very
-        // short window.
+        // `tmp` and `tmp2` hold a window, or every wavelet band one after another (more than
+        // a window: each level keeps taps − 1 samples of its extension).
         let scratch_n = dwt.as_ref().map_or(n, |p| {
-            (1..=p.level())
+            let bands: usize = (1..=p.level())
                 .filter_map(|l| p.detail(l).map(<[f64]>::len))
-                .chain([p.approx_len(), n])
-                .max()
-                .unwrap_or(n)
+                .sum::<usize>()
+                + p.approx_len();
+            bands.max(n)
         });
         let ar_order = params.AR_order.max(params.CC_order);
         let dim = params.SAMPEN_dim.max(params.FUZZYEN_dim) + 1;
@@ -948,19 +948,24 @@ impl RegistryFeatures {
                     return;
                 };
                 let level = self.wavelet_level;
-                for (i, o) in out.iter_mut().enumerate() {
-                    let c: &[f64] = if i == 0 {
+                let band = |i: usize| -> &[f64] {
+                    if i == 0 {
                         plan.approx()
                     } else {
                         plan.detail(level + 1 - i).unwrap_or(&[])
-                    };
-                    *o = finite(wavelet_feature(
-                        name,
-                        c,
-                        self.isa,
-                        &mut self.tmp,
-                        &mut self.tmp2,
-                    ));
+                    }
+                };
+                if name == "WENT" {
+                    wavelet_entropies(self.isa, band, &mut self.tmp, &mut self.tmp2, out);
+                } else {
+                    // Each band's argument of the logarithm, then every band's logarithm in
+                    // one pass through the lanes.
+                    let args = &mut self.tmp[..out.len()];
+                    for (i, a) in args.iter_mut().enumerate() {
+                        *a = wavelet_log_argument(name, band(i));
+                    }
+                    ln_into(self.isa, args, out);
+                    out.iter_mut().for_each(|v| *v = finite(*v));
                 }
             }
         }
@@ -1194,34 +1199,56 @@ fn fuzzy_arguments_generic(centred: &[f64], n: usize, k: usize, win: i32, r: f64
     }
 }
 
-/// WENG, WV, WWL or WENT of one band `c` (`p` and `ln_p`: scratch for WENT, at least as
-/// long as `c`).
-fn wavelet_feature(name: &str, c: &[f64], isa: Isa, p: &mut [f64], ln_p: &mut [f64]) -> f64 {
+/// What WENG, WV or WWL take the logarithm of for one band `c`.
+fn wavelet_log_argument(name: &str, c: &[f64]) -> f64 {
     match name {
-        "WENG" => (sum_by(c, |v| v * v) + 1e-10).ln(),
+        "WENG" => sum_by(c, |v| v * v) + 1e-10,
         "WV" => {
             let n = c.len() as f64;
             let m = sum_by(c, |v| v * v) / n;
-            (sum_by(c, |v| (v * v - m).powi(2)) / n + 1e-10).ln()
+            sum_by(c, |v| (v * v - m).powi(2)) / n + 1e-10
         }
-        "WWL" => {
+        _ => {
             let (a, b) = (&c[..c.len().saturating_sub(1)], c.get(1..).unwrap_or(&[]));
-            (sum_by2(a, b, |u, v| (v * v - u * u).abs()) + 1e-10).ln()
+            sum_by2(a, b, |u, v| (v * v - u * u).abs()) + 1e-10
         }
-        _ => wavelet_entropy(isa, c, p, ln_p),
     }
 }
 
-/// WENT of one band `c`: the entropy −Σ p ln p of its energy shares p = c² / Σc² (0 · ln 0
-/// taken as 0), the logarithms in lanes (`p` and `ln_p` are scratch at least as long as `c`).
-fn wavelet_entropy(isa: Isa, c: &[f64], p: &mut [f64], ln_p: &mut [f64]) -> f64 {
-    let (p, ln_p) = (&mut p[..c.len()], &mut ln_p[..c.len()]);
-    let total: f64 = sum_by(c, |v| v * v);
-    for (p, v) in p.iter_mut().zip(c) {
-        *p = v * v / total;
+/// WENT of each band (`band(i)` for `out[i]`): the entropy −Σ p ln p of its energy shares
+/// p = c² / Σc² (0 · ln 0 taken as 0). Every band's shares go into `p` one after another so
+/// that their logarithms take one pass through the lanes (`p` and `ln_p`: scratch at least
+/// as long as all the bands together).
+fn wavelet_entropies<'a>(
+    isa: Isa,
+    band: impl Fn(usize) -> &'a [f64],
+    p: &mut [f64],
+    ln_p: &mut [f64],
+    out: &mut [f64],
+) {
+    let mut end = 0;
+    for i in 0..out.len() {
+        let c = band(i);
+        let share = 1.0 / sum_by(c, |v| v * v);
+        for (p, v) in p[end..end + c.len()].iter_mut().zip(c) {
+            *p = v * v * share;
+        }
+        end += c.len();
     }
-    ln_into(isa, p, ln_p);
-    -sum_by2(p, ln_p, |p, l| if p > 0.0 { p * l } else { 0.0 })
+    ln_into(isa, &p[..end], &mut ln_p[..end]);
+    let mut start = 0;
+    for (i, o) in out.iter_mut().enumerate() {
+        let range = start..start + band(i).len();
+        let entropy = -sum_by2(&p[range.clone()], &ln_p[range.clone()], |p, l| {
+            if p > 0.0 {
+                p * l
+            } else {
+                0.0
+            }
+        });
+        *o = finite(entropy);
+        start = range.end;
+    }
 }
 
 impl super::FeatureExtractor for RegistryFeatures {
