@@ -5,6 +5,7 @@
 //! caller-owned slice per window without allocating. Input windows are *conditioned*
 //! (see [`crate::signal`]) and laid out channel-major: one contiguous row per channel.
 
+mod fuzzyen;
 mod hudgins;
 pub mod registry;
 mod sampen;

@@ -17,6 +17,7 @@ use std::sync::Arc;
 use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 
+use super::fuzzyen::FuzzyEntropy;
 use super::sampen::SampleEntropy;
 use super::vmath::{exp_into, from_order_key, ln_into, order_key, sum_by, sum_by2};
 use crate::error::{Error, Result};
@@ -342,7 +343,7 @@ pub struct RegistryFeatures {
     ar_prev: Vec<f64>,
     fwd: Vec<f64>,
     bwd: Vec<f64>,
-    patterns: Vec<f64>,
+    fuzzy: FuzzyEntropy,
     sampen: SampleEntropy,
     rms: Vec<f64>,
     rms_d: Vec<f64>,
@@ -470,7 +471,6 @@ impl RegistryFeatures {
             bands.max(n)
         });
         let ar_order = params.AR_order.max(params.CC_order);
-        let dim = params.SAMPEN_dim.max(params.FUZZYEN_dim) + 1;
         Ok(RegistryFeatures {
             prefix,
             params: params.clone(),
@@ -526,7 +526,7 @@ impl RegistryFeatures {
             ar_prev: vec![0.0; ar_order + 1],
             fwd: vec![0.0; n],
             bwd: vec![0.0; n],
-            patterns: vec![0.0; dim * n],
+            fuzzy: FuzzyEntropy::new(n, params.FUZZYEN_dim),
             sampen: SampleEntropy::new(n),
             rms: vec![0.0; channels],
             rms_d: vec![0.0; channels],
@@ -804,15 +804,13 @@ impl RegistryFeatures {
             "MOB" => ((sum_sq(d1) / n) / (sum_sq(x) / n)).sqrt(),
             "COMP" => ((sum_sq(d2) / n) / (sum_sq(d1) / n)).sqrt(),
             "SAMPEN" => self.sampen.compute(x, p.SAMPEN_dim, p.SAMPEN_tolerance),
-            "FUZZYEN" => fuzzy_entropy(
+            "FUZZYEN" => self.fuzzy.value(
                 self.isa,
                 x,
+                variance(x).sqrt(),
                 p.FUZZYEN_dim,
                 p.FUZZYEN_tolerance,
                 p.FUZZYEN_win,
-                &mut self.patterns,
-                &mut self.tmp,
-                &mut self.tmp2,
             ),
             "MDF" | "MNF" | "MNP" | "SM" => self.spectral(name),
             _ => self.eeg(name),
@@ -1090,112 +1088,6 @@ fn burg(
     if swapped {
         // The result is in the caller's `prev` buffer: hand it back in `ar`.
         prev[..=order].copy_from_slice(&ar[..=order]);
-    }
-}
-
-/// LibEMG's FUZZYEN: templates with their own mean removed, an exponential membership of
-/// the Chebyshev distance. `centred` holds (dim + 1) · n values, `args` and `member` n each.
-/// Each template's row of pairs is computed in lanes: distances, then the memberships'
-/// exponentials together ([`super::vmath::exp_into`]).
-#[allow(clippy::too_many_arguments)]
-fn fuzzy_entropy(
-    isa: Isa,
-    x: &[f64],
-    dim: usize,
-    tol: f64,
-    win: i32,
-    centred: &mut [f64],
-    args: &mut [f64],
-    member: &mut [f64],
-) -> f64 {
-    let n = x.len();
-    let r = tol * variance(x).sqrt();
-    let mut results = [0.0f64; 2];
-    for (j, res) in results.iter_mut().enumerate() {
-        let m = dim + j;
-        let last = n - m;
-        // Row `row` of the centred templates: x[c + row] minus template c's mean.
-        for c in 0..=last {
-            let mean = x[c..c + m].iter().sum::<f64>() / m as f64;
-            for row in 0..m {
-                centred[row * n + c] = x[c + row] - mean;
-            }
-        }
-        // LibEMG sums, for each of the first n − m templates, the membership of all
-        // n − m + 1 (itself, 1, excluded). The membership is symmetric: each pair among the
-        // first n − m counts twice, a pair with the last template once.
-        let mut total = 0.0;
-        for k in 0..last {
-            let span = k + 1..last + 1;
-            fuzzy_arguments(
-                isa,
-                &centred[..m * n],
-                n,
-                k,
-                win,
-                r,
-                &mut args[span.clone()],
-            );
-            let out = &mut member[span.clone()];
-            exp_into(isa, &args[span], out);
-            let (inner, edge) = out.split_at(out.len() - 1);
-            total += 2.0 * sum_by(inner, |v| v) + edge[0];
-        }
-        *res = total / (n as f64 - m as f64 - 1.0) / last as f64;
-    }
-    ((results[0] + f64::EPSILON) / (results[1] + f64::EPSILON)).ln()
-}
-
-/// FUZZYEN's exponents −dᵂ / r of template k against templates k + 1 … (one per value of
-/// `out`), d the Chebyshev distance of the centred templates (`centred`: m rows of `n`).
-fn fuzzy_arguments(
-    isa: Isa,
-    centred: &[f64],
-    n: usize,
-    k: usize,
-    win: i32,
-    r: f64,
-    out: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if isa.has_avx2_fma() {
-        // SAFETY: `isa` comes from `Isa::detect`: the CPU has AVX2 and FMA.
-        return unsafe { fuzzy_arguments_avx2(centred, n, k, win, r, out) };
-    }
-    fuzzy_arguments_generic(centred, n, k, win, r, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn fuzzy_arguments_avx2(
-    centred: &[f64],
-    n: usize,
-    k: usize,
-    win: i32,
-    r: f64,
-    out: &mut [f64],
-) {
-    fuzzy_arguments_generic(centred, n, k, win, r, out)
-}
-
-#[inline(always)]
-fn fuzzy_arguments_generic(centred: &[f64], n: usize, k: usize, win: i32, r: f64, out: &mut [f64]) {
-    out.fill(0.0);
-    let others = k + 1..k + 1 + out.len();
-    for t in centred.chunks_exact(n) {
-        let tk = t[k];
-        for (d, &v) in out.iter_mut().zip(&t[others.clone()]) {
-            *d = d.max((v - tk).abs());
-        }
-    }
-    if win == 2 {
-        for d in out.iter_mut() {
-            *d = -(*d * *d) / r;
-        }
-    } else {
-        for d in out.iter_mut() {
-            *d = -d.powi(win) / r;
-        }
     }
 }
 

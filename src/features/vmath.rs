@@ -229,22 +229,85 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
     let t = madd::<FMA>(xc, LOG2E, ROUND);
     let kf = t - ROUND;
     let r = madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, xc));
-    // 1 / i! for i = 13 down to 1.
-    const C: [f64; 13] = [
-        1.0 / 6_227_020_800.0,
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-    ];
+    let e = exp_reduced::<FMA>(r);
+    // k sits in t's low mantissa bits; 2^k as 2^(k − h) · 2^h with h = k / 2.
+    let k = (t.to_bits().wrapping_sub(ROUND.to_bits())) as i64;
+    let h = k >> 1;
+    let s1 = f64::from_bits(((h + 1023) as u64) << 52);
+    let s2 = f64::from_bits(((k - h + 1023) as u64) << 52);
+    e * s1 * s2
+}
+
+/// e^x for x ≤ 0 (FUZZYEN's memberships), within 1 ulp of `std` on [EXP_LO, 0]: the
+/// reduction and polynomial of [`exp_normal`], with one factor 2^k (k ≥ −1022 is normal).
+/// Below EXP_LO it gives e^EXP_LO (< 2.3e-308) where `std` gives less or 0; NaN stays NaN.
+#[inline(always)]
+pub(super) fn exp_nonpositive<const FMA: bool>(x: f64) -> f64 {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    let xc = if x < EXP_LO { EXP_LO } else { x };
+    let t = madd::<FMA>(xc, LOG2E, ROUND);
+    let kf = t - ROUND;
+    let r = madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, xc));
+    let k = t.to_bits().wrapping_sub(ROUND.to_bits());
+    exp_reduced::<FMA>(r) * f64::from_bits(k.wrapping_add(1023) << 52)
+}
+
+/// 1 / i! for i = 13 down to 1: the exponential's Taylor coefficients.
+const EXP_C: [f64; 13] = [
+    1.0 / 6_227_020_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 39_916_800.0,
+    1.0 / 3_628_800.0,
+    1.0 / 362_880.0,
+    1.0 / 40_320.0,
+    1.0 / 5_040.0,
+    1.0 / 720.0,
+    1.0 / 120.0,
+    1.0 / 24.0,
+    1.0 / 6.0,
+    0.5,
+    1.0,
+];
+
+/// [`exp_nonpositive`] of four lanes in AVX2 registers: the same operations in the same
+/// order, so the same bits (tested).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(super) fn exp_nonpositive_avx2(x: std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let c = _mm256_set1_pd;
+    // max(lo, x) is x when x is NaN (the second operand), as `exp_nonpositive`'s comparison.
+    let xc = _mm256_max_pd(c(EXP_LO), x);
+    let t = _mm256_fmadd_pd(xc, c(std::f64::consts::LOG2_E), c(ROUND));
+    let kf = _mm256_sub_pd(t, c(ROUND));
+    let r = _mm256_fnmadd_pd(kf, c(LN2_LO), _mm256_fnmadd_pd(kf, c(LN2_HI), xc));
+    let r2 = _mm256_mul_pd(r, r);
+    let r4 = _mm256_mul_pd(r2, r2);
+    let r8 = _mm256_mul_pd(r4, r4);
+    let pair = |a: f64, b: f64| _mm256_fmadd_pd(c(b), r, c(a));
+    let s0 = _mm256_fmadd_pd(pair(EXP_C[8], EXP_C[7]), r2, pair(EXP_C[10], EXP_C[9]));
+    let s1 = _mm256_fmadd_pd(pair(EXP_C[4], EXP_C[3]), r2, pair(EXP_C[6], EXP_C[5]));
+    let s2 = _mm256_fmadd_pd(c(EXP_C[0]), r2, pair(EXP_C[2], EXP_C[1]));
+    let high = _mm256_fmadd_pd(s2, r8, _mm256_fmadd_pd(s1, r4, s0));
+    let e = _mm256_fmadd_pd(
+        _mm256_fmadd_pd(_mm256_fmadd_pd(high, r, c(EXP_C[11])), r, c(EXP_C[12])),
+        r,
+        c(1.0),
+    );
+    let k = _mm256_sub_epi64(
+        _mm256_castpd_si256(t),
+        _mm256_set1_epi64x(ROUND.to_bits() as i64),
+    );
+    let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(k, _mm256_set1_epi64x(1023)));
+    _mm256_mul_pd(e, _mm256_castsi256_pd(scale))
+}
+
+/// e^r for |r| ≤ ln2/2 by its degree-13 Taylor polynomial (truncation below 4e-18
+/// relative).
+#[inline(always)]
+fn exp_reduced<const FMA: bool>(r: f64) -> f64 {
+    const C: [f64; 13] = EXP_C;
     // The terms r³/3! … r¹³/13! by Estrin's scheme (pairs, then pairs of pairs: a chain of
     // four multiply-adds), the last three by Horner's, whose final steps keep the error
     // within 1 ulp.
@@ -256,13 +319,7 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
     let s1 = madd::<FMA>(pair(C[4], C[3]), r2, pair(C[6], C[5]));
     let s2 = madd::<FMA>(C[0], r2, pair(C[2], C[1]));
     let high = madd::<FMA>(s2, r8, madd::<FMA>(s1, r4, s0));
-    let e = madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, C[12]), r, 1.0);
-    // k sits in t's low mantissa bits; 2^k as 2^(k − h) · 2^h with h = k / 2.
-    let k = (t.to_bits().wrapping_sub(ROUND.to_bits())) as i64;
-    let h = k >> 1;
-    let s1 = f64::from_bits(((h + 1023) as u64) << 52);
-    let s2 = f64::from_bits(((k - h + 1023) as u64) << 52);
-    e * s1 * s2
+    madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, C[12]), r, 1.0)
 }
 
 #[cfg(test)]
@@ -340,6 +397,50 @@ mod tests {
                             "{name}({v}) = {o}, std {want} on {isa:?}"
                         );
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn exp_nonpositive_is_within_one_ulp_of_std_and_its_lanes_give_the_same_bits() {
+        let mut x: Vec<f64> = inputs()
+            .into_iter()
+            .filter(|v| v.is_nan() || *v <= 0.0)
+            .collect();
+        x.extend([EXP_LO, EXP_LO / 2.0, -1e-300, -0.0]);
+        for &v in &x {
+            let (plain, fused) = (exp_nonpositive::<false>(v), exp_nonpositive::<true>(v));
+            if v.is_nan() {
+                assert!(plain.is_nan() && fused.is_nan(), "{v}");
+            } else if v < EXP_LO {
+                assert_eq!(
+                    fused.to_bits(),
+                    exp_nonpositive::<true>(EXP_LO).to_bits(),
+                    "{v}"
+                );
+            } else {
+                for got in [plain, fused] {
+                    assert!(ulps(got, v.exp()) <= 1, "e^{v} = {got}, std {}", v.exp());
+                }
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        if Isa::detect().has_avx2_fma() {
+            for chunk in x.chunks_exact(4) {
+                let mut got = [0.0f64; 4];
+                // SAFETY: the CPU has AVX2 and FMA (just checked).
+                unsafe {
+                    use std::arch::x86_64::*;
+                    let v = _mm256_loadu_pd(chunk.as_ptr());
+                    _mm256_storeu_pd(got.as_mut_ptr(), exp_nonpositive_avx2(v));
+                }
+                for (&v, g) in chunk.iter().zip(got) {
+                    let want = exp_nonpositive::<true>(v);
+                    assert!(
+                        g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+                        "e^{v}: lanes {g}, scalar {want}"
+                    );
                 }
             }
         }
