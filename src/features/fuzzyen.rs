@@ -78,10 +78,9 @@ impl FuzzyEntropy {
 fn pass_sum(isa: Isa, rows: &[f64], stride: usize, last: usize, win: i32, neg_inv_r: f64) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if isa.has_avx2_fma() {
-        // SAFETY: `isa` comes from `Isa::detect` or `or_portable`: the CPU has AVX2 and FMA.
         let m = rows.len() / stride;
-        // SAFETY: as above. LibEMG's defaults (dimension 2, exponent 2) take loops of a
-        // fixed count.
+        // SAFETY: `isa` comes from `Isa::detect` or `or_portable`: the CPU has AVX2 and FMA.
+        // LibEMG's defaults (dimension 2, exponent 2) take loops of a fixed count.
         return unsafe {
             match (m, win) {
                 (2, 2) => pass_sum_avx2::<2, 2>(rows, stride, last, win, neg_inv_r),

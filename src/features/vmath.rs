@@ -224,11 +224,7 @@ fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
 /// (split in two factors so that k = 1024 and k = −1022 stay representable).
 #[inline(always)]
 fn exp_normal<const FMA: bool>(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    let xc = x.clamp(EXP_LO, EXP_HI);
-    let t = madd::<FMA>(xc, LOG2E, ROUND);
-    let kf = t - ROUND;
-    let r = madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, xc));
+    let (t, r) = exp_reduce::<FMA>(x.clamp(EXP_LO, EXP_HI));
     let e = exp_reduced::<FMA>(r);
     // k sits in t's low mantissa bits; 2^k as 2^(k − h) · 2^h with h = k / 2.
     let k = (t.to_bits().wrapping_sub(ROUND.to_bits())) as i64;
@@ -243,11 +239,7 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
 /// Below EXP_LO it gives e^EXP_LO (< 2.3e-308) where `std` gives less or 0; NaN stays NaN.
 #[inline(always)]
 pub(super) fn exp_nonpositive<const FMA: bool>(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    let xc = if x < EXP_LO { EXP_LO } else { x };
-    let t = madd::<FMA>(xc, LOG2E, ROUND);
-    let kf = t - ROUND;
-    let r = madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, xc));
+    let (t, r) = exp_reduce::<FMA>(if x < EXP_LO { EXP_LO } else { x });
     let k = t.to_bits().wrapping_sub(ROUND.to_bits());
     exp_reduced::<FMA>(r) * f64::from_bits(k.wrapping_add(1023) << 52)
 }
@@ -301,6 +293,15 @@ pub(super) fn exp_nonpositive_avx2(x: std::arch::x86_64::__m256d) -> std::arch::
     );
     let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(k, _mm256_set1_epi64x(1023)));
     _mm256_mul_pd(e, _mm256_castsi256_pd(scale))
+}
+
+/// x = k·ln 2 + r with |r| ≤ ln2/2: `t` holds k in its low mantissa bits (t = k + ROUND),
+/// and r is reduced with ln 2 split in two (LN2_HI · k exact).
+#[inline(always)]
+fn exp_reduce<const FMA: bool>(x: f64) -> (f64, f64) {
+    let t = madd::<FMA>(x, std::f64::consts::LOG2_E, ROUND);
+    let kf = t - ROUND;
+    (t, madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, x)))
 }
 
 /// e^r for |r| ≤ ln2/2 by its degree-13 Taylor polynomial (truncation below 4e-18
