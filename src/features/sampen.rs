@@ -10,12 +10,11 @@
 //! all. The comparisons are exactly the direct method's (`(zₐ − z_b).abs() <= tol`), so the
 //! counts, and the value, are the same to the bit (tested against [`direct`]).
 //!
-//! With AVX2 and a window of at most 128 samples the rows are not found through the sort:
-//! every pair above the diagonal is compared in lanes, eight pairs to a byte of the row. That
-//! is n²/2 comparisons against the sort's n log n, but without a branch: the sort's and the
-//! two pointers' branches depend on the data, and on real windows, one after another, the
-//! CPU mispredicts them (the counting reads only bits above the diagonal, see
-//! [`SampleEntropy::narrow`]).
+//! With AVX2 and a window of at most 128 samples no rows are made through the sort: the
+//! pairs are counted lag by lag ([`lag_counts_avx2`]). Every sample pair is compared once, in
+//! lanes, n²/2 comparisons against the sort's n log n, but without a branch: the sort's and
+//! the two pointers' branches depend on the data, and on real windows, one after another, the
+//! CPU mispredicts them.
 
 use super::vmath::{order_key, sum_by};
 use crate::isa::Isa;
@@ -36,11 +35,11 @@ pub struct SampleEntropy {
     acc: Vec<u64>,
     /// Whether the CPU counts bits in one instruction.
     popcnt: bool,
-    /// The instruction set the rows of narrow windows are compared in.
+    /// The instruction set narrow windows are counted in.
     isa: Isa,
-    /// The z-scored window in blocks of eight in the lane order of [`upper_rows_avx2`],
-    /// NaN past the window (no pair with NaN is within the tolerance).
-    lanes: [f64; 128],
+    /// The z-scored window followed by NaN, for [`lag_counts_avx2`] (no pair with NaN is
+    /// within the tolerance).
+    padded: [f64; PADDED],
 }
 
 impl SampleEntropy {
@@ -62,7 +61,7 @@ impl SampleEntropy {
             acc: vec![0; words],
             popcnt: Isa::has_popcnt(),
             isa: isa.or_portable(),
-            lanes: [f64::NAN; 128],
+            padded: [f64::NAN; PADDED],
         }
     }
 
@@ -101,17 +100,18 @@ impl SampleEntropy {
         self.order[..n].sort_unstable();
     }
 
-    /// Windows of at most 128 samples: a bit row is one `u128`, the counts as in
-    /// [`Self::neighbour_rows`] and [`Self::counts`], but each row holds only the bits above
-    /// its own (template k's matches c > k read bit c + r of row k + r).
+    /// Windows of at most 128 samples: by lag with AVX2 ([`lag_counts_avx2`]); otherwise a bit
+    /// row is one `u128`, the counts as in [`Self::neighbour_rows`] and [`Self::counts`], but
+    /// each row holds only the bits above its own (template k's matches c > k read bit c + r
+    /// of row k + r).
     fn narrow(&mut self, n: usize, dim: usize, tol: f64) -> [usize; 2] {
-        let mut rows = [0u128; 128];
         #[cfg(target_arch = "x86_64")]
-        if self.isa.has_avx2_fma() {
-            // SAFETY: `isa` is supported by this CPU (`with_isa`), so it has AVX2; n <= 128.
-            unsafe { upper_rows_avx2(&self.z[..n], tol, &mut self.lanes, &mut rows) };
-            return self.narrow_counts(&rows, n, dim);
+        if self.isa.has_avx2_fma() && self.popcnt {
+            // SAFETY: `isa` is supported by this CPU (`with_isa`), so it has AVX2, and
+            // `popcnt` is set only when it has the instruction; dim + 1 < n <= 128.
+            return unsafe { lag_counts_avx2(&self.z[..n], tol, dim, &mut self.padded) };
         }
+        let mut rows = [0u128; 128];
         self.sort(n);
         let (z, order) = (&self.z[..n], &self.order[..n]);
         let mut prefix = [0u128; 129];
@@ -276,46 +276,73 @@ fn above(i: usize) -> u128 {
     !(u128::MAX >> (127 - i))
 }
 
-/// Row i of `rows`: bit j set when `(z[i] - z[j]).abs() <= tol`, for i < j < n = `z.len()`
-/// <= 128, every other bit clear. `lanes` is scratch.
+/// The counts of [`direct_count`] for lengths `dim` and `dim + 1` by lag, for a window of
+/// n = `z.len()` <= 128 samples with AVX2; `padded` is scratch.
 ///
-/// Eight pairs at a time: two vectors of four differences, compared, and the two masks'
-/// low halves packed by one shuffle into a byte for one `movemask`. The shuffle takes
-/// elements 0, 1 of the first vector, 0, 1 of the second, then 2, 3 of each, so `lanes`
-/// holds each block of eight samples as j0 j1 j4 j5 | j2 j3 j6 j7 and the byte comes out
-/// in sample order.
+/// Template pair (k, k + d) matches at length m when samples k + r and k + d + r are within
+/// the tolerance for every r < m: the AND of m shifts of lag d's comparison row, bit i of
+/// which is `(z[i] - z[i + d]).abs() <= tol` (zero from i = n − d on, where z is NaN past
+/// the window). LibEMG counts the pair twice when k + d < n − m and once when k + d = n − m,
+/// so each lag costs `dim` shifts of its row and two population counts. The row is made in lanes: four
+/// samples against the four d further on, two such vectors to a byte, every pair compared
+/// once and no branch on the data. The bytes are shifted into two `u64` halves in registers:
+/// stored as 16 bytes and read back as one `u128`, the row waited on a failed store
+/// forward each lag (measured: no faster than comparing template rows one by one).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn upper_rows_avx2(z: &[f64], tol: f64, lanes: &mut [f64; 128], rows: &mut [u128; 128]) {
+#[target_feature(enable = "avx2,popcnt")]
+unsafe fn lag_counts_avx2(
+    z: &[f64],
+    tol: f64,
+    dim: usize,
+    padded: &mut [f64; PADDED],
+) -> [usize; 2] {
     use std::arch::x86_64::*;
-    const SLOT: [usize; 8] = [0, 1, 4, 5, 2, 3, 6, 7];
     let n = z.len();
-    debug_assert!(n <= 128);
-    for (s, v) in lanes.iter_mut().enumerate() {
-        let j = s / 8 * 8 + SLOT[s % 8];
-        *v = if j < n { z[j] } else { f64::NAN };
-    }
+    debug_assert!(n <= 128 && dim + 1 < n);
+    padded[..n].copy_from_slice(z);
+    padded[n..].fill(f64::NAN);
     let sign = _mm256_set1_pd(-0.0);
     let t = _mm256_set1_pd(tol);
-    let blocks = n.div_ceil(8);
-    for (i, row) in rows.iter_mut().enumerate().take(n) {
-        let zi = _mm256_set1_pd(z[i]);
-        let mut bytes = [0u8; 16];
-        // (A range, not `iter().enumerate().skip()`: that adapter was not inlined here.)
-        for b in (i + 1) / 8..blocks {
-            // In bounds: b < blocks <= 16, so b * 8 + 8 <= 128.
-            let p = lanes.as_ptr().add(b * 8);
-            let (a, c) = (_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)));
-            let da = _mm256_andnot_pd(sign, _mm256_sub_pd(zi, a));
-            let dc = _mm256_andnot_pd(sign, _mm256_sub_pd(zi, c));
-            let lo = _mm256_castpd_ps(_mm256_cmp_pd::<_CMP_LE_OQ>(da, t));
-            let hi = _mm256_castpd_ps(_mm256_cmp_pd::<_CMP_LE_OQ>(dc, t));
-            bytes[b] = _mm256_movemask_ps(_mm256_shuffle_ps::<0b10_00_10_00>(lo, hi)) as u8;
+    let p = padded.as_ptr();
+    let count =
+        |acc: u128, last: usize| 2 * acc.count_ones() as usize - ((acc >> last) & 1) as usize;
+    let mut totals = [0usize; 2];
+    for d in 1..=n - dim {
+        // Blocks of eight i from 0 while i < n − d, each a byte of the row's two halves. In
+        // bounds: the last block starts at i <= n − d − 1, so its loads end at
+        // i + d + 8 <= n + 7 < PADDED.
+        let blocks = (n - d).div_ceil(8);
+        let byte = |b: usize| {
+            let (a, c) = (p.add(b * 8), p.add(b * 8 + d));
+            let da = _mm256_sub_pd(_mm256_loadu_pd(a), _mm256_loadu_pd(c));
+            let dc = _mm256_sub_pd(_mm256_loadu_pd(a.add(4)), _mm256_loadu_pd(c.add(4)));
+            let lo = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, da), t);
+            let hi = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, dc), t);
+            (_mm256_movemask_pd(lo) | _mm256_movemask_pd(hi) << 4) as u64
+        };
+        let (mut low, mut high) = (0u64, 0u64);
+        for b in 0..blocks.min(8) {
+            low |= byte(b) << (b * 8);
         }
-        // The first block also compared samples at or below i.
-        *row = u128::from_le_bytes(bytes) & above(i);
+        for b in 8..blocks {
+            high |= byte(b) << ((b - 8) * 8);
+        }
+        let row = low as u128 | (high as u128) << 64;
+        let mut acc = row;
+        for r in 1..dim {
+            acc &= row >> r;
+        }
+        totals[0] += count(acc, n - dim - d);
+        if d < n - dim {
+            acc &= row >> dim;
+            totals[1] += count(acc, n - dim - 1 - d);
+        }
     }
+    totals
 }
+
+/// The length of [`lag_counts_avx2`]'s padded window: 128 samples and a block of NaN.
+const PADDED: usize = 136;
 
 /// For each sorted position p, the run [lo, hi] of sorted positions within `tol` of it
 /// (`f(sample, lo, hi)`), by two pointers that only move forward: `z` is finite and sorted
