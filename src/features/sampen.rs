@@ -109,7 +109,15 @@ impl SampleEntropy {
         if self.isa.has_avx2_fma() && self.popcnt {
             // SAFETY: `isa` is supported by this CPU (`with_isa`), so it has AVX2, and
             // `popcnt` is set only when it has the instruction; dim + 1 < n <= 128.
-            return unsafe { lag_counts_avx2(&self.z[..n], tol, dim, &mut self.padded) };
+            return unsafe {
+                let (z, padded) = (&self.z[..n], &mut self.padded);
+                match dim {
+                    1 => lag_counts_avx2::<1>(z, tol, dim, padded),
+                    2 => lag_counts_avx2::<2>(z, tol, dim, padded),
+                    3 => lag_counts_avx2::<3>(z, tol, dim, padded),
+                    _ => lag_counts_avx2::<0>(z, tol, dim, padded),
+                }
+            };
         }
         let mut rows = [0u128; 128];
         self.sort(n);
@@ -276,36 +284,44 @@ fn above(i: usize) -> u128 {
     !(u128::MAX >> (127 - i))
 }
 
-/// The counts of [`direct_count`] for lengths `dim` and `dim + 1` by lag, for a window of
-/// n = `z.len()` <= 128 samples with AVX2; `padded` is scratch.
+/// The counts of [`direct_count`] for lengths `DIM` and `DIM + 1` by lag, for a window of
+/// n = `z.len()` <= 128 samples with AVX2 (`DIM` = 0: `dim`, known only at run time);
+/// `padded` is scratch.
 ///
-/// Template pair (k, k + d) matches at length m when samples k + r and k + d + r are within
-/// the tolerance for every r < m: the AND of m shifts of lag d's comparison row, bit i of
-/// which is `(z[i] - z[i + d]).abs() <= tol` (zero from i = n − d on, where z is NaN past
-/// the window). LibEMG counts the pair twice when k + d < n − m and once when k + d = n − m,
-/// so each lag costs `dim` shifts of its row and two population counts. The row is made in lanes: four
-/// samples against the four d further on, two such vectors to a byte, every pair compared
-/// once and no branch on the data. The bytes are shifted into two `u64` halves in registers:
-/// stored as 16 bytes and read back as one `u128`, the row waited on a failed store
-/// forward each lag (measured: no faster than comparing template rows one by one).
+/// The window is counted reversed, y[i] = z[n − 1 − i]: template pair (k, k + d) of z matches
+/// exactly when pair (n − m − d − k, n − m − k) of y does (the same samples, and
+/// |yₐ − y_b| is |z_b' − zₐ'| to the bit), and z's pairs with its last template, which
+/// LibEMG counts once rather than twice, become y's pairs (0, d). For lag d, bit i of one
+/// `u128` row is `(y[i] - y[i + d]).abs() <= tol` (zero from i = n − d on, where y is NaN
+/// past the window); pair (a, a + d) matches at length m when bits a … a + m − 1 are set,
+/// the AND of m shifts of the row, and the lag adds twice its population count less bit 0.
+/// At the last lag, d = n − dim, the row has dim bits and length dim + 1 counts nothing.
+///
+/// The row is made in lanes: four samples against the four d further on, two such vectors
+/// to a byte, every pair compared once and no branch on the data. The bytes are shifted
+/// into two `u64` halves in registers: stored as 16 bytes and read back as one `u128`, the
+/// row waited on a failed store forward each lag (measured: no faster than comparing
+/// template rows one by one).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
-unsafe fn lag_counts_avx2(
+unsafe fn lag_counts_avx2<const DIM: usize>(
     z: &[f64],
     tol: f64,
     dim: usize,
     padded: &mut [f64; PADDED],
 ) -> [usize; 2] {
     use std::arch::x86_64::*;
+    let dim = if DIM == 0 { dim } else { DIM };
     let n = z.len();
     debug_assert!(n <= 128 && dim + 1 < n);
-    padded[..n].copy_from_slice(z);
+    for (y, &v) in padded[..n].iter_mut().zip(z.iter().rev()) {
+        *y = v;
+    }
     padded[n..].fill(f64::NAN);
     let sign = _mm256_set1_pd(-0.0);
     let t = _mm256_set1_pd(tol);
     let p = padded.as_ptr();
-    let count =
-        |acc: u128, last: usize| 2 * acc.count_ones() as usize - ((acc >> last) & 1) as usize;
+    let count = |acc: u128| 2 * acc.count_ones() as usize - (acc & 1) as usize;
     let mut totals = [0usize; 2];
     for d in 1..=n - dim {
         // Blocks of eight i from 0 while i < n − d, each a byte of the row's two halves. In
@@ -332,11 +348,8 @@ unsafe fn lag_counts_avx2(
         for r in 1..dim {
             acc &= row >> r;
         }
-        totals[0] += count(acc, n - dim - d);
-        if d < n - dim {
-            acc &= row >> dim;
-            totals[1] += count(acc, n - dim - 1 - d);
-        }
+        totals[0] += count(acc);
+        totals[1] += count(acc & row >> dim);
     }
     totals
 }
@@ -441,7 +454,7 @@ mod tests {
                         _ => rng.uniform().powi(4) * 1e-3,
                     })
                     .collect();
-                for (dim, tol) in [(2, 0.3), (3, 0.2), (2, 1e-9), (4, 1.5), (2, 1e3)] {
+                for (dim, tol) in [(2, 0.3), (1, 0.3), (3, 0.2), (2, 1e-9), (4, 1.5), (2, 1e3)] {
                     let want = direct(&x, dim, tol);
                     let got = plan.compute(&x, dim, tol);
                     assert_eq!(
