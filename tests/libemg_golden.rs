@@ -123,6 +123,56 @@ fn every_libemg_feature_matches_libemg_on_real_windows() {
     assert!(compared > 5000, "{compared}");
 }
 
+/// Each feature planned alone computes only the shared work it asks for (the benchmark times
+/// features that way): its values must be those of the plan with every feature, to the bit,
+/// so a feature that reads shared work only another feature asks for shows here.
+#[test]
+fn every_feature_alone_gives_the_values_of_the_full_plan() {
+    let doc = doc();
+    let names: Vec<String> = LIBEMG_FEATURES.iter().map(|s| s.to_string()).collect();
+    let mut checked = 0usize;
+    for case in doc["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        let fs = case["fs"].as_f64().unwrap();
+        let (channels, n) = shape(case);
+        let p = params(case);
+        let mut all = RegistryFeatures::new("libemg", &names, &p, fs, n, channels).unwrap();
+        let mut full = vec![0.0; all.len()];
+        let mut alone: Vec<(RegistryFeatures, Vec<f64>)> = names
+            .iter()
+            .map(|f| {
+                let ex =
+                    RegistryFeatures::new("libemg", std::slice::from_ref(f), &p, fs, n, channels)
+                        .unwrap();
+                let out = vec![0.0; ex.len()];
+                (ex, out)
+            })
+            .collect();
+        for (wi, w) in windows(case).iter().enumerate() {
+            all.extract_rows(w, &mut full);
+            let mut at = 0usize;
+            for (f, (ex, out)) in names.iter().zip(alone.iter_mut()) {
+                ex.extract_rows(w, out);
+                for (i, (got, want)) in out.iter().zip(&full[at..]).enumerate() {
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{name} window {wi}: {f}[{i}] alone {got}, with every feature {want}"
+                    );
+                    checked += 1;
+                }
+                at += out.len();
+            }
+            assert_eq!(
+                at,
+                full.len(),
+                "{name}: the widths alone add up to the full plan's"
+            );
+        }
+    }
+    assert!(checked > 5000, "{checked}");
+}
+
 #[test]
 fn eeg_band_power_matches_scipy_periodogram() {
     let doc = doc();
