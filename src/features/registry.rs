@@ -278,6 +278,8 @@ enum Layout {
 /// What a window needs computed once for its features.
 #[derive(Clone, Copy, Debug, Default)]
 struct Needs {
+    /// The first and second differences.
+    differences: bool,
     spectrum: bool,
     eeg: bool,
     wavelet: bool,
@@ -426,6 +428,27 @@ impl RegistryFeatures {
                     format!("{name} needs windows of at least {min_len} samples, not {n}"),
                 ));
             }
+            needs.differences |= matches!(
+                name,
+                "WL" | "MFL"
+                    | "WAMP"
+                    | "DASDV"
+                    | "MAVFD"
+                    | "PAP"
+                    | "MZP"
+                    | "COR"
+                    | "MDIFF"
+                    | "MOB"
+                    | "COMP"
+                    | "M0"
+                    | "M2"
+                    | "M4"
+                    | "SPARSI"
+                    | "IRF"
+                    | "WLF"
+                    | "RMSPHASOR"
+                    | "WLPHASOR"
+            );
             match name {
                 "MDF" | "MNF" | "MNP" | "SM" | "DFTR" => needs.spectrum = true,
                 "WENG" | "WV" | "WWL" | "WENT" => needs.wavelet = true,
@@ -653,8 +676,10 @@ impl RegistryFeatures {
 
     /// The per-channel work every feature of this plan shares.
     fn prepare(&mut self, x: &[f64]) {
-        differences(x, &mut self.d1);
-        differences(&self.d1, &mut self.d2);
+        if self.needs.differences {
+            differences(x, &mut self.d1);
+            differences(&self.d1, &mut self.d2);
+        }
         if self.needs.sorted {
             // Sorted through order-preserving integer keys (faster than a float comparator).
             for (k, &v) in self.sort_keys.iter_mut().zip(x) {
