@@ -112,7 +112,6 @@ impl SampleEntropy {
             return unsafe {
                 let (z, padded) = (&self.z[..n], &mut self.padded);
                 match dim {
-                    1 => lag_counts_avx2::<1>(z, tol, dim, padded),
                     2 => lag_counts_avx2::<2>(z, tol, dim, padded),
                     3 => lag_counts_avx2::<3>(z, tol, dim, padded),
                     _ => lag_counts_avx2::<0>(z, tol, dim, padded),
