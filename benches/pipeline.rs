@@ -99,6 +99,8 @@ fn bench(c: &mut Criterion) {
         calibration: myograsp::model::CalibrationSource::Model,
         adapt: myograsp::model::Adaptation::None,
         smoothing: SmoothingConfig::default(),
+        guard: Default::default(),
+        stop: None,
         hand: HandConfig::default(),
         grasps: None,
         decisions: None,

@@ -12,7 +12,7 @@ use crate::features::FeatureConfig;
 use crate::io::IoConfig;
 use crate::model::PreprocessConfig;
 use crate::signal::SignalConfig;
-use crate::stream::{HandConfig, SmoothingConfig};
+use crate::stream::{HandConfig, StreamConfig};
 use crate::train::GridConfig;
 
 /// The whole configuration (see `docs/` for every field).
@@ -29,17 +29,26 @@ pub struct Config {
     pub model: PreprocessConfig,
     /// The (C, γ) grid search and cross-validation.
     pub grid: GridConfig,
-    /// Decision smoothing of the live stream.
-    pub stream: SmoothingConfig,
+    /// Decision smoothing and the live session's guards (timeout, bridging, safe state).
+    pub stream: StreamConfig,
     /// Class names → grasps for the hand.
     pub hand: HandConfig,
 }
 
 impl Config {
     /// Reads a TOML file; errors name the file, line and column.
+    /// A relative `signal.mvc_recording` is resolved against the file's own directory, as
+    /// a reader of the file would take it, not against the working directory.
     pub fn load(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Self::parse(&text, path)
+        let mut cfg = Self::parse(&text, path)?;
+        if let Some(m) = &cfg.signal.mvc_recording {
+            if m.is_relative() {
+                let dir = path.parent().unwrap_or(Path::new(""));
+                cfg.signal.mvc_recording = Some(dir.join(m));
+            }
+        }
+        Ok(cfg)
     }
 
     /// Parses TOML `text` and checks every value ([`Self::check`]); `path` names it in
@@ -129,6 +138,18 @@ fn line_of(text: &str, field: &str) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_relative_mvc_recording_is_resolved_against_the_config_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("w01.toml");
+        std::fs::write(&p, "[signal]\nmvc_recording = \"w01_mvc.csv\"\n").unwrap();
+        let c = Config::load(&p).unwrap();
+        assert_eq!(c.signal.mvc_recording, Some(dir.path().join("w01_mvc.csv")));
+        std::fs::write(&p, "[signal]\nmvc_recording = \"/abs/m.csv\"\n").unwrap();
+        let c = Config::load(&p).unwrap();
+        assert_eq!(c.signal.mvc_recording, Some("/abs/m.csv".into()));
+    }
 
     #[test]
     fn unknown_keys_and_bad_types_are_located() {

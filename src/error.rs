@@ -43,6 +43,13 @@ pub enum Error {
     /// A stage of a stream found its neighbour gone: the stream is stopping for a reason
     /// reported by another stage (or its input ended).
     Stopped,
+    /// A signal asked the command to stop; what it had done is kept and reported.
+    Interrupted {
+        /// The signal's number (2 for SIGINT, 15 for SIGTERM).
+        signal: usize,
+        /// What was kept, e.g. `every decision is in d.jsonl`.
+        message: String,
+    },
     /// A configuration value is invalid; `field` is its dotted TOML path.
     Config {
         /// The setting, e.g. `signal.window_ms`.
@@ -53,6 +60,15 @@ pub enum Error {
 }
 
 impl Error {
+    /// The process exit code for this error: 128 + the signal's number for a command a
+    /// signal stopped (130 for SIGINT, 143 for SIGTERM, as shells report), 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Interrupted { signal, .. } if *signal < 64 => 128 + *signal as i32,
+            _ => 1,
+        }
+    }
+
     /// An I/O error on `path`.
     pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
         Error::Io {
@@ -130,6 +146,9 @@ impl fmt::Display for Error {
             Error::Data { context, message } => write!(f, "{context}: {message}"),
             Error::Config { field, message } => write!(f, "config `{field}`: {message}"),
             Error::Stopped => f.write_str("the stream stopped"),
+            Error::Interrupted { signal, message } => {
+                write!(f, "stopped by {}: {message}", signal_name(*signal))
+            }
             Error::Source { context, source } => write!(f, "{context}: {source}"),
         }
     }
@@ -142,5 +161,15 @@ impl std::error::Error for Error {
             Error::Source { source, .. } => Some(source.as_ref()),
             _ => None,
         }
+    }
+}
+
+/// The name of a signal by its number (SIGINT, SIGTERM and SIGHUP by name).
+pub fn signal_name(sig: usize) -> String {
+    match sig {
+        1 => "SIGHUP".into(),
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        n => format!("signal {n}"),
     }
 }

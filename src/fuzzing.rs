@@ -97,9 +97,9 @@ pub fn frame(bytes: &[u8]) {
     let mut d = crate::stream::frame::FrameDecoder::new(2);
     d.push(
         bytes,
-        |crate::stream::frame::Decoded::Frame { gap, values }| {
+        |crate::stream::frame::Decoded::Frame { counter, values }| {
             assert_eq!(values.len(), 2);
-            whole.push((gap, bits(values)));
+            whole.push((counter, bits(values)));
         },
     );
     let mut pieces = Vec::new();
@@ -107,7 +107,9 @@ pub fn frame(bytes: &[u8]) {
     for part in [&bytes[..split], &bytes[split..]] {
         d2.push(
             part,
-            |crate::stream::frame::Decoded::Frame { gap, values }| pieces.push((gap, bits(values))),
+            |crate::stream::frame::Decoded::Frame { counter, values }| {
+                pieces.push((counter, bits(values)))
+            },
         );
     }
     assert_eq!(

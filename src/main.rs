@@ -6,6 +6,6 @@ fn main() {
     let cli = myograsp::cli::Cli::parse();
     if let Err(e) = myograsp::cli::run(cli) {
         eprintln!("error: {e}");
-        std::process::exit(1);
+        std::process::exit(e.exit_code());
     }
 }

@@ -309,8 +309,18 @@ pub struct RecordReport {
     pub mvc_samples: u64,
     /// Samples the source delivered after the last phase ended (not written).
     pub after_end: u64,
-    /// Gaps in the source.
+    /// Gaps in the source too long to bridge.
     pub gaps: Vec<Gap>,
+    /// Samples interpolated across short gaps of the source (written, and counted here).
+    pub bridged: u64,
+    /// Samples with a value that was not finite or beyond
+    /// ±[`crate::signal::MAX_SAMPLE_MAGNITUDE`]: each such value is written as its channel's
+    /// last usable one, so the file stays trainable.
+    pub replaced: u64,
+    /// Session samples in finished phases (what a cut session keeps).
+    pub session_committed: u64,
+    /// MVC samples in finished phases.
+    pub mvc_committed: u64,
     /// Phases completed, of all scheduled.
     pub phases_done: usize,
     /// Phases scheduled.
@@ -321,6 +331,19 @@ impl RecordReport {
     /// Whether every phase was recorded.
     pub fn complete(&self) -> bool {
         self.phases_done == self.phases
+    }
+
+    /// Samples the source lost in gaps too long to bridge.
+    pub fn lost(&self) -> u64 {
+        self.gaps.iter().map(|g| g.lost).sum()
+    }
+
+    /// Samples not measured as they should have been: lost, bridged, or holding a
+    /// replaced value, as a share of the samples scheduled so far.
+    pub fn degraded_share(&self) -> f64 {
+        let scheduled = self.session_samples + self.mvc_samples + self.lost();
+        let bad = self.lost() + self.bridged + self.replaced;
+        bad as f64 / scheduled.max(1) as f64
     }
 }
 
@@ -338,6 +361,10 @@ pub struct Recorder<'a, W: Write, M: Write> {
     position: u64,
     begun: bool,
     last_countdown: Option<usize>,
+    /// Each channel's last usable value (what an unusable one is written as).
+    last_good: Vec<f64>,
+    /// The sample being written, its unusable values replaced.
+    clean: Vec<f64>,
     report: RecordReport,
 }
 
@@ -366,6 +393,8 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
             position: 0,
             begun: false,
             last_countdown: None,
+            last_good: vec![0.0; protocol.channels],
+            clean: vec![0.0; protocol.channels],
             report: RecordReport {
                 phases: phases.len(),
                 ..RecordReport::default()
@@ -452,6 +481,8 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
             self.within = 0;
             self.begun = false;
             self.report.phases_done += 1;
+            self.report.session_committed = self.report.session_samples;
+            self.report.mvc_committed = self.report.mvc_samples;
             // The phase is whole on disk: a session cut short keeps everything so far.
             let _ = self.session.flush();
             if let Some(m) = self.mvc.as_mut() {
@@ -477,6 +508,7 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
                     self.skip(s.lost_before, cue);
                 }
             }
+            SourceEvent::Bridged(n) => self.report.bridged += n,
             SourceEvent::Samples(values) => {
                 for frame in values.chunks_exact(ch) {
                     if self.finished() {
@@ -484,16 +516,29 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
                         continue;
                     }
                     self.announce(cue);
+                    let mut unusable = false;
+                    let values = frame.iter().zip(&mut self.last_good).zip(&mut self.clean);
+                    for ((v, good), out) in values {
+                        if v.is_finite() && v.abs() <= crate::signal::MAX_SAMPLE_MAGNITUDE {
+                            *good = *v;
+                        } else {
+                            unusable = true;
+                        }
+                        *out = *good;
+                    }
+                    self.report.replaced += u64::from(unusable);
                     let p = &self.phases[self.current];
                     let io = |e: std::io::Error| Error::source("writing the recording", e);
                     match p.block {
                         Block::Session => {
-                            self.session.sample(p.trial, &p.label, frame).map_err(io)?;
+                            self.session
+                                .sample(p.trial, &p.label, &self.clean)
+                                .map_err(io)?;
                             self.report.session_samples += 1;
                         }
                         Block::Mvc => {
                             if let Some(m) = self.mvc.as_mut() {
-                                m.sample(p.trial, &p.label, frame).map_err(io)?;
+                                m.sample(p.trial, &p.label, &self.clean).map_err(io)?;
                                 self.report.mvc_samples += 1;
                             }
                         }

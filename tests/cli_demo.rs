@@ -28,12 +28,15 @@ fn demo_runs_end_to_end() {
         "streamed accuracy {acc} % on the unseen simulated session"
     );
     let log = std::fs::read_to_string(dir.path().join("hand_commands.log")).unwrap();
-    assert_eq!(log.lines().count(), 360);
-    assert!(
-        log.lines().any(|l| l == ">>HGrestZ"),
-        "rest segments open the hand"
+    let lines: Vec<&str> = log.lines().collect();
+    assert_eq!(
+        lines.len(),
+        361,
+        "one command per decision, then the safe state"
     );
-    assert!(log.lines().all(|l| l.starts_with(">>HG")));
+    assert!(lines.contains(&">>HGrestZ"), "rest segments open the hand");
+    assert!(lines[..360].iter().all(|l| l.starts_with(">>HG")));
+    assert_eq!(lines[360], ">>HCOF", "the stream's end stops every finger");
     assert_eq!(
         std::fs::read_to_string(dir.path().join("decisions.jsonl"))
             .unwrap()

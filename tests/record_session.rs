@@ -314,8 +314,11 @@ fn a_session_on_stdin_with_an_mvc_block_writes_both_files_and_they_train() {
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("after 5 of 22 phases"), "{err}");
-    let kept = Dataset::load(&dir.path().join("short.csv"), None).unwrap();
+    assert!(err.contains("5 of 22 phases finished"), "{err}");
+    // The finished phases are kept under the partial name; no file of the final name
+    // claims a finished session.
+    assert!(!dir.path().join("short.csv").exists());
+    let kept = Dataset::load(&dir.path().join("short.partial.csv"), None).unwrap();
     assert_eq!(
         kept.trials.iter().map(|t| t.samples.nrows()).sum::<usize>(),
         750

@@ -8,7 +8,10 @@
 //!   the stream stops with a clear message and a non-zero exit, and every decision before
 //!   the failed command is in the decisions file, in order;
 //! - a hand that answers garbage or nothing: the command is retried, then the stream gives
-//!   up with the reason, after telling the hand to stop every finger.
+//!   up with the reason, after telling the hand to stop every finger;
+//! - an amplifier (emulated on a third pty) unplugged, stalled, or the stream stopped by
+//!   SIGINT/SIGTERM: the hand's last command is its safe state, soon after, and the
+//!   decisions file and summary hold every decision.
 
 mod common;
 
@@ -20,6 +23,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use myograsp::stream::frame::encode;
 use serialport::{SerialPort, TTYPort};
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
@@ -90,8 +94,16 @@ fn wait(child: Child, limit: Duration) -> Output {
     child.wait_with_output().unwrap()
 }
 
-/// Lines that crossed the relay: (to the hand, to the host).
-type Log = Arc<Mutex<(String, String)>>;
+/// What crossed the relay: bytes to the hand, bytes to the host, and when the last
+/// `>>HCOF` (the safe state) reached the hand.
+#[derive(Default, Clone)]
+struct Crossed {
+    to_hand: String,
+    to_host: String,
+    stop_at: Option<Instant>,
+}
+
+type Log = Arc<Mutex<Crossed>>;
 
 /// Copies bytes both ways between two masters until `cut` (or until `cut_after` commands
 /// have reached the hand), then drops both ends: the cable is pulled.
@@ -110,8 +122,11 @@ fn relay(
                 if n > 0 {
                     let _ = hand.write_all(&buf[..n]);
                     let mut g = l.lock().unwrap();
-                    g.0.push_str(&String::from_utf8_lossy(&buf[..n]));
-                    if cut_after.is_some_and(|k| g.0.matches(">>HG").count() >= k) {
+                    g.to_hand.push_str(&String::from_utf8_lossy(&buf[..n]));
+                    if g.to_hand.ends_with(">>HCOF\n") {
+                        g.stop_at = Some(Instant::now());
+                    }
+                    if cut_after.is_some_and(|k| g.to_hand.matches(">>HG").count() >= k) {
                         // Pulled right after this command reached the hand: its answer
                         // never gets back.
                         c.store(true, Ordering::SeqCst);
@@ -124,7 +139,7 @@ fn relay(
                     let _ = host.write_all(&buf[..n]);
                     l.lock()
                         .unwrap()
-                        .1
+                        .to_host
                         .push_str(&String::from_utf8_lossy(&buf[..n]));
                 }
             }
@@ -192,16 +207,21 @@ fn every_grasp_change_reaches_the_hand_in_order() {
         .map(|g| format!(">>HG{g}Z"))
         .collect();
     assert!(expected.len() >= 6, "{expected:?}");
-    let (to_hand, to_host) = log.lock().unwrap().clone();
+    let Crossed {
+        to_hand, to_host, ..
+    } = log.lock().unwrap().clone();
     // A command whose answer is late (a loaded machine) is sent again, and both tries are
     // answered: a retry repeats the line it follows. Changes never repeat, so folding
-    // repeats leaves exactly the commands and acknowledgements the changes imply.
+    // repeats leaves exactly the commands and acknowledgements the changes imply; the
+    // stream's end puts the hand in its safe state last.
     let mut sent: Vec<&str> = to_hand.lines().collect();
     sent.dedup();
-    assert_eq!(sent, expected);
+    let mut expected_sent = expected.clone();
+    expected_sent.push(">>HCOF".into());
+    assert_eq!(sent, expected_sent);
     let mut acks: Vec<String> = to_host.lines().map(|l| l.trim_end().to_string()).collect();
     acks.dedup();
-    let want: Vec<String> = expected.iter().map(|c| format!("<<OK {c}")).collect();
+    let want: Vec<String> = expected_sent.iter().map(|c| format!("<<OK {c}")).collect();
     assert_eq!(acks, want);
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
@@ -253,7 +273,7 @@ fn the_link_vanishing_mid_stream_stops_both_ends_safely_with_the_decisions_writt
         summary["decisions"].as_u64().unwrap(),
         decisions.len() as u64
     );
-    let sent = log.lock().unwrap().0.clone();
+    let sent = log.lock().unwrap().to_hand.clone();
     assert!(
         sent.starts_with(&format!(
             ">>HG{}Z\n>>HG{}Z\n>>HG{}Z\n>>HG",
@@ -361,12 +381,200 @@ fn a_slow_hand_holds_the_stream_back_and_nothing_is_lost() {
     assert!(decisions.iter().enumerate().all(|(i, d)| d.0 == i as u64));
     let windows = 18 * (2 * 500 / 125); // 18 trials of 2 s, 250 ms windows every 250 ms
     assert_eq!(decisions.len(), windows);
-    let expected: Vec<String> = changes(&decisions)
+    let mut expected: Vec<String> = changes(&decisions)
         .iter()
         .map(|g| format!(">>HG{g}Z"))
         .collect();
-    assert_eq!(*heard.lock().unwrap(), expected);
+    expected.push(">>HCOF".into());
+    assert_eq!(
+        *heard.lock().unwrap(),
+        expected,
+        "every change, then the safe state"
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
     assert_eq!(s["decisions"].as_u64(), Some(windows as u64));
+}
+
+/// How the emulated amplifier's session ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Ending {
+    /// The cable is pulled: the amplifier's end of the port closes.
+    Unplug,
+    /// The amplifier stops sending and the port stays open.
+    Stall,
+    /// The amplifier keeps sending; the stream is sent SIGINT or SIGTERM.
+    Signal(i32),
+}
+
+/// An amplifier on a pty: 2-channel frames of a simulated session at 500 Hz, 10 ms at a
+/// time, for `seconds` (or until `until` is raised for [`Ending::Signal`]). Returns when
+/// its last frame was written; it closes the port at once for [`Ending::Unplug`], and keeps
+/// it open until `until` otherwise.
+fn amplifier(
+    mut master: TTYPort,
+    seconds: f64,
+    ending: Ending,
+    until: Arc<AtomicBool>,
+) -> std::thread::JoinHandle<Instant> {
+    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
+        trials_per_class: 2,
+        ..Default::default()
+    })
+    .unwrap();
+    let rows: Vec<[f32; 2]> = data
+        .trials
+        .iter()
+        .flat_map(|t| {
+            t.samples
+                .rows()
+                .into_iter()
+                .map(|r| [r[0] as f32, r[1] as f32])
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    std::thread::spawn(move || {
+        let start = Instant::now();
+        let mut i = 0usize;
+        let mut bytes = Vec::new();
+        let mut last = start;
+        loop {
+            let due = (start.elapsed().as_secs_f64() * 500.0) as usize;
+            let enough = match ending {
+                Ending::Signal(_) => until.load(Ordering::SeqCst),
+                _ => i as f64 >= seconds * 500.0,
+            };
+            if enough {
+                break;
+            }
+            bytes.clear();
+            while i < due {
+                encode(i as u16, &rows[i % rows.len()], &mut bytes);
+                i += 1;
+            }
+            let _ = master.write_all(&bytes);
+            last = Instant::now();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        if ending != Ending::Unplug {
+            while !until.load(Ordering::SeqCst) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+        drop(master);
+        last
+    })
+}
+
+/// A stream from an emulated amplifier to `myograsp hand`, ended by `ending`. The hand must
+/// get its safe state last, within the source timeout (300 ms) and a margin of the end, and
+/// the decisions file and summary must hold every decision.
+fn live_session_ends_safely(ending: Ending) {
+    const TIMEOUT_MS: u64 = 300;
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::quick_model(dir.path());
+    let cfg = dir.path().join("stream.toml");
+    std::fs::write(
+        &cfg,
+        format!("[stream]\nsource_timeout_ms = {TIMEOUT_MS}\n"),
+    )
+    .unwrap();
+    let (amp_m, amp_port) = pty();
+    let (host_m, host_port) = pty();
+    let (hand_m, hand_port) = pty();
+    let (cut, log, relay_t) = relay(host_m, hand_m, None);
+    let hand_c = hand(&hand_port);
+    std::thread::sleep(Duration::from_millis(300));
+    let child = Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(&model)
+        .args(["--input", &format!("serial:{amp_port}")])
+        .args(["--hand", &format!("serial:{host_port}")])
+        .arg("--decisions")
+        .arg(dir.path().join("d.jsonl"))
+        .arg("--summary")
+        .arg(dir.path().join("s.json"))
+        .arg("--config")
+        .arg(&cfg)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let until = Arc::new(AtomicBool::new(false));
+    let amp = amplifier(amp_m, 3.0, ending, until.clone());
+    let signalled = if let Ending::Signal(sig) = ending {
+        std::thread::sleep(Duration::from_millis(2500));
+        // SAFETY: kill(2) on the child's pid, which has not been waited for yet.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+        Some(Instant::now())
+    } else {
+        None
+    };
+    let out = wait(child, Duration::from_secs(30));
+    until.store(true, Ordering::SeqCst);
+    let last_frame = amp.join().unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    cut.store(true, Ordering::SeqCst);
+    relay_t.join().unwrap();
+    let _ = wait(hand_c, Duration::from_secs(10));
+
+    let err = String::from_utf8_lossy(&out.stderr);
+    let (code, why) = match ending {
+        Ending::Unplug => (1, "link lost"),
+        Ending::Stall => (1, "source stalled"),
+        Ending::Signal(libc::SIGINT) => (130, "stopped by SIGINT"),
+        Ending::Signal(_) => (143, "stopped by SIGTERM"),
+    };
+    assert_eq!(out.status.code(), Some(code), "{ending:?}: {err}");
+    assert!(err.contains(why), "{ending:?}: {err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    assert!(s["ended"].as_str().unwrap().contains(why), "{s}");
+    assert_eq!(s["safe_state"], ">>HCOF", "{s}");
+    let decisions = decision_seqs(&dir.path().join("d.jsonl"));
+    assert!(
+        decisions.len() >= 8,
+        "{ending:?}: {} decisions",
+        decisions.len()
+    );
+    assert_eq!(s["decisions"].as_u64(), Some(decisions.len() as u64));
+    assert!(decisions.iter().enumerate().all(|(i, d)| d.0 == i as u64));
+
+    let crossed = log.lock().unwrap().clone();
+    let sent: Vec<&str> = crossed.to_hand.lines().collect();
+    assert!(
+        sent.iter().any(|l| l.starts_with(">>HG")),
+        "the hand was driven: {sent:?}"
+    );
+    assert_eq!(sent.last(), Some(&">>HCOF"), "safe state last: {sent:?}");
+    let stop_at = crossed.stop_at.expect("the safe state reached the hand");
+    let from = signalled.unwrap_or(last_frame);
+    let after = stop_at.saturating_duration_since(from);
+    eprintln!("{ending:?}: safe state reached the hand {after:?} after the end");
+    // Functional bounds, not a timing claim (docs/reliability.md gives measured figures):
+    // a stall is not called before its timeout, and nothing waits for anything else.
+    if ending == Ending::Stall {
+        assert!(after >= Duration::from_millis(TIMEOUT_MS), "{after:?}");
+    }
+    assert!(
+        after <= Duration::from_millis(TIMEOUT_MS + 2000),
+        "{ending:?}: {after:?}"
+    );
+}
+
+#[test]
+fn an_amplifier_unplugged_mid_session_leaves_the_hand_in_its_safe_state() {
+    live_session_ends_safely(Ending::Unplug);
+}
+
+#[test]
+fn a_stalled_amplifier_is_noticed_within_the_source_timeout() {
+    live_session_ends_safely(Ending::Stall);
+}
+
+#[test]
+fn sigint_and_sigterm_end_the_session_with_every_decision_and_the_safe_state() {
+    live_session_ends_safely(Ending::Signal(libc::SIGINT));
+    live_session_ends_safely(Ending::Signal(libc::SIGTERM));
 }

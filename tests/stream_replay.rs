@@ -110,10 +110,14 @@ fn replay_equals_eval(cfg: Config) -> Windows {
     }
     assert_eq!(s["over_budget"], 0);
     assert!(s["realtime_factor"].as_f64().unwrap() > 1.0);
+    let commands = std::fs::read_to_string(&hand).unwrap();
+    let commands: Vec<&str> = commands.lines().collect();
     assert_eq!(
-        std::fs::read_to_string(&hand).unwrap().lines().count(),
-        4320
+        commands.len(),
+        4321,
+        "a command per decision, then the safe state"
     );
+    assert_eq!(commands[4320], ">>HCOF");
     batch
 }
 

@@ -1,6 +1,7 @@
 //! The serial EMG source over a real pseudo-terminal pair: frames written by the test into
 //! the master end are read by `myograsp stream --input serial:<slave>`; a cut frame and a
-//! bad checksum are counted and reported, and the stream carries on.
+//! bad checksum are counted and reported, the two samples they cost are bridged, and the
+//! stream carries on.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -50,7 +51,7 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
         std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
         panic!("stream exited early ({status}): {err}");
     }
-    // 1000 good frames (4 windows), a cut frame, a corrupted one, then 500 more good ones.
+    // 1000 good frames (8 windows), a cut frame, a corrupted one, then 500 more good ones.
     let trial = &data.trials[0].samples;
     let mut bytes = Vec::new();
     for i in 0..1000u16 {
@@ -83,11 +84,17 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
     let f = &s["source"]["frames"];
     assert_eq!(f["frames"], 1500, "{s}");
     assert!(f["bad_checksum"].as_u64().unwrap() >= 1, "{f}");
-    assert_eq!(f["missing"], 2, "frames 1000 and 1001 lost: {f}");
-    // 1000 samples → 8 windows; after the gap a new segment: 500 → 4 windows.
-    assert_eq!(s["decisions"], 12, "{s}");
-    assert!(
-        out.status.code() == Some(0) || err.contains("link lost"),
-        "{err}"
+    let q = &s["source"]["sequence"];
+    assert_eq!(
+        q["bridged"], 2,
+        "frames 1000 and 1001 lost and bridged: {q}"
     );
+    assert_eq!(q["lost"], 0, "{q}");
+    // The two lost samples are interpolated, so the stream runs on in one segment:
+    // 1 502 samples → 12 windows; the ninth holds samples 1000-1001 and is flagged.
+    assert_eq!(s["decisions"], 12, "{s}");
+    assert_eq!(s["bridged_windows"], 1, "{s}");
+    // An amplifier has no end of its own: the port closing is a lost link.
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("link lost"), "{err}");
 }

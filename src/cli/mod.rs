@@ -40,6 +40,19 @@ use clap::{Args, Parser, Subcommand};
 use crate::config::Config;
 use crate::error::Result;
 use crate::io::Dataset;
+use crate::stream::StopFlag;
+
+/// A flag that SIGINT and SIGTERM raise (with their number) instead of killing the process,
+/// so a live session ends as if its source had: the hand gets its safe state, every
+/// decision and sample so far is written, and the summary says who stopped it.
+pub(crate) fn stop_on_signals() -> Result<StopFlag> {
+    let flag = StopFlag::new();
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_usize(sig, flag.cell(), sig as usize)
+            .map_err(|e| crate::error::Error::source("installing the signal handlers", e))?;
+    }
+    Ok(flag)
+}
 
 /// Forearm EMG → grasp decisions → a prosthetic hand.
 #[derive(Debug, Parser)]

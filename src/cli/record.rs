@@ -30,6 +30,51 @@ pub struct RecordArgs {
     /// output's file stem).
     #[arg(long)]
     pub subject: Option<String>,
+    /// Replace an existing `--out` (and its MVC file) once the new session has finished.
+    #[arg(long)]
+    pub force: bool,
+    /// Exit non-zero when more than this share of the samples (%) was lost, bridged or held
+    /// unusable values.
+    #[arg(long, default_value_t = 1.0)]
+    pub max_loss_pct: f64,
+}
+
+/// Where a session is written while it runs: `<stem>.partial.csv` beside `final_path`,
+/// renamed to it when the session has finished.
+fn partial_path(final_path: &std::path::Path) -> PathBuf {
+    let stem = final_path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("session");
+    final_path.with_file_name(format!("{stem}.partial.csv"))
+}
+
+/// Cuts the recording at `path` after its header and `rows` samples (the finished phases).
+fn keep_rows(path: &std::path::Path, rows: u64) -> Result<()> {
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let mut at = 0usize;
+    let mut header_done = false;
+    let mut kept = 0u64;
+    while at < text.len() {
+        let end = text[at..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(text.len(), |i| at + i + 1);
+        let line = &text[at..end];
+        if !header_done {
+            header_done = !line.starts_with(b"#");
+        } else if kept == rows {
+            break;
+        } else {
+            kept += 1;
+        }
+        at = end;
+    }
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    f.set_len(at as u64).map_err(|e| Error::io(path, e))
 }
 
 /// Runs `myograsp record`.
@@ -69,6 +114,26 @@ pub fn run(a: RecordArgs) -> Result<()> {
         outputs.push(("--out (MVC block)", m.as_path()));
     }
     super::refuse_overwrite(&[a.protocol.as_path()], &outputs)?;
+    if !a.force {
+        for (flag, p) in &outputs {
+            if p.exists() {
+                return Err(Error::config(
+                    *flag,
+                    format!(
+                        "{} exists; give another file, or --force to replace it once the new session has finished",
+                        p.display()
+                    ),
+                ));
+            }
+        }
+    }
+    if !(0.0..=100.0).contains(&a.max_loss_pct) {
+        return Err(Error::config("--max-loss-pct", "must be within 0..=100"));
+    }
+    // Written under another name while it runs: an existing session is never replaced by
+    // one that failed, and a file of the final name is always a finished session.
+    let session_partial = partial_path(&a.out);
+    let mvc_partial = mvc_path.as_deref().map(partial_path);
     let names: Vec<String> = (1..=protocol.channels).map(|c| format!("ch{c}")).collect();
     let meta = [("protocol", a.protocol.display().to_string())];
     let open = |p: &std::path::Path| -> Result<RecordingWriter<std::io::BufWriter<std::fs::File>>> {
@@ -82,8 +147,8 @@ pub fn run(a: RecordArgs) -> Result<()> {
         )
         .map_err(|e| Error::io(p, e))
     };
-    let session = open(&a.out)?;
-    let mvc = mvc_path.as_deref().map(open).transpose()?;
+    let session = open(&session_partial)?;
+    let mvc = mvc_partial.as_deref().map(open).transpose()?;
     let phases = protocol.schedule();
     let total: usize = phases.iter().map(|p| p.samples).sum();
     eprintln!(
@@ -109,46 +174,99 @@ pub fn run(a: RecordArgs) -> Result<()> {
             Err(Error::Stopped)
         }
     };
+    let watch = source::Watch {
+        stop: vec![super::stop_on_signals()?],
+        silence: Some(std::time::Duration::from_millis(
+            crate::stream::settings::DEFAULT_SOURCE_TIMEOUT_MS,
+        )),
+    };
+    let live = source::LiveOptions::default();
     let ended = match &input {
-        Input::Serial { path, baud } => {
-            source::serial(path, *baud, protocol.channels, &subject, &mut emit)
-        }
-        Input::Stdin => source::csv_stream(
-            std::io::stdin().lock(),
+        Input::Serial { path, baud } => source::serial(
+            path,
+            *baud,
+            protocol.channels,
+            &subject,
+            &live,
+            &watch,
+            &mut emit,
+        ),
+        Input::Stdin => source::stdin_stream(
             protocol.channels,
             protocol.fs_hz,
             &subject,
+            &watch,
             &mut emit,
         ),
         Input::Replay(_) => unreachable!("refused above"),
     };
-    let frames = match ended {
-        Ok(stats) => stats.frames,
-        Err(Error::Stopped) => None,
-        Err(e) => {
-            // What was recorded so far is on disk; say so with the error.
-            let report = recorder.finish()?;
-            eprintln!("{}", summary(&report, &a.out, mvc_path.as_deref()));
-            return Err(e);
-        }
-    };
     let report = recorder.finish()?;
-    eprintln!("{}", summary(&report, &a.out, mvc_path.as_deref()));
-    if let Some(f) = frames {
+    let (stats, failure) = match ended {
+        Ok(stats) => (Some(stats), None),
+        Err(Error::Stopped) => (None, None),
+        Err(e) => (None, Some(e)),
+    };
+    if let Some(f) = stats.as_ref().and_then(|s| s.frames.as_ref()) {
         if f.bad_checksum + f.bad_channels > 0 {
             eprintln!(
-                "note: {} frames failed their checksum and {} had the wrong channel count (dropped by the decoder)",
+                "note: {} frames failed their checksum and {} had a bad channel count (dropped by the decoder)",
                 f.bad_checksum, f.bad_channels
             );
         }
     }
-    if !report.complete() {
+    if let Some(q) = stats.as_ref().and_then(|s| s.sequence.as_ref()) {
+        if q.duplicates + q.late + q.restarts > 0 {
+            eprintln!(
+                "note: {} repeated and {} late frames dropped, {} counter restarts",
+                q.duplicates, q.late, q.restarts
+            );
+        }
+    }
+    let finals: Vec<(PathBuf, PathBuf)> = std::iter::once((session_partial, a.out.clone()))
+        .chain(mvc_partial.into_iter().zip(mvc_path.clone()))
+        .collect();
+    if !report.complete() || failure.is_some() {
+        // Cut short: the finished phases are kept, under the partial names.
+        keep_rows(&finals[0].0, report.session_committed)?;
+        if let Some((p, _)) = finals.get(1) {
+            keep_rows(p, report.mvc_committed)?;
+        }
+        eprintln!(
+            "{}",
+            summary(&report, &finals[0].0, finals.get(1).map(|f| f.0.as_path()))
+        );
+        let kept = format!(
+            "{} of {} phases finished; they are kept in {} (the unfinished phase is not){}",
+            report.phases_done,
+            report.phases,
+            finals[0].0.display(),
+            if a.out.exists() {
+                format!(", and {} is untouched", a.out.display())
+            } else {
+                String::new()
+            }
+        );
+        return Err(match (failure, stats.map(|s| s.ended)) {
+            (Some(e), _) => Error::data("record", format!("{e}; {kept}")),
+            (None, Some(source::SourceEnd::Interrupted(signal))) => Error::Interrupted {
+                signal,
+                message: kept,
+            },
+            (None, Some(end)) => Error::data("record", format!("the source ended ({end}); {kept}")),
+            (None, None) => Error::data("record", kept),
+        });
+    }
+    for (partial, done) in &finals {
+        std::fs::rename(partial, done).map_err(|e| Error::io(done, e))?;
+    }
+    eprintln!("{}", summary(&report, &a.out, mvc_path.as_deref()));
+    let share = 100.0 * report.degraded_share();
+    if share > a.max_loss_pct {
         return Err(Error::data(
             "record",
             format!(
-                "the source ended after {} of {} phases; the recorded phases are in {}",
-                report.phases_done,
-                report.phases,
+                "{share:.2} % of the samples were lost, bridged or unusable, more than --max-loss-pct {} %: check the electrodes and the link before training on {}",
+                a.max_loss_pct,
                 a.out.display()
             ),
         ));
@@ -226,6 +344,18 @@ fn summary(r: &RecordReport, out: &std::path::Path, mvc: Option<&std::path::Path
         }
     } else {
         s += "\nno samples lost";
+    }
+    if r.bridged > 0 {
+        s += &format!(
+            "\n{} samples were interpolated across short gaps of the source",
+            r.bridged
+        );
+    }
+    if r.replaced > 0 {
+        s += &format!(
+            "\n{} samples held a NaN or out-of-range value, written as the channel's last usable value",
+            r.replaced
+        );
     }
     if r.after_end > 0 {
         s += &format!(

@@ -70,16 +70,21 @@ pub fn run(a: StreamArgs) -> Result<()> {
     if let Some(p) = &a.summary {
         super::train::write_json(p, &summary)?;
     }
-    if let stream::SourceEnd::LinkLost(_) = summary.source.ended {
-        return Err(Error::data(
-            "stream input",
-            format!(
-                "{} (decisions so far were all written)",
-                summary.source.ended
-            ),
-        ));
+    let kept = match &a.decisions {
+        Some(d) => format!(
+            "the {} decisions made were all written to {d}",
+            summary.decisions
+        ),
+        None => format!("{} decisions were made", summary.decisions),
+    };
+    match &summary.source.ended {
+        stream::SourceEnd::Interrupted(signal) => Err(Error::Interrupted {
+            signal: *signal,
+            message: kept,
+        }),
+        e if e.is_fault() => Err(Error::data("stream input", format!("{e} ({kept})"))),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// Runs the stream and returns its summary (used by `demo` too).
@@ -120,15 +125,16 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         }
     }
     let run_cfg = Config::load_or_default(a.config.as_deref())?;
-    let (smoothing, hand) = (run_cfg.stream, run_cfg.hand);
     let speed = a.speed;
     let opts = StreamOptions {
         speed,
         subject: a.subject.clone(),
         calibration: a.calibration,
         adapt: a.adapt,
-        smoothing,
-        hand,
+        smoothing: run_cfg.stream.smoothing(),
+        guard: stream::Guard::from(&run_cfg.stream),
+        stop: Some(super::stop_on_signals()?),
+        hand: run_cfg.hand,
         grasps: match &a.grasps {
             Some(p) => Some(crate::control::GraspLibrary::load(p)?),
             None => None,
@@ -169,13 +175,21 @@ pub fn print_summary(s: &Summary) {
     }
     if let Some(f) = &s.source.frames {
         outln!(
-            "frames: {} good, {} bad checksum, {} bad channel count, {} missing, {} bytes skipped",
+            "frames: {} good, {} bad checksum, {} bad channel count, {} of another width, {} bytes skipped",
             f.frames,
             f.bad_checksum,
             f.bad_channels,
-            f.missing,
+            f.other_width,
             f.skipped_bytes
         );
+    }
+    if let Some(q) = &s.source.sequence {
+        if q.bridged + q.lost + q.duplicates + q.late + q.restarts > 0 {
+            outln!(
+                "sequence: {} samples bridged in {} short gaps ({} windows decided with them), {} lost in {} longer gaps, {} repeated and {} late frames dropped, {} counter restarts",
+                q.bridged, q.bridges, s.bridged_windows, q.lost, q.gaps, q.duplicates, q.late, q.restarts
+            );
+        }
     }
     if s.invalid_windows > 0 {
         outln!(
@@ -192,4 +206,7 @@ pub fn print_summary(s: &Summary) {
         );
     }
     outln!("source: {}", s.source.ended);
+    if let Some(cmd) = &s.safe_state {
+        outln!("hand: safe state {cmd} sent at the end");
+    }
 }

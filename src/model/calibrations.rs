@@ -95,7 +95,14 @@ impl Calibrations {
                 ))
             }
             (CalibrationSource::Session, Some(d)) => {
-                for (subject, calibration) in crate::signal::calibrate_subjects(d, &model.signal)? {
+                // The session's own samples give its offset and MVC: the MVC recording of
+                // the training session is not this session's (and its path is where that
+                // session was, not where this one is).
+                let signal = crate::signal::SignalConfig {
+                    mvc_recording: None,
+                    ..model.signal.clone()
+                };
+                for (subject, calibration) in crate::signal::calibrate_subjects(d, &signal)? {
                     out.resolved.push(Resolved {
                         subject,
                         calibration,

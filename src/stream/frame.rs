@@ -34,12 +34,16 @@ pub struct FrameStats {
     pub frames: u64,
     /// Frames whose checksum failed (dropped, decoder resynchronised).
     pub bad_checksum: u64,
-    /// Frames with a channel count other than expected, or out of range.
+    /// Headers with a channel count out of range, or frames of another channel count.
     pub bad_channels: u64,
+    /// Well-formed frames (their checksum right) carrying another channel count than
+    /// expected: a device configured for other channels.
+    pub other_width: u64,
+    /// The channel count those frames carried (the latest).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub other_channels: Option<u8>,
     /// Bytes skipped while looking for a sync pattern.
     pub skipped_bytes: u64,
-    /// Frames missing according to the counter (lost on the link or by the device).
-    pub missing: u64,
     /// Frames carrying a non-finite value (passed on; their windows are rejected).
     pub non_finite: u64,
 }
@@ -47,10 +51,10 @@ pub struct FrameStats {
 /// What [`FrameDecoder::push`] hands back per decoded frame.
 #[derive(Debug, PartialEq)]
 pub enum Decoded<'a> {
-    /// A good frame; `gap` is how many frames the counter says were lost before it.
+    /// A good frame and its counter ([`super::sequence::Sequencer`] places it).
     Frame {
-        /// Frames lost immediately before this one.
-        gap: u64,
+        /// The frame counter.
+        counter: u16,
         /// One value per channel.
         values: &'a [f64],
     },
@@ -63,7 +67,8 @@ pub struct FrameDecoder {
     channels: usize,
     buf: Vec<u8>,
     values: Vec<f64>,
-    last_counter: Option<u16>,
+    /// Well-formed frames of another width since the last good frame.
+    other_run: u64,
     /// Counts so far.
     pub stats: FrameStats,
 }
@@ -75,7 +80,7 @@ impl FrameDecoder {
             channels,
             buf: Vec::with_capacity(4096),
             values: vec![0.0; channels],
-            last_counter: None,
+            other_run: 0,
             stats: FrameStats::default(),
         }
     }
@@ -103,9 +108,28 @@ impl FrameDecoder {
                 break; // header incomplete
             }
             let n = self.buf[at + 4] as usize;
-            if n == 0 || n > MAX_CHANNELS || n != self.channels {
+            if n == 0 || n > MAX_CHANNELS {
                 self.stats.bad_channels += 1;
-                at += 2; // not a frame we can use: look for the next sync
+                at += 2; // not a frame: look for the next sync
+                continue;
+            }
+            if n != self.channels {
+                // A frame of another width, if its checksum holds: the device sends other
+                // channels than expected. Wait for the whole of it before judging.
+                let len = Self::frame_len(n);
+                if self.buf.len() - at < len {
+                    break;
+                }
+                let frame = &self.buf[at..at + len];
+                if frame[2..len - 1].iter().fold(0u8, |a, b| a ^ b) == frame[len - 1] {
+                    self.stats.other_width += 1;
+                    self.stats.other_channels = Some(n as u8);
+                    self.other_run += 1;
+                    at += len;
+                } else {
+                    self.stats.bad_channels += 1;
+                    at += 2;
+                }
                 continue;
             }
             let len = Self::frame_len(n);
@@ -127,12 +151,7 @@ impl FrameDecoder {
                 finite &= x.is_finite();
                 *v = x as f64;
             }
-            let gap = match self.last_counter {
-                Some(last) => counter.wrapping_sub(last).wrapping_sub(1) as u64,
-                None => 0,
-            };
-            self.last_counter = Some(counter);
-            self.stats.missing += gap;
+            self.other_run = 0;
             at += len;
             if !finite {
                 // Passed on: the window it falls in is rejected downstream, and dropping it
@@ -141,11 +160,18 @@ impl FrameDecoder {
             }
             self.stats.frames += 1;
             on_frame(Decoded::Frame {
-                gap,
+                counter,
                 values: &self.values,
             });
         }
         self.buf.drain(..at);
+    }
+
+    /// Well-formed frames of another channel count met since the last good frame, and that
+    /// count: a source that sends only these is configured for other channels.
+    pub fn other_width_run(&self) -> Option<(u64, u8)> {
+        let n = self.stats.other_channels?;
+        (self.other_run > 0).then_some((self.other_run, n))
     }
 }
 
@@ -153,10 +179,10 @@ impl FrameDecoder {
 mod tests {
     use super::*;
 
-    fn collect(d: &mut FrameDecoder, bytes: &[u8]) -> Vec<(u64, Vec<f64>)> {
+    fn collect(d: &mut FrameDecoder, bytes: &[u8]) -> Vec<(u16, Vec<f64>)> {
         let mut out = Vec::new();
-        d.push(bytes, |Decoded::Frame { gap, values }| {
-            out.push((gap, values.to_vec()))
+        d.push(bytes, |Decoded::Frame { counter, values }| {
+            out.push((counter, values.to_vec()))
         });
         out
     }
@@ -195,9 +221,24 @@ mod tests {
         let got = collect(&mut d, &bytes);
         let values: Vec<f64> = got.iter().map(|g| g.1[0]).collect();
         assert_eq!(values, vec![1.0, 5.0, 9.0]);
-        assert_eq!(got[1].0, 1, "frame 1 lost before frame 2");
-        assert_eq!(got[2].0, 1, "frame 3 lost before frame 4");
-        assert_eq!(d.stats.missing, 2);
+        let counters: Vec<u16> = got.iter().map(|g| g.0).collect();
+        assert_eq!(counters, [0, 2, 4], "frames 1 and 3 dropped");
         assert!(d.stats.bad_checksum >= 1, "{:?}", d.stats);
+    }
+
+    #[test]
+    fn frames_of_another_width_are_counted_as_such() {
+        let mut bytes = Vec::new();
+        for i in 0..5u16 {
+            encode(i, &[1.0, 2.0, 3.0], &mut bytes);
+        }
+        let mut d = FrameDecoder::new(2);
+        assert!(collect(&mut d, &bytes).is_empty());
+        assert_eq!(d.other_width_run(), Some((5, 3)));
+        assert_eq!(d.stats.other_width, 5);
+        let mut good = Vec::new();
+        encode(5, &[1.0, 2.0], &mut good);
+        assert_eq!(collect(&mut d, &good).len(), 1);
+        assert_eq!(d.other_width_run(), None, "a good frame ends the run");
     }
 }

@@ -14,6 +14,8 @@ use crate::hand::protocol::Command;
 use crate::hand::system::{HandSetup, HandSystem};
 use crate::model::grasps::is_grasp_token;
 
+use super::settings::FaultAction;
+
 /// Which sink `--hand` names.
 #[derive(Clone, Debug, PartialEq)]
 pub enum HandTarget {
@@ -182,23 +184,49 @@ impl HandSink {
         Ok(())
     }
 
-    /// Puts the hand in its safe state after a failed stream: every finger stopped
-    /// (`>>HCOF`: over a serial link best effort, in the command log as a line). Once: a
-    /// second call does nothing.
-    pub fn safe_stop(&mut self) {
+    /// Puts the hand in its safe state at the end of a stream (`action`): every finger
+    /// stopped (`>>HCOF`), or the hand opened (`>>HGrestZ`, and `>>HCOF` after it if the
+    /// hand refuses or does not answer). Over a serial link best effort, in the command log
+    /// as a line. Returns the command sent, `None` without a hand. Once: a second call
+    /// sends nothing.
+    pub fn safe_stop(&mut self, action: FaultAction) -> Option<String> {
         if std::mem::replace(&mut self.stopped, true) {
-            return;
+            return None;
         }
-        match &mut self.out {
-            Out::None => {}
-            Out::File(w, _) => {
-                let _ = writeln!(w, "{}", Command::StopAll.encode()).and_then(|_| w.flush());
+        let stop = Command::StopAll.encode();
+        let open = Command::Grasp("rest".into()).encode();
+        let sent = match (&mut self.out, action) {
+            (Out::None, _) => return None,
+            (Out::File(w, _), FaultAction::Stop) => {
+                let _ = writeln!(w, "{stop}").and_then(|_| w.flush());
+                stop
             }
-            Out::Sim(link) => {
+            (Out::File(w, _), FaultAction::Open) => {
+                let _ = writeln!(w, "{open}").and_then(|_| w.flush());
+                open
+            }
+            (Out::Sim(link), FaultAction::Stop) => {
                 let _ = link.send(SimCmd::SafeStop);
+                stop
             }
-            Out::Serial(c) => c.stop_all(),
-        }
+            (Out::Sim(link), FaultAction::Open) => {
+                let _ = link.send(SimCmd::Grasp("rest".into()));
+                let _ = link.send(SimCmd::Advance);
+                open
+            }
+            (Out::Serial(c), FaultAction::Stop) => {
+                c.stop_all();
+                stop
+            }
+            (Out::Serial(c), FaultAction::Open) => match c.request(&open) {
+                Ok(_) => open,
+                Err(_) => {
+                    c.stop_all();
+                    stop
+                }
+            },
+        };
+        Some(sent)
     }
 
     /// The file written, if any.

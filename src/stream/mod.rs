@@ -10,6 +10,8 @@ pub mod hand_sink;
 pub mod latency;
 mod outputs;
 pub mod record;
+pub mod sequence;
+pub mod settings;
 pub mod source;
 pub mod stages;
 
@@ -31,7 +33,10 @@ pub use crate::model::grasps::{is_grasp_token, HandConfig};
 pub use crate::model::smoothing::{Outcome, Smoother, SmoothingConfig};
 pub use hand_sink::{HandReport, HandSink, HandTarget};
 pub use latency::{LatencyHistogram, LatencySummary};
-pub use source::{Input, Segment, SourceEnd, SourceEvent, SourceStats, Speed};
+pub use settings::{FaultAction, StreamConfig};
+pub use source::{
+    Input, LiveOptions, Segment, SourceEnd, SourceEvent, SourceStats, Speed, StopFlag, Watch,
+};
 
 /// The decision budget: a grasp decision must reach the hand within 250 ms.
 pub const BUDGET_US: f64 = 250_000.0;
@@ -67,6 +72,40 @@ pub struct StreamOptions {
     pub decisions: Option<record::DecisionSink>,
     /// A live status line on stderr.
     pub status: bool,
+    /// The live session's guards: source timeout, gap bridging, the hand's safe state.
+    pub guard: Guard,
+    /// Raised (by a signal handler) to end the stream as if its source had ended: every
+    /// decision so far is carried through, the hand gets its safe state, the summary says
+    /// who stopped it.
+    pub stop: Option<StopFlag>,
+}
+
+/// How a stream guards the wearer (`[stream]`: `source_timeout_ms`, `bridge_gap_samples`,
+/// `on_fault`).
+#[derive(Clone, Copy, Debug)]
+pub struct Guard {
+    /// A live source silent this long (once samples have started) has stalled.
+    pub source_timeout: std::time::Duration,
+    /// Serial gaps of at most this many frames are bridged.
+    pub bridge_gap: u64,
+    /// The hand's safe state at the end of the stream.
+    pub on_fault: FaultAction,
+}
+
+impl Default for Guard {
+    fn default() -> Self {
+        Guard::from(&StreamConfig::default())
+    }
+}
+
+impl From<&StreamConfig> for Guard {
+    fn from(c: &StreamConfig) -> Self {
+        Guard {
+            source_timeout: c.source_timeout(),
+            bridge_gap: c.bridge_gap_samples,
+            on_fault: c.on_fault,
+        }
+    }
 }
 
 /// What a stream reports at its end.
@@ -88,6 +127,8 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Windows rejected because they held unusable samples.
     pub invalid_windows: u64,
+    /// Windows decided although they held samples interpolated across a short gap.
+    pub bridged_windows: u64,
     /// Share of windows labelled with a model class whose raw decision equals the label.
     pub accuracy_raw: Option<f64>,
     /// Share of labelled windows whose grasp sent to the hand is the label's grasp (`rest` for
@@ -99,6 +140,11 @@ pub struct Summary {
     pub source: SourceStats,
     /// What the hand did (`--hand sim` or `serial:`).
     pub hand: HandReport,
+    /// Why the stream ended: the source's end, or the failure that stopped it.
+    pub ended: String,
+    /// The safe-state command the hand was sent when the stream ended (`None` without a
+    /// hand).
+    pub safe_state: Option<String>,
 }
 
 /// A stream that stopped on an error, with the summary of what it did until then (absent
@@ -147,9 +193,23 @@ pub fn run_reporting(
         grasping,
     } = decoder.into_steps();
     let len = model.windowing.len;
+    let live = !matches!(input, Input::Replay(_));
+    // On a live input every decision is on disk as soon as it is made: a session killed
+    // any way keeps them all.
     let mut decisions_out = match &opts.decisions {
-        Some(s) => Some(record::DecisionWriter::open(s)?),
+        Some(s) => Some(record::DecisionWriter::open(s, live)?),
         None => None,
+    };
+    // The pipeline's own stop, raised when deciding ends for any reason, so a source
+    // waiting on a silent device ends too.
+    let halt = StopFlag::new();
+    let watch = Watch {
+        stop: opts.stop.iter().cloned().chain([halt.clone()]).collect(),
+        silence: live.then_some(opts.guard.source_timeout),
+    };
+    let live_opts = LiveOptions {
+        bridge_limit: opts.guard.bridge_gap,
+        ..LiveOptions::default()
     };
 
     let (tx_src, rx_src) = bounded::<SourceEvent>(CHANNEL_CAPACITY);
@@ -179,6 +239,7 @@ pub fn run_reporting(
         let credit_tx = credit_tx;
         let (replay_data, overruns) = (&replay_data, &overruns);
         let default_subject = default_subject.as_str();
+        let (watch, live_opts) = (&watch, &live_opts);
         let source = scope.spawn(move || -> StageResult<SourceStats> {
             let tx = tx_src;
             let emit = |ev: SourceEvent| -> Result<()> {
@@ -201,13 +262,11 @@ pub fn run_reporting(
                     let d = replay_data
                         .as_ref()
                         .ok_or_else(|| stage_err("source", "no data"))?;
-                    source::replay(d, opts.speed, fs, emit)
+                    source::replay(d, opts.speed, fs, watch, emit)
                 }
-                Input::Stdin => {
-                    source::csv_stream(std::io::stdin().lock(), ch, fs, default_subject, emit)
-                }
+                Input::Stdin => source::stdin_stream(ch, fs, default_subject, watch, emit),
                 Input::Serial { path, baud } => {
-                    source::serial(path, *baud, ch, default_subject, emit)
+                    source::serial(path, *baud, ch, default_subject, live_opts, watch, emit)
                 }
             };
             stats.map_err(|e| match e {
@@ -261,6 +320,7 @@ pub fn run_reporting(
             opts.status,
             t0,
         );
+        halt.raise(source::PIPELINE_STOP);
         if opts.status {
             eprintln!();
         }
@@ -294,11 +354,12 @@ pub fn run_reporting(
                 .is_none()
                 .then(|| stage_err("source", "stopped before the end of its input"))
         });
-        // The simulated hand runs beside the decisions: a failed stream stops it, and the
-        // run ends when it has run every decision's time (the wall clock counts its wait).
-        if failure.is_some() {
-            sink.safe_stop();
-        }
+        // However the stream ends (its input done, lost, stalled or stopped, a stage
+        // failed), the hand is not left driving towards the last grasp: this is the one
+        // place it is put in its safe state. The simulated hand runs beside the decisions,
+        // and the run ends when it has run every decision's time (the wall clock counts
+        // its wait).
+        let safe_state = sink.safe_stop(opts.guard.on_fault);
         let failure = match (failure, sink.finish()) {
             (Some(f), _) => Some(f),
             (None, Err(e)) => Some(e),
@@ -307,7 +368,11 @@ pub fn run_reporting(
         let source = stats.unwrap_or_default();
         let wall = t0.elapsed().as_secs_f64();
         let stream_seconds = source.samples as f64 / fs;
-        let summary = out.summary(
+        let ended = match &failure {
+            Some(e) => format!("failed: {e}"),
+            None => source.ended.to_string(),
+        };
+        let mut summary = out.summary(
             Timing {
                 wall,
                 stream_seconds,
@@ -316,6 +381,8 @@ pub fn run_reporting(
             source,
             sink.report().clone(),
         );
+        summary.ended = ended;
+        summary.safe_state = safe_state;
         match failure {
             Some(e) => Err(Failed {
                 error: e,
@@ -326,10 +393,6 @@ pub fn run_reporting(
     });
     if let Some(w) = &mut decisions_out {
         w.flush()?;
-    }
-    if result.is_err() {
-        // Whatever stopped the stream, the hand is not left driving towards the last grasp.
-        sink.safe_stop();
     }
     result
 }

@@ -31,6 +31,7 @@ pub(super) struct Outputs<'m> {
     labelled: u64,
     correct: u64,
     invalid: u64,
+    bridged: u64,
     judged: u64,
     right: u64,
     /// Decisions carried through to the hand and the outputs (a decision whose hand
@@ -51,6 +52,7 @@ impl<'m> Outputs<'m> {
             labelled: 0,
             correct: 0,
             invalid: 0,
+            bridged: 0,
             judged: 0,
             right: 0,
             completed: 0,
@@ -80,6 +82,9 @@ impl<'m> Outputs<'m> {
             expected_seq += 1;
             if d.meta.flaw.is_some() {
                 self.invalid += 1;
+            }
+            if d.meta.bridged > 0 {
+                self.bridged += 1;
             }
             let (outcome, grasp) = self.grasping.push(d.decision, d.meta.mav);
             let name = self.grasping.table().name(grasp);
@@ -137,6 +142,7 @@ impl<'m> Outputs<'m> {
                         Outcome::Rest => "rest",
                     },
                     flaw: m.flaw.map(|f| f.as_str()),
+                    bridged: m.bridged,
                     mav: m.mav,
                     scores: &d.votes[..classes.len()],
                     confidence: rounded(d.decision.map_or(0.0, |x| x.confidence), 6),
@@ -174,11 +180,14 @@ impl<'m> Outputs<'m> {
             stream_seconds: t.stream_seconds,
             wall_seconds: t.wall,
             invalid_windows: self.invalid,
+            bridged_windows: self.bridged,
             accuracy_raw: (self.labelled > 0).then(|| self.correct as f64 / self.labelled as f64),
             accuracy_decided: (self.judged > 0).then(|| self.right as f64 / self.judged as f64),
             grasps,
             source,
             hand,
+            ended: String::new(),
+            safe_state: None,
         }
     }
 }

@@ -49,19 +49,23 @@ impl DecisionSink {
 
 /// An open [`DecisionSink`].
 pub enum DecisionWriter {
-    /// A buffered file and its path (for errors).
-    File(std::io::BufWriter<std::fs::File>, PathBuf),
+    /// A buffered file, its path (for errors), and whether every record is flushed as it
+    /// is written (live inputs).
+    File(std::io::BufWriter<std::fs::File>, PathBuf, bool),
     /// A socket, the listener's address and the datagram buffer (reused).
     Udp(UdpSocket, SocketAddr, Vec<u8>),
 }
 
 impl DecisionWriter {
-    /// Creates the file, or binds a socket of the listener's address family.
-    pub fn open(sink: &DecisionSink) -> Result<Self> {
+    /// Creates the file, or binds a socket of the listener's address family. With
+    /// `flush_each`, every record reaches the file as it is written (a live session killed
+    /// any way keeps every decision made).
+    pub fn open(sink: &DecisionSink, flush_each: bool) -> Result<Self> {
         match sink {
             DecisionSink::File(p) => Ok(DecisionWriter::File(
                 std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| Error::io(p, e))?),
                 p.clone(),
+                flush_each,
             )),
             DecisionSink::Udp(addr) => {
                 let local = if addr.is_ipv4() {
@@ -80,8 +84,14 @@ impl DecisionWriter {
     /// datagram's port is not an error (the decisions are offered, as LibEMG's are).
     pub fn write(&mut self, record: &DecisionRecord<'_>) -> Result<()> {
         match self {
-            DecisionWriter::File(w, p) => {
-                record.write_line(w).map_err(|e| Error::io(p.as_path(), e))
+            DecisionWriter::File(w, p, flush_each) => {
+                let r = record.write_line(w);
+                let r = if *flush_each {
+                    r.and_then(|_| w.flush())
+                } else {
+                    r
+                };
+                r.map_err(|e| Error::io(p.as_path(), e))
             }
             DecisionWriter::Udp(socket, addr, buf) => {
                 buf.clear();
@@ -102,7 +112,7 @@ impl DecisionWriter {
     /// Flushes a file (datagrams are sent as they are written).
     pub fn flush(&mut self) -> Result<()> {
         match self {
-            DecisionWriter::File(w, p) => w.flush().map_err(|e| Error::io(p.as_path(), e)),
+            DecisionWriter::File(w, p, _) => w.flush().map_err(|e| Error::io(p.as_path(), e)),
             DecisionWriter::Udp(..) => Ok(()),
         }
     }
@@ -132,6 +142,9 @@ pub struct DecisionRecord<'a> {
     /// Why a window was invalid.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flaw: Option<&'static str>,
+    /// Samples of the window interpolated across a short gap of the source.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub bridged: u32,
     /// Mean absolute conditioned value.
     pub mav: f64,
     /// One-vs-one votes per class.
@@ -148,6 +161,10 @@ impl DecisionRecord<'_> {
         serde_json::to_writer(&mut *w, self).map_err(std::io::Error::other)?;
         w.write_all(b"\n")
     }
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 /// `v` rounded to `decimals` decimal places, as the record shows it.

@@ -54,6 +54,9 @@ pub struct WindowMeta {
     pub mav: f64,
     /// Why it must not be decided.
     pub flaw: Option<Flaw>,
+    /// Samples of the window interpolated across short gaps of the source (decided all
+    /// the same, and flagged in the decision record).
+    pub bridged: u32,
     /// When its samples entered the pipeline.
     pub entered: Instant,
 }
@@ -108,16 +111,25 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
     let mut seq = 0u64;
     let mut segment: Option<(Arc<Segment>, Calibration)> = None;
     let mut filter = conditioner.filter_state();
+    // Which samples of the ring were interpolated, how many of them are in the window, and
+    // how many of the samples still to come are.
+    let mut bridged_ring = vec![false; len];
+    let mut bridged_in_ring = 0u32;
+    let mut bridged_next = 0u64;
     for ev in io.rx {
         match ev {
             SourceEvent::Segment(s) => {
                 let cal = conditioner.calibration(&s.subject)?.clone();
                 segment = Some((s, cal));
                 count = 0;
+                bridged_ring.fill(false);
+                bridged_in_ring = 0;
+                bridged_next = 0;
                 if let Some(f) = filter.as_mut() {
                     f.reset();
                 }
             }
+            SourceEvent::Bridged(n) => bridged_next += n,
             SourceEvent::Samples(data) => {
                 // The samples enter the pipeline now (time spent queued in front of it in
                 // `--speed max` is the replay's, not the pipeline's).
@@ -126,6 +138,11 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
                     .as_ref()
                     .ok_or_else(|| stage_err("windowing", "samples before a segment"))?;
                 for sample in data.chunks_exact(ch) {
+                    let is_bridged = bridged_next > 0;
+                    bridged_next = bridged_next.saturating_sub(1);
+                    let was_bridged = std::mem::replace(&mut bridged_ring[count % len], is_bridged);
+                    bridged_in_ring =
+                        bridged_in_ring + u32::from(is_bridged) - u32::from(was_bridged);
                     let at = (count % len) * ch;
                     let slot = &mut ring[at..at + ch];
                     slot.copy_from_slice(sample);
@@ -159,6 +176,7 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
                         segment: seg.clone(),
                         mav: checked.mav,
                         flaw: checked.flaw,
+                        bridged: bridged_in_ring,
                         entered,
                     };
                     seq += 1;
