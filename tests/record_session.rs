@@ -324,3 +324,108 @@ fn a_session_on_stdin_with_an_mvc_block_writes_both_files_and_they_train() {
         750
     );
 }
+
+/// Runs `record` on a pty fed `bytes`, with `protocol`; returns its exit code, stderr and
+/// how long it ran after the bytes were written.
+fn record_frames(
+    protocol: &str,
+    bytes: &[u8],
+    dir: &std::path::Path,
+) -> (Option<i32>, String, Duration) {
+    let cues = dir.join("cues.toml");
+    std::fs::write(&cues, protocol).unwrap();
+    let (mut master, slave_name) = common::pty_pair();
+    let mut child = Command::new(BIN)
+        .args(["record", "--input"])
+        .arg(format!("serial:{slave_name}"))
+        .arg("--protocol")
+        .arg(&cues)
+        .arg("--out")
+        .arg(dir.join("s.csv"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    for chunk in bytes.chunks(1500) {
+        if master.write_all(chunk).is_err() {
+            break; // record refused the device and hung up
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let _ = master.flush();
+    let written = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            written.elapsed() < Duration::from_secs(20),
+            "record did not end"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let took = written.elapsed();
+    drop(master);
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    (status.code(), err, took)
+}
+
+#[test]
+fn repeated_and_swapped_frames_lose_no_sample() {
+    let dir = tempfile::tempdir().unwrap();
+    // 5 000 frames; every 100th sent twice (a retransmission), frames 3 051 and 3 050
+    // swapped.
+    let mut order: Vec<usize> = Vec::new();
+    for pos in 0..5000usize {
+        order.push(pos);
+        if pos % 100 == 0 {
+            order.push(pos);
+        }
+    }
+    let i = order.iter().position(|&p| p == 3050).unwrap();
+    order.swap(i, i + 1);
+    let mut bytes = Vec::new();
+    for &pos in &order {
+        encode(pos as u16, &[pos as f32, -(pos as f32)], &mut bytes);
+    }
+    let (code, err, _) = record_frames(PROTOCOL, &bytes, dir.path());
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("no samples lost"), "{err}");
+    assert!(
+        err.contains("50 repeated and 1 late frames dropped"),
+        "{err}"
+    );
+    let d = Dataset::load(&dir.path().join("s.csv"), None).unwrap();
+    let rows: Vec<f64> = d
+        .trials
+        .iter()
+        .flat_map(|t| t.samples.column(0).to_vec())
+        .collect();
+    assert_eq!(rows.len(), 5000, "every scheduled sample written once");
+    // The swapped pair: 3 051 came first, so sample 3 050's slot was bridged (the mean of
+    // its neighbours, which is its own value here) and the late frame dropped.
+    let mut sorted = rows.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(sorted, (0..5000).map(|p| p as f64).collect::<Vec<_>>());
+}
+
+#[test]
+fn frames_of_another_channel_count_are_refused_within_a_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let four = PROTOCOL.replace("channels = 2", "channels = 4");
+    let mut bytes = Vec::new();
+    for pos in 0..500u16 {
+        encode(pos, &[1.0, 2.0], &mut bytes);
+    }
+    let (code, err, took) = record_frames(&four, &bytes, dir.path());
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("frames of 2 channels") && err.contains("4 are expected"),
+        "{err}"
+    );
+    // Not a timing claim (16 frames of 2 ms are enough): it does not wait for more.
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    assert!(!dir.path().join("s.csv").exists());
+}

@@ -235,6 +235,9 @@ pub enum SourceEnd {
         /// Milliseconds without a sample when it was noticed.
         ms: u64,
     },
+    /// The reader stopped taking samples because it had all it needed (a recording whose
+    /// schedule is over).
+    Taken,
     /// A stop was asked for: the signal's number ([`PIPELINE_STOP`] when the stream
     /// stopped it for a reason found downstream).
     Interrupted(usize),
@@ -260,6 +263,7 @@ impl std::fmt::Display for SourceEnd {
             SourceEnd::PortClosed => f.write_str("link lost: the serial port closed"),
             SourceEnd::LinkLost(why) => write!(f, "link lost: {why}"),
             SourceEnd::Stalled { ms } => write!(f, "source stalled: no sample for {ms} ms"),
+            SourceEnd::Taken => f.write_str("the reader had all it needed"),
             SourceEnd::Interrupted(sig) => write!(f, "stopped by {}", signal_name(*sig)),
         }
     }
@@ -629,8 +633,22 @@ pub fn read_frames(
         }
         // What this read completed goes out now, so a slow link adds no latency.
         events.extend(take_chunk(&mut buf));
+        let mut taken = false;
         for ev in events.drain(..) {
-            emit(ev)?;
+            match emit(ev) {
+                Ok(()) => {}
+                // The reader has all it needs (a recording's schedule is over): the counts
+                // so far are still its to report.
+                Err(Error::Stopped) => taken = true,
+                Err(e) => return Err(e),
+            }
+            if taken {
+                break;
+            }
+        }
+        if taken {
+            events.clear();
+            break SourceEnd::Taken;
         }
     };
     Ok(SourceStats {
