@@ -118,7 +118,7 @@ fn bench(c: &mut Criterion) {
         format!("stream --speed max, per recording ({source}, {windows} decisions)"),
         |b| {
             b.iter(|| {
-                let sink = HandTarget::None.open(0.25).expect("sink");
+                let sink = HandTarget::None.open(0.25, None).expect("sink");
                 let s = myograsp::stream::run(&model, &Input::Replay(input.clone()), &opts, sink)
                     .expect("stream");
                 black_box(s.decisions)

@@ -140,6 +140,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_third_band_edge_is_refused() {
+        let e = Config::parse(
+            "[signal]\nbandpass_hz = [20.0, 450.0, 999.0]\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("3 values") && e.contains("line 2"), "{e}");
+    }
+
+    #[test]
     fn a_relative_mvc_recording_is_resolved_against_the_config_file() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("w01.toml");

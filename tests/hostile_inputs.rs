@@ -264,3 +264,26 @@ fn an_output_that_names_an_input_is_refused() {
         .unwrap()
         .starts_with("# fs_hz: 500"));
 }
+
+#[test]
+fn two_outputs_naming_one_file_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.log");
+    let other = dir.path().join(".").join("x.log");
+    // Refused before the model is read: nothing is written.
+    refused(
+        &run(&[
+            "stream",
+            "--model",
+            s(&dir.path().join("m.json")),
+            "--input",
+            "-",
+            "--decisions",
+            s(&out),
+            "--hand",
+            &format!("file:{}", s(&other)),
+        ]),
+        &["--hand", "also the file of --decisions"],
+    );
+    assert!(!out.exists());
+}

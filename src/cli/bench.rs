@@ -207,7 +207,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         &model,
         &Input::Replay(data_path),
         &opts,
-        HandTarget::None.open(0.25)?,
+        HandTarget::None.open(0.25, None)?,
     )?;
     // Keys carry a rank prefix only to keep the table in pipeline order.
     let ordered: Vec<(String, StageFigures)> = times

@@ -170,6 +170,20 @@ pub fn refuse_overwrite(
         Some(parent.join(p.file_name()?))
     }
     let ins: Vec<PathBuf> = inputs.iter().filter_map(|p| resolve(p)).collect();
+    // Two outputs naming one file would interleave (`--decisions X --hand file:X`).
+    let outs: Vec<(&str, Option<PathBuf>)> =
+        outputs.iter().map(|(f, p)| (*f, resolve(p))).collect();
+    for (i, (flag, o)) in outs.iter().enumerate() {
+        if let Some((other, _)) = outs[..i].iter().find(|(_, p)| p.is_some() && p == o) {
+            return Err(crate::Error::config(
+                *flag,
+                format!(
+                    "{} is also the file of {other}; give each output its own file",
+                    outputs[i].1.display()
+                ),
+            ));
+        }
+    }
     for (flag, out) in outputs {
         if let Some(o) = resolve(out) {
             // An input directory holds recordings: an output inside it is refused too.

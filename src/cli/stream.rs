@@ -151,7 +151,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         opts.adapt.kind()
     );
     let step_s = model.windowing.inc as f64 / model.fs_hz;
-    let sink = HandTarget::parse(&a.hand)?.open(step_s)?;
+    let sink = HandTarget::parse(&a.hand)?.open(step_s, opts.grasps.as_ref())?;
     stream::run_reporting(&model, &input, &opts, sink)
 }
 

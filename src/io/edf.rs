@@ -143,17 +143,20 @@ fn read(path: &Path, fs: Option<f64>) -> Result<Dataset> {
             (bit, s.physical_maximum / bit - f64::from(s.digital_maximum))
         })
         .collect();
-    if let Some((s, _)) = signals
-        .iter()
-        .zip(&scale)
-        .find(|(_, (bit, off))| !(bit.is_finite() && *bit != 0.0 && off.is_finite()))
-    {
+    if let Some((s, _)) = signals.iter().zip(&scale).find(|(s, (bit, off))| {
+        s.digital_maximum <= s.digital_minimum
+            || !(bit.is_finite() && *bit != 0.0 && off.is_finite())
+    }) {
         return Err(Error::format(
             path,
             "header",
             format!(
-                "signal `{}`: its physical and digital ranges give no scale",
-                s.label.trim()
+                "signal `{}`: its physical ({} to {}) and digital ({} to {}) ranges give no scale (the digital maximum must be above the minimum)",
+                s.label.trim(),
+                s.physical_minimum,
+                s.physical_maximum,
+                s.digital_minimum,
+                s.digital_maximum
             ),
         ));
     }

@@ -48,6 +48,7 @@ pub struct SignalConfig {
     /// Quality factor of each notch (centre frequency / −3 dB width).
     pub notch_q: f64,
     /// Causal Butterworth band-pass of the raw samples, `[low, high]` in Hz; unset: none.
+    #[serde(default, deserialize_with = "exactly_two")]
     pub bandpass_hz: Option<[f64; 2]>,
     /// Order of the band-pass's Butterworth prototype.
     pub bandpass_order: usize,
@@ -433,6 +434,20 @@ pub fn clipped(raw: ndarray::ArrayView2<f64>, run: usize) -> bool {
             n >= run
         })
     })
+}
+
+/// `[low, high]` and nothing more: serde's fixed-size arrays take a longer TOML array and
+/// drop the rest, so a third edge would pass unseen.
+fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    let v: Option<Vec<f64>> = serde::Deserialize::deserialize(d)?;
+    match v.as_deref() {
+        None => Ok(None),
+        Some(&[lo, hi]) => Ok(Some([lo, hi])),
+        Some(other) => Err(serde::de::Error::custom(format!(
+            "{} values; give two band edges, [low, high]",
+            other.len()
+        ))),
+    }
 }
 
 #[cfg(test)]

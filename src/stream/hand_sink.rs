@@ -54,8 +54,13 @@ impl HandTarget {
     }
 
     /// Opens the sink; `step_s` is the simulated time a decision stands for (the window
-    /// increment), used by `sim`.
-    pub fn open(&self, step_s: f64) -> Result<HandSink> {
+    /// increment), and `library` the grasps the simulated hand knows (the built-in ones when
+    /// `None`), both used by `sim`.
+    pub fn open(
+        &self,
+        step_s: f64,
+        library: Option<&crate::control::GraspLibrary>,
+    ) -> Result<HandSink> {
         let out = match self {
             HandTarget::None => Out::None,
             HandTarget::File(p) => {
@@ -65,10 +70,13 @@ impl HandTarget {
             HandTarget::Sim => {
                 // Inline finger controllers: the same code as the threaded master (a test
                 // shows identical traces), without five thread hand-offs per 1 ms tick.
-                let setup = HandSetup {
+                let mut setup = HandSetup {
                     threaded: false,
                     ..HandSetup::default()
                 };
+                if let Some(l) = library {
+                    setup.library = l.clone();
+                }
                 Out::Sim(SimLink::start(HandSystem::new(setup)?, step_s)?)
             }
             HandTarget::Serial(p, baud) => Out::Serial(Box::new(HandClient::open(p, *baud)?)),
@@ -291,14 +299,19 @@ impl SimLink {
     }
 
     fn send(&mut self, cmd: SimCmd) -> Result<()> {
-        match &self.tx {
-            Some(tx) => tx.send(cmd).map_err(|_| {
-                Error::data(
-                    "simulated hand",
-                    "its thread stopped (see the stream's error)",
-                )
-            }),
-            None => Ok(()),
+        let Some(tx) = &self.tx else {
+            return Ok(());
+        };
+        if tx.send(cmd).is_ok() {
+            return Ok(());
+        }
+        // The hand's thread stopped: its own error is the cause.
+        match self.finish() {
+            Err(e) => Err(e),
+            Ok(_) => Err(Error::data(
+                "simulated hand",
+                "its thread stopped without an error",
+            )),
         }
     }
 
