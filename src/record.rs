@@ -131,10 +131,10 @@ impl Protocol {
         if self.cues.is_empty() {
             return Err(Error::config("cues", "no cues: add [[cues]] label = \"…\""));
         }
-        let mut labels: Vec<&str> = Vec::new();
+        let mut labels: std::collections::HashSet<&str> = std::collections::HashSet::new();
         for c in &self.cues {
             let l = c.label.trim();
-            if l.is_empty() || l == self.rest_label || labels.contains(&l) {
+            if l.is_empty() || l == self.rest_label || !labels.insert(l) {
                 return Err(Error::config(
                     "cues",
                     format!(
@@ -143,7 +143,6 @@ impl Protocol {
                     ),
                 ));
             }
-            labels.push(l);
         }
         if self.rest_label.trim().is_empty() {
             return Err(Error::config("rest_label", "is empty"));

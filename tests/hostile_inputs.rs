@@ -176,7 +176,7 @@ fn absurd_model_values_and_duplicated_machines_are_refused() {
     let text = std::fs::read_to_string(&model).unwrap();
     let base: serde_json::Value = serde_json::from_str(&text).unwrap();
     type Edit = fn(&mut serde_json::Value);
-    let edits: [(&str, Edit, &str); 3] = [
+    let edits: [(&str, Edit, &str); 5] = [
         (
             "mvc",
             |v| v["calibrations"][0]["mvc"][0] = 1e-300.into(),
@@ -186,6 +186,16 @@ fn absurd_model_values_and_duplicated_machines_are_refused() {
             "gamma",
             |v| v["classifier"]["svm"]["gamma"] = 1e308.into(),
             "gamma",
+        ),
+        (
+            "coef",
+            |v| v["classifier"]["svm"]["machines"][0]["coef"][0] = 1e308.into(),
+            "outside the box",
+        ),
+        (
+            "sv",
+            |v| v["classifier"]["svm"]["support_vectors"][0] = 1e300.into(),
+            "support vector",
         ),
         (
             "dup",

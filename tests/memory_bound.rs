@@ -84,6 +84,66 @@ fn hostile_files_stay_within_the_memory_and_time_bound() {
     let mut f = header();
     f.extend(matrix("cyl_ch1", 1_824_726_041, 1_263_665_316, 4));
     cases.push(("overflow.mat", f));
+    // Text files: a label change every sample (a trial per sample), 150 000 distinct labels,
+    // and 20 000 channels for `plot` (its figure must stay small too).
+    let mut flip = String::from("# myograsp recording v1\n# fs_hz: 500\ntrial,label,ch1,ch2\n");
+    let mut i = 0usize;
+    while flip.len() < 10_000_000 {
+        flip += &format!("{},{},0.{i},0.5\n", i / 2, ["a", "b"][i % 2]);
+        i += 1;
+    }
+    let mut names = String::from("# myograsp recording v1\n# fs_hz: 500\ntrial,label,ch1\n");
+    for i in 0..150_000 {
+        names += &format!("0,L{i},0.1\n");
+    }
+    let mut wide = String::from("# myograsp recording v1\n# fs_hz: 500\ntrial,label");
+    for c in 1..=20_000 {
+        wide += &format!(",ch{c}");
+    }
+    wide += "\n";
+    for _ in 0..7 {
+        wide += "0,a";
+        wide += &",0.5".repeat(20_000);
+        wide += "\n";
+    }
+    let texts: [(&str, String, &[&str]); 5] = [
+        ("flip.csv", flip.clone(), &["features"]),
+        ("flip_plot.csv", flip, &["plot"]),
+        ("names.csv", names.clone(), &["features"]),
+        ("names_plot.csv", names, &["plot"]),
+        ("wide.csv", wide, &["plot"]),
+    ];
+    for (name, text, command) in &texts {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        let svg = dir.path().join("f.svg");
+        let _ = std::fs::remove_file(&svg);
+        let out_arg = if command[0] == "plot" {
+            svg.clone()
+        } else {
+            dir.path().join("f.csv")
+        };
+        let t0 = Instant::now();
+        let out = Command::new(BIN)
+            .args(*command)
+            .arg("--data")
+            .arg(&p)
+            .arg("--out")
+            .arg(&out_arg)
+            .output()
+            .unwrap();
+        let took = t0.elapsed();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            matches!(out.status.code(), Some(0 | 1)),
+            "{name}: {:?} {err}",
+            out.status
+        );
+        assert!(took < Duration::from_secs(10), "{name}: {took:?}");
+        if let Ok(m) = std::fs::metadata(&svg) {
+            assert!(m.len() <= 20 << 20, "{name}: a {} MB figure", m.len() >> 20);
+        }
+    }
     let mut largest = 0u64;
     for (name, bytes) in &cases {
         let p = dir.path().join(name);
@@ -103,6 +163,7 @@ fn hostile_files_stay_within_the_memory_and_time_bound() {
         assert!(err.contains(name), "{name}: {err}");
         assert!(took < Duration::from_secs(10), "{name}: {took:?}");
     }
+    let largest = largest.max(10_000_000);
     let bound = (256u64 << 20).max(20 * largest);
     let peak = peak_child_rss_bytes();
     assert!(

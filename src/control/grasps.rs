@@ -141,6 +141,9 @@ pub struct GraspLibrary {
     pub tasks: Vec<Task>,
 }
 
+/// Most grasps a library may hold (the stream carries at most 32 classes).
+pub const MAX_GRASPS: usize = 256;
+
 impl GraspLibrary {
     /// The built-in library.
     pub fn builtin() -> Self {
@@ -173,6 +176,12 @@ impl GraspLibrary {
                 )));
             }
         }
+        if file.grasps.len() > MAX_GRASPS {
+            return Err(bad(format!(
+                "{} grasps; a library holds at most {MAX_GRASPS}",
+                file.grasps.len()
+            )));
+        }
         let lim = JOINT_LIMITS_DEG.map(f64::to_radians);
         let mut grasps: Vec<Grasp> = Vec::new();
         for g in &file.grasps {
@@ -203,6 +212,15 @@ impl GraspLibrary {
                 if !(force > 0.0 && limit > force + d.tolerance_n && limit.is_finite()) {
                     return Err(fat(format!(
                         "force {force} N and limit {limit} N: need 0 < force < limit − tolerance"
+                    )));
+                }
+                // Contact is what ends the approach: detected at or above the force to hold,
+                // the approach runs on at speed into the object and overshoots past the
+                // force guard (3.85 N of contact reached 4.27 N against a 4 N limit).
+                if d.contact_n > 0.5 * force {
+                    return Err(fat(format!(
+                        "contact_n {} N is above half the force to hold ({force} N): contact must be found well before the grip force",
+                        d.contact_n
                     )));
                 }
                 let (joints3, on_constraints) = match (f.curl_deg, &f.joints_deg) {
@@ -409,6 +427,11 @@ mod tests {
             (
                 base.replace("limit_n = 4.0 ", "limit_n = 2.0 "),
                 "need 0 < force < limit",
+            ),
+            (
+                // Accepted before, below the 4 N limit, and reached 4.27 N in `sim`.
+                base.replace("contact_n = 0.15 ", "contact_n = 3.85 "),
+                "contact_n 3.85 N is above half the force to hold",
             ),
             (
                 base.replace("b = [100, 100, 100], c = [160", "b = [100, 100], c = [160"),

@@ -202,13 +202,15 @@ pub fn load(
     };
     let subject = subject_of(path);
     let mut trials = Vec::new();
-    let mut classes: Vec<String> = Vec::new();
+    let mut index = super::labels::LabelIndex::new();
     let mut start = 0;
     while start < rows {
         let mut end = start + 1;
         while end < rows && labels[end] == labels[start] && reps[end] == reps[start] {
             end += 1;
         }
+        let label = labels[start].to_string();
+        index.next_trial(&label, path, &format!("sample {start}"))?;
         let mut samples = Array2::<f64>::zeros((end - start, channels));
         for s in start..end {
             for c in 0..channels {
@@ -223,10 +225,6 @@ pub fn load(
                 samples[[s - start, c]] = v;
             }
         }
-        let label = labels[start].to_string();
-        if !classes.contains(&label) {
-            classes.push(label.clone());
-        }
         trials.push(Trial {
             subject: subject.clone(),
             label,
@@ -240,7 +238,7 @@ pub fn load(
         Dataset {
             fs,
             channels,
-            classes,
+            classes: index.into_names(),
             trials,
             rest_label: None,
             filtered: None,

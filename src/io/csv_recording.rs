@@ -331,13 +331,13 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     });
     let channels = reader.channel_names().len();
     let mut trials: Vec<Trial> = Vec::new();
-    let mut classes: Vec<String> = Vec::new();
+    let mut labels = super::labels::LabelIndex::new();
     let mut seen: HashSet<(String, u64)> = HashSet::new();
-    let mut runs_per_label: Vec<(String, usize)> = Vec::new();
     let mut current: Option<(String, Option<u64>, u64)> = None; // label, trial, first line
     let mut buf: Vec<f64> = Vec::new();
     let mut finish =
         |label: String, trial: Option<u64>, line: u64, buf: &mut Vec<f64>| -> Result<()> {
+            let run = labels.next_trial(&label, path, &format!("line {line}"))?;
             let id = match trial {
                 Some(t) => {
                     if !seen.insert((label.clone(), t)) {
@@ -349,24 +349,11 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
                     }
                     t as usize
                 }
-                None => {
-                    let entry = match runs_per_label.iter_mut().find(|(l, _)| *l == label) {
-                        Some(e) => e,
-                        None => {
-                            runs_per_label.push((label.clone(), 0));
-                            runs_per_label.last_mut().expect("just pushed")
-                        }
-                    };
-                    entry.1 += 1;
-                    entry.1 - 1
-                }
+                None => run,
             };
             let rows = buf.len() / channels;
             let samples = Array2::from_shape_vec((rows, channels), std::mem::take(buf))
                 .map_err(|e| Error::data(path.display().to_string(), e.to_string()))?;
-            if !classes.contains(&label) {
-                classes.push(label.clone());
-            }
             trials.push(Trial {
                 subject: subject.clone(),
                 label,
@@ -399,7 +386,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     Ok(Dataset {
         fs,
         channels,
-        classes,
+        classes: labels.into_names(),
         trials,
         rest_label: None,
         filtered: None,

@@ -215,13 +215,7 @@ fn read(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     if n == 0 {
         return Err(Error::format(path, "", "no data records"));
     }
-    let trials = trials_of(path, rate, &columns, annotations)?;
-    let mut classes: Vec<String> = Vec::new();
-    for t in &trials {
-        if !classes.contains(&t.label) {
-            classes.push(t.label.clone());
-        }
-    }
+    let (trials, classes) = trials_of(path, rate, &columns, annotations)?;
     Ok(Dataset {
         fs: rate,
         channels,
@@ -232,13 +226,17 @@ fn read(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     })
 }
 
+/// How many times over the annotations' trials may cover the recording (each copies its
+/// samples).
+const MAX_COVERAGE: usize = 3;
+
 /// Cuts the channels into one trial per annotation (see the module documentation).
 fn trials_of(
     path: &Path,
     fs: f64,
     columns: &[Vec<f64>],
     mut annotations: Vec<Annotation>,
-) -> Result<Vec<Trial>> {
+) -> Result<(Vec<Trial>, Vec<String>)> {
     let n = columns[0].len();
     let end_s = n as f64 / fs;
     if annotations.is_empty() {
@@ -254,8 +252,12 @@ fn trials_of(
         .and_then(|s| s.to_str())
         .unwrap_or("subject")
         .to_string();
-    let mut counts: Vec<(String, usize)> = Vec::new();
+    let mut labels = super::labels::LabelIndex::new();
     let mut trials = Vec::new();
+    // Each trial copies its samples: annotations that overlap may cover the recording a few
+    // times over, not once per annotation.
+    let budget = MAX_COVERAGE * n;
+    let mut covered = 0usize;
     for (i, a) in annotations.iter().enumerate() {
         if !(a.onset.is_finite() && a.onset >= 0.0 && a.onset < end_s) {
             return Err(Error::format(
@@ -281,16 +283,18 @@ fn trials_of(
         if stop <= start {
             continue;
         }
-        let trial = match counts.iter_mut().find(|(l, _)| *l == a.text) {
-            Some((_, k)) => {
-                *k += 1;
-                *k - 1
-            }
-            None => {
-                counts.push((a.text.clone(), 1));
-                0
-            }
-        };
+        covered += stop - start;
+        if covered > budget {
+            return Err(Error::format(
+                path,
+                "annotations",
+                format!(
+                    "the annotations up to `{}` at {} s cover the recording more than {MAX_COVERAGE} times over; trials come from annotations that mark parts of it",
+                    a.text, a.onset
+                ),
+            ));
+        }
+        let trial = labels.next_trial(&a.text, path, "annotations")?;
         let mut samples = Array2::zeros((stop - start, columns.len()));
         for (c, col) in columns.iter().enumerate() {
             samples
@@ -307,7 +311,7 @@ fn trials_of(
             samples,
         });
     }
-    Ok(trials)
+    Ok((trials, labels.into_names()))
 }
 
 /// Checks every data record's annotation bytes before the crate parses them: each TAL (up to
@@ -382,4 +386,31 @@ fn check_annotations(
 
 fn edf_error(path: &Path, place: &str, e: edf_rs::error::edf_error::EDFError) -> Error {
     Error::source(format!("{}: {place}", path.display()), e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn note(onset: f64, duration: f64, text: &str) -> Annotation {
+        Annotation {
+            onset,
+            duration,
+            text: text.into(),
+        }
+    }
+
+    #[test]
+    fn annotations_that_cover_the_recording_many_times_over_are_refused() {
+        let columns = vec![vec![0.0; 1000]];
+        let p = Path::new("x.edf");
+        // Three whole-file annotations are a cover of 3: read.
+        let ok: Vec<Annotation> = (0..3).map(|_| note(0.0, 10.0, "all")).collect();
+        let (trials, classes) = trials_of(p, 100.0, &columns, ok).unwrap();
+        assert_eq!((trials.len(), classes.len()), (3, 1));
+        // 3 000 of them (a 207 KB file took 3.4 GB): refused after the fourth.
+        let many: Vec<Annotation> = (0..3000).map(|_| note(0.0, 10.0, "all")).collect();
+        let e = trials_of(p, 100.0, &columns, many).unwrap_err().to_string();
+        assert!(e.contains("more than 3 times over"), "{e}");
+    }
 }

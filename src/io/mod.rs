@@ -5,6 +5,7 @@
 pub mod continuous;
 pub mod csv_recording;
 pub mod edf;
+pub mod labels;
 pub mod mat;
 mod uci;
 
@@ -187,8 +188,9 @@ impl Dataset {
                     ),
                 ));
             }
+            let mut seen: std::collections::HashSet<String> = all.classes.iter().cloned().collect();
             for c in part.classes {
-                if !all.classes.contains(&c) {
+                if seen.insert(c.clone()) {
                     all.classes.push(c);
                 }
             }

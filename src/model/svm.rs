@@ -63,6 +63,10 @@ pub fn class_pairs(classes: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// Largest support-vector component a model file may hold: support vectors live in the
+/// z-scored (and reduced) feature space, where a trained model's values are a few units.
+pub const MAX_SUPPORT_VALUE: f64 = 1e12;
+
 impl SvmModel {
     /// Number of pooled support vectors.
     pub fn support_count(&self) -> usize {
@@ -123,8 +127,28 @@ impl SvmModel {
                 ));
             }
         }
-        if self.support_vectors.iter().any(|v| !v.is_finite()) {
-            return bad("non-finite support vector".into());
+        // What training can give: every dual coefficient y·α lies in the box |y·α| ≤ C,
+        // and ρ is a free support vector's margin, so |ρ| ≤ Σ|y·α| + 1 (an RBF kernel is at
+        // most 1). Beyond that a file is corrupt or forged: 1e308 would saturate every
+        // decision value and drive the hand with one class whatever the signal.
+        let box_c = self.c * (1.0 + 1e-9);
+        for m in &self.machines {
+            let total: f64 = m.coef.iter().map(|c| c.abs()).sum();
+            if m.coef.iter().any(|c| c.abs() > box_c) || m.rho.abs() > total + 1.0 + 1e-6 {
+                return bad(format!(
+                    "machine {}/{} has coefficients outside the box |y·α| ≤ C = {} or |ρ| beyond their sum",
+                    m.pos, m.neg, self.c
+                ));
+            }
+        }
+        if self
+            .support_vectors
+            .iter()
+            .any(|v| !v.is_finite() || v.abs() > MAX_SUPPORT_VALUE)
+        {
+            return bad(format!(
+                "a support vector is not finite or beyond ±{MAX_SUPPORT_VALUE:e}"
+            ));
         }
         Ok(())
     }

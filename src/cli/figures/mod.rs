@@ -41,7 +41,36 @@ pub fn draw_error<E: std::error::Error + Send + Sync + 'static>(
     move |e| Error::source(format!("drawing {}", path.display()), e)
 }
 
-/// Writes a drawn SVG document.
+/// Writes a drawn SVG document. The backend escapes markup in text (`<`, `&`, quotes), but
+/// a label or class name may also hold characters XML 1.0 forbids (control characters):
+/// each becomes U+FFFD, so the file stays a document every viewer reads.
 pub fn save(path: &Path, svg: &str) -> Result<()> {
-    std::fs::write(path, svg).map_err(|e| Error::io(path, e))
+    std::fs::write(path, xml_text(svg).as_bytes()).map_err(|e| Error::io(path, e))
+}
+
+/// `text` with every character XML 1.0 forbids replaced by U+FFFD.
+pub fn xml_text(text: &str) -> std::borrow::Cow<'_, str> {
+    let forbidden = |c: char| {
+        (c.is_control() && !matches!(c, '\t' | '\n' | '\r')) || matches!(c, '\u{FFFE}' | '\u{FFFF}')
+    };
+    if !text.chars().any(forbidden) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    std::borrow::Cow::Owned(
+        text.chars()
+            .map(|c| if forbidden(c) { '\u{FFFD}' } else { c })
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn control_characters_do_not_reach_the_document() {
+        assert_eq!(super::xml_text("a\u{1}b\tc\u{7f}"), "a\u{FFFD}b\tc\u{FFFD}");
+        assert!(matches!(
+            super::xml_text("plain <text/>"),
+            std::borrow::Cow::Borrowed(_)
+        ));
+    }
 }

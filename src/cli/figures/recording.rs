@@ -23,6 +23,9 @@ pub struct Decided {
 /// Envelope columns per channel panel.
 const COLUMNS: usize = 1400;
 
+/// Most channel panels drawn.
+pub const MAX_CHANNELS: usize = 32;
+
 /// Draws `data` (its trials back to back, in dataset order, as a replay streams them) from
 /// `start_s` for `seconds`, with `decisions` when given, to `path`.
 pub fn recording_svg(
@@ -55,18 +58,26 @@ pub fn recording_svg(
             }
         }
     }
-    let class_colour = |c: &str| colour(classes.iter().position(|k| *k == c).unwrap_or(0));
+    let index: std::collections::HashMap<&str, usize> =
+        classes.iter().enumerate().map(|(i, c)| (*c, i)).collect();
+    let class_colour = |c: &str| colour(index.get(c).copied().unwrap_or(0));
+    // At most MAX_CHANNELS panels: a file of thousands of channels draws its first ones and
+    // says so, instead of a figure no viewer opens.
+    let drawn = data.channels.min(MAX_CHANNELS);
+    // A column index of a global sample, so that at most one band rectangle per pixel
+    // column is drawn however short the trials or the decisions are.
+    let column_of = |g: usize| (g.saturating_sub(first) * COLUMNS) / span;
     // Min and max per column of every channel.
     let per = span.div_ceil(COLUMNS).max(1);
-    let mut env: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); data.channels];
-    let mut cols = vec![(f64::INFINITY, f64::NEG_INFINITY); data.channels];
+    let mut env: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); drawn];
+    let mut cols = vec![(f64::INFINITY, f64::NEG_INFINITY); drawn];
     let mut k = 0usize;
     let mut g = 0usize;
     for t in &data.trials {
         for row in t.samples.rows() {
             if g >= first && g < last {
-                for (c, &v) in row.iter().enumerate() {
-                    cols[c] = (cols[c].0.min(v), cols[c].1.max(v));
+                for (col, &v) in cols.iter_mut().zip(row.iter()) {
+                    *col = (col.0.min(v), col.1.max(v));
                 }
                 k += 1;
                 if k == per || g + 1 == last {
@@ -91,7 +102,7 @@ pub fn recording_svg(
     let panel_h = 150u32;
     let band_h = 120u32;
     let legend_h = 30u32;
-    let height = 50 + panel_h * data.channels as u32 + band_h + legend_h;
+    let height = 50 + panel_h * drawn as u32 + band_h + legend_h;
     let mut svg = String::new();
     {
         let err = draw_error(path);
@@ -106,21 +117,25 @@ pub fn recording_svg(
         .map_err(&err)?;
         head.draw(&Text::new(
             format!(
-                "{} channels at {fs} Hz, {t0:.1}–{t1:.1} s of {:.1} s; each column the min–max of {per} samples",
-                data.channels,
+                "{} at {fs} Hz, {t0:.1}–{t1:.1} s of {:.1} s; each column the min–max of {per} samples",
+                if drawn < data.channels {
+                    format!("channels 1–{drawn} of {}", data.channels)
+                } else {
+                    format!("{} channels", data.channels)
+                },
                 total as f64 / fs
             ),
             (12, 30),
             ("sans-serif", 12).into_font().color(&RGBColor(90, 90, 90)),
         ))
         .map_err(&err)?;
-        let (panels, rest) = rest.split_vertically(panel_h * data.channels as u32);
+        let (panels, rest) = rest.split_vertically(panel_h * drawn as u32);
         let (bands, legend) = rest.split_vertically(band_h);
         for (c, area) in panels
-            .split_evenly((data.channels.max(1), 1))
+            .split_evenly((drawn.max(1), 1))
             .iter()
             .enumerate()
-            .take(data.channels)
+            .take(drawn)
         {
             let (lo, hi) = env[c]
                 .iter()
@@ -137,18 +152,14 @@ pub fn recording_svg(
                 .margin_left(10)
                 .margin_right(20)
                 .margin_top(6)
-                .x_label_area_size(if c + 1 == data.channels { 30 } else { 18 })
+                .x_label_area_size(if c + 1 == drawn { 30 } else { 18 })
                 .y_label_area_size(70)
                 .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
                 .map_err(&err)?;
             chart
                 .configure_mesh()
                 .y_desc(format!("ch{}", c + 1))
-                .x_desc(if c + 1 == data.channels {
-                    "time (s)"
-                } else {
-                    ""
-                })
+                .x_desc(if c + 1 == drawn { "time (s)" } else { "" })
                 .light_line_style(RGBColor(240, 240, 240))
                 .x_label_formatter(&tick)
                 .y_labels(5)
@@ -190,11 +201,19 @@ pub fn recording_svg(
             .draw()
             .map_err(&err)?;
         let clip = |a: usize, b: usize| (a.max(first), b.min(last));
+        let mut last_column = None;
         for &(a, b, label) in &spans {
             let (a, b) = clip(a, b);
             if a >= b {
                 continue;
             }
+            // A span that starts in the pixel column of the one before and ends there too
+            // would not be seen: skip it.
+            let (ca, cb) = (column_of(a), column_of(b));
+            if last_column == Some(ca) && cb == ca {
+                continue;
+            }
+            last_column = Some(cb);
             let (x0, x1) = (a as f64 / fs, b as f64 / fs);
             band.draw_series(std::iter::once(Rectangle::new(
                 [(x0, 1.05), (x1, 1.95)],
@@ -222,6 +241,7 @@ pub fn recording_svg(
         }
         if let Some(ds) = decisions {
             // Each decision holds from its window's end to the next decision's.
+            let mut last_column = None;
             for (i, d) in ds.iter().enumerate() {
                 let a = d.end_sample as usize + 1;
                 let b = ds.get(i + 1).map_or(a + 1, |n| n.end_sample as usize + 1);
@@ -229,6 +249,11 @@ pub fn recording_svg(
                 if a >= b {
                     continue;
                 }
+                let (ca, cb) = (column_of(a), column_of(b));
+                if last_column == Some(ca) && cb == ca {
+                    continue;
+                }
+                last_column = Some(cb);
                 let fill = match &d.class {
                     Some(c) => class_colour(c).filled(),
                     None => RGBColor(200, 200, 200).filled(),
@@ -250,7 +275,18 @@ pub fn recording_svg(
         if decisions.is_some() {
             entries.push(("invalid / rejected".into(), RGBColor(200, 200, 200)));
         }
-        for (name, c) in entries {
+        let more = entries.len();
+        for (k, (name, c)) in entries.into_iter().enumerate() {
+            if x > 1000 {
+                legend
+                    .draw(&Text::new(
+                        format!("… and {} more", more - k),
+                        (x, 9),
+                        font.clone(),
+                    ))
+                    .map_err(&err)?;
+                break;
+            }
             legend
                 .draw(&Rectangle::new([(x, 8), (x + 14, 22)], c.filled()))
                 .map_err(&err)?;
