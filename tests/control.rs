@@ -275,3 +275,22 @@ fn changing_grasp_mid_motion_and_opening_are_defined() {
         assert!(h.plant().joints(f)[0] < 1f64.to_radians());
     }
 }
+
+#[test]
+fn a_grasp_name_the_library_accepts_is_one_the_protocol_carries() {
+    use myograsp::control::grasps::{GraspLibrary, BUILTIN_TOML, MAX_GRASP_NAME};
+    let with_name =
+        |name: &str| BUILTIN_TOML.replace("name = \"hook\"", &format!("name = \"{name}\""));
+    let longest = "g".repeat(MAX_GRASP_NAME);
+    let lib = GraspLibrary::from_toml(&with_name(&longest), "lib").unwrap();
+    assert!(lib.grasp_names().contains(&longest));
+    let line = Command::Grasp(longest.clone()).encode();
+    assert_eq!(
+        myograsp::hand::protocol::parse(line.as_bytes()).unwrap(),
+        Command::Grasp(longest)
+    );
+    let e = GraspLibrary::from_toml(&with_name(&"g".repeat(MAX_GRASP_NAME + 1)), "lib")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("1–32 letters"), "{e}");
+}

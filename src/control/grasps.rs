@@ -144,6 +144,21 @@ pub struct GraspLibrary {
 /// Most grasps a library may hold (the stream carries at most 32 classes).
 pub const MAX_GRASPS: usize = 256;
 
+/// Longest grasp name, in bytes: `>>HG<name>Z` and its answer `<<OK >>HG<name>Z` must fit
+/// the protocol's 64-byte line.
+pub const MAX_GRASP_NAME: usize = 32;
+
+/// The one rule for a grasp name, shared by the grasp library, `[hand.labels]` and the hand
+/// protocol: 1 to [`MAX_GRASP_NAME`] ASCII letters, digits, `-` or `_`. A name the library
+/// accepts is one the protocol carries.
+pub fn is_grasp_name(name: &[u8]) -> bool {
+    !name.is_empty()
+        && name.len() <= MAX_GRASP_NAME
+        && name
+            .iter()
+            .all(|c| c.is_ascii_alphanumeric() || *c == b'-' || *c == b'_')
+}
+
 impl GraspLibrary {
     /// The built-in library.
     pub fn builtin() -> Self {
@@ -186,13 +201,10 @@ impl GraspLibrary {
         let mut grasps: Vec<Grasp> = Vec::new();
         for g in &file.grasps {
             let at = |what: String| bad(format!("grasp `{}`: {what}", g.name));
-            if g.name.is_empty()
-                || !g
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-            {
-                return Err(at("a name is letters, digits, `-` or `_`".into()));
+            if !is_grasp_name(g.name.as_bytes()) {
+                return Err(at(format!(
+                    "a name is 1–{MAX_GRASP_NAME} letters, digits, `-` or `_`"
+                )));
             }
             if grasps.iter().any(|o| o.name == g.name) || g.name == "rest" || g.name == "open" {
                 return Err(at(

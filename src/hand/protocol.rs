@@ -64,10 +64,7 @@ fn finger(c: u8) -> Result<Finger, ProtocolError> {
 }
 
 fn name_ok(s: &[u8]) -> bool {
-    !s.is_empty()
-        && s.len() <= 32
-        && s.iter()
-            .all(|c| c.is_ascii_alphanumeric() || *c == b'-' || *c == b'_')
+    crate::control::grasps::is_grasp_name(s)
 }
 
 /// Parses one line (without its line end).

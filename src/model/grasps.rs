@@ -55,13 +55,9 @@ impl HandConfig {
     }
 }
 
-/// Whether `name` may travel in a hand command: 1–64 bytes of letters, digits, `-`, `_`, `.`.
+/// Whether `name` may travel in a hand command ([`crate::control::grasps::is_grasp_name`]).
 pub fn is_grasp_token(name: &str) -> bool {
-    !name.is_empty()
-        && name.len() <= 64
-        && name
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_' || b == b'.')
+    crate::control::grasps::is_grasp_name(name.as_bytes())
 }
 
 impl HandConfig {
