@@ -208,3 +208,22 @@ fn config_errors_name_file_and_line() {
     let err = Config::load(&p).unwrap_err().to_string();
     assert!(err.contains("typo.toml: line 2"), "{err}");
 }
+
+#[test]
+fn a_uci_channel_numbered_zero_is_refused_not_dropped() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "zero.mat",
+        &uci(&[
+            ("cyl_ch0", 2, 200, 0.1),
+            ("cyl_ch1", 2, 200, 0.1),
+            ("cyl_ch2", 2, 200, 0.1),
+        ]),
+    );
+    let err = err_of(&p);
+    assert!(
+        err.contains("zero.mat") && err.contains("`cyl_ch0`") && err.contains("numbered from 1"),
+        "{err}"
+    );
+}

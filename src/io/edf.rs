@@ -195,10 +195,9 @@ fn read(path: &Path, fs: Option<f64>) -> Result<Dataset> {
                 format!("more than {MAX_SAMPLES} samples per channel"),
             ));
         }
+        // The time-keeping TAL starts each record with an empty text; any text after it is
+        // an annotation at the record's onset like any other, not to be dropped.
         for tal in r.annotations.iter().flatten() {
-            if tal.is_time_keeping() {
-                continue;
-            }
             for text in &tal.annotations {
                 let text = text.trim();
                 if !text.is_empty() {

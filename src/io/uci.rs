@@ -33,8 +33,16 @@ pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset>
             continue;
         };
         let Ok(k) = k.parse::<usize>() else { continue };
-        if grasp.is_empty() || k == 0 {
+        if grasp.is_empty() {
             continue;
+        }
+        if k == 0 {
+            // Not dropped silently: a file numbering its channels from 0 would lose one.
+            return Err(Error::format(
+                path,
+                format!("array `{}`", a.name),
+                "UCI-layout channels are numbered from 1 (`<grasp>_ch1`, `_ch2`, …)",
+            ));
         }
         match grasps.iter_mut().find(|(g, _)| g == grasp) {
             Some((_, chans)) => chans.push((k, a)),

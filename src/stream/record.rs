@@ -47,6 +47,9 @@ impl DecisionSink {
     }
 }
 
+/// Largest UDP payload over IPv4 (65 535 − 8 − 20 bytes).
+pub const MAX_DATAGRAM: usize = 65_507;
+
 /// An open [`DecisionSink`].
 pub enum DecisionWriter {
     /// A buffered file, its path (for errors), and whether every record is flushed as it
@@ -97,6 +100,17 @@ impl DecisionWriter {
                 buf.clear();
                 serde_json::to_writer(&mut *buf, record)
                     .map_err(|e| Error::source("encoding a decision", e))?;
+                if buf.len() > MAX_DATAGRAM {
+                    // Only a segment's label can grow a record past a datagram (class and
+                    // grasp names are short, scores at most 32): sent without it.
+                    let short = DecisionRecord {
+                        label: None,
+                        ..*record
+                    };
+                    buf.clear();
+                    serde_json::to_writer(&mut *buf, &short)
+                        .map_err(|e| Error::source("encoding a decision", e))?;
+                }
                 match socket.send_to(buf, *addr) {
                     Ok(_) => Ok(()),
                     Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
@@ -171,4 +185,42 @@ fn is_zero(n: &u32) -> bool {
 pub fn rounded(v: f64, decimals: i32) -> f64 {
     let scale = 10f64.powi(decimals);
     (v * scale).round() / scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_too_long_for_a_datagram_is_sent_without_its_label() {
+        let listener = UdpSocket::bind("127.0.0.1:0").unwrap();
+        listener
+            .set_read_timeout(Some(std::time::Duration::from_secs(5)))
+            .unwrap();
+        let sink = DecisionSink::Udp(listener.local_addr().unwrap());
+        let mut w = DecisionWriter::open(&sink, false).unwrap();
+        let label = "x".repeat(70_000);
+        let record = DecisionRecord {
+            seq: 7,
+            window_end_sample: 124,
+            start_sample: 0,
+            label: Some(&label),
+            trial: Some(1),
+            class: "cyl",
+            grasp: "power",
+            smoothing: "class",
+            flaw: None,
+            bridged: 0,
+            mav: 0.5,
+            scores: &[3, 1],
+            confidence: 0.9,
+            latency_us: 12.5,
+        };
+        w.write(&record).unwrap();
+        let mut buf = vec![0u8; 1 << 17];
+        let n = listener.recv(&mut buf).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
+        assert_eq!(v["seq"], 7);
+        assert!(v.get("label").is_none(), "{n} bytes");
+    }
 }
