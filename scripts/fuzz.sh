@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 SECS=${1:-600}
 shift || true
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(mat csv edf frame protocol model config grasps)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(mat csv edf frame protocol model config grasps cues decisions filters)
 mkdir -p fuzz/logs
 (cd fuzz/afl && cargo afl build --release)
 export AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_NO_UI=1 \

@@ -8,8 +8,18 @@
 use std::path::Path;
 
 /// The parsers, by the fuzz target's name.
-pub const TARGETS: [&str; 8] = [
-    "mat", "csv", "edf", "frame", "protocol", "model", "config", "grasps",
+pub const TARGETS: [&str; 11] = [
+    "mat",
+    "csv",
+    "edf",
+    "frame",
+    "protocol",
+    "model",
+    "config",
+    "grasps",
+    "cues",
+    "decisions",
+    "filters",
 ];
 
 /// Runs the target `name` on `bytes`. Unknown names return `false`.
@@ -23,6 +33,9 @@ pub fn run(name: &str, bytes: &[u8]) -> bool {
         "model" => model(bytes),
         "config" => config(bytes),
         "grasps" => grasps(bytes),
+        "cues" => cues(bytes),
+        "decisions" => decisions(bytes),
+        "filters" => filters(bytes),
         _ => return false,
     }
     true
@@ -170,4 +183,56 @@ pub fn grasps(bytes: &[u8]) {
         return;
     };
     let _ = crate::control::GraspLibrary::from_toml(text, "fuzz.toml");
+}
+
+/// The recording protocol (`record --protocol`): a protocol that passes its checks
+/// schedules a bounded session whose phases are each as long as the protocol says.
+pub fn cues(bytes: &[u8]) {
+    let Ok(text) = std::str::from_utf8(bytes) else {
+        return;
+    };
+    let Ok(p) = toml::from_str::<crate::record::Protocol>(text) else {
+        return;
+    };
+    if p.check().is_ok() {
+        let phases = p.schedule();
+        assert!(phases.len() <= 2 * 10_000 + 40, "{} phases", phases.len());
+        assert!(phases.iter().all(|ph| ph.samples > 0));
+    }
+}
+
+/// A stream's decisions file, as `plot --decisions` reads it: what it returns is in
+/// increasing sample order.
+pub fn decisions(bytes: &[u8]) {
+    if let Ok(d) = crate::stream::record::read_decisions(bytes, Path::new("fuzz.jsonl")) {
+        assert!(
+            d.windows(2).all(|w| w[0].end_sample < w[1].end_sample),
+            "decisions out of order"
+        );
+    }
+}
+
+/// The filters of a `[signal]` section: whatever a checked configuration designs runs on
+/// a signal without panicking, and a finite input gives a finite output.
+pub fn filters(bytes: &[u8]) {
+    let Ok(text) = std::str::from_utf8(bytes) else {
+        return;
+    };
+    let Ok(cfg) = crate::config::Config::parse(text, Path::new("fuzz.toml")) else {
+        return;
+    };
+    let fs = cfg.signal.fs_hz.unwrap_or(500.0);
+    let Ok(Some(design)) = cfg.signal.filters().design(fs) else {
+        return;
+    };
+    let mut state = design.state(2);
+    let mut frame = [0.0f64; 2];
+    for i in 0..256 {
+        frame = [(i as f64 * 0.37).sin(), if i == 0 { 1.0 } else { 0.0 }];
+        state.process(&mut frame);
+    }
+    assert!(
+        frame.iter().all(|v| v.is_finite()),
+        "a filter diverged: {frame:?}"
+    );
 }

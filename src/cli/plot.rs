@@ -1,7 +1,6 @@
 //! `myograsp plot`: a recording's channels over time with its true labels and, from a
 //! stream's `--decisions` JSONL, the class decided for each window beneath.
 
-use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
@@ -81,37 +80,8 @@ pub fn run(a: PlotArgs) -> Result<()> {
     Ok(())
 }
 
-/// Reads a `--decisions` JSONL: each line's `window_end_sample`, `class` and `smoothing`
-/// (an `invalid` or `rejected` decision has no class). Errors name the line.
+/// Reads a `--decisions` JSONL file ([`crate::stream::record::read_decisions`]).
 pub fn read_decisions(path: &Path) -> Result<Vec<Decided>> {
     let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut out = Vec::new();
-    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
-        let line = line.map_err(|e| Error::io(path, e))?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let place = format!("line {}", i + 1);
-        let v: serde_json::Value = serde_json::from_str(&line)
-            .map_err(|e| Error::format(path, place.clone(), e.to_string()))?;
-        let end = v["window_end_sample"]
-            .as_u64()
-            .ok_or_else(|| Error::format(path, place.clone(), "no `window_end_sample`"))?;
-        let class = v["class"]
-            .as_str()
-            .ok_or_else(|| Error::format(path, place.clone(), "no `class`"))?;
-        let kept = !matches!(v["smoothing"].as_str(), Some("invalid") | Some("rejected"));
-        if out.last().is_some_and(|d: &Decided| d.end_sample >= end) {
-            return Err(Error::format(
-                path,
-                place,
-                "decisions out of order (`window_end_sample` must increase)",
-            ));
-        }
-        out.push(Decided {
-            end_sample: end,
-            class: (kept && !class.is_empty()).then(|| class.to_string()),
-        });
-    }
-    Ok(out)
+    crate::stream::record::read_decisions(std::io::BufReader::new(f), path)
 }

@@ -187,6 +187,53 @@ pub fn rounded(v: f64, decimals: i32) -> f64 {
     (v * scale).round() / scale
 }
 
+/// One decision of a `--decisions` JSONL, placed on the recording's sample axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decided {
+    /// Global index of the window's last sample (the replay's sample count).
+    pub end_sample: u64,
+    /// The class decided, or `None` for a window decided invalid or rejected.
+    pub class: Option<String>,
+}
+
+/// Reads a `--decisions` JSONL from `reader` (`path` names it in errors): each line's
+/// `window_end_sample`, `class` and `smoothing` (an `invalid` or `rejected` decision has no
+/// class). Errors name the line; decisions must come in increasing `window_end_sample`.
+pub fn read_decisions(
+    reader: impl std::io::BufRead,
+    path: &std::path::Path,
+) -> Result<Vec<Decided>> {
+    let mut out: Vec<Decided> = Vec::new();
+    for (i, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| Error::io(path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let v: serde_json::Value = serde_json::from_str(&line)
+            .map_err(|e| Error::format(path, place.clone(), e.to_string()))?;
+        let end = v["window_end_sample"]
+            .as_u64()
+            .ok_or_else(|| Error::format(path, place.clone(), "no `window_end_sample`"))?;
+        let class = v["class"]
+            .as_str()
+            .ok_or_else(|| Error::format(path, place.clone(), "no `class`"))?;
+        let kept = !matches!(v["smoothing"].as_str(), Some("invalid") | Some("rejected"));
+        if out.last().is_some_and(|d| d.end_sample >= end) {
+            return Err(Error::format(
+                path,
+                place,
+                "decisions out of order (`window_end_sample` must increase)",
+            ));
+        }
+        out.push(Decided {
+            end_sample: end,
+            class: (kept && !class.is_empty()).then(|| class.to_string()),
+        });
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,14 +11,7 @@ use super::{colour, draw_error, save};
 use crate::error::Result;
 use crate::io::Dataset;
 
-/// One decision of a stream's JSONL, placed on the recording's sample axis.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Decided {
-    /// Global index of the window's last sample (the replay's sample count).
-    pub end_sample: u64,
-    /// The class decided, or `None` for a window decided invalid or rejected.
-    pub class: Option<String>,
-}
+pub use crate::stream::record::Decided;
 
 /// Envelope columns per channel panel.
 const COLUMNS: usize = 1400;

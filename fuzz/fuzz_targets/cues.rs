@@ -1,0 +1,3 @@
+//! Fuzz target `cues`: see `myograsp::fuzzing::cues`.
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| myograsp::fuzzing::cues(data));
