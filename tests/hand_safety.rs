@@ -72,7 +72,8 @@ proptest! {
         mode in mode(),
         decisions in prop::collection::vec((0usize..7, 1u64..400), 1..24),
         radius_mm in 8.0f64..40.0,
-        stiffness in 300.0f64..3000.0,
+        // The whole range `--object` accepts (MAX_OBJECT_STIFFNESS).
+        stiffness in 300.0f64..=myograsp::hand::system::MAX_OBJECT_STIFFNESS,
         load_g in 0.0f64..400.0,
         seed in any::<u64>(),
     ) {

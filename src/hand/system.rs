@@ -33,6 +33,12 @@ pub enum ObjectChoice {
     },
 }
 
+/// Stiffest object the simulated hand is given, N/m. Its fingertips are rigid (no pad in
+/// series with the object), so contact stiffness is the object's: up to 5 000 N/m every
+/// built-in grasp, both controllers, radii 10–40 mm and a 200 g load peaked at or below
+/// 3.84 N (4 N limit); at 10 000 N/m the impact reached 7.4 N.
+pub const MAX_OBJECT_STIFFNESS: f64 = 5000.0;
+
 impl ObjectChoice {
     /// The default standard object: 20 mm radius, 1 000 N/m.
     pub const STANDARD: ObjectChoice = ObjectChoice::Standard {
@@ -40,7 +46,8 @@ impl ObjectChoice {
         stiffness: 1000.0,
     };
 
-    /// Parses `standard`, `none` or `<radius_mm>,<stiffness_N_per_m>`.
+    /// Parses `standard`, `none` or `<radius_mm>,<stiffness_N_per_m>` (stiffness at most
+    /// [`MAX_OBJECT_STIFFNESS`]).
     pub fn parse(s: &str) -> Result<Self> {
         match s {
             "standard" => Ok(Self::STANDARD),
@@ -56,6 +63,14 @@ impl ObjectChoice {
                 );
                 if !(r > 0.0 && r < 500.0 && k > 0.0 && k.is_finite()) {
                     return Err(bad());
+                }
+                if k > MAX_OBJECT_STIFFNESS {
+                    return Err(Error::config(
+                        "--object",
+                        format!(
+                            "stiffness {k} N/m is above {MAX_OBJECT_STIFFNESS} N/m: the simulated fingertip has no pad compliance, and a stiffer contact is struck past the 4 N limit before the force guard can act (7.4 N at 10 000 N/m)"
+                        ),
+                    ));
                 }
                 Ok(ObjectChoice::Standard {
                     radius: r / 1000.0,
