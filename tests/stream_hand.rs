@@ -191,7 +191,12 @@ fn every_grasp_change_reaches_the_hand_in_order() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    std::thread::sleep(Duration::from_millis(50));
+    // The safe state is the stream's last command; the stream waits only briefly for its
+    // answer, so on a loaded machine the answer may cross after the stream has exited.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !log.lock().unwrap().to_host.contains("<<OK >>HCOF") && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+    }
     cut.store(true, Ordering::SeqCst);
     relay_t.join().unwrap();
     // Pulling the cable afterwards: the hand reports it and stops non-zero.
@@ -370,6 +375,12 @@ fn a_slow_hand_holds_the_stream_back_and_nothing_is_lost() {
         stream(&model, &session, &port, dir.path()),
         Duration::from_secs(120),
     );
+    // The safe state is the stream's last write: give the fake hand (on a loaded machine)
+    // time to read it.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !heard.lock().unwrap().iter().any(|c| c == ">>HCOF") && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+    }
     done.store(true, Ordering::SeqCst);
     t.join().unwrap();
     assert!(
@@ -417,22 +428,7 @@ fn amplifier(
     ending: Ending,
     until: Arc<AtomicBool>,
 ) -> std::thread::JoinHandle<Instant> {
-    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
-        trials_per_class: 2,
-        ..Default::default()
-    })
-    .unwrap();
-    let rows: Vec<[f32; 2]> = data
-        .trials
-        .iter()
-        .flat_map(|t| {
-            t.samples
-                .rows()
-                .into_iter()
-                .map(|r| [r[0] as f32, r[1] as f32])
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let rows = common::simulated_rows(2);
     std::thread::spawn(move || {
         let start = Instant::now();
         let mut i = 0usize;
@@ -514,7 +510,12 @@ fn live_session_ends_safely(ending: Ending) {
     let out = wait(child, Duration::from_secs(30));
     until.store(true, Ordering::SeqCst);
     let last_frame = amp.join().unwrap();
-    std::thread::sleep(Duration::from_millis(100));
+    // The safe state is the stream's last write: let the relay (on a loaded machine) see it.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while log.lock().unwrap().stop_at.is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(50));
     cut.store(true, Ordering::SeqCst);
     relay_t.join().unwrap();
     let _ = wait(hand_c, Duration::from_secs(10));

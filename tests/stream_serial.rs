@@ -7,9 +7,7 @@ use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use myograsp::config::Config;
 use myograsp::stream::frame::encode;
-use myograsp::train::{train, GridConfig, TrainOptions};
 
 mod common;
 
@@ -18,45 +16,11 @@ const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 #[test]
 fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
     let dir = tempfile::tempdir().unwrap();
-    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
-        trials_per_class: 3,
-        ..Default::default()
-    })
-    .unwrap();
-    let cfg = Config {
-        grid: GridConfig::point(3.0, -5.0, 3),
-        ..Config::default()
-    };
-    let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
-    let model_path = dir.path().join("m.json");
-    model.save(&model_path).unwrap();
-
-    let (mut master, slave_name) = common::pty_pair();
-    let summary = dir.path().join("s.json");
-    let child = Command::new(BIN)
-        .args(["stream", "--model"])
-        .arg(&model_path)
-        .arg("--input")
-        .arg(format!("serial:{slave_name}"))
-        .arg("--summary")
-        .arg(&summary)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    let mut child = child;
-    if let Some(status) = child.try_wait().unwrap() {
-        let mut err = String::new();
-        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
-        panic!("stream exited early ({status}): {err}");
-    }
+    let rows = common::simulated_rows(3);
     // 1000 good frames (8 windows), a cut frame, a corrupted one, then 500 more good ones.
-    let trial = &data.trials[0].samples;
     let mut bytes = Vec::new();
     for i in 0..1000u16 {
-        let r = trial.row(i as usize);
-        encode(i, &[r[0] as f32, r[1] as f32], &mut bytes);
+        encode(i, &rows[i as usize], &mut bytes);
     }
     let mut cut = Vec::new();
     encode(1000, &[0.1, 0.2], &mut cut);
@@ -67,20 +31,9 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
     bad[last] ^= 0x55;
     bytes.extend_from_slice(&bad);
     for i in 0..500u16 {
-        let r = trial.row(i as usize);
-        encode(1002 + i, &[r[0] as f32, r[1] as f32], &mut bytes);
+        encode(1002 + i, &rows[i as usize], &mut bytes);
     }
-    for chunk in bytes.chunks(997) {
-        master.write_all(chunk).unwrap();
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    master.flush().unwrap();
-    std::thread::sleep(Duration::from_millis(500));
-    drop(master); // the link goes away
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary written")).unwrap();
+    let (code, err, s) = stream_bytes(dir.path(), &bytes);
     let f = &s["source"]["frames"];
     assert_eq!(f["frames"], 1500, "{s}");
     assert!(f["bad_checksum"].as_u64().unwrap() >= 1, "{f}");
@@ -95,7 +48,7 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
     assert_eq!(s["decisions"], 12, "{s}");
     assert_eq!(s["bridged_windows"], 1, "{s}");
     // An amplifier has no end of its own: the port closing is a lost link.
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("link lost"), "{err}");
 }
 
@@ -103,6 +56,10 @@ fn frames_over_a_pty_with_a_cut_frame_and_a_bad_checksum() {
 /// `dir`); returns the exit code, stderr and the summary (if written).
 fn stream_bytes(dir: &std::path::Path, bytes: &[u8]) -> (Option<i32>, String, serde_json::Value) {
     let model = common::quick_model(dir);
+    // A long source timeout: the link is pulled after a pause, and that, not a stall, must
+    // end the stream.
+    let cfg = dir.join("stream.toml");
+    std::fs::write(&cfg, "[stream]\nsource_timeout_ms = 30000\n").unwrap();
     let (mut master, slave_name) = common::pty_pair();
     let summary = dir.join("s.json");
     let mut child = Command::new(BIN)
@@ -110,6 +67,8 @@ fn stream_bytes(dir: &std::path::Path, bytes: &[u8]) -> (Option<i32>, String, se
         .arg(&model)
         .arg("--input")
         .arg(format!("serial:{slave_name}"))
+        .arg("--config")
+        .arg(&cfg)
         .arg("--summary")
         .arg(&summary)
         .stdout(Stdio::null())
@@ -124,8 +83,8 @@ fn stream_bytes(dir: &std::path::Path, bytes: &[u8]) -> (Option<i32>, String, se
         std::thread::sleep(Duration::from_millis(2));
     }
     let _ = master.flush();
-    // Once everything is read (well within the source timeout), the cable is pulled.
-    std::thread::sleep(Duration::from_millis(300));
+    // Once everything is read (a loaded machine included), the cable is pulled.
+    std::thread::sleep(Duration::from_millis(1500));
     drop(master);
     let deadline = std::time::Instant::now() + Duration::from_secs(20);
     while child.try_wait().unwrap().is_none() {
@@ -150,23 +109,8 @@ fn stream_bytes(dir: &std::path::Path, bytes: &[u8]) -> (Option<i32>, String, se
 #[test]
 fn one_percent_frame_loss_costs_about_one_percent_of_the_decisions() {
     let dir = tempfile::tempdir().unwrap();
-    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
-        trials_per_class: 2,
-        ..Default::default()
-    })
-    .unwrap();
     // 20 000 frames (160 windows), one in 97 with a corrupt checksum.
-    let rows: Vec<[f32; 2]> = data
-        .trials
-        .iter()
-        .flat_map(|t| {
-            t.samples
-                .rows()
-                .into_iter()
-                .map(|r| [r[0] as f32, r[1] as f32])
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let rows = common::simulated_rows(2);
     let mut bytes = Vec::new();
     let mut corrupted = 0;
     for i in 0..20_000usize {

@@ -58,3 +58,24 @@ pub fn floats(v: &serde_json::Value) -> Vec<f64> {
         .map(|x| x.as_f64().expect("a number"))
         .collect()
 }
+
+/// The samples of a simulated 2-channel session (`trials_per_class` trials of each grasp,
+/// back to back) as the f32 values a serial frame carries.
+#[allow(dead_code)]
+pub fn simulated_rows(trials_per_class: usize) -> Vec<[f32; 2]> {
+    let data = simulate(&SimConfig {
+        trials_per_class,
+        ..Default::default()
+    })
+    .expect("simulated data");
+    data.trials
+        .iter()
+        .flat_map(|t| {
+            t.samples
+                .rows()
+                .into_iter()
+                .map(|r| [r[0] as f32, r[1] as f32])
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
