@@ -633,22 +633,12 @@ pub fn read_frames(
         }
         // What this read completed goes out now, so a slow link adds no latency.
         events.extend(take_chunk(&mut buf));
-        let mut taken = false;
-        for ev in events.drain(..) {
-            match emit(ev) {
-                Ok(()) => {}
-                // The reader has all it needs (a recording's schedule is over): the counts
-                // so far are still its to report.
-                Err(Error::Stopped) => taken = true,
-                Err(e) => return Err(e),
-            }
-            if taken {
-                break;
-            }
-        }
-        if taken {
-            events.clear();
-            break SourceEnd::Taken;
+        // The reader may have all it needs (a recording's schedule is over): the counts so
+        // far are still its to report.
+        match events.drain(..).try_for_each(&mut *emit) {
+            Ok(()) => {}
+            Err(Error::Stopped) => break SourceEnd::Taken,
+            Err(e) => return Err(e),
         }
     };
     Ok(SourceStats {
