@@ -4,7 +4,8 @@
 //! in simulation passes the grasp's limit (4 N); and an emergency stop raised at any moment
 //! zeroes every duty at the next tick.
 
-use myograsp::control::{ControlMode, Drive, Finger, Plant};
+use myograsp::control::finger::FUZZY_MIN_LIMIT_N;
+use myograsp::control::{ControlMode, Drive, Finger, GraspLibrary, Plant};
 use myograsp::hand::protocol::Command;
 use myograsp::hand::sim::SimParams;
 use myograsp::hand::system::{HandSetup, HandSystem, ObjectChoice};
@@ -21,7 +22,36 @@ const DECISIONS: [&str; 7] = [
 ];
 
 fn system(mode: ControlMode, radius_mm: f64, stiffness: f64, load_g: f64, seed: u64) -> HandSystem {
+    system_with(
+        mode,
+        radius_mm,
+        stiffness,
+        load_g,
+        seed,
+        GraspLibrary::builtin(),
+    )
+}
+
+/// The built-in library with every grasp's hold force and limit set to `force_n` and `limit_n`.
+fn library(force_n: f64, limit_n: f64) -> GraspLibrary {
+    let text = include_str!("../docs/configs/grasps.toml")
+        .replace("force_n = 3.0 ", &format!("force_n = {force_n} "))
+        .replace("limit_n = 4.0 ", &format!("limit_n = {limit_n} "));
+    let lib = GraspLibrary::from_toml(&text, "test library").unwrap();
+    assert_eq!(lib.lowest_limit().unwrap().0, limit_n);
+    lib
+}
+
+fn system_with(
+    mode: ControlMode,
+    radius_mm: f64,
+    stiffness: f64,
+    load_g: f64,
+    seed: u64,
+    library: GraspLibrary,
+) -> HandSystem {
     let mut setup = HandSetup {
+        library,
         threaded: false,
         object: ObjectChoice::Standard {
             radius: radius_mm / 1000.0,
@@ -65,7 +95,7 @@ fn mode() -> impl Strategy<Value = ControlMode> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(48), ..ProptestConfig::default() })]
 
     #[test]
     fn no_fingertip_force_passes_the_limit(
@@ -80,6 +110,29 @@ proptest! {
         let mut h = system(mode, radius_mm, stiffness, load_g, seed);
         let (peak, at) = peak_force(&mut h, &decisions);
         prop_assert!(peak <= 4.0, "{peak:.2} N at {at}");
+    }
+
+    /// A library's own limit holds too: any limit the controller accepts (the PID controller
+    /// any, the fuzzy controller from FUZZY_MIN_LIMIT_N), with a hold force half of it.
+    #[test]
+    fn no_fingertip_force_passes_a_librarys_lower_limit(
+        mode in mode(),
+        share in 0.0f64..=1.0,
+        decisions in prop::collection::vec((0usize..7, 1u64..400), 1..16),
+        radius_mm in 8.0f64..40.0,
+        stiffness in 300.0f64..=myograsp::hand::system::MAX_OBJECT_STIFFNESS,
+        load_g in 0.0f64..400.0,
+        seed in any::<u64>(),
+    ) {
+        let lowest = match mode {
+            ControlMode::Pid => 0.6,
+            ControlMode::Fuzzy => FUZZY_MIN_LIMIT_N,
+        };
+        let limit = lowest + share * (4.0 - lowest);
+        let lib = library(0.5 * limit, limit);
+        let mut h = system_with(mode, radius_mm, stiffness, load_g, seed, lib);
+        let (peak, at) = peak_force(&mut h, &decisions);
+        prop_assert!(peak <= limit, "{peak:.2} N against a {limit:.2} N limit at {at}");
     }
 
     #[test]
@@ -119,4 +172,32 @@ fn the_demo_sessions_decisions_stay_below_the_limit() {
             "{mode:?}: the largest force was only {peak:.2} N"
         );
     }
+}
+
+/// The fuzzy controller refuses a library whose limit it cannot hold, naming the grasp and
+/// finger; the PID controller takes it and holds it (the property test above).
+#[test]
+fn the_fuzzy_controller_refuses_a_limit_it_cannot_hold() {
+    let lib = library(1.0, 2.0);
+    let mut setup = HandSetup {
+        library: lib.clone(),
+        threaded: false,
+        ..HandSetup::default()
+    };
+    setup.control.mode = ControlMode::Fuzzy;
+    let err = HandSystem::new(setup.clone()).err().unwrap().to_string();
+    assert!(
+        err.contains("grasp power, finger a") && err.contains("limit_n 2 N"),
+        "{err}"
+    );
+    setup.control.mode = ControlMode::Pid;
+    assert!(HandSystem::new(setup).is_ok());
+    let lib = library(1.5, FUZZY_MIN_LIMIT_N);
+    let mut setup = HandSetup {
+        library: lib,
+        threaded: false,
+        ..HandSetup::default()
+    };
+    setup.control.mode = ControlMode::Fuzzy;
+    assert!(HandSystem::new(setup).is_ok());
 }

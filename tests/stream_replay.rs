@@ -169,6 +169,9 @@ fn csv_on_stdin_streams_and_a_wrong_subject_is_refused() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
     assert_eq!(s["decisions"], 6 * 8, "6 trials of 2 s → 8 windows each");
+    // The summary says whose calibration the live input used and where it came from.
+    let cal = s["calibration"].as_str().unwrap();
+    assert!(cal.starts_with("sim01: model (`"), "{cal}");
 
     let out = Command::new(BIN)
         .args(["stream", "--model"])

@@ -143,7 +143,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         status: stream::status_wanted(),
     };
     outln!(
-        "calibration: {}; adaptation: {}",
+        "calibration: {} (whose, in the summary); adaptation: {}",
         match a.calibration {
             crate::model::CalibrationSource::Model => "model",
             crate::model::CalibrationSource::Session => "session (derived from the recording)",
@@ -206,6 +206,9 @@ pub fn print_summary(s: &Summary) {
         );
     }
     outln!("source: {}", s.source.ended);
+    if !s.calibration.is_empty() {
+        outln!("calibration: {}", s.calibration);
+    }
     if let Some(cmd) = &s.safe_state {
         outln!("hand: safe state {cmd} sent at the end");
     }

@@ -34,6 +34,25 @@ const CONTACT_LOST_TICKS: u32 = 3;
 /// back, rad (4°: the pad settles into the object freely, but cannot wrap round it).
 const SHAPE_SLACK: f64 = 4.0 * std::f64::consts::PI / 180.0;
 
+/// The fingertip limit the approach and guarded speeds are set for, N (the paper's 4 N). A
+/// plan with a lower limit moves proportionally slower: the impact on a stiff object grows
+/// with the speed it is struck at, and a fingertip can meet the object before the plan's
+/// expected contact (at full speed a 5 000 N/m object took 1.8 N in one tick).
+const SPEEDS_LIMIT_N: f64 = 4.0;
+
+/// The lowest fingertip limit the fuzzy controller holds, N. It positions instead of
+/// regulating force, and its 10-bit potentiometers resolve about 0.15 mm of fingertip travel,
+/// 0.75 N on a 5 000 N/m object. Measured over 1 000 random decision sequences each (every
+/// grasp, radii 8–40 mm, 300–5 000 N/m, loads 0–400 g; 2026-12-21): limit 2 N, 76 passed it
+/// (up to 3.09 N); 3 N, one; 3.5 N and 4 N, none (peaks 3.20 N and 3.81 N). The PID
+/// controller regulates force and held every limit from 0.6 N. See docs/control.md.
+pub const FUZZY_MIN_LIMIT_N: f64 = 3.5;
+
+/// How far ahead the force guard looks, in ticks of the fingertip force's last rise: a stiff
+/// object struck at speed gains a newton or more per tick, past the limit before a guard
+/// that waits for the force itself has backed the finger off.
+const GUARD_LOOKAHEAD_TICKS: f64 = 1.0;
+
 /// Time constant of the joint-speed estimate, s.
 const SPEED_FILTER_S: f64 = 0.003;
 
@@ -233,6 +252,7 @@ impl FingerController {
             let v = (s.joints[j] - self.last.joints[j]) / self.dt;
             self.speed[j] += a * (v - self.speed[j]);
         }
+        let rise = (s.tactile[2] - self.last.tactile[2]).max(0.0);
         self.last = *s;
         let mut out = Drive::default();
         match self.phase {
@@ -249,7 +269,7 @@ impl FingerController {
         // an opening path, carry it on into the object.
         if let (Some(plan), true) = (&self.plan, self.phase.is_active()) {
             let guard = 0.5 * (plan.goal.force_n + plan.goal.limit_n);
-            let excess = s.tactile[2] - guard;
+            let excess = s.tactile[2] + GUARD_LOOKAHEAD_TICKS * rise - guard;
             if excess > 0.0 {
                 let back = (excess / (plan.goal.limit_n - guard).max(1e-9)).min(1.0);
                 let t = self
@@ -257,7 +277,13 @@ impl FingerController {
                     .pad_torques([s.joints[0], s.joints[1], s.joints[2]], 1.0);
                 let peak = t.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-12);
                 for j in 0..3 {
-                    out.duty[j] = (out.duty[j].min(0.0) - back * t[j] / peak).clamp(-1.0, 1.0);
+                    out.duty[j] = if plan.goal.used {
+                        (out.duty[j].min(0.0) - back * t[j] / peak).clamp(-1.0, 1.0)
+                    } else {
+                        // Opening: the object is behind a curled tip, not under its pad;
+                        // the finger brakes every joint's motion instead.
+                        (-back * self.speed[j].signum()).clamp(-1.0, 1.0)
+                    };
                 }
                 out.duty[3] = out.duty[3].min(0.0);
             }
@@ -343,9 +369,9 @@ impl FingerController {
                 _ => false,
             };
         let speed = if guarded {
-            self.p.guarded_speed
+            self.guarded_speed()
         } else {
-            self.p.approach_speed
+            self.p.approach_speed * self.speed_scale()
         };
         let dl = if span > 1e-9 {
             speed * self.dt / span
@@ -397,6 +423,18 @@ impl FingerController {
         }
     }
 
+    /// How much slower than the configured speeds this plan moves: 1 for a fingertip limit of
+    /// [`SPEEDS_LIMIT_N`] or more, in proportion below it.
+    fn speed_scale(&self) -> f64 {
+        let limit = self.plan.map_or(SPEEDS_LIMIT_N, |p| p.goal.limit_n);
+        (limit / SPEEDS_LIMIT_N).clamp(0.0, 1.0)
+    }
+
+    /// The guarded speed for this plan, rad/s.
+    fn guarded_speed(&self) -> f64 {
+        self.p.guarded_speed * self.speed_scale()
+    }
+
     /// Position servo: velocity feedforward plus a proportional correction.
     fn servo(&self, j: usize, reference: f64, velocity: f64, s: &FingerSensors) -> f64 {
         (velocity / self.p.no_load_speed + self.p.position_gain * (reference - s.joints[j]))
@@ -405,7 +443,13 @@ impl FingerController {
 
     fn fuzzy(&mut self, s: &FingerSensors, out: &mut Drive) {
         let n = self.finger.joints();
-        let limits = self.p.tactile_limits_n;
+        let mut limits = self.p.tactile_limits_n;
+        // The fingertip stops at the thesis's level or at the grasp's hold force, whichever
+        // is lower: a library whose limit is below the thesis's 3 N stop would otherwise be
+        // pressed past its limit by a controller that positions instead of regulating force.
+        if let Some(p) = &self.plan {
+            limits[2] = limits[2].min(p.goal.force_n);
+        }
         // Tactile stops (latched until a new command): a segment's sensor stops it and the
         // segments proximal to it (which would otherwise press it into the object: the
         // thesis stops only the segment, and then the MCP crushes what the middle segment
@@ -431,10 +475,18 @@ impl FingerController {
         let governed = self.plan.is_some_and(|p| {
             p.goal.used && self.near_contact([s.joints[0], s.joints[1], s.joints[2]])
         });
-        let top = if s.tactile[2] > 0.0 {
-            0.25 * self.p.guarded_speed
+        let scale = self.speed_scale();
+        let top = if !governed {
+            // A plan gentler than the speeds were set for caps the whole approach.
+            if scale < 1.0 {
+                self.p.approach_speed * scale
+            } else {
+                f64::INFINITY
+            }
+        } else if s.tactile[2] > 0.0 {
+            0.25 * self.guarded_speed()
         } else {
-            self.p.guarded_speed
+            self.guarded_speed()
         };
         for j in 0..n {
             if self.tactile_stopped[j] {
@@ -443,7 +495,7 @@ impl FingerController {
             }
             let pos = to_position(s.joints[j], self.limits[j]);
             out.duty[j] = self.segments[j].step(self.setpoints[j], pos, self.dt, &self.p.fuzzy);
-            if governed && self.speed[j] > top {
+            if self.speed[j] > top {
                 out.duty[j] = out.duty[j].min(0.0);
             }
         }

@@ -160,6 +160,20 @@ pub fn is_grasp_name(name: &[u8]) -> bool {
 }
 
 impl GraspLibrary {
+    /// The lowest fingertip limit any used finger of any grasp has, with that grasp's name
+    /// and finger, N.
+    pub fn lowest_limit(&self) -> Option<(f64, &str, Finger)> {
+        self.grasps
+            .iter()
+            .flat_map(|g| {
+                Finger::ALL
+                    .into_iter()
+                    .filter(|f| g.fingers[f.index()].used)
+                    .map(move |f| (g.fingers[f.index()].limit_n, g.name.as_str(), f))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
     /// The built-in library.
     pub fn builtin() -> Self {
         // The built-in file is validated by a unit test, so this cannot fail at run time.

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use super::protocol::{Command, Reply, HELP};
 use super::sim::{Contact, SimHand, SimParams};
+use crate::control::finger::FUZZY_MIN_LIMIT_N;
 use crate::control::kinematics::curl;
 use crate::control::shc::HandGeometry;
 use crate::control::{
@@ -34,10 +35,11 @@ pub enum ObjectChoice {
 }
 
 /// Stiffest object the simulated hand is given, N/m. Its fingertips are rigid (no pad in
-/// series with the object), so contact stiffness is the object's: up to 5 000 N/m every
-/// built-in grasp, both controllers, radii 10–40 mm and a 200 g load peaked at or below
-/// 3.84 N (4 N limit); at 10 000 N/m the impact reached 7.4 N.
-pub const MAX_OBJECT_STIFFNESS: f64 = 5000.0;
+/// series with the object), so contact stiffness is the object's. Up to 4 000 N/m, 20 000
+/// random decision sequences per controller kept every limit; from 4 600 N/m a finger
+/// changing grasp at full speed can meet the new grasp's object before it slows (5.6 N at
+/// 4 620 N/m), and at 10 000 N/m the built-in grasps' impact reached 7.4 N.
+pub const MAX_OBJECT_STIFFNESS: f64 = 4000.0;
 
 impl ObjectChoice {
     /// The default standard object: 20 mm radius, 1 000 N/m.
@@ -155,6 +157,18 @@ pub struct HandSystem {
 impl HandSystem {
     /// Builds the hand, open and idle.
     pub fn new(setup: HandSetup) -> Result<Self> {
+        if setup.control.mode == ControlMode::Fuzzy {
+            if let Some((limit, grasp, finger)) = setup.library.lowest_limit() {
+                if limit < FUZZY_MIN_LIMIT_N {
+                    return Err(Error::config(
+                        format!("grasp {grasp}, finger {}", finger.id()),
+                        format!(
+                            "limit_n {limit} N is below the {FUZZY_MIN_LIMIT_N} N the fuzzy controller can hold (it positions, it does not regulate force): use the pid controller or raise the limit"
+                        ),
+                    ));
+                }
+            }
+        }
         let master = if setup.threaded {
             Master::threaded(&setup.control, &setup.geometry)?
         } else {

@@ -145,6 +145,9 @@ pub struct Summary {
     /// The safe-state command the hand was sent when the stream ended (`None` without a
     /// hand).
     pub safe_state: Option<String>,
+    /// Whose calibration conditioned the input and where it came from, e.g.
+    /// ``s03: model (`s03`)``.
+    pub calibration: String,
 }
 
 /// A stream that stopped on an error, with the summary of what it did until then (absent
@@ -184,6 +187,7 @@ pub fn run_reporting(
     let Planned {
         replay_data,
         default_subject,
+        calibration,
         decoder,
     } = plan(model, input, opts, sink.drives_a_hand())?;
     let Steps {
@@ -383,6 +387,7 @@ pub fn run_reporting(
         );
         summary.ended = ended;
         summary.safe_state = safe_state;
+        summary.calibration = calibration;
         match failure {
             Some(e) => Err(Failed {
                 error: e,
@@ -401,6 +406,7 @@ pub fn run_reporting(
 struct Planned {
     replay_data: Option<crate::io::Dataset>,
     default_subject: String,
+    calibration: String,
     decoder: Decoder,
 }
 
@@ -448,6 +454,7 @@ fn plan(
         calibration_data.as_deref(),
         UnknownSubject::Refuse,
     )?;
+    let mut calibrations = calibrations;
     let default_subject = calibrations
         .default_subject()
         .map(str::to_string)
@@ -465,6 +472,17 @@ fn plan(
                 ),
             )
         })?;
+    // Every replayed subject is resolved; a live input's is resolved here, so that the run
+    // can say whose calibration it uses before the first window.
+    if opts.calibration == crate::model::CalibrationSource::Model {
+        calibrations.of(&default_subject)?;
+    }
+    let calibration = calibrations
+        .resolved()
+        .iter()
+        .map(|r| format!("{}: {}", r.subject, r.origin))
+        .collect::<Vec<_>>()
+        .join("; ");
     if matches!(opts.adapt, Adaptation::Labelled(_)) {
         return Err(Error::config(
             "--adapt",
@@ -484,6 +502,7 @@ fn plan(
     Ok(Planned {
         replay_data,
         default_subject,
+        calibration,
         decoder,
     })
 }

@@ -188,6 +188,7 @@ impl<'m> Outputs<'m> {
             hand,
             ended: String::new(),
             safe_state: None,
+            calibration: String::new(),
         }
     }
 }
