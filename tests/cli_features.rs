@@ -1,5 +1,7 @@
 //! `myograsp features` end to end, as a user runs it.
 
+use crate::common;
+
 use std::ffi::OsStr;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -21,6 +23,9 @@ fn run_features(data: impl AsRef<OsStr>, cfg: &Path, out: impl AsRef<OsStr>) -> 
 
 #[test]
 fn features_of_one_uci_subject() {
+    if !common::real_data("../shared/datasets/uci-semg-db1/female_1.mat") {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f1.csv");
     let st = Command::new(BIN)
@@ -106,6 +111,9 @@ fn bad_input_exits_nonzero_with_the_file_named() {
 
 #[test]
 fn libemg_features_by_name_and_group_from_the_configuration() {
+    if !common::real_data("../shared/datasets/uci-semg-db1/female_1.mat") {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("c.toml");
     std::fs::write(

@@ -2,6 +2,8 @@
 //! set, the README's commands, figures asserted against floors a little under what the full
 //! protocol measures (docs/cross-session.md).
 
+use crate::common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -70,6 +72,9 @@ fn eval(model: &Path, data: &str, adapt: &str, out: &Path) -> serde_json::Value 
 
 #[test]
 fn unibo_day1_to_day2_with_each_adaptation() {
+    if !common::real_data(UNIBO) {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let model = unibo_model(dir.path());
     let r = dir.path().join("r.json");
@@ -117,6 +122,9 @@ fn unibo_day1_to_day2_with_each_adaptation() {
 
 #[test]
 fn adapt_writes_a_model_that_eval_and_stream_use() {
+    if !common::real_data(UNIBO) {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let model = unibo_model(dir.path());
     let adapted = dir.path().join("u4_day3.json");
@@ -190,6 +198,9 @@ fn adapt_writes_a_model_that_eval_and_stream_use() {
 
 #[test]
 fn two_days_train_one_model_of_one_wearer() {
+    if !common::real_data(UNIBO) {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("u4_d12.json");
     myograsp(&[
@@ -213,6 +224,9 @@ fn two_days_train_one_model_of_one_wearer() {
 
 #[test]
 fn myo_armband_training0_to_test0_labelled() {
+    if !common::real_data(MYO) {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("m.json");
     myograsp(&[

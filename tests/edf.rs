@@ -2,7 +2,7 @@
 //! from annotations, the CLI reading them, and malformed files refused with their place
 //! (fixtures by tests/fixtures/gen_edf.py).
 
-mod common;
+use crate::common;
 use common::floats;
 use std::path::Path;
 use std::process::Command;

@@ -2,7 +2,7 @@
 //! `signal.iirnotch` designs run by `signal.sosfilt` from zero state (fixtures by
 //! tests/golden/gen_filters.py), on synthetic signals and on a UCI DB1 trial.
 
-mod common;
+use crate::common;
 use common::floats;
 use myograsp::io::Dataset;
 use myograsp::signal::FilterConfig;
@@ -66,6 +66,9 @@ fn the_cascade_matches_scipy_sosfilt_on_every_case() {
 
 #[test]
 fn a_filtered_uci_trial_matches_scipy_and_a_dataset_is_filtered_once() {
+    if !common::real_data("../shared/datasets/uci-semg-db1/female_1.mat") {
+        return;
+    }
     let doc = doc();
     let uci = &doc["uci"];
     let mut data = Dataset::load(

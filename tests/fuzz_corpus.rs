@@ -43,7 +43,7 @@ fn every_corpus_input_is_handled_without_a_panic() {
     }
 }
 
-/// Writes the seed corpus (`cargo test --release --test fuzz_corpus -- --ignored`): small
+/// Writes the seed corpus (`cargo test --profile checked --test integration fuzz_corpus -- --ignored`): small
 /// valid inputs of every format, made by myograsp's own writers, plus a few broken ones.
 #[test]
 #[ignore = "writes fuzz/seeds; run by hand when a format changes"]

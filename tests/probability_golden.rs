@@ -2,7 +2,7 @@
 //! Platt sigmoids against scikit-learn's `_sigmoid_calibration`, pairwise coupling against a
 //! direct solve of Wu, Lin & Weng's method-2 system.
 
-mod common;
+use crate::common;
 use common::floats;
 use myograsp::model::probability::{Coupling, PairSigmoids};
 use myograsp::train::fit::fit_sigmoid;

@@ -9,7 +9,7 @@ use std::time::Duration;
 use myograsp::io::Dataset;
 use myograsp::stream::frame::encode;
 
-mod common;
+use crate::common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 

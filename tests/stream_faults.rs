@@ -7,7 +7,7 @@
 //! - a stage that panics: the pipeline shuts down, the error names the stage, the exit is
 //!   non-zero, the decisions before it are written, and the hand is told to stop.
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

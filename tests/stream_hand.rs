@@ -13,7 +13,7 @@
 //!   SIGINT/SIGTERM: the hand's last command is its safe state, soon after, and the
 //!   decisions file and summary hold every decision.
 
-mod common;
+use crate::common;
 
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;

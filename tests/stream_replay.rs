@@ -1,5 +1,7 @@
 //! The live pipeline against batch evaluation, and its sources.
 
+use crate::common;
+
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
@@ -123,6 +125,9 @@ fn replay_equals_eval(cfg: Config) -> Windows {
 
 #[test]
 fn replayed_decisions_equal_eval_predictions_window_for_window() {
+    if !common::real_data(FEMALE_2) {
+        return;
+    }
     let raw = replay_equals_eval(Config::default());
     // With a band-pass and a mains notch: the stream filters each sample as it arrives,
     // eval filtered whole trials; both from zero state at each trial's first sample.
@@ -173,6 +178,9 @@ fn csv_on_stdin_streams_and_a_wrong_subject_is_refused() {
     let cal = s["calibration"].as_str().unwrap();
     assert!(cal.starts_with("sim01: model (`"), "{cal}");
 
+    if !common::real_data(FEMALE_2) {
+        return;
+    }
     let out = Command::new(BIN)
         .args(["stream", "--model"])
         .arg(&model)

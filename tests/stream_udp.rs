@@ -1,7 +1,7 @@
 //! `stream --decisions udp:<host>:<port>`: one JSON datagram per decision, in order, to a
 //! listener on loopback (LibEMG's tools listen this way).
 
-mod common;
+use crate::common;
 
 use std::net::UdpSocket;
 use std::process::Command;

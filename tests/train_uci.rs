@@ -2,6 +2,8 @@
 //! scikit-learn reference (tests/golden/reference_pipeline.py), reproducibility, and the
 //! SMO solver against linfa-svm on one class pair.
 
+use crate::common;
+
 use std::path::Path;
 
 use linfa::prelude::*;
@@ -39,6 +41,9 @@ fn single_point(log2_c: f64, log2_gamma: f64) -> Config {
 
 #[test]
 fn female_1_meets_the_reference_floor_and_is_reproducible() {
+    if !common::real_data(DATA) {
+        return;
+    }
     let data = Dataset::load(Path::new(DATA), None)
         .unwrap()
         .subject("female_1")
@@ -136,6 +141,9 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
 
 #[test]
 fn a_small_grid_picks_its_best_point() {
+    if !common::real_data(DATA) {
+        return;
+    }
     let data = Dataset::load(Path::new(DATA), None)
         .unwrap()
         .subject("male_2")
@@ -162,6 +170,9 @@ fn a_small_grid_picks_its_best_point() {
 
 #[test]
 fn smo_agrees_with_linfa_svm_on_one_class_pair() {
+    if !common::real_data(DATA) {
+        return;
+    }
     let data = Dataset::load(Path::new(DATA), None)
         .unwrap()
         .subject("female_3")

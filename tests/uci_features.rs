@@ -1,6 +1,8 @@
 //! The feature table of the real UCI sEMG DB1 recordings against an independent
 //! NumPy/PyWavelets computation (tests/golden/uci_features.py, every 97th window).
 
+use crate::common;
+
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -12,6 +14,9 @@ const DATA: &str = "../shared/datasets/uci-semg-db1";
 
 #[test]
 fn uci_feature_table_matches_the_python_reference() {
+    if !common::real_data(DATA) {
+        return;
+    }
     let cfg = Config::default();
     let data = Dataset::load(Path::new(DATA), None).expect("UCI DB1 under ../shared/datasets");
     assert_eq!(data.trials.len(), 900);

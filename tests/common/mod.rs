@@ -79,3 +79,18 @@ pub fn simulated_rows(trials_per_class: usize) -> Vec<[f32; 2]> {
         })
         .collect()
 }
+
+/// Whether the real recordings at `path` (under `../shared/datasets`) are here. When they are
+/// not, the test says what is missing and is skipped, except under `CI=true`, where missing
+/// data is a failure.
+pub fn real_data(path: &str) -> bool {
+    if Path::new(path).exists() {
+        return true;
+    }
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "{path} is missing: under CI=true the real-data tests must run (see datasets/README.md)"
+    );
+    eprintln!("skipped: {path} is missing (a real-data test; under CI=true this fails)");
+    false
+}
