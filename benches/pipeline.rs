@@ -105,6 +105,7 @@ fn bench(c: &mut Criterion) {
         grasps: None,
         decisions: None,
         status: false,
+        panic_features_at: None,
     };
     let windows: u64 = data
         .trials

@@ -155,7 +155,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let planner = crate::control::Planner::new(library, geometry);
     let mut master =
         crate::control::Master::inline(&crate::control::ControllerParams::default(), &geometry);
-    let mut times: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    let mut times: BTreeMap<Stage, Vec<f64>> = BTreeMap::new();
     let us = |t: Instant| t.elapsed().as_secs_f64() * 1e6;
     for (subject, v) in &windows {
         let cal = steps.conditioner.calibration(subject)?.clone();
@@ -174,20 +174,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
         };
         let t5 = Instant::now();
         let d = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
-        times.entry("1 conditioning").or_default().push(d(t0, t1));
-        times.entry("2 features").or_default().push(d(t1, t2));
         times
-            .entry("3 scaler+pca+svm+confidence")
+            .entry(Stage::Conditioning)
             .or_default()
-            .push(d(t2, t3));
-        times.entry("4 smoothing").or_default().push(d(t3, t4));
+            .push(d(t0, t1));
+        times.entry(Stage::Features).or_default().push(d(t1, t2));
+        times.entry(Stage::Classifier).or_default().push(d(t2, t3));
+        times.entry(Stage::Smoothing).or_default().push(d(t3, t4));
         if planned {
             times
-                .entry("5 hand planning (SHC+LHC)")
+                .entry(Stage::HandPlanning)
                 .or_default()
                 .push(d(t4, t5));
         }
-        times.entry("6 all in-process").or_default().push(us(t0));
+        times.entry(Stage::AllInProcess).or_default().push(us(t0));
     }
     let isa = steps.classify.classifier().isa();
     let opts = StreamOptions {
@@ -202,6 +202,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         grasps: None,
         decisions: None,
         status: false,
+        panic_features_at: None,
     };
     let summary = stream::run(
         &model,
@@ -209,10 +210,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
         &opts,
         HandTarget::None.open(0.25, None)?,
     )?;
-    // Keys carry a rank prefix only to keep the table in pipeline order.
+    // A stage's order is the pipeline's (the enum's).
     let ordered: Vec<(String, StageFigures)> = times
         .into_iter()
-        .map(|(k, v)| (k[2..].to_string(), figures(v)))
+        .map(|(k, v)| (k.name().to_string(), figures(v)))
         .collect();
     let order: Vec<String> = ordered.iter().map(|(k, _)| k.clone()).collect();
     let report = BenchReport {
@@ -276,4 +277,29 @@ fn tempfile_dir() -> Result<PathBuf> {
     let d = std::env::temp_dir().join(format!("myograsp-bench-{}", std::process::id()));
     std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
     Ok(d)
+}
+
+/// The stages `bench` times, in pipeline order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Stage {
+    Conditioning,
+    Features,
+    Classifier,
+    Smoothing,
+    HandPlanning,
+    AllInProcess,
+}
+
+impl Stage {
+    /// The name in the table and the JSON report.
+    fn name(self) -> &'static str {
+        match self {
+            Stage::Conditioning => "conditioning",
+            Stage::Features => "features",
+            Stage::Classifier => "scaler+pca+svm+confidence",
+            Stage::Smoothing => "smoothing",
+            Stage::HandPlanning => "hand planning (SHC+LHC)",
+            Stage::AllInProcess => "all in-process",
+        }
+    }
 }

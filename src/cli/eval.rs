@@ -14,6 +14,7 @@ use crate::io::Dataset;
 use crate::metrics::{
     decision_metrics, rejection_curve, score, DecisionMetrics, Metrics, RejectionPoint,
 };
+use crate::model::adapt::AdaptationKind;
 use crate::model::calibrations::{Calibrations, UnknownSubject};
 use crate::model::{
     Adaptation, CalibrationSource, Decoder, GraspTable, HandConfig, Model, RunPlan, SmoothingConfig,
@@ -67,7 +68,7 @@ pub struct EvalArgs {
 #[derive(Debug, Serialize)]
 pub struct AdaptationReport {
     /// `none`, `unsupervised` or `labelled`.
-    pub kind: String,
+    pub kind: AdaptationKind,
     /// Repetitions per class used with labels (labelled only).
     pub repetitions: usize,
     /// Windows used with their labels, and so not scored.
@@ -203,7 +204,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let adapted = adapt_labelled(&model, &session, keep)?;
             let rec = adapted.adaptation.clone();
             let report = AdaptationReport {
-                kind: "labelled".into(),
+                kind: AdaptationKind::Labelled,
                 repetitions: k,
                 labelled_windows: mask.iter().filter(|&&m| m).count(),
                 kept_training_windows: rec.as_ref().map_or(0, |r| r.kept_training_windows),
@@ -215,7 +216,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             model.clone(),
             vec![false; windows.len()],
             AdaptationReport {
-                kind: other.kind().into(),
+                kind: other.kind(),
                 repetitions: 0,
                 labelled_windows: 0,
                 kept_training_windows: 0,
@@ -226,7 +227,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     outln!(
         "adaptation: {}{}",
         adaptation.kind,
-        if adaptation.kind == "labelled" {
+        if adaptation.kind == AdaptationKind::Labelled {
             format!(
                 " ({} repetition(s) per class: {} windows used with labels and not scored; {} training windows kept)",
                 adaptation.repetitions, adaptation.labelled_windows, adaptation.kept_training_windows

@@ -141,6 +141,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         },
         decisions,
         status: stream::status_wanted(),
+        panic_features_at: injected_panic("features"),
     };
     outln!(
         "calibration: {} (whose, in the summary); adaptation: {}",
@@ -212,4 +213,12 @@ pub fn print_summary(s: &Summary) {
     if let Some(cmd) = &s.safe_state {
         outln!("hand: safe state {cmd} sent at the end");
     }
+}
+
+/// Fault injection for the reliability tests: `MYOGRASP_INJECT_PANIC=<stage>:<window>` makes
+/// that stage panic at that window (only the `features` stage).
+fn injected_panic(stage: &str) -> Option<u64> {
+    let v = std::env::var("MYOGRASP_INJECT_PANIC").ok()?;
+    let (s, at) = v.split_once(':')?;
+    (s == stage).then(|| at.parse().ok()).flatten()
 }

@@ -22,13 +22,42 @@ pub enum Adaptation {
     Labelled(usize),
 }
 
-impl Adaptation {
+/// Which kind of adaptation, without its parameters: what reports and model files record.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AdaptationKind {
+    /// No adaptation.
+    None,
+    /// Causal tracking of the feature statistics.
+    Unsupervised,
+    /// A labelled refit.
+    Labelled,
+}
+
+impl AdaptationKind {
     /// The name used on the command line and in reports.
-    pub fn kind(&self) -> &'static str {
+    pub fn as_str(self) -> &'static str {
         match self {
-            Adaptation::None => "none",
-            Adaptation::Unsupervised => "unsupervised",
-            Adaptation::Labelled(_) => "labelled",
+            AdaptationKind::None => "none",
+            AdaptationKind::Unsupervised => "unsupervised",
+            AdaptationKind::Labelled => "labelled",
+        }
+    }
+}
+
+impl std::fmt::Display for AdaptationKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl Adaptation {
+    /// Its kind.
+    pub fn kind(&self) -> AdaptationKind {
+        match self {
+            Adaptation::None => AdaptationKind::None,
+            Adaptation::Unsupervised => AdaptationKind::Unsupervised,
+            Adaptation::Labelled(_) => AdaptationKind::Labelled,
         }
     }
 }
@@ -119,8 +148,8 @@ impl FeatureTracker {
 /// What a labelled refit did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AdaptationRecord {
-    /// `labelled`.
-    pub kind: String,
+    /// Always [`AdaptationKind::Labelled`] (the field names the kind in the model file).
+    pub kind: AdaptationKind,
     /// Repetitions of each class used.
     pub repetitions: usize,
     /// Windows of the session used with their labels.

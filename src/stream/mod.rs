@@ -78,6 +78,9 @@ pub struct StreamOptions {
     /// decision so far is carried through, the hand gets its safe state, the summary says
     /// who stopped it.
     pub stop: Option<StopFlag>,
+    /// Fault injection for the reliability tests: the features stage panics at this window
+    /// (the binary sets it from `MYOGRASP_INJECT_PANIC=features:<window>`).
+    pub panic_features_at: Option<u64>,
 }
 
 /// How a stream guards the wearer (`[stream]`: `source_timeout_ms`, `bridge_gap_samples`,
@@ -294,6 +297,7 @@ pub fn run_reporting(
             stages::features(
                 features,
                 (ch, len),
+                opts.panic_features_at,
                 stages::FeaturesIo {
                     rx: rx_win,
                     tx: tx_feat,

@@ -202,14 +202,15 @@ pub struct FeaturesIo {
     pub free: Receiver<Vec<f64>>,
 }
 
-/// Feature extraction of every sound window (`channels` × `len` samples).
+/// Feature extraction of every sound window (`channels` × `len` samples); `panic_at` injects
+/// a fault at that window (the reliability tests).
 pub fn features(
     mut ex: Box<dyn FeatureExtractor>,
     (channels, len): (usize, usize),
+    panic_at: Option<u64>,
     io: FeaturesIo,
 ) -> StageResult {
     let n = ex.len();
-    let panic_at = injected_panic("features");
     for msg in io.rx {
         if panic_at == Some(msg.meta.seq) {
             panic!("injected fault: features stage at window {}", msg.meta.seq);
@@ -262,13 +263,4 @@ pub fn classify(mut step: Classify, classes: usize, io: ClassifyIo) -> StageResu
             .map_err(|_| StageEnd::Stopped)?;
     }
     Ok(())
-}
-
-/// Fault injection for the reliability tests: `MYOGRASP_INJECT_PANIC=<stage>:<window>`
-/// makes that stage panic at that window (the `features` stage). Read once per
-/// stream; unset, it costs one comparison per window.
-fn injected_panic(stage: &str) -> Option<u64> {
-    let v = std::env::var("MYOGRASP_INJECT_PANIC").ok()?;
-    let (s, at) = v.split_once(':')?;
-    (s == stage).then(|| at.parse().ok()).flatten()
 }

@@ -207,7 +207,7 @@ pub fn adapt_labelled(
         calibration: calibration.clone(),
     }];
     out.adaptation = Some(AdaptationRecord {
-        kind: "labelled".into(),
+        kind: crate::model::adapt::AdaptationKind::Labelled,
         repetitions,
         labelled_windows: rows.len(),
         stored_accuracy_on_labelled: stored_accuracy,

@@ -91,6 +91,11 @@ pub fn real_data(path: &str) -> bool {
         std::env::var("CI").as_deref() != Ok("true"),
         "{path} is missing: under CI=true the real-data tests must run (see datasets/README.md)"
     );
-    eprintln!("skipped: {path} is missing (a real-data test; under CI=true this fails)");
+    // Written past the test harness's capture, so that a skip is seen in a passing run.
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped: {path} is missing (a real-data test; under CI=true this fails)"
+    );
     false
 }
