@@ -3,7 +3,7 @@
 //! (`madvise(MADV_HUGEPAGE)`) before it is first written: one physically contiguous page
 //! spreads the vectors evenly over the L2 cache's sets, where 4 KiB pages land wherever the
 //! kernel puts them. With a set about the size of L2 that decided, process by process,
-//! whether prediction took 58 or 89 µs (`docs/benchmarks.md`). Elsewhere, or with huge pages
+//! whether prediction took 58 or 89 µs (`docs/architecture.md`). Elsewhere, or with huge pages
 //! disabled, it is an ordinary 64-byte-aligned buffer.
 
 use std::alloc::{self, Layout};
