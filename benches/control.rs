@@ -15,10 +15,11 @@ fn planning(c: &mut Criterion) {
     let params = ControllerParams::default();
     let mut planner = Planner::new(GraspLibrary::builtin(), geometry);
     c.bench_function("shc_plan_power", |b| {
-        b.iter(|| black_box(planner.plan(black_box("power")).unwrap()))
+        let power = planner.target("power").unwrap();
+        b.iter(|| black_box(planner.plan(black_box(power)).unwrap()))
     });
     let mut master = Master::threaded(&params, &geometry).unwrap();
-    let grasps = ["power", "precision"];
+    let grasps = ["power", "precision"].map(|g| planner.target(g).unwrap());
     let mut k = 0;
     c.bench_function("decision_to_finger_commands_threaded", |b| {
         b.iter(|| {
@@ -31,7 +32,7 @@ fn planning(c: &mut Criterion) {
         })
     });
     let mut inline = Master::inline(&params, &geometry);
-    let plan = planner.plan("power").unwrap();
+    let plan = planner.plan(planner.target("power").unwrap()).unwrap();
     inline.apply(&plan).unwrap();
     c.bench_function("control_tick_inline", |b| {
         b.iter(|| {

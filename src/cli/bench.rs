@@ -168,7 +168,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let t3 = Instant::now();
         let (_, grasp) = steps.grasping.push(Some(decision), checked.mav);
         let t4 = Instant::now();
-        let planned = match planner.plan(steps.grasping.table().name(grasp)) {
+        let planned = match planner
+            .target(steps.grasping.table().name(grasp))
+            .and_then(|t| planner.plan(t))
+        {
             Ok(plan) => master.apply(&plan).is_ok(),
             Err(_) => false, // a class the grasp library does not know: not timed
         };

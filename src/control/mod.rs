@@ -20,7 +20,7 @@ pub use finger::{
 };
 pub use grasps::{Grasp, GraspLibrary, Task};
 pub use lhc::{Master, Plant};
-pub use shc::{GraspPlan, PlanChange, Planner};
+pub use shc::{GraspPlan, PlanChange, PlanTarget, Planner};
 
 /// Joint limits of a finger (MCP, PIP, DIP), degrees (spec B).
 pub const JOINT_LIMITS_DEG: [f64; 3] = [90.0, 70.0, 110.0];

@@ -30,10 +30,22 @@ impl Default for HandGeometry {
     }
 }
 
+/// What a plan forms: the open hand, or a grasp of the library (its index there). Names
+/// become targets once, at the edge ([`Planner::target`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanTarget {
+    /// Every finger open, no force (`rest` and `open`).
+    Open,
+    /// The library's grasp at this index.
+    Grasp(usize),
+}
+
 /// A grasp turned into per-finger commands.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraspPlan {
-    /// Grasp name (`open` for the open plan).
+    /// What it forms.
+    pub target: PlanTarget,
+    /// Its name, for reports (`open` for the open plan).
     pub grasp: String,
     /// Per finger, in [`Finger::ALL`] order.
     pub fingers: [FingerPlan; 5],
@@ -53,7 +65,7 @@ pub enum PlanChange {
 pub struct Planner {
     library: GraspLibrary,
     geometry: HandGeometry,
-    current: Option<String>,
+    current: Option<PlanTarget>,
 }
 
 impl Planner {
@@ -71,9 +83,17 @@ impl Planner {
         &self.library
     }
 
-    /// The grasp last planned.
+    /// The name of the grasp last planned.
     pub fn current(&self) -> Option<&str> {
-        self.current.as_deref()
+        self.current.map(|t| self.name(t))
+    }
+
+    /// A target's name (`open` for the open hand).
+    pub fn name(&self, target: PlanTarget) -> &str {
+        match target {
+            PlanTarget::Open => "open",
+            PlanTarget::Grasp(i) => self.library.grasps.get(i).map_or("?", |g| g.name.as_str()),
+        }
     }
 
     /// Forgets the current grasp, so the next decision plans again (after a stop or reset).
@@ -81,35 +101,58 @@ impl Planner {
         self.current = None;
     }
 
-    /// The plan for a decision (`rest` and `open` open the hand).
-    pub fn decide(&mut self, grasp: &str) -> Result<PlanChange> {
-        let name = if grasp == "rest" { "open" } else { grasp };
-        if self.current.as_deref() == Some(name) {
+    /// The target a grasp name stands for: `rest` and `open` open the hand; any other name
+    /// must be a grasp of the library.
+    pub fn target(&self, name: &str) -> Result<PlanTarget> {
+        if name == "rest" || name == "open" {
+            return Ok(PlanTarget::Open);
+        }
+        self.library
+            .grasps
+            .iter()
+            .position(|g| g.name == name)
+            .map(PlanTarget::Grasp)
+            .ok_or_else(|| {
+                Error::config(
+                    "grasp",
+                    format!(
+                        "`{name}` is not in the grasp library (it has {}, open)",
+                        self.library.names()
+                    ),
+                )
+            })
+    }
+
+    /// The plan for a decision, or [`PlanChange::Same`] when it is the grasp already planned.
+    pub fn decide(&mut self, target: PlanTarget) -> Result<PlanChange> {
+        if self.current == Some(target) {
             return Ok(PlanChange::Same);
         }
-        let plan = self.plan(name)?;
-        self.current = Some(name.to_string());
+        let plan = self.plan(target)?;
+        self.current = Some(target);
         Ok(PlanChange::New(Box::new(plan)))
     }
 
-    /// The plan for a grasp name, without changing the current grasp.
-    pub fn plan(&self, name: &str) -> Result<GraspPlan> {
+    /// The plan for a target, without changing the current grasp.
+    pub fn plan(&self, target: PlanTarget) -> Result<GraspPlan> {
         let d = &self.library.defaults;
-        let goals: [FingerGoal; 5] = if name == "open" {
-            [FingerGoal::open(d.force_n, d.limit_n); 5]
-        } else {
-            self.library
-                .grasp(name)
-                .ok_or_else(|| {
-                    Error::config(
-                        "grasp",
-                        format!(
-                            "`{name}` is not in the grasp library (it has {}, open)",
-                            self.library.names()
-                        ),
-                    )
-                })?
-                .fingers
+        let goals: [FingerGoal; 5] = match target {
+            PlanTarget::Open => [FingerGoal::open(d.force_n, d.limit_n); 5],
+            PlanTarget::Grasp(i) => {
+                self.library
+                    .grasps
+                    .get(i)
+                    .ok_or_else(|| {
+                        Error::config(
+                            "grasp",
+                            format!(
+                                "grasp {i} is not in the grasp library (it has {})",
+                                self.library.grasps.len()
+                            ),
+                        )
+                    })?
+                    .fingers
+            }
         };
         let fingers = std::array::from_fn(|k| {
             let goal = goals[k];
@@ -132,7 +175,8 @@ impl Planner {
             }
         });
         Ok(GraspPlan {
-            grasp: name.to_string(),
+            target,
+            grasp: self.name(target).to_string(),
             fingers,
         })
     }
@@ -161,16 +205,19 @@ mod tests {
     #[test]
     fn repeated_decisions_send_nothing_and_rest_opens() {
         let mut p = Planner::new(GraspLibrary::builtin(), HandGeometry::default());
-        let PlanChange::New(a) = p.decide("power").unwrap() else {
+        let PlanChange::New(a) = p.decide(p.target("power").unwrap()).unwrap() else {
             panic!()
         };
         assert!(a.fingers.iter().all(|f| f.goal.used));
-        assert_eq!(p.decide("power").unwrap(), PlanChange::Same);
-        let PlanChange::New(b) = p.decide("precision").unwrap() else {
+        assert_eq!(
+            p.decide(p.target("power").unwrap()).unwrap(),
+            PlanChange::Same
+        );
+        let PlanChange::New(b) = p.decide(p.target("precision").unwrap()).unwrap() else {
             panic!()
         };
         assert!(!b.fingers[Finger::Little.index()].goal.used);
-        let PlanChange::New(o) = p.decide("rest").unwrap() else {
+        let PlanChange::New(o) = p.decide(p.target("rest").unwrap()).unwrap() else {
             panic!()
         };
         assert_eq!(o.grasp, "open");
@@ -178,8 +225,11 @@ mod tests {
             .fingers
             .iter()
             .all(|f| !f.goal.used && f.goal.joints == [0.0; 4]));
-        assert_eq!(p.decide("open").unwrap(), PlanChange::Same);
-        let e = p.decide("juggle").unwrap_err().to_string();
+        assert_eq!(
+            p.decide(p.target("open").unwrap()).unwrap(),
+            PlanChange::Same
+        );
+        let e = p.target("juggle").unwrap_err().to_string();
         assert!(e.contains("juggle") && e.contains("power"), "{e}");
         // A failed decision leaves the current grasp alone.
         assert_eq!(p.current(), Some("open"));
@@ -188,7 +238,7 @@ mod tests {
     #[test]
     fn plan_torques_are_the_statics_of_the_target_force() {
         let p = Planner::new(GraspLibrary::builtin(), HandGeometry::default());
-        let plan = p.plan("power").unwrap();
+        let plan = p.plan(p.target("power").unwrap()).unwrap();
         let f = &plan.fingers[Finger::Index.index()];
         // Pressing on the pad flexes every joint, the MCP (longest lever) the most.
         assert!(f.torques.iter().all(|&t| t > 0.0), "{:?}", f.torques);

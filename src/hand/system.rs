@@ -11,7 +11,8 @@ use crate::control::finger::FUZZY_MIN_LIMIT_N;
 use crate::control::kinematics::curl;
 use crate::control::shc::HandGeometry;
 use crate::control::{
-    ControlMode, ControllerParams, Finger, FingerCommand, GraspLibrary, Master, PlanChange, Planner,
+    ControlMode, ControllerParams, Finger, FingerCommand, GraspLibrary, Master, PlanChange,
+    PlanTarget, Planner,
 };
 use crate::error::{Error, Result};
 
@@ -220,11 +221,12 @@ impl HandSystem {
     /// Forms a grasp by name (`rest` / `open` open the hand). Returns whether anything was
     /// sent (a repeated grasp sends nothing).
     pub fn grasp(&mut self, name: &str) -> Result<bool> {
-        match self.planner.decide(name)? {
+        let target = self.planner.target(name)?;
+        match self.planner.decide(target)? {
             PlanChange::Same => Ok(false),
             PlanChange::New(plan) => {
                 if let ObjectChoice::Standard { radius, stiffness } = self.setup.object {
-                    if plan.grasp != "open" {
+                    if plan.target != PlanTarget::Open {
                         self.plant.clear_contacts();
                         for f in Finger::ALL {
                             let g = plan.fingers[f.index()].goal;
@@ -434,7 +436,7 @@ pub fn run_grasp(
     sys.record();
     sys.grasp(grasp)?;
     sys.run_for(seconds)?;
-    let plan = sys.planner.plan(grasp)?;
+    let plan = sys.planner.plan(sys.planner.target(grasp)?)?;
     let trace = sys.trace.take().unwrap_or_default();
     let tol = setup.library.defaults.tolerance_n;
     let contact_n = setup.library.defaults.contact_n;
