@@ -189,5 +189,9 @@ fn csv_on_stdin_streams_and_a_wrong_subject_is_refused() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no calibration for `nobody`"), "{err}");
+    // The library names the setting; the command line names its flag.
+    assert!(
+        err.contains("config `--subject`") && err.contains("no calibration for `nobody`"),
+        "{err}"
+    );
 }

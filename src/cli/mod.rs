@@ -38,7 +38,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use crate::config::Config;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::Dataset;
 use crate::stream::StopFlag;
 
@@ -94,8 +94,37 @@ pub enum Command {
     Hand(hand::HandArgs),
 }
 
-/// Runs a parsed command line.
+/// Runs a parsed command line. A setting that a library error names in domain terms is
+/// named as its flag (`subject` → `--subject`).
 pub fn run(cli: Cli) -> Result<()> {
+    run_command(cli).map_err(with_flags)
+}
+
+/// The flag that sets what a library error calls `field`.
+fn flag_of(field: &str) -> Option<&'static str> {
+    Some(match field {
+        "subject" => "--subject",
+        "calibration" => "--calibration",
+        "adaptation" => "--adapt",
+        "object" => "--object",
+        "input" => "--input",
+        "decisions" => "--decisions",
+        "hand" => "--hand",
+        _ => return None,
+    })
+}
+
+fn with_flags(e: Error) -> Error {
+    match e {
+        Error::Config { field, message } => Error::Config {
+            field: flag_of(&field).map_or(field, str::to_string),
+            message,
+        },
+        other => other,
+    }
+}
+
+fn run_command(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Features(a) => features::run(a),
         Command::FeatureList(a) => features::list(a),

@@ -57,7 +57,7 @@ impl ObjectChoice {
             "none" => Ok(ObjectChoice::None),
             _ => {
                 let bad = || {
-                    Error::config("--object", format!("`{s}`: expected `standard`, `none` or `<radius mm>,<stiffness N/m>` like `20,1000`"))
+                    Error::config("object", format!("`{s}`: expected `standard`, `none` or `<radius mm>,<stiffness N/m>` like `20,1000`"))
                 };
                 let (r, k) = s.split_once(',').ok_or_else(bad)?;
                 let (r, k): (f64, f64) = (
@@ -69,7 +69,7 @@ impl ObjectChoice {
                 }
                 if k > MAX_OBJECT_STIFFNESS {
                     return Err(Error::config(
-                        "--object",
+                        "object",
                         format!(
                             "stiffness {k} N/m is above {MAX_OBJECT_STIFFNESS} N/m: the simulated fingertip has no pad compliance, and a stiffer contact is struck past the 4 N limit before the force guard can act (7.4 N at 10 000 N/m)"
                         ),

@@ -72,12 +72,12 @@ impl FromStr for Adaptation {
                 Some(k) => match k.parse::<usize>() {
                     Ok(k) if (1..=1000).contains(&k) => Ok(Adaptation::Labelled(k)),
                     _ => Err(Error::config(
-                        "--adapt",
+                        "adaptation",
                         format!("`{s}`: labelled:<k> takes a repetition count from 1 to 1000"),
                     )),
                 },
                 None => Err(Error::config(
-                    "--adapt",
+                    "adaptation",
                     format!("`{s}`: expected none, unsupervised or labelled:<k>"),
                 )),
             },
@@ -175,7 +175,7 @@ mod tests {
         );
         for bad in ["labelled:0", "labelled:x", "labelled", "semi"] {
             let e = bad.parse::<Adaptation>().unwrap_err().to_string();
-            assert!(e.contains("--adapt"), "{e}");
+            assert!(e.contains("adaptation"), "{e}");
         }
     }
 

@@ -68,7 +68,7 @@ impl Calibrations {
         if let Some(s) = named {
             if model.calibration_for(Some(s)).is_none() {
                 return Err(Error::config(
-                    "--subject",
+                    "subject",
                     format!(
                         "the model has no calibration for `{s}` (it has: {})",
                         names(model)
@@ -90,7 +90,7 @@ impl Calibrations {
         match (source, data) {
             (CalibrationSource::Session, None) => {
                 return Err(Error::config(
-                    "--calibration",
+                    "calibration",
                     "`session` derives the calibration from the whole recording: it needs a file input, not a live stream",
                 ))
             }
@@ -165,9 +165,9 @@ impl Calibrations {
         let (from, cal) = found.cloned().ok_or_else(|| {
             let all: Vec<&str> = self.stored.iter().map(|(s, _)| s.as_str()).collect();
             Error::config(
-                "--subject",
+                "subject",
                 format!(
-                    "the model has no calibration for `{wanted}` (it has: {}); name one with --subject, or use --calibration session on a file; a live stream never calibrates on itself",
+                    "the model has no calibration for `{wanted}` (it has: {}); name another subject, or derive the calibration from the session (a file, not a live stream, which never calibrates on itself)",
                     all.join(", ")
                 ),
             )

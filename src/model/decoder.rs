@@ -243,7 +243,7 @@ impl Decoder {
     pub fn plan(model: &Model, run: RunPlan<'_>) -> Result<Decoder> {
         if matches!(run.adapt, Adaptation::Labelled(_)) {
             return Err(Error::config(
-                "--adapt",
+                "adaptation",
                 "a decoder adapts `none` or `unsupervised`; a labelled refit is a new model (`myograsp adapt`)",
             ));
         }

@@ -44,11 +44,11 @@ impl HandTarget {
             return Ok(HandTarget::File(PathBuf::from(p)));
         }
         if let Some(p) = spec.strip_prefix("serial:") {
-            let (path, baud) = super::source::parse_serial(p, "--hand")?;
+            let (path, baud) = super::source::parse_serial(p, "hand")?;
             return Ok(HandTarget::Serial(path, baud));
         }
         Err(Error::config(
-            "--hand",
+            "hand",
             format!("`{spec}`: expected `none`, `file:<path>`, `sim` or `serial:<path>[,baud]`"),
         ))
     }

@@ -469,7 +469,7 @@ fn plan(
                 .map(|c| c.subject.as_str())
                 .collect();
             Error::config(
-                "--subject",
+                "subject",
                 format!(
                     "the model holds several calibrations ({}); name one",
                     names.join(", ")
@@ -489,7 +489,7 @@ fn plan(
         .join("; ");
     if matches!(opts.adapt, Adaptation::Labelled(_)) {
         return Err(Error::config(
-            "--adapt",
+            "adaptation",
             "a stream adapts `none` or `unsupervised`; make a labelled refit first with `myograsp adapt`",
         )
         );

@@ -25,7 +25,7 @@ impl DecisionSink {
         let Some(rest) = spec.strip_prefix("udp:") else {
             return Ok(DecisionSink::File(PathBuf::from(spec)));
         };
-        let bad = |why: String| Error::config("--decisions", format!("`{spec}`: {why}"));
+        let bad = |why: String| Error::config("decisions", format!("`{spec}`: {why}"));
         let target = if rest.parse::<u16>().is_ok() {
             format!("127.0.0.1:{rest}")
         } else {

@@ -163,7 +163,7 @@ impl Input {
             return Ok(Input::Stdin);
         }
         if let Some(rest) = spec.strip_prefix("serial:") {
-            let (path, baud) = parse_serial(rest, "--input")?;
+            let (path, baud) = parse_serial(rest, "input")?;
             return Ok(Input::Serial { path, baud });
         }
         // `udp:…`, `tcp:…` and the like: a scheme this build does not read, not a file name
@@ -174,7 +174,7 @@ impl Input {
                 && !Path::new(spec).exists()
             {
                 return Err(Error::config(
-                    "--input",
+                    "input",
                     format!(
                         "`{scheme}:` is not an input this build reads; give a recording file or directory, `-` for standard input, or serial:<device>[,baud]"
                     ),
@@ -668,6 +668,6 @@ mod tests {
             Input::Replay("C:rec.csv".into())
         );
         let e = Input::parse("udp:127.0.0.1:12345").unwrap_err().to_string();
-        assert!(e.contains("--input") && e.contains("`udp:`"), "{e}");
+        assert!(e.contains("input") && e.contains("`udp:`"), "{e}");
     }
 }
