@@ -32,5 +32,6 @@ mod stream_hand;
 mod stream_replay;
 mod stream_serial;
 mod stream_udp;
+mod train_progress;
 mod train_uci;
 mod uci_features;

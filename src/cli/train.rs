@@ -9,7 +9,7 @@ use clap::Args;
 
 use crate::error::{Error, Result};
 use crate::model::report::{MeanFigures, PerSubjectReport, TrainReport};
-use crate::train::{train, GridPreset, TrainOptions};
+use crate::train::{train, GridPreset, Progress, ProgressSink, TrainOptions};
 
 /// Arguments of `myograsp train`.
 #[derive(Debug, Args)]
@@ -80,7 +80,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let data = a.input.load(&cfg)?;
     let opts = TrainOptions {
         loso: a.loso,
-        progress: std::io::stderr().is_terminal(),
+        progress: if std::io::stderr().is_terminal() {
+            ProgressSink::to(std::sync::Arc::new(Bar::default()))
+        } else {
+            ProgressSink::default()
+        },
         checkpoint: a.checkpoint.clone(),
     };
     if a.per_subject {
@@ -242,4 +246,41 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| Error::source(format!("writing {}", path.display()), e))?;
     std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
+/// Training's progress as an `indicatif` bar on stderr, one phase after another.
+#[derive(Default)]
+struct Bar(std::sync::Mutex<Option<indicatif::ProgressBar>>);
+
+impl Progress for Bar {
+    fn begin(&self, what: &str, total: u64, unit: &str) {
+        let bar = indicatif::ProgressBar::new(total);
+        let style = indicatif::ProgressStyle::with_template(&format!(
+            "{what} {{bar:30}} {{pos}}/{{len}} {unit}{{msg}} · {{elapsed_precise}} elapsed, ~{{eta}} left"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+        bar.set_style(style);
+        if let Ok(mut b) = self.0.lock() {
+            *b = Some(bar);
+        }
+    }
+
+    fn update(&self, done: u64, note: Option<String>) {
+        if let Ok(b) = self.0.lock() {
+            if let Some(bar) = b.as_ref() {
+                bar.set_position(done);
+                if let Some(n) = note {
+                    bar.set_message(n);
+                }
+            }
+        }
+    }
+
+    fn end(&self) {
+        if let Ok(mut b) = self.0.lock() {
+            if let Some(bar) = b.take() {
+                bar.finish_and_clear();
+            }
+        }
+    }
 }

@@ -37,13 +37,62 @@ use crate::model::svm::FitParams;
 use crate::model::PreprocessConfig;
 use crate::signal::SignalConfig;
 
+/// What training reports while it runs; the command line draws it as a progress bar.
+pub trait Progress: Send + Sync {
+    /// A phase begins: `what` (e.g. `grid search`), `total` steps of `unit` (0 when unknown).
+    fn begin(&self, what: &str, total: u64, unit: &str);
+    /// `done` steps of the phase are complete; `note` says who leads, when anyone does.
+    fn update(&self, done: u64, note: Option<String>);
+    /// The phase is over.
+    fn end(&self);
+}
+
+/// Where training reports its progress (nowhere by default).
+#[derive(Clone, Default)]
+pub struct ProgressSink(Option<std::sync::Arc<dyn Progress>>);
+
+impl ProgressSink {
+    /// Reports to `p`.
+    pub fn to(p: std::sync::Arc<dyn Progress>) -> Self {
+        ProgressSink(Some(p))
+    }
+
+    fn begin(&self, what: &str, total: u64, unit: &str) {
+        if let Some(p) = &self.0 {
+            p.begin(what, total, unit);
+        }
+    }
+
+    fn update(&self, done: u64, note: impl FnOnce() -> Option<String>) {
+        if let Some(p) = &self.0 {
+            p.update(done, note());
+        }
+    }
+
+    fn end(&self) {
+        if let Some(p) = &self.0 {
+            p.end();
+        }
+    }
+}
+
+impl std::fmt::Debug for ProgressSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "ProgressSink(reporting)"
+        } else {
+            "ProgressSink(none)"
+        })
+    }
+}
+
 /// Training switches that are not part of the model's configuration.
 #[derive(Clone, Debug, Default)]
 pub struct TrainOptions {
     /// Also run leave-one-subject-out evaluation (needs two subjects or more).
     pub loso: bool,
-    /// Draw a progress bar on stderr.
-    pub progress: bool,
+    /// Where to report progress.
+    pub progress: ProgressSink,
     /// Save the searches' progress here and resume from it (see [`checkpoint`]).
     pub checkpoint: Option<std::path::PathBuf>,
 }
@@ -167,12 +216,8 @@ pub fn train(
 
     // 2. Cross-validated figures at the chosen point, with the evaluation folds.
     let eval_folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.eval_folds, grid.seed)?;
-    let bar = progress_bar(
-        opts.progress,
-        grid.eval_folds as u64,
-        "cross-validation",
-        "folds",
-    );
+    let bar = &opts.progress;
+    bar.begin("cross-validation", grid.eval_folds as u64, "folds");
     let cv = cross_validate(
         &problem,
         &eval_folds,
@@ -180,9 +225,9 @@ pub fn train(
         &[best.log2_gamma],
         grid.eps,
         opts.checkpoint.as_deref(),
-        &mut |d, _, _| bar.set_position(d as u64),
+        &mut |d, _, _| bar.update(d as u64, || None),
     )?;
-    bar.finish_and_clear();
+    bar.end();
     let pred: Vec<usize> = cv.predictions[0].iter().map(|&p| p as usize).collect();
     let metrics = score(&prep.y, &pred, &prep.group, classes);
 
@@ -328,7 +373,8 @@ fn search(
     opts: &TrainOptions,
 ) -> Result<Searched> {
     if grid.preset == GridPreset::Fast {
-        let bar = progress_bar(opts.progress, 0, "coarse-to-fine search", "point×folds");
+        let bar = &opts.progress;
+        bar.begin("coarse-to-fine search", 0, "point×folds");
         let out = coarse_to_fine::search(
             problem,
             folds,
@@ -342,18 +388,19 @@ fn search(
             grid.coarse_window_stride,
             opts.checkpoint.as_deref(),
             &mut |done, best| {
-                bar.set_position(done as u64);
-                if let Some(b) = best {
-                    bar.set_message(format!(
-                        " · leader C=2^{:.1} γ=2^{:.1}, {:.1} %",
-                        b.log2_c,
-                        b.log2_gamma,
-                        100.0 * b.cv_accuracy
-                    ));
-                }
+                bar.update(done as u64, || {
+                    best.map(|b| {
+                        format!(
+                            " · leader C=2^{:.1} γ=2^{:.1}, {:.1} %",
+                            b.log2_c,
+                            b.log2_gamma,
+                            100.0 * b.cv_accuracy
+                        )
+                    })
+                })
             },
         )?;
-        bar.finish_and_clear();
+        bar.end();
         return Ok(Searched {
             points: out.points,
             screening: out.screening,
@@ -363,12 +410,8 @@ fn search(
         });
     }
     let points = log2_c.len() * log2_gamma.len();
-    let bar = progress_bar(
-        opts.progress,
-        (points * grid.folds) as u64,
-        "grid search",
-        "point×folds",
-    );
+    let bar = &opts.progress;
+    bar.begin("grid search", (points * grid.folds) as u64, "point×folds");
     let out = cross_validate(
         problem,
         folds,
@@ -377,22 +420,23 @@ fn search(
         grid.eps,
         opts.checkpoint.as_deref(),
         &mut |done, _total, best| {
-            bar.set_position(done as u64);
             // The leader's mean is over the folds completed so far, so it may fall as
             // folds are added: the message says over how many.
-            if let Some(b) = best {
-                bar.set_message(format!(
-                    " · leader over {} of {} folds: C=2^{:.1} γ=2^{:.1}, {:.1} %",
-                    (done / points.max(1)).max(1),
-                    grid.folds,
-                    b.log2_c,
-                    b.log2_gamma,
-                    100.0 * b.cv_accuracy
-                ));
-            }
+            bar.update(done as u64, || {
+                best.map(|b| {
+                    format!(
+                        " · leader over {} of {} folds: C=2^{:.1} γ=2^{:.1}, {:.1} %",
+                        (done / points.max(1)).max(1),
+                        grid.folds,
+                        b.log2_c,
+                        b.log2_gamma,
+                        100.0 * b.cv_accuracy
+                    )
+                })
+            })
         },
     )?;
-    bar.finish_and_clear();
+    bar.end();
     Ok(Searched {
         points: out.points,
         screening: Vec::new(),
@@ -428,17 +472,4 @@ fn leave_one_subject_out(
         mean_accuracy_trial_vote: mean(|m| m.accuracy_trial_vote),
         subjects,
     })
-}
-
-fn progress_bar(show: bool, len: u64, what: &str, unit: &str) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template(&format!(
-        "{what} {{bar:30}} {{pos}}/{{len}} {unit}{{msg}} · {{elapsed_precise}} elapsed, ~{{eta}} left"
-    ))
-    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-    bar.set_style(style);
-    bar
 }
