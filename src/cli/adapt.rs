@@ -7,7 +7,7 @@ use clap::Args;
 
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
-use crate::model::{CalibrationSource, Model};
+use crate::model::Model;
 use crate::train::adapt::{adapt_labelled, labelled_windows, LabelledSession};
 use crate::train::KeepTraining;
 
@@ -25,13 +25,13 @@ pub struct AdaptArgs {
     pub reps: usize,
     /// Calibration of the new windows: the model's (default) or derived from the session.
     #[arg(long, value_enum, default_value = "model")]
-    pub calibration: CalibrationSource,
+    pub calibration: super::choices::CalibrationArg,
     /// Which of the model's calibrations to use (for a model of several subjects).
     #[arg(long)]
     pub subject: Option<String>,
     /// Keep the model's training windows beside the session's: auto, always, never.
     #[arg(long, value_enum, default_value = "auto")]
-    pub keep_training: KeepTraining,
+    pub keep_training: super::choices::KeepArg,
     /// Where to write the adapted model.
     #[arg(long)]
     pub out: PathBuf,
@@ -46,7 +46,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
     ins.push(&a.model);
     ins.extend(a.config.as_deref());
     super::refuse_overwrite(&ins, &[("--out", &a.out)])?;
-    let keep = a.keep_training;
+    let keep = KeepTraining::from(a.keep_training);
     if !(1..=1000).contains(&a.reps) {
         return Err(Error::config(
             "--reps",
@@ -59,7 +59,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
         &model,
         &a.data,
         &run_cfg,
-        a.calibration,
+        a.calibration.into(),
         a.subject.as_deref(),
     )?;
     let [r] = cals.resolved() else {

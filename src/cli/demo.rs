@@ -88,12 +88,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
 
     let commands = dir.join("hand_commands.log");
     let args = super::stream::StreamArgs {
-        calibration: crate::model::CalibrationSource::Model,
+        calibration: super::choices::CalibrationArg::Model,
         adapt: crate::model::Adaptation::None,
         grasps: None,
         model: model_path,
         input: test_path.display().to_string(),
-        speed: crate::stream::Speed::Max,
+        speed: super::choices::SpeedArg::Max,
         hand: format!("file:{}", commands.display()),
         decisions: Some(dir.join("decisions.jsonl").display().to_string()),
         summary: None,

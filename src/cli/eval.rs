@@ -33,7 +33,7 @@ pub struct EvalArgs {
     pub data: Vec<PathBuf>,
     /// Calibration: the model's (default) or derived from this recording.
     #[arg(long, value_enum, default_value = "model")]
-    pub calibration: CalibrationSource,
+    pub calibration: super::choices::CalibrationArg,
     /// Which of the model's calibrations to use (for a model of several subjects).
     #[arg(long)]
     pub subject: Option<String>,
@@ -44,7 +44,7 @@ pub struct EvalArgs {
     /// With labelled:<k>: keep the model's training windows beside the session's: auto
     /// (when the stored model still gets 80 % of the labelled windows right), always, never.
     #[arg(long, value_enum, default_value = "auto")]
-    pub keep_training: KeepTraining,
+    pub keep_training: super::choices::KeepArg,
     /// Reject decisions whose confidence is below this (default: `[stream] reject_below` of
     /// --config, else 0).
     #[arg(long)]
@@ -118,7 +118,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     let model = Model::load(&a.model)?;
     let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
     let adapt = a.adapt;
-    let keep = a.keep_training;
+    let keep = KeepTraining::from(a.keep_training);
     let reject_below = a.reject_below.unwrap_or(run_cfg.stream.reject_below);
     if !(0.0..=1.0).contains(&reject_below) {
         return Err(Error::config("--reject-below", "must be within 0..=1"));
@@ -127,13 +127,13 @@ pub fn run(a: EvalArgs) -> Result<()> {
         &model,
         &a.data,
         &run_cfg,
-        a.calibration,
+        a.calibration.into(),
         a.subject.as_deref(),
     )?;
     let mut source = BTreeMap::new();
     for r in cals.resolved() {
         outln!("calibration of {}: {}", r.subject, r.origin);
-        let kind = match a.calibration {
+        let kind = match CalibrationSource::from(a.calibration) {
             CalibrationSource::Model => "model",
             CalibrationSource::Session => "session",
         };

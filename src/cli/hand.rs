@@ -17,7 +17,7 @@ pub struct HandArgs {
     pub baud: u32,
     /// Finger controller: `pid` or `fuzzy`.
     #[arg(long, value_enum, default_value = "pid")]
-    pub controller: crate::control::ControlMode,
+    pub controller: super::choices::ControllerArg,
     /// Object met by each grasp: `standard`, `none` or `<radius mm>,<stiffness N/m>`.
     #[arg(long, default_value = "standard")]
     pub object: String,
@@ -28,7 +28,7 @@ pub struct HandArgs {
 
 /// Runs `myograsp hand` until the link is lost.
 pub fn run(a: HandArgs) -> Result<()> {
-    let setup = HandSetup::from_options(a.controller, &a.object, a.grasps.as_deref())?;
+    let setup = HandSetup::from_options(a.controller.into(), &a.object, a.grasps.as_deref())?;
     eprintln!(
         "myograsp hand: serving {} at {} baud ({:?} controller); `?` lists the commands",
         a.port, a.baud, setup.control.mode

@@ -21,6 +21,7 @@ macro_rules! out {
 
 mod adapt;
 mod bench;
+mod choices;
 mod demo;
 mod eval;
 mod features;

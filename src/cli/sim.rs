@@ -15,7 +15,7 @@ pub struct SimArgs {
     pub grasp: String,
     /// Finger controller: `pid` (force loop) or `fuzzy` (position, tactile stops).
     #[arg(long, value_enum, default_value = "pid")]
-    pub controller: crate::control::ControlMode,
+    pub controller: super::choices::ControllerArg,
     /// Object: `standard` (the grasp's own), `none`, or `<radius mm>,<stiffness N/m>`.
     #[arg(long, default_value = "standard")]
     pub object: String,
@@ -38,7 +38,7 @@ pub struct SimArgs {
 
 /// Runs `myograsp sim`.
 pub fn run(a: SimArgs) -> Result<()> {
-    let mut setup = HandSetup::from_options(a.controller, &a.object, a.grasps.as_deref())?;
+    let mut setup = HandSetup::from_options(a.controller.into(), &a.object, a.grasps.as_deref())?;
     if !(0.0..=1000.0).contains(&a.load_g) {
         return Err(Error::config(
             "--load-g",

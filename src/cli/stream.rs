@@ -22,7 +22,7 @@ pub struct StreamArgs {
     pub input: String,
     /// Replay pace: `realtime` (paced by the sampling rate) or `max`.
     #[arg(long, value_enum, default_value = "realtime")]
-    pub speed: Speed,
+    pub speed: super::choices::SpeedArg,
     /// Where grasp commands go: `none`, `file:<path>`, `sim` (the simulated hand in-process)
     /// or `serial:<path>[,baud]` (a hand, or `myograsp hand`, on a serial link).
     #[arg(long, default_value = "none")]
@@ -39,7 +39,7 @@ pub struct StreamArgs {
     pub subject: Option<String>,
     /// Calibration: the model's (default), or derived from the replayed recording (files only).
     #[arg(long, value_enum, default_value = "model")]
-    pub calibration: crate::model::CalibrationSource,
+    pub calibration: super::choices::CalibrationArg,
     /// Adaptation: none, or unsupervised (causal feature tracking). A labelled refit is made
     /// with `myograsp adapt` and streamed as a model.
     #[arg(long, default_value = "none", value_parser = parse_adaptation)]
@@ -125,11 +125,11 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         }
     }
     let run_cfg = Config::load_or_default(a.config.as_deref())?;
-    let speed = a.speed;
+    let speed = Speed::from(a.speed);
     let opts = StreamOptions {
         speed,
         subject: a.subject.clone(),
-        calibration: a.calibration,
+        calibration: a.calibration.into(),
         adapt: a.adapt,
         smoothing: run_cfg.stream.smoothing(),
         guard: stream::Guard::from(&run_cfg.stream),
@@ -145,7 +145,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     };
     outln!(
         "calibration: {} (whose, in the summary); adaptation: {}",
-        match a.calibration {
+        match crate::model::CalibrationSource::from(a.calibration) {
             crate::model::CalibrationSource::Model => "model",
             crate::model::CalibrationSource::Session => "session (derived from the recording)",
         },

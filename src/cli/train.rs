@@ -34,7 +34,7 @@ pub struct TrainArgs {
     pub loso: bool,
     /// Grid preset, overriding the configuration's `[grid] preset`.
     #[arg(long, value_enum)]
-    pub grid: Option<GridPreset>,
+    pub grid: Option<super::choices::GridArg>,
     /// Draw the (10-fold CV) confusion matrix as SVG (with --per-subject: one per subject,
     /// `<stem>_<subject>.svg` beside it).
     #[arg(long)]
@@ -75,7 +75,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     }
     let mut cfg = a.input.config()?;
     if let Some(g) = a.grid {
-        cfg.grid.preset = g;
+        cfg.grid.preset = GridPreset::from(g);
     }
     let data = a.input.load(&cfg)?;
     let opts = TrainOptions {

@@ -9,7 +9,7 @@ use super::pid::PidGains;
 use super::Finger;
 
 /// Which controller drives the fingers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControlMode {
     /// Guarded approach, then PID on fingertip force.

@@ -11,7 +11,7 @@ use crate::signal::Calibration;
 use super::file::Model;
 
 /// Where a run's calibration comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CalibrationSource {
     /// The calibration stored in the model (the wearer's, from training).

@@ -132,7 +132,7 @@ impl Default for LiveOptions {
 }
 
 /// How fast a replay runs (`--speed`).
-#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Speed {
     /// Paced by the sampling rate.
     Realtime,

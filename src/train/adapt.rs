@@ -15,7 +15,7 @@ use crate::model::svm::FitParams;
 use crate::signal::Calibration;
 
 /// Whether a labelled refit keeps the model's training windows beside the session's.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum KeepTraining {
     /// Keep them when the stored model still decides the session's labelled windows at

@@ -35,7 +35,7 @@ pub struct GridConfig {
 }
 
 /// The built-in grids.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum GridPreset {
     /// Coarse to fine over the libsvm grid, its SMO runs on an iteration budget, the leaders
