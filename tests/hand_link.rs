@@ -3,6 +3,8 @@
 //! the link (the hand reports the loss and exits non-zero after its safe state). Plus the
 //! protocol's property: random bytes never panic the parser and never move a motor.
 
+use crate::common;
+
 use std::io::{Read, Write};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -119,7 +121,7 @@ fn hand_over_a_pty_grasps_reports_and_stops() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+    #![proptest_config(common::proptest_config("hand_link", 400))]
     #[test]
     fn random_bytes_never_panic_and_never_move_a_motor(bytes in proptest::collection::vec(any::<u8>(), 0..80)) {
         let mut split = LineSplitter::default();

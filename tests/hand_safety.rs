@@ -4,6 +4,8 @@
 //! in simulation passes the grasp's limit (4 N); and an emergency stop raised at any moment
 //! zeroes every duty at the next tick.
 
+use crate::common;
+
 use myograsp::control::finger::FUZZY_MIN_LIMIT_N;
 use myograsp::control::{ControlMode, Drive, Finger, GraspLibrary, Plant};
 use myograsp::hand::protocol::Command;
@@ -95,15 +97,16 @@ fn mode() -> impl Strategy<Value = ControlMode> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(48), ..ProptestConfig::default() })]
+    #![proptest_config(common::proptest_config("hand_safety", 48))]
 
     #[test]
     fn no_fingertip_force_passes_the_limit(
         mode in mode(),
         decisions in prop::collection::vec((0usize..7, 1u64..400), 1..24),
-        radius_mm in 8.0f64..40.0,
-        // The whole range `--object` accepts (MAX_OBJECT_STIFFNESS).
-        stiffness in 300.0f64..=myograsp::hand::system::MAX_OBJECT_STIFFNESS,
+        // The whole range `--object` accepts (MIN_OBJECT_RADIUS_MM to 500 mm).
+        radius_mm in myograsp::hand::system::MIN_OBJECT_RADIUS_MM..500.0,
+        stiffness in myograsp::hand::system::MIN_OBJECT_STIFFNESS
+            ..=myograsp::hand::system::MAX_OBJECT_STIFFNESS,
         load_g in 0.0f64..400.0,
         seed in any::<u64>(),
     ) {
@@ -119,8 +122,10 @@ proptest! {
         mode in mode(),
         share in 0.0f64..=1.0,
         decisions in prop::collection::vec((0usize..7, 1u64..400), 1..16),
-        radius_mm in 8.0f64..40.0,
-        stiffness in 300.0f64..=myograsp::hand::system::MAX_OBJECT_STIFFNESS,
+        // The whole range `--object` accepts (MIN_OBJECT_RADIUS_MM to 500 mm).
+        radius_mm in myograsp::hand::system::MIN_OBJECT_RADIUS_MM..500.0,
+        stiffness in myograsp::hand::system::MIN_OBJECT_STIFFNESS
+            ..=myograsp::hand::system::MAX_OBJECT_STIFFNESS,
         load_g in 0.0f64..400.0,
         seed in any::<u64>(),
     ) {

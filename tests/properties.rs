@@ -7,6 +7,8 @@
 //!   negates and everything else stays; under scaling by 2^k the counts stay, the sum, MAV
 //!   and RMS scale by 2^k and the energy and variance by 4^k (powers of two, so exactly).
 
+use crate::common;
+
 use myograsp::features::{FeatureConfig, FeatureExtractor};
 use myograsp::wavelet::{DwtPlan, Wavelet};
 use ndarray::Array2;
@@ -75,7 +77,7 @@ fn signal(len: std::ops::Range<usize>) -> impl Strategy<Value = Vec<f64>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(common::proptest_config("properties", 64))]
 
     #[test]
     fn one_dwt_level_is_a_direct_convolution(x in signal(24..300), w in 0usize..5) {

@@ -42,6 +42,14 @@ pub enum ObjectChoice {
 /// 4 620 N/m), and at 10 000 N/m the built-in grasps' impact reached 7.4 N.
 pub const MAX_OBJECT_STIFFNESS: f64 = 4000.0;
 
+/// Smallest object radius the simulated hand is given, mm: 8–500 mm kept every limit over
+/// 5 000 random decision sequences; a 3 mm object, which a finger opening from a grasp can
+/// hook, was pressed to 3.58 N against a 3.5 N limit.
+pub const MIN_OBJECT_RADIUS_MM: f64 = 8.0;
+
+/// Softest object the simulated hand is given, N/m (the tested range starts here).
+pub const MIN_OBJECT_STIFFNESS: f64 = 10.0;
+
 impl ObjectChoice {
     /// The default standard object: 20 mm radius, 1 000 N/m.
     pub const STANDARD: ObjectChoice = ObjectChoice::Standard {
@@ -49,7 +57,8 @@ impl ObjectChoice {
         stiffness: 1000.0,
     };
 
-    /// Parses `standard`, `none` or `<radius_mm>,<stiffness_N_per_m>` (stiffness at most
+    /// Parses `standard`, `none` or `<radius_mm>,<stiffness_N_per_m>` (radius from
+    /// [`MIN_OBJECT_RADIUS_MM`] to 500 mm, stiffness from [`MIN_OBJECT_STIFFNESS`] to
     /// [`MAX_OBJECT_STIFFNESS`]).
     pub fn parse(s: &str) -> Result<Self> {
         match s {
@@ -66,6 +75,14 @@ impl ObjectChoice {
                 );
                 if !(r > 0.0 && r < 500.0 && k > 0.0 && k.is_finite()) {
                     return Err(bad());
+                }
+                if r < MIN_OBJECT_RADIUS_MM || k < MIN_OBJECT_STIFFNESS {
+                    return Err(Error::config(
+                        "object",
+                        format!(
+                            "`{s}`: the simulated hand holds its force limits for objects of at least {MIN_OBJECT_RADIUS_MM} mm and {MIN_OBJECT_STIFFNESS} N/m (a 3 mm object opened from was pressed past its limit)"
+                        ),
+                    ));
                 }
                 if k > MAX_OBJECT_STIFFNESS {
                     return Err(Error::config(
