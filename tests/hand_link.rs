@@ -121,7 +121,7 @@ fn hand_over_a_pty_grasps_reports_and_stops() {
 }
 
 proptest! {
-    #![proptest_config(common::proptest_config("hand_link", 400))]
+    #![proptest_config(common::proptest_config("tests/hand_link.proptest-regressions", 400))]
     #[test]
     fn random_bytes_never_panic_and_never_move_a_motor(bytes in proptest::collection::vec(any::<u8>(), 0..80)) {
         let mut split = LineSplitter::default();

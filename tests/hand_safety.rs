@@ -97,7 +97,7 @@ fn mode() -> impl Strategy<Value = ControlMode> {
 }
 
 proptest! {
-    #![proptest_config(common::proptest_config("hand_safety", 48))]
+    #![proptest_config(common::proptest_config("tests/hand_safety.proptest-regressions", 48))]
 
     #[test]
     fn no_fingertip_force_passes_the_limit(

@@ -77,7 +77,7 @@ fn signal(len: std::ops::Range<usize>) -> impl Strategy<Value = Vec<f64>> {
 }
 
 proptest! {
-    #![proptest_config(common::proptest_config("properties", 64))]
+    #![proptest_config(common::proptest_config("tests/properties.proptest-regressions", 64))]
 
     #[test]
     fn one_dwt_level_is_a_direct_convolution(x in signal(24..300), w in 0usize..5) {

@@ -451,14 +451,13 @@ fn plan(
         (true, None) => Some(crate::control::GraspLibrary::builtin().grasp_names()),
     };
     let grasps = GraspTable::resolve(&model.classes, &opts.hand, library.as_deref())?;
-    let calibrations = Calibrations::resolve(
+    let mut calibrations = Calibrations::resolve(
         model,
         opts.calibration,
         opts.subject.as_deref(),
         calibration_data.as_deref(),
         UnknownSubject::Refuse,
     )?;
-    let mut calibrations = calibrations;
     let default_subject = calibrations
         .default_subject()
         .map(str::to_string)

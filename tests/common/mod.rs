@@ -100,19 +100,18 @@ pub fn real_data(path: &str) -> bool {
     false
 }
 
-/// Proptest's configuration for the module in `tests/<name>.rs`: `cases` cases (or
-/// `PROPTEST_CASES`), its failures kept in `tests/<name>.proptest-regressions` and replayed
-/// first. Proptest would look for them beside a crate root; these modules share one.
-pub fn proptest_config(name: &'static str, cases: u32) -> proptest::test_runner::Config {
-    let path: &'static str =
-        Box::leak(format!("tests/{name}.proptest-regressions").into_boxed_str());
+/// Proptest's configuration for a module of this test binary: `cases` cases (or
+/// `PROPTEST_CASES`), its failures kept in `regressions` (its
+/// `tests/<module>.proptest-regressions`) and replayed first. Proptest would look for them
+/// beside a crate root, which these modules share.
+pub fn proptest_config(regressions: &'static str, cases: u32) -> proptest::test_runner::Config {
     proptest::test_runner::Config {
         cases: std::env::var("PROPTEST_CASES")
             .ok()
             .and_then(|v| v.parse().ok())
             .unwrap_or(cases),
         failure_persistence: Some(Box::new(
-            proptest::test_runner::FileFailurePersistence::Direct(path),
+            proptest::test_runner::FileFailurePersistence::Direct(regressions),
         )),
         ..proptest::test_runner::Config::default()
     }
