@@ -16,7 +16,6 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use myograsp::config::Config;
 use myograsp::io::Dataset;
 use myograsp::model::{HandConfig, Smoother, SmoothingConfig};
-use myograsp::signal::Calibration;
 use myograsp::stream::{HandTarget, Input, Speed, StreamOptions};
 use myograsp::train::folds::Folds;
 use myograsp::train::search::{cross_validate, CvProblem};
@@ -43,7 +42,8 @@ fn bench(c: &mut Criterion) {
     };
     let windowing = cfg.signal.windowing(data.fs).expect("windowing");
     let trials: Vec<_> = data.trials.iter().collect();
-    let cal = Calibration::from_trials(&trials, windowing.len).expect("calibration");
+    let cal =
+        myograsp::signal::calibration_from_trials(&trials, windowing.len).expect("calibration");
     let trial = &data.trials[0];
     let n_win = windowing.starts(trial.samples.nrows()).count() as u64;
     let mut buf = cal.buffer(windowing.len);
@@ -55,7 +55,7 @@ fn bench(c: &mut Criterion) {
         |b| {
             b.iter(|| {
                 let mut clipped = 0;
-                for (_, view) in windowing.windows(trial) {
+                for (_, view) in windowing.windows(trial.samples.view()) {
                     cal.condition(view, buf.view_mut()).expect("finite");
                     clipped += usize::from(myograsp::signal::clipped(view, run));
                 }

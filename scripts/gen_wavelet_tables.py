@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Write src/wavelet/tables.rs: the decomposition filters of every supported wavelet,
+"""Write myograsp-core/src/wavelet/tables.rs: the decomposition filters of every supported wavelet,
 copied from PyWavelets (dec_lo and dec_hi both, since a biorthogonal dec_hi cannot be
 derived from its dec_lo). Run from the repository root:
 
@@ -47,7 +47,7 @@ def main():
         out.append(f"        dec_hi: &[{floats(w.dec_hi)}],")
         out.append("    },")
     out.append("];")
-    with open("src/wavelet/tables.rs", "w") as f:
+    with open("myograsp-core/src/wavelet/tables.rs", "w") as f:
         f.write("\n".join(out) + "\n")
     print(f"{len(NAMES)} wavelets written")
 

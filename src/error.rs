@@ -173,3 +173,12 @@ pub fn signal_name(sig: usize) -> String {
         n => format!("signal {n}"),
     }
 }
+
+impl From<myograsp_core::Error> for Error {
+    fn from(e: myograsp_core::Error) -> Self {
+        match e {
+            myograsp_core::Error::Data { context, message } => Error::Data { context, message },
+            myograsp_core::Error::Config { field, message } => Error::Config { field, message },
+        }
+    }
+}

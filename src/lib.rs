@@ -23,14 +23,13 @@ pub mod features;
 pub mod fuzzing;
 pub mod hand;
 pub mod io;
-pub mod isa;
 pub mod metrics;
 pub mod model;
 pub mod record;
-pub mod rng;
 pub mod signal;
 pub mod stream;
 pub mod train;
-pub mod wavelet;
 
 pub use error::{Error, Result};
+// The decision path's lower layers live in the no_std core, shared with the firmware.
+pub use myograsp_core::{isa, rng, wavelet};

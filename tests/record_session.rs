@@ -281,8 +281,7 @@ fn a_session_on_stdin_with_an_mvc_block_writes_both_files_and_they_train() {
     let want = Dataset::load(&mvc, None).unwrap();
     let session: Vec<_> = d.trials.iter().collect();
     let mvc_trials: Vec<_> = want.trials.iter().collect();
-    let cal =
-        myograsp::signal::Calibration::with_mvc_recording(&session, &mvc_trials, 125).unwrap();
+    let cal = myograsp::signal::calibration_with_mvc_recording(&session, &mvc_trials, 125).unwrap();
     let stored: Vec<f64> = model["calibrations"][0]["mvc"]
         .as_array()
         .unwrap()

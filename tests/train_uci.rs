@@ -11,7 +11,8 @@ use linfa_svm::Svm;
 use myograsp::config::Config;
 use myograsp::io::Dataset;
 use myograsp::model::preprocess::Preprocessor;
-use myograsp::model::svm::{FitParams, SvmModel};
+use myograsp::model::svm::FitParams;
+use myograsp::train::fit::fit_svm;
 use myograsp::train::Prepared;
 use myograsp::train::{train, GridConfig, GridPreset, TrainOptions};
 use ndarray::Array1;
@@ -186,7 +187,7 @@ fn smo_agrees_with_linfa_svm_on_one_class_pair() {
     let pre = Preprocessor::fit(x.view(), prep.matrix_rows, &cfg.model).unwrap();
     let z = pre.transform(x.view());
     let (c, gamma) = (8.0, 2f64.powi(-5));
-    let ours = SvmModel::fit(
+    let ours = fit_svm(
         z.view(),
         &y,
         2,

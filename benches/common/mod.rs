@@ -11,7 +11,7 @@ fn female_1() -> Option<(Dataset, Calibration)> {
     let path = Path::new("../shared/datasets/uci-semg-db1/female_1.mat");
     let data = Dataset::load(path, Some(500.0)).ok()?;
     let trials: Vec<_> = data.trials.iter().collect();
-    let cal = Calibration::from_trials(&trials, 125).expect("calibration");
+    let cal = myograsp::signal::calibration_from_trials(&trials, 125).expect("calibration");
     Some((data, cal))
 }
 

@@ -11,7 +11,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::io::Dataset;
 use crate::model::calibrations::{Calibrations, UnknownSubject};
-use crate::model::{CalibrationSource, Decoder, GraspTable, Model, RunPlan};
+use crate::model::{CalibrationSource, Decoder, Model, RunPlan};
 use crate::stream::{self, HandTarget, Input, Speed, StreamOptions, BUDGET_US};
 use crate::train::{train, GridConfig, TrainOptions};
 
@@ -133,14 +133,17 @@ pub fn run(a: BenchArgs) -> Result<()> {
             )?,
             adapt: crate::model::Adaptation::None,
             smoothing: &run_cfg.stream.smoothing(),
-            grasps: GraspTable::resolve(&model.classes, &run_cfg.hand, None)?,
+            grasps: crate::model::grasps::resolve_grasps(&model.classes, &run_cfg.hand, None)?,
         },
     )?;
     let w = model.windowing;
     let windows: Vec<_> = data
         .trials
         .iter()
-        .flat_map(|t| w.windows(t).map(move |(_, v)| (t.subject.as_str(), v)))
+        .flat_map(|t| {
+            w.windows(t.samples.view())
+                .map(move |(_, v)| (t.subject.as_str(), v))
+        })
         .take(a.windows)
         .collect();
     if windows.is_empty() {

@@ -123,7 +123,7 @@ fn quietest_window_mav(data: &crate::io::Dataset, model: &crate::model::Model) -
     let mut buf = cal.buffer(model.windowing.len);
     let mut quietest = f64::INFINITY;
     for t in &data.trials {
-        for (_, w) in model.windowing.windows(t) {
+        for (_, w) in model.windowing.windows(t.samples.view()) {
             cal.condition(w, buf.view_mut())?;
             quietest = quietest.min(buf.iter().map(|v| v.abs()).sum::<f64>() / buf.len() as f64);
         }

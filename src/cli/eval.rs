@@ -17,7 +17,7 @@ use crate::metrics::{
 use crate::model::adapt::AdaptationKind;
 use crate::model::calibrations::{Calibrations, UnknownSubject};
 use crate::model::{
-    Adaptation, CalibrationSource, Decoder, GraspTable, HandConfig, Model, RunPlan, SmoothingConfig,
+    Adaptation, CalibrationSource, Decoder, HandConfig, Model, RunPlan, SmoothingConfig,
 };
 use crate::train::adapt::{adapt_labelled, labelled_trials, LabelledSession};
 use crate::train::KeepTraining;
@@ -249,7 +249,11 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 other => other,
             },
             smoothing: &SmoothingConfig::default(),
-            grasps: GraspTable::resolve(&decider.classes, &HandConfig::default(), None)?,
+            grasps: crate::model::grasps::resolve_grasps(
+                &decider.classes,
+                &HandConfig::default(),
+                None,
+            )?,
         },
     )?;
     let mut pred = vec![0usize; windows.len()];

@@ -179,7 +179,7 @@ impl DataArgs {
 
 /// Parses `--adapt` (`none`, `unsupervised`, `labelled:<k>`) for clap.
 pub fn parse_adaptation(s: &str) -> std::result::Result<crate::model::Adaptation, String> {
-    s.parse().map_err(|e: crate::Error| e.to_string())
+    s.parse().map_err(|e: myograsp_core::Error| e.to_string())
 }
 
 /// Refuses an output path that names one of the inputs (a recording, model or configuration

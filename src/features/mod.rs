@@ -6,39 +6,21 @@
 //! (see [`crate::signal`]) and laid out channel-major: one contiguous row per channel.
 
 mod fuzzyen;
-mod hudgins;
 pub mod registry;
 mod sampen;
-mod stats;
 mod table;
 mod vmath;
-mod wavelet_features;
 
-pub use hudgins::TimeDomain;
-pub use stats::{
-    mav, sum, turning_points, variance, waveform_length, zero_crossings, COUNT_TOLERANCE,
+// The extractors the decision path runs on a microcontroller too live in the core.
+pub use myograsp_core::features::{
+    mav, sum, turning_points, variance, waveform_length, zero_crossings, FeatureExtractor,
+    TimeDomain, WaveletFeatures, A3_FEATURES, COUNT_TOLERANCE,
 };
 pub use table::{FeatureTable, WindowMeta};
-pub use wavelet_features::{WaveletFeatures, A3_FEATURES};
 
-use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-
-/// Computes a fixed-length feature vector from one conditioned window.
-pub trait FeatureExtractor: Send {
-    /// Number of values `extract` writes.
-    fn len(&self) -> usize;
-    /// Whether the extractor produces no values (never true for the built-in sets).
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// Column names, one per value, in output order (e.g. `sym4.ch1.energy`).
-    fn names(&self) -> Vec<String>;
-    /// Fills `out` (length [`Self::len`]) from `window` (channels × samples, rows contiguous).
-    fn extract(&mut self, window: ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()>;
-}
 
 /// Which feature set to compute.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -1177,11 +1177,15 @@ impl super::FeatureExtractor for RegistryFeatures {
         RegistryFeatures::names(self)
     }
 
-    fn extract(&mut self, window: ndarray::ArrayView2<'_, f64>, out: &mut [f64]) -> Result<()> {
-        super::wavelet_features::check_shape(window, self.channels, self.n, out.len(), self.len)?;
-        let data = window
-            .as_slice()
-            .ok_or_else(|| Error::data("features", "window rows are not contiguous"))?;
+    fn extract(
+        &mut self,
+        window: ndarray::ArrayView2<'_, f64>,
+        out: &mut [f64],
+    ) -> myograsp_core::Result<()> {
+        myograsp_core::features::check_shape(window, self.channels, self.n, out.len(), self.len)?;
+        let data = window.as_slice().ok_or_else(|| {
+            myograsp_core::Error::data("features", "window rows are not contiguous")
+        })?;
         self.extract_rows(data, out);
         Ok(())
     }

@@ -123,7 +123,7 @@ impl FeatureTable {
                             Error::data(trial.describe(), "no calibration for this subject")
                         })?;
                     for ((start, view), out) in windowing
-                        .windows(trial)
+                        .windows(trial.samples.view())
                         .zip(block.chunks_exact_mut(width.max(1)))
                     {
                         cal.condition(view, buf.view_mut()).map_err(|e| {

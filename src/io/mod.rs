@@ -251,17 +251,7 @@ fn extension(p: &Path) -> Option<String> {
         .map(|e| e.to_ascii_lowercase())
 }
 
-/// The largest sample magnitude accepted, in the recording's units. It is far above any
-/// amplifier's range (a 24-bit converter counts to 8.4e6; microvolts of sEMG stay below 1e5),
-/// and far enough below f64's range that squares and sums of a window stay finite. Files
-/// with a larger sample are refused, and stream windows holding one are marked invalid.
-pub const MAX_SAMPLE_MAGNITUDE: f64 = 1e12;
-
-/// Whether `v` is a usable sample: finite and within [`MAX_SAMPLE_MAGNITUDE`].
-#[inline]
-pub fn sample_in_range(v: f64) -> bool {
-    v.abs() <= MAX_SAMPLE_MAGNITUDE
-}
+pub use myograsp_core::signal::{sample_in_range, MAX_SAMPLE_MAGNITUDE};
 
 /// Rejects a non-finite sample, or one beyond [`MAX_SAMPLE_MAGNITUDE`],
 /// naming where it is.

@@ -305,7 +305,7 @@ impl Decoder {
                 calibrations,
                 adapt,
                 smoothing: &SmoothingConfig::default(),
-                grasps: GraspTable::resolve(
+                grasps: crate::model::grasps::resolve_grasps(
                     &model.classes,
                     &super::grasps::HandConfig::default(),
                     None,

@@ -238,8 +238,9 @@ impl Model {
         if let Some(t) = &self.training_windows {
             t.validate(extractor.len(), self.classes.len())?;
         }
-        self.classifier
-            .validate(extractor.len(), self.classes.len())
+        Ok(self
+            .classifier
+            .validate(extractor.len(), self.classes.len())?)
     }
 
     /// Checks that recordings (`name` in messages) have this model's channel count and rate.

@@ -2,22 +2,16 @@
 //! calibrated confidence, and the [`Decoder`] that runs one wearer's whole decision path.
 //! Fitting lives in [`crate::train`].
 
-pub mod adapt;
-pub mod aligned;
 pub mod calibrations;
-pub mod classifier;
-pub mod decision;
 pub mod decoder;
 pub mod file;
 pub mod grasps;
-pub mod pca;
-pub mod preprocess;
-pub mod probability;
-pub mod rbf;
 pub mod report;
-pub mod scaler;
-pub mod smoothing;
-pub mod svm;
+
+// The classifier and the steps that run it per window live in the core.
+pub use myograsp_core::model::{
+    adapt, aligned, classifier, decision, pca, preprocess, probability, rbf, scaler, smoothing, svm,
+};
 
 pub use adapt::Adaptation;
 pub use calibrations::{CalibrationSource, Calibrations};

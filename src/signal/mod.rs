@@ -2,7 +2,6 @@
 //! normalisation (both stateless per sample, with values fixed at calibration), and
 //! windowing as views into the recording. See `docs/signal.md`.
 
-use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use serde::{Deserialize, Serialize};
 
 use rayon::prelude::*;
@@ -14,10 +13,11 @@ pub mod filter;
 
 pub use filter::{FilterConfig, FilterDesign, FilterState};
 
-pub use crate::io::{sample_in_range, MAX_SAMPLE_MAGNITUDE};
-
-/// Smallest and largest MVC and offset magnitudes a calibration may hold.
-const MVC_RANGE: (f64, f64) = (1e-12, MAX_SAMPLE_MAGNITUDE);
+// What a decoder runs per window lives in the core, shared with the firmware.
+pub use myograsp_core::signal::{
+    clip_run, clipped, sample_in_range, Calibration, Section, Windowing, CLIP_RUN_S,
+    MAX_SAMPLE_MAGNITUDE,
+};
 
 /// Signal settings (TOML section `[signal]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -127,146 +127,33 @@ fn ms_to_samples(ms: f64, fs: f64, field: &str) -> Result<usize> {
     Ok(n as usize)
 }
 
-/// Window length and increment in samples.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Windowing {
-    /// Samples per window.
-    pub len: usize,
-    /// Samples between window starts.
-    pub inc: usize,
+/// Offset = per-channel mean of every sample of `trials`; MVC = peak of the
+/// `rms_window`-sample moving RMS of the offset-removed trials (step one sample,
+/// within each trial; a trial shorter than the window contributes its whole RMS).
+pub fn calibration_from_trials(trials: &[&Trial], rms_window: usize) -> Result<Calibration> {
+    let offset = channel_means(trials)?;
+    let mvc = peak_moving_rms(trials, &offset, rms_window)?;
+    Ok(Calibration { offset, mvc })
 }
 
-impl Windowing {
-    /// Start samples of the windows of an `n`-sample trial: 0, inc, 2·inc, … while the
-    /// window fits.
-    pub fn starts(&self, n: usize) -> impl Iterator<Item = usize> {
-        let (len, inc) = (self.len, self.inc);
-        (0..)
-            .map(move |k| k * inc)
-            .take_while(move |s| s + len <= n)
-    }
-
-    /// The windows of `trial` as (start sample, samples × channels view); no copy.
-    pub fn windows<'a>(
-        &self,
-        trial: &'a Trial,
-    ) -> impl Iterator<Item = (usize, ArrayView2<'a, f64>)> + 'a {
-        let len = self.len;
-        self.starts(trial.samples.nrows())
-            .map(move |s| (s, trial.samples.slice(ndarray::s![s..s + len, ..])))
-    }
+/// No offset (amplitude envelopes): MVC = peak of the `rms_window`-sample moving RMS of
+/// the trials as recorded.
+pub fn calibration_without_offset(trials: &[&Trial], rms_window: usize) -> Result<Calibration> {
+    let offset = vec![0.0; channel_means(trials)?.len()];
+    let mvc = peak_moving_rms(trials, &offset, rms_window)?;
+    Ok(Calibration { offset, mvc })
 }
 
-/// A subject's calibration: per-channel DC offset and MVC, stored with the model and used
-/// unchanged when streaming.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Calibration {
-    /// Subtracted from each channel.
-    pub offset: Vec<f64>,
-    /// Each offset-removed channel is divided by this.
-    pub mvc: Vec<f64>,
-}
-
-impl Calibration {
-    /// Offset = per-channel mean of every sample of `trials`; MVC = peak of the
-    /// `rms_window`-sample moving RMS of the offset-removed trials (step one sample,
-    /// within each trial; a trial shorter than the window contributes its whole RMS).
-    pub fn from_trials(trials: &[&Trial], rms_window: usize) -> Result<Self> {
-        let offset = channel_means(trials)?;
-        let mvc = peak_moving_rms(trials, &offset, rms_window)?;
-        Ok(Calibration { offset, mvc })
-    }
-
-    /// No offset (amplitude envelopes): MVC = peak of the `rms_window`-sample moving RMS of
-    /// the trials as recorded.
-    pub fn without_offset(trials: &[&Trial], rms_window: usize) -> Result<Self> {
-        let offset = vec![0.0; channel_means(trials)?.len()];
-        let mvc = peak_moving_rms(trials, &offset, rms_window)?;
-        Ok(Calibration { offset, mvc })
-    }
-
-    /// Offset from `trials` as in [`Self::from_trials`], MVC from a separate calibration
-    /// recording (`mvc_trials`, offset-removed with the same offset).
-    pub fn with_mvc_recording(
-        trials: &[&Trial],
-        mvc_trials: &[&Trial],
-        rms_window: usize,
-    ) -> Result<Self> {
-        let offset = channel_means(trials)?;
-        let mvc = peak_moving_rms(mvc_trials, &offset, rms_window)?;
-        Ok(Calibration { offset, mvc })
-    }
-
-    /// Number of channels.
-    pub fn channels(&self) -> usize {
-        self.offset.len()
-    }
-
-    /// Checks that the calibration fits `channels` channels and holds usable values.
-    pub fn validate(&self, channels: usize) -> Result<()> {
-        if self.offset.len() != channels || self.mvc.len() != channels {
-            return Err(Error::data(
-                "calibration",
-                format!(
-                    "{} offsets and {} MVC values for {channels} channels",
-                    self.offset.len(),
-                    self.mvc.len()
-                ),
-            ));
-        }
-        for (c, (&o, &m)) in self.offset.iter().zip(&self.mvc).enumerate() {
-            if !(sample_in_range(o) && m >= MVC_RANGE.0 && m <= MVC_RANGE.1) {
-                return Err(Error::data(
-                    format!("calibration, channel {}", c + 1),
-                    format!(
-                        "offset {o}, MVC {m}: the MVC must be within {:e}..={:e} and the offset within ±{:e}",
-                        MVC_RANGE.0, MVC_RANGE.1, MAX_SAMPLE_MAGNITUDE
-                    ),
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    /// Conditions a raw window (samples × channels) into `out` (channels × samples, rows
-    /// contiguous): (x − offset) / MVC. Allocates nothing; rejects non-finite samples.
-    pub fn condition(
-        &self,
-        raw: ArrayView2<'_, f64>,
-        mut out: ArrayViewMut2<'_, f64>,
-    ) -> Result<()> {
-        let (n, ch) = raw.dim();
-        if ch != self.offset.len() || out.dim() != (ch, n) {
-            return Err(Error::data(
-                "conditioning",
-                format!(
-                    "window of {ch} channels × {n} samples, calibration for {} channels, output {:?}",
-                    self.offset.len(),
-                    out.dim()
-                ),
-            ));
-        }
-        for c in 0..ch {
-            let (o, inv) = (self.offset[c], 1.0 / self.mvc[c]);
-            let src = raw.column(c);
-            let mut dst = out.row_mut(c);
-            for (d, &x) in dst.iter_mut().zip(src.iter()) {
-                if !sample_in_range(x) {
-                    return Err(Error::data(
-                        format!("conditioning, channel {}", c + 1),
-                        format!("sample is {x}: not finite or beyond ±{MAX_SAMPLE_MAGNITUDE:e}"),
-                    ));
-                }
-                *d = (x - o) * inv;
-            }
-        }
-        Ok(())
-    }
-
-    /// A channels × `len` buffer for [`Self::condition`].
-    pub fn buffer(&self, len: usize) -> Array2<f64> {
-        Array2::zeros((self.offset.len(), len))
-    }
+/// Offset from `trials` as in [`calibration_from_trials`], MVC from a separate calibration
+/// recording (`mvc_trials`, offset-removed with the same offset).
+pub fn calibration_with_mvc_recording(
+    trials: &[&Trial],
+    mvc_trials: &[&Trial],
+    rms_window: usize,
+) -> Result<Calibration> {
+    let offset = channel_means(trials)?;
+    let mvc = peak_moving_rms(mvc_trials, &offset, rms_window)?;
+    Ok(Calibration { offset, mvc })
 }
 
 /// Whether to remove the channel offset: `[signal] remove_offset` when set, otherwise
@@ -311,8 +198,8 @@ pub fn calibrate_subjects(
                 .collect();
             let cal =
                 match &mvc_data {
-                    None if !remove => Calibration::without_offset(&trials, window)?,
-                    None => Calibration::from_trials(&trials, window)?,
+                    None if !remove => calibration_without_offset(&trials, window)?,
+                    None => calibration_from_trials(&trials, window)?,
                     Some(m) => {
                         let mvc: Vec<&Trial> =
                             m.trials.iter().filter(|t| t.subject == subject).collect();
@@ -322,7 +209,7 @@ pub fn calibrate_subjects(
                         format!("the calibration recording holds no trials of subject `{subject}`"),
                     ));
                         }
-                        let mut c = Calibration::with_mvc_recording(&trials, &mvc, window)?;
+                        let mut c = calibration_with_mvc_recording(&trials, &mvc, window)?;
                         if !remove {
                             let zero = vec![0.0; c.offset.len()];
                             c = Calibration {
@@ -412,30 +299,6 @@ fn peak_moving_rms(trials: &[&Trial], offset: &[f64], window: usize) -> Result<V
     Ok(peak)
 }
 
-/// Shortest flat top that counts as clipping, s: a run of samples at a channel's largest
-/// magnitude in the window this long (at least 4 samples) means the amplifier or converter
-/// saturated, or the channel is stuck. Measured on UCI DB1 (43 200 channel-windows of
-/// 250 ms at 500 Hz): no run of 4 at the peak; 6 runs of 3.
-pub const CLIP_RUN_S: f64 = 0.008;
-
-/// Samples in a [`CLIP_RUN_S`] run at `fs` (at least 4).
-pub fn clip_run(fs: f64) -> usize {
-    ((CLIP_RUN_S * fs).round() as usize).max(4)
-}
-
-/// Whether a raw window (samples × channels) is clipped on any channel: `run` or more
-/// consecutive samples at that channel's largest magnitude. Allocates nothing.
-pub fn clipped(raw: ndarray::ArrayView2<f64>, run: usize) -> bool {
-    raw.columns().into_iter().any(|col| {
-        let peak = col.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let mut n = 0usize;
-        col.iter().any(|x| {
-            n = if x.abs() == peak { n + 1 } else { 0 };
-            n >= run
-        })
-    })
-}
-
 /// `[low, high]` and nothing more: serde's fixed-size arrays take a longer TOML array and
 /// drop the rest, so a third edge would pass unseen.
 fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
@@ -453,7 +316,7 @@ fn exactly_two<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ndarray::array;
+    use ndarray::{array, Array2};
     use std::path::PathBuf;
 
     fn trial(samples: Array2<f64>) -> Trial {
@@ -512,7 +375,7 @@ mod tests {
             .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0 + (i as f64 / 300.0))
             .collect();
         let t = trial(Array2::from_shape_vec((n, 1), x.clone()).unwrap());
-        let cal = Calibration::from_trials(&[&t], 125).unwrap();
+        let cal = calibration_from_trials(&[&t], 125).unwrap();
         let mean = x.iter().sum::<f64>() / n as f64;
         let brute = (0..=n - 125)
             .map(|s| {
@@ -541,7 +404,7 @@ mod tests {
         let bad = array![[f64::NAN, 3.0], [1.0, -1.0]];
         assert!(cal.condition(bad.view(), out.view_mut()).is_err());
         let flat = trial(Array2::zeros((10, 1)));
-        let err = Calibration::from_trials(&[&flat], 4)
+        let err = calibration_from_trials(&[&flat], 4)
             .unwrap_err()
             .to_string();
         assert!(err.contains("flat"), "{err}");

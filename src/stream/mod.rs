@@ -25,7 +25,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::model::calibrations::{Calibrations, UnknownSubject};
 use crate::model::decoder::Steps;
-use crate::model::{Adaptation, CalibrationSource, Decoder, GraspTable, Model, RunPlan};
+use crate::model::{Adaptation, CalibrationSource, Decoder, Model, RunPlan};
 use outputs::{Outputs, Timing};
 use stages::{stage_err, DecisionMsg, FeatureMsg, StageEnd, StageResult, WindowMsg};
 
@@ -450,7 +450,8 @@ fn plan(
         (true, Some(l)) => Some(l.grasp_names()),
         (true, None) => Some(crate::control::GraspLibrary::builtin().grasp_names()),
     };
-    let grasps = GraspTable::resolve(&model.classes, &opts.hand, library.as_deref())?;
+    let grasps =
+        crate::model::grasps::resolve_grasps(&model.classes, &opts.hand, library.as_deref())?;
     let mut calibrations = Calibrations::resolve(
         model,
         opts.calibration,

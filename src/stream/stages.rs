@@ -32,6 +32,12 @@ impl From<Error> for StageEnd {
     }
 }
 
+impl From<myograsp_core::Error> for StageEnd {
+    fn from(e: myograsp_core::Error) -> Self {
+        StageEnd::Failed(e.into())
+    }
+}
+
 /// A stage's result.
 pub type StageResult<T = ()> = std::result::Result<T, StageEnd>;
 

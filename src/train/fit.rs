@@ -99,61 +99,64 @@ pub fn max_iter(n: usize) -> usize {
     (100 * n).max(10_000_000)
 }
 
-impl SvmModel {
-    /// Fits all class pairs on `x` (windows × dim) with labels `y` in 0..classes.
-    pub fn fit(x: ArrayView2<'_, f64>, y: &[usize], classes: usize, p: FitParams) -> Result<Self> {
-        Self::fit_with_rows(x, y, classes, p).map(|(m, _)| m)
-    }
+/// Fits an SVM on all class pairs of `x` (windows × dim) with labels `y` in 0..classes.
+pub fn fit_svm(
+    x: ArrayView2<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    p: FitParams,
+) -> Result<SvmModel> {
+    fit_svm_with_rows(x, y, classes, p).map(|(m, _)| m)
+}
 
-    /// As [`Self::fit`], also returning the row of `x` each pooled support vector came from.
-    pub fn fit_with_rows(
-        x: ArrayView2<'_, f64>,
-        y: &[usize],
-        classes: usize,
-        p: FitParams,
-    ) -> Result<(Self, Vec<usize>)> {
-        let n = x.nrows();
-        if n != y.len() {
+/// As [`fit_svm`], also returning the row of `x` each pooled support vector came from.
+pub fn fit_svm_with_rows(
+    x: ArrayView2<'_, f64>,
+    y: &[usize],
+    classes: usize,
+    p: FitParams,
+) -> Result<(SvmModel, Vec<usize>)> {
+    let n = x.nrows();
+    if n != y.len() {
+        return Err(Error::data(
+            "SVM fit",
+            format!("{n} windows but {} labels", y.len()),
+        ));
+    }
+    for c in 0..classes {
+        if !y.contains(&c) {
             return Err(Error::data(
                 "SVM fit",
-                format!("{n} windows but {} labels", y.len()),
+                format!("class {c} has no training windows"),
             ));
         }
-        for c in 0..classes {
-            if !y.contains(&c) {
-                return Err(Error::data(
-                    "SVM fit",
-                    format!("class {c} has no training windows"),
-                ));
-            }
-        }
-        let rows = row_slices(x, "SVM fit")?;
-        let pairs = class_pairs(classes);
-        let solved: Vec<SolvedPair> = pairs
-            .par_iter()
-            .map(|&(a, b)| {
-                let (idx, sign) = pair_problem(y, a, b);
-                let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| rows[s]).collect();
-                let k = DenseKernel::rbf(&pair_rows, p.gamma);
-                let sol = smo::solve(
-                    &k,
-                    &sign,
-                    SmoParams {
-                        c: p.c,
-                        eps: p.eps,
-                        max_iter: max_iter(idx.len()),
-                        shrinking: true,
-                        newton: true,
-                    },
-                    None,
-                );
-                let (sv, coef): (Vec<usize>, Vec<f64>) =
-                    support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
-                (a, b, sv, coef, sol.rho)
-            })
-            .collect();
-        Ok(pool(solved, &rows, classes, p.c, p.gamma))
     }
+    let rows = row_slices(x, "SVM fit")?;
+    let pairs = class_pairs(classes);
+    let solved: Vec<SolvedPair> = pairs
+        .par_iter()
+        .map(|&(a, b)| {
+            let (idx, sign) = pair_problem(y, a, b);
+            let pair_rows: Vec<&[f64]> = idx.iter().map(|&s| rows[s]).collect();
+            let k = DenseKernel::rbf(&pair_rows, p.gamma);
+            let sol = smo::solve(
+                &k,
+                &sign,
+                SmoParams {
+                    c: p.c,
+                    eps: p.eps,
+                    max_iter: max_iter(idx.len()),
+                    shrinking: true,
+                    newton: true,
+                },
+                None,
+            );
+            let (sv, coef): (Vec<usize>, Vec<f64>) =
+                support_of(&sol.alpha, &idx, &sign).into_iter().unzip();
+            (a, b, sv, coef, sol.rho)
+        })
+        .collect();
+    Ok(pool(solved, &rows, classes, p.c, p.gamma))
 }
 
 /// Fits scaler, reduction and SVM at `point` on the windows in `rows` (all when `None`).
@@ -210,7 +213,7 @@ pub fn fit_on(
 ) -> Result<(Classifier, Vec<usize>)> {
     let preprocess = Preprocessor::fit(x, spec.matrix_rows, spec.preprocess)?;
     let z = preprocess.transform(x);
-    let (svm, sv_rows) = SvmModel::fit_with_rows(z.view(), y, spec.classes, spec.svm)?;
+    let (svm, sv_rows) = fit_svm_with_rows(z.view(), y, spec.classes, spec.svm)?;
     Ok((
         Classifier {
             preprocess,
@@ -400,6 +403,101 @@ pub fn fit_sigmoid(dec: &[f64], pos: &[bool]) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::isa::Isa;
+    use crate::rng::Rng;
+
+    /// Three Gaussian-ish clusters in 6 dimensions.
+    fn problem(rng: &mut Rng) -> (ndarray::Array2<f64>, Vec<usize>) {
+        let (n, dim) = (150, 6);
+        let y: Vec<usize> = (0..n).map(|i| i % 3).collect();
+        let x = ndarray::Array2::from_shape_fn((n, dim), |(i, j)| {
+            (if j == y[i] { 1.5 } else { 0.0 }) + rng.normal()
+        });
+        (x, y)
+    }
+
+    #[test]
+    fn fast_prediction_agrees_with_the_direct_formula() {
+        let mut rng = Rng::new(7);
+        let (x, y) = problem(&mut rng);
+        let p = FitParams {
+            c: 4.0,
+            gamma: 0.3,
+            eps: 1e-3,
+        };
+        let model = fit_svm(x.view(), &y, 3, p).unwrap();
+        let mut checked = 0;
+        for _ in 0..500 {
+            let q: Vec<f64> = (0..6).map(|_| 2.0 * rng.normal()).collect();
+            let d = model.decision_values(&q);
+            // f32 distances move a decision value by far less than this.
+            if d.iter().all(|v| v.abs() > 1e-6) {
+                for isa in Isa::available() {
+                    let mut compiled = model.compile_for(isa);
+                    let class = compiled.predict(&q);
+                    assert_eq!(class, model.vote(&d), "{isa:?}, {q:?}");
+                    for (fast, direct) in compiled.decisions().iter().zip(&d) {
+                        assert!((fast - direct).abs() < 1e-6, "{isa:?}: {fast} vs {direct}");
+                    }
+                    // From distances computed apart: the same class and decisions to the bit.
+                    let decisions = compiled.decisions().to_vec();
+                    let svs = crate::model::rbf::Blocked::new(&model.support_vectors, 6);
+                    let mut dist = vec![0f32; model.support_count()];
+                    crate::model::rbf::distance_row_with(compiled.isa(), &q, &svs, &mut dist);
+                    assert_eq!(compiled.predict_from_distances(|s| dist[s]), class);
+                    assert_eq!(
+                        compiled
+                            .decisions()
+                            .iter()
+                            .map(|v| v.to_bits())
+                            .collect::<Vec<_>>(),
+                        decisions.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        "{isa:?}"
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 490, "only {checked} queries had clear margins");
+    }
+
+    #[test]
+    fn inputs_predicted_in_groups_get_what_each_gets_alone() {
+        let mut rng = Rng::new(5);
+        let (x, y) = problem(&mut rng);
+        let p = FitParams {
+            c: 2.0,
+            gamma: 0.2,
+            eps: 1e-3,
+        };
+        let model = fit_svm(x.view(), &y, 3, p).unwrap();
+        // Two full groups and a part of one.
+        let count = 2 * crate::model::rbf::ROWS_AT_ONCE + 5;
+        let xs: Vec<f64> = (0..count * 6).map(|_| 2.0 * rng.normal()).collect();
+        for isa in Isa::available() {
+            let mut alone = model.compile_for(isa);
+            let want: Vec<(usize, Vec<u64>)> = xs
+                .chunks_exact(6)
+                .map(|q| {
+                    let class = alone.predict(q);
+                    (
+                        class,
+                        alone.decisions().iter().map(|v| v.to_bits()).collect(),
+                    )
+                })
+                .collect();
+            let mut grouped = model.compile_for(isa);
+            let mut got = Vec::new();
+            grouped.predict_each(&xs, |i, class, d| {
+                got.push((i, class, d.iter().map(|v| v.to_bits()).collect::<Vec<_>>()))
+            });
+            assert_eq!(got.len(), count, "{isa:?}: one call per input");
+            for (i, (at, class, d)) in got.into_iter().enumerate() {
+                assert_eq!(at, i, "{isa:?}: in order");
+                assert_eq!((class, d), want[i].clone(), "{isa:?}: input {i}");
+            }
+        }
+    }
 
     #[test]
     fn a_sigmoid_fits_separable_and_noisy_values() {

@@ -1,4 +1,4 @@
-"""Golden values for src/model/probability.rs from independent references.
+"""Golden values for myograsp-core/src/model/probability.rs from independent references.
 
 - Platt sigmoids: scikit-learn's `_sigmoid_calibration` (the same objective and Platt's
   prior-corrected targets as libsvm, minimised with L-BFGS instead of Newton's method).

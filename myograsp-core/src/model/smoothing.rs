@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// Smoothing settings (TOML `[stream]`). Every stage is off by default: each trades latency
 /// or sensitivity for stability, and that trade belongs to the person fitting the hand.
@@ -129,6 +130,8 @@ impl Smoother {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn vote_reject_rest() {

@@ -1,14 +1,15 @@
 //! How a model meets a new session (`--adapt`): `none` keeps it as stored; `unsupervised`
 //! tracks the session's feature statistics causally (a window is decided before it is learnt
 //! from), here; `labelled:k` refits the classifier on the first k repetitions of each class
-//! ([`crate::train::adapt`]). See `docs/cross-session.md`.
+//! (`myograsp::train::adapt`). See `docs/cross-session.md`.
 
-use std::str::FromStr;
+use core::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
 use super::scaler::Scaler;
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// How a model meets a new session.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -45,8 +46,8 @@ impl AdaptationKind {
     }
 }
 
-impl std::fmt::Display for AdaptationKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Display for AdaptationKind {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(self.as_str())
     }
 }
@@ -165,6 +166,8 @@ pub struct AdaptationRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn adaptation_names_parse() {

@@ -6,6 +6,7 @@ use ndarray::ArrayView2;
 
 use super::{stats, FeatureExtractor};
 use crate::error::{Error, Result};
+use crate::prelude::*;
 use crate::wavelet::{DwtPlan, Wavelet};
 
 /// Names of the seven approximation features, in output order.
@@ -105,7 +106,7 @@ fn not_contiguous() -> Error {
 }
 
 /// Shared argument check of the built-in extractors.
-pub(super) fn check_shape(
+pub fn check_shape(
     window: ArrayView2<'_, f64>,
     channels: usize,
     window_len: usize,

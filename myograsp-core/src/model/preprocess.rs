@@ -52,6 +52,7 @@ pub struct Preprocessor {
 
 impl Preprocessor {
     /// Fits on training rows `x`; `rows` is the number of wavelets of the feature matrix.
+    #[cfg(feature = "std")]
     pub fn fit(x: ArrayView2<'_, f64>, rows: usize, cfg: &PreprocessConfig) -> Result<Self> {
         let scaler = Scaler::fit(x)?;
         let z = scaler.transform(x);

@@ -7,6 +7,7 @@
 
 use super::svm::PairMachine;
 use crate::isa::Isa;
+use crate::prelude::*;
 
 /// One machine's slices of [`PairSums`]'s arrays.
 #[derive(Clone, Debug)]
@@ -139,6 +140,8 @@ impl PairSums {
     /// If `kernel4` is shorter than 4 × [`Self::kernel_len`] or `out` than 4 × [`Self::len`].
     pub fn decisions_of_four(&self, isa: Isa, kernel4: &[f32], out: &mut [f64]) -> bool {
         assert!(kernel4.len() >= 4 * self.kernel_len() && out.len() >= 4 * self.machines.len());
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = isa;
         #[cfg(target_arch = "x86_64")]
         if Self::has_four(isa) {
             // SAFETY: the CPU has AVX2 and FMA (`or_portable` kept the variant), and every
@@ -152,7 +155,7 @@ impl PairSums {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn four_avx2(&self, kernel4: &[f32], out: &mut [f64]) {
-        use std::arch::x86_64::*;
+        use core::arch::x86_64::*;
         let bound = _mm256_set1_pd(self.bound);
         for (m, o) in self.machines.iter().zip(out.chunks_exact_mut(4)) {
             let up = sum_of_four::<false>(&self.index[m.upper.0..m.upper.1], &[], kernel4);
@@ -294,7 +297,7 @@ struct Avx2Gather;
 impl Gather for Avx2Gather {
     #[inline(always)]
     unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
-        use std::arch::x86_64::*;
+        use core::arch::x86_64::*;
         let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
         let body = idx.len() / 8 * 8;
         let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
@@ -330,8 +333,8 @@ unsafe fn sum_of_four<const WEIGHTED: bool>(
     idx: &[u32],
     coef: &[f64],
     kernel4: &[f32],
-) -> std::arch::x86_64::__m256d {
-    use std::arch::x86_64::*;
+) -> core::arch::x86_64::__m256d {
+    use core::arch::x86_64::*;
     let mut acc = [_mm256_setzero_pd(); 8];
     let body = idx.len() / 8 * 8;
     let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel4.as_ptr());
@@ -377,7 +380,7 @@ struct Avx512;
 impl Gather for Avx512 {
     #[inline(always)]
     unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
-        use std::arch::x86_64::*;
+        use core::arch::x86_64::*;
         let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
         let body = idx.len() / 16 * 16;
         let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
@@ -402,6 +405,8 @@ impl Gather for Avx512 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     use crate::rng::Rng;
 
     /// Direct sums in `f64`, in the machines' own order.

@@ -2,6 +2,7 @@
 
 use super::{coeff_len, Wavelet};
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// A multi-level DWT for one signal length, wavelet and level, with all buffers owned.
 ///
@@ -244,6 +245,9 @@ fn convolve_down(
     filt_rev: &[f64],
     out: &mut [f64],
 ) {
+    // The lanes exist only on x86-64 (`DwtPlan::new` sets `lanes` only there).
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = lanes;
     macro_rules! fixed {
         ($t:literal) => {{
             #[cfg(target_arch = "x86_64")]
@@ -314,6 +318,7 @@ unsafe fn convolve_pair_avx2<const T: usize>(
 
 /// The lane path of [`convolve_fixed`] for two filters at once: each output's products
 /// added in the same order as there.
+#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn convolve_pair<const T: usize>(
     even: &[f64],
@@ -327,7 +332,7 @@ fn convolve_pair<const T: usize>(
     let [lo, hi] = out;
     let len = lo.len();
     let last = len - OUT_LANES;
-    for k0 in (0..last).step_by(OUT_LANES).chain(std::iter::once(last)) {
+    for k0 in (0..last).step_by(OUT_LANES).chain(core::iter::once(last)) {
         let e = &even[k0..k0 + OUT_LANES + T / 2];
         let o = &odd[k0..k0 + OUT_LANES + T / 2 - 1];
         let mut acc = [0.0f64; OUT_LANES];
@@ -397,7 +402,7 @@ fn convolve_fixed<const T: usize>(
     // start every OUT_LANES outputs; the last one ends at the last output, overlapping the
     // block before it (which computes the shared outputs identically).
     let last = len - OUT_LANES;
-    for k0 in (0..last).step_by(OUT_LANES).chain(std::iter::once(last)) {
+    for k0 in (0..last).step_by(OUT_LANES).chain(core::iter::once(last)) {
         // The block's inputs, sliced once so that every index below is a constant offset.
         let e = &even[k0..k0 + OUT_LANES + T / 2];
         let o = &odd[k0..k0 + OUT_LANES + T / 2 - 1];
@@ -432,6 +437,8 @@ fn deinterleave(ext: &[f64], even: &mut [f64], odd: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     /// Direct evaluation of the definition, with the mirror computed per tap.
     fn naive_level(x: &[f64], h: &[f64]) -> Vec<f64> {

@@ -7,6 +7,9 @@
 
 use super::aligned::AlignedF32;
 use crate::isa::Isa;
+// libm's `mul_add` without std; std's own with it.
+#[allow(unused_imports)]
+use crate::math::Float as _;
 
 /// e^x in `f32` for x ≤ 0: within 1.5e-7 relative of the exact value above −87 (see the
 /// tests), 0 below −87, where e^x < 1.7e-38 and cannot change a decision value. (The input
@@ -15,7 +18,7 @@ use crate::isa::Isa;
 /// degree-7 Taylor polynomial (truncation below 6e-9), 2ⁿ written into the exponent bits.
 #[inline(always)]
 fn exp_nonpositive<const FMA: bool>(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LOG2E: f32 = core::f32::consts::LOG2_E;
     // ln 2 split so that n·LN2_HI is exact for |n| < 2^9.
     const LN2_HI: f32 = 0.693_145_75; // 0x3f31_7200: nine trailing zero bits
     const LN2_LO: f32 = 1.428_606_8e-6;
@@ -172,7 +175,7 @@ fn block_distances<const FMA: bool>(x: &[f64], block: &[f32]) -> [f32; LANES] {
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn block_distances_avx2(x: &[f64], block: &[f32]) -> [f32; LANES] {
-    use std::arch::x86_64::*;
+    use core::arch::x86_64::*;
     let dim = x.len();
     assert!(
         block.len() >= dim * LANES,
@@ -444,6 +447,8 @@ pub fn kernel_rows_from(
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn exp_is_within_its_stated_error_over_the_whole_range() {
@@ -455,7 +460,7 @@ mod tests {
                 worst = worst.max(((f64::from(got) - want) / want).abs());
             }
         }
-        println!("worst relative error of the f32 exp: {worst:e}");
+        std::println!("worst relative error of the f32 exp: {worst:e}");
         assert!(worst < 1.5e-7, "worst relative error {worst:e}");
         for exp in [exp_nonpositive::<false>, exp_nonpositive::<true>] {
             assert_eq!(exp(0.0), 1.0);

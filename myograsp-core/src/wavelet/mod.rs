@@ -10,6 +10,7 @@ mod tables;
 pub use dwt::DwtPlan;
 
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// A mother wavelet's analysis (decomposition) filter pair.
 #[derive(Clone, Copy, Debug)]

@@ -10,6 +10,7 @@ use super::rbf::ROWS_AT_ONCE;
 use super::svm::{CompiledSvm, SvmModel};
 use crate::error::{Error, Result};
 use crate::isa::Isa;
+use crate::prelude::*;
 
 /// Scaler → reduction → SVM.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -134,7 +135,7 @@ impl CompiledClassifier {
 
     /// The class of a raw feature vector (left unchanged).
     pub fn predict_row(&mut self, features: &[f64]) -> usize {
-        let mut buf = std::mem::take(&mut self.scratch);
+        let mut buf = core::mem::take(&mut self.scratch);
         buf.copy_from_slice(features);
         let class = self.predict(&mut buf);
         self.scratch = buf;
@@ -192,7 +193,7 @@ impl CompiledClassifier {
             // Nothing to group (a model `validate` rejects): one at a time.
             for (i, row) in x.rows().into_iter().enumerate() {
                 self.scratch.iter_mut().zip(row).for_each(|(s, &v)| *s = v);
-                let mut buf = std::mem::take(&mut self.scratch);
+                let mut buf = core::mem::take(&mut self.scratch);
                 let class = self.predict(&mut buf);
                 self.scratch = buf;
                 each(i, class, self.svm.decisions());

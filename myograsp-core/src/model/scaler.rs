@@ -1,9 +1,11 @@
 //! Z-scoring, fitted on training windows only.
 
-use ndarray::{Array2, ArrayView2, Axis};
+use ndarray::{Array2, ArrayView2};
 use serde::{Deserialize, Serialize};
 
+#[cfg(feature = "std")]
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// Per-feature mean and standard deviation; a constant feature gets scale 1.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -15,14 +17,18 @@ pub struct Scaler {
 }
 
 impl Scaler {
-    /// Fits on the rows of `x` (windows × features).
+    /// Fits on the rows of `x` (windows × features). Host only (the `std` feature).
+    #[cfg(feature = "std")]
     pub fn fit(x: ArrayView2<'_, f64>) -> Result<Self> {
         if x.nrows() == 0 {
             return Err(Error::data("scaler", "no training windows"));
         }
-        let mean = x.mean_axis(Axis(0)).map(|m| m.to_vec()).unwrap_or_default();
+        let mean = x
+            .mean_axis(ndarray::Axis(0))
+            .map(|m| m.to_vec())
+            .unwrap_or_default();
         let scale = x
-            .std_axis(Axis(0), 0.0)
+            .std_axis(ndarray::Axis(0), 0.0)
             .iter()
             .map(|&s| if s > 1e-12 && s.is_finite() { s } else { 1.0 })
             .collect();

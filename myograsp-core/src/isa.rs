@@ -3,7 +3,10 @@
 //! counts) are compiled for, chosen at run time: the same source compiled once per set, and
 //! the widest the CPU has is used. This is the one place the CPU is asked. Tests and
 //! benchmarks can ask for each set by name, so every compiled variant is checked on a
-//! machine that has it.
+//! machine that has it. Detection needs the `std` feature; without it (a
+//! microcontroller) only [`Isa::Portable`] is supported.
+
+use alloc::vec::Vec;
 
 /// One compiled variant of the hot loops.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,19 +35,19 @@ impl Isa {
     pub fn supported(self) -> bool {
         match self {
             Isa::Portable => true,
-            #[cfg(target_arch = "x86_64")]
+            #[cfg(all(target_arch = "x86_64", feature = "std"))]
             Isa::Avx2Fma => {
                 std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma")
             }
-            #[cfg(target_arch = "x86_64")]
+            #[cfg(all(target_arch = "x86_64", feature = "std"))]
             Isa::Avx512 => {
                 std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512vl")
                     && std::arch::is_x86_feature_detected!("avx2")
                     && std::arch::is_x86_feature_detected!("fma")
             }
-            #[cfg(not(target_arch = "x86_64"))]
+            #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
             _ => false,
         }
     }
@@ -68,9 +71,9 @@ impl Isa {
 
     /// Whether this CPU counts the bits of a word in one instruction (`popcnt`).
     pub fn has_popcnt() -> bool {
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", feature = "std"))]
         return std::arch::is_x86_feature_detected!("popcnt");
-        #[cfg(not(target_arch = "x86_64"))]
+        #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
         false
     }
 
@@ -92,6 +95,8 @@ impl Isa {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn the_detected_set_is_supported_and_listed() {

@@ -6,9 +6,9 @@
 //! whether prediction took 58 or 89 µs (`docs/architecture.md`). Elsewhere, or with huge pages
 //! disabled, it is an ordinary 64-byte-aligned buffer.
 
-use std::alloc::{self, Layout};
-use std::ops::{Deref, DerefMut};
-use std::ptr::NonNull;
+use ::alloc::alloc::{self, Layout};
+use core::ops::{Deref, DerefMut};
+use core::ptr::NonNull;
 
 /// Buffers at least this large get huge-page alignment and advice.
 const HUGE_FROM: usize = 1 << 20;
@@ -67,7 +67,7 @@ impl AlignedF32 {
         }
         // SAFETY: the allocation holds at least `len` f32 and is suitably aligned; zero bits
         // are a valid f32. Writing now, after the advice, is what faults the pages in.
-        unsafe { std::ptr::write_bytes(ptr.as_ptr(), 0, len) };
+        unsafe { core::ptr::write_bytes(ptr.as_ptr(), 0, len) };
         AlignedF32 {
             ptr,
             len,
@@ -81,14 +81,14 @@ impl Deref for AlignedF32 {
     fn deref(&self) -> &[f32] {
         // SAFETY: `ptr` points to `len` initialised f32 owned by `self` (or is dangling with
         // `len` 0, which `from_raw_parts` allows).
-        unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
+        unsafe { core::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
     }
 }
 
 impl DerefMut for AlignedF32 {
     fn deref_mut(&mut self) -> &mut [f32] {
         // SAFETY: as in `deref`, and `&mut self` makes the access unique.
-        unsafe { std::slice::from_raw_parts_mut(self.ptr.as_ptr(), self.len) }
+        unsafe { core::slice::from_raw_parts_mut(self.ptr.as_ptr(), self.len) }
     }
 }
 
@@ -109,8 +109,8 @@ impl Clone for AlignedF32 {
     }
 }
 
-impl std::fmt::Debug for AlignedF32 {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for AlignedF32 {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(f, "AlignedF32({} values)", self.len)
     }
 }
@@ -118,6 +118,8 @@ impl std::fmt::Debug for AlignedF32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn small_large_and_empty_buffers_are_zeroed_aligned_and_independent() {

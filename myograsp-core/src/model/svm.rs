@@ -1,11 +1,12 @@
 //! Multi-class RBF-SVM: one-vs-one over all class pairs (as libsvm), each pair solved by
-//! [`crate::train::smo`]; support vectors pooled so prediction evaluates each kernel value once.
+//! `myograsp::train::smo`; support vectors pooled so prediction evaluates each kernel value once.
 
 use serde::{Deserialize, Serialize};
 
 use super::decision::PairSums;
 use crate::error::{Error, Result};
 use crate::isa::Isa;
+use crate::prelude::*;
 
 /// One binary machine: class `pos` (decision > 0) against class `neg`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -412,100 +413,9 @@ impl CompiledSvm {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
     use crate::rng::Rng;
-
-    /// Three Gaussian-ish clusters in 6 dimensions.
-    fn problem(rng: &mut Rng) -> (ndarray::Array2<f64>, Vec<usize>) {
-        let (n, dim) = (150, 6);
-        let y: Vec<usize> = (0..n).map(|i| i % 3).collect();
-        let x = ndarray::Array2::from_shape_fn((n, dim), |(i, j)| {
-            (if j == y[i] { 1.5 } else { 0.0 }) + rng.normal()
-        });
-        (x, y)
-    }
-
-    #[test]
-    fn fast_prediction_agrees_with_the_direct_formula() {
-        let mut rng = Rng::new(7);
-        let (x, y) = problem(&mut rng);
-        let p = FitParams {
-            c: 4.0,
-            gamma: 0.3,
-            eps: 1e-3,
-        };
-        let model = SvmModel::fit(x.view(), &y, 3, p).unwrap();
-        let mut checked = 0;
-        for _ in 0..500 {
-            let q: Vec<f64> = (0..6).map(|_| 2.0 * rng.normal()).collect();
-            let d = model.decision_values(&q);
-            // f32 distances move a decision value by far less than this.
-            if d.iter().all(|v| v.abs() > 1e-6) {
-                for isa in Isa::available() {
-                    let mut compiled = model.compile_for(isa);
-                    let class = compiled.predict(&q);
-                    assert_eq!(class, model.vote(&d), "{isa:?}, {q:?}");
-                    for (fast, direct) in compiled.decisions().iter().zip(&d) {
-                        assert!((fast - direct).abs() < 1e-6, "{isa:?}: {fast} vs {direct}");
-                    }
-                    // From distances computed apart: the same class and decisions to the bit.
-                    let decisions = compiled.decisions().to_vec();
-                    let svs = super::super::rbf::Blocked::new(&model.support_vectors, 6);
-                    let mut dist = vec![0f32; model.support_count()];
-                    super::super::rbf::distance_row_with(compiled.isa(), &q, &svs, &mut dist);
-                    assert_eq!(compiled.predict_from_distances(|s| dist[s]), class);
-                    assert_eq!(
-                        compiled
-                            .decisions()
-                            .iter()
-                            .map(|v| v.to_bits())
-                            .collect::<Vec<_>>(),
-                        decisions.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-                        "{isa:?}"
-                    );
-                }
-                checked += 1;
-            }
-        }
-        assert!(checked > 490, "only {checked} queries had clear margins");
-    }
-
-    #[test]
-    fn inputs_predicted_in_groups_get_what_each_gets_alone() {
-        let mut rng = Rng::new(5);
-        let (x, y) = problem(&mut rng);
-        let p = FitParams {
-            c: 2.0,
-            gamma: 0.2,
-            eps: 1e-3,
-        };
-        let model = SvmModel::fit(x.view(), &y, 3, p).unwrap();
-        // Two full groups and a part of one.
-        let count = 2 * super::super::rbf::ROWS_AT_ONCE + 5;
-        let xs: Vec<f64> = (0..count * 6).map(|_| 2.0 * rng.normal()).collect();
-        for isa in Isa::available() {
-            let mut alone = model.compile_for(isa);
-            let want: Vec<(usize, Vec<u64>)> = xs
-                .chunks_exact(6)
-                .map(|q| {
-                    let class = alone.predict(q);
-                    (
-                        class,
-                        alone.decisions().iter().map(|v| v.to_bits()).collect(),
-                    )
-                })
-                .collect();
-            let mut grouped = model.compile_for(isa);
-            let mut got = Vec::new();
-            grouped.predict_each(&xs, |i, class, d| {
-                got.push((i, class, d.iter().map(|v| v.to_bits()).collect::<Vec<_>>()))
-            });
-            assert_eq!(got.len(), count, "{isa:?}: one call per input");
-            for (i, (at, class, d)) in got.into_iter().enumerate() {
-                assert_eq!(at, i, "{isa:?}: in order");
-                assert_eq!((class, d), want[i].clone(), "{isa:?}: input {i}");
-            }
-        }
-    }
 
     #[test]
     fn prediction_is_right_for_a_model_whose_vectors_serve_odd_pairs() {

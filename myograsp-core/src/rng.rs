@@ -8,6 +8,10 @@ pub struct Rng {
     spare_normal: Option<f64>,
 }
 
+// Unused where std's own methods are in scope (the host); libm's on a microcontroller.
+#[allow(unused_imports)]
+use crate::math::Float as _;
+
 impl Rng {
     /// A generator whose whole sequence is fixed by `seed`.
     pub fn new(seed: u64) -> Self {
@@ -56,7 +60,7 @@ impl Rng {
         let u1 = self.uniform().max(f64::MIN_POSITIVE);
         let u2 = self.uniform();
         let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (2.0 * std::f64::consts::PI * u2).sin_cos();
+        let (s, c) = (2.0 * core::f64::consts::PI * u2).sin_cos();
         self.spare_normal = Some(r * s);
         r * c
     }
@@ -73,6 +77,8 @@ impl Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn reproducible_and_roughly_normal() {

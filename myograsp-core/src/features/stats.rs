@@ -81,6 +81,8 @@ pub fn waveform_length(x: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn zero_samples_are_skipped_for_crossings() {

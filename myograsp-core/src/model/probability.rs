@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// Pairwise probabilities are kept within [MIN_PROB, 1 − MIN_PROB] (libsvm's bound).
 const MIN_PROB: f64 = 1e-7;
@@ -137,6 +138,8 @@ impl Coupling {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn coupling_matches_the_pairwise_values_when_they_agree() {

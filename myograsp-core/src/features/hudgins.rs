@@ -7,6 +7,7 @@ use ndarray::ArrayView2;
 use super::wavelet_features::check_shape;
 use super::{stats, FeatureExtractor};
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// Names of the Hudgins features per channel, in output order.
 pub const HUDGINS_FEATURES: [&str; 4] = ["mav", "zc", "ssc", "wl"];
@@ -88,6 +89,8 @@ impl FeatureExtractor for TimeDomain {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn amplitude_is_the_mav_of_each_channel() {

@@ -5,6 +5,7 @@ use ndarray::{Array2, ArrayView2};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::prelude::*;
 
 /// Which reduction to fit (TOML `model.reduction`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -56,7 +57,9 @@ pub enum Reduction {
 impl Reduction {
     /// Fits `kind` on z-scored training windows `x`. `rows` is the number of wavelets
     /// (for `Wavelet`); `components` the count kept, or, when `explained_variance` is given
-    /// (`Feature` only), the smallest count reaching that share of the variance.
+    /// (`Feature` only), the smallest count reaching that share of the variance. Training
+    /// is the host's: it needs the `std` feature.
+    #[cfg(feature = "std")]
     pub fn fit(
         kind: ReductionKind,
         x: ArrayView2<'_, f64>,
@@ -269,7 +272,8 @@ impl Reduction {
 /// Eigen-decomposition of a symmetric matrix (nalgebra's `SymmetricEigen`: Householder
 /// tridiagonalisation and implicit QR): eigenvalues in descending order and the matching
 /// unit eigenvectors, each signed so that its largest-magnitude entry is positive (a
-/// deterministic convention).
+/// deterministic convention). Host only (the `std` feature).
+#[cfg(feature = "std")]
 pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = a.len();
     let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i][j]);
@@ -296,6 +300,8 @@ pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[allow(unused_imports)]
+    use crate::prelude::*;
 
     #[test]
     fn the_eigen_decomposition_recovers_a_known_one() {

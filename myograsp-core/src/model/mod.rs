@@ -1,0 +1,22 @@
+//! The trained classifier and what runs it per window: z-scoring and PCA
+//! ([`preprocess`]), the one-vs-one RBF SVM ([`svm`], its kernel rows [`rbf`] and pair
+//! sums [`decision`]), calibrated confidence ([`probability`]), unsupervised adaptation
+//! ([`adapt`]) and decision smoothing ([`smoothing`]). Fitting them from recordings is the
+//! host's (`myograsp::train`).
+
+pub mod adapt;
+pub mod aligned;
+pub mod classifier;
+pub mod decision;
+pub mod pca;
+pub mod preprocess;
+pub mod probability;
+pub mod rbf;
+pub mod scaler;
+pub mod smoothing;
+pub mod svm;
+
+pub use adapt::Adaptation;
+pub use classifier::{Classifier, CompiledClassifier, Decision};
+pub use preprocess::PreprocessConfig;
+pub use smoothing::{Outcome, Smoother, SmoothingConfig};
