@@ -33,8 +33,9 @@ fn model_with(dir: &Path, data: &Dataset, cfg: Config) -> std::path::PathBuf {
 type Windows = HashMap<(String, usize, usize), (String, String)>;
 
 /// Replays FEMALE_2 through `stream` and checks every decision against `eval`'s prediction
-/// of the same window (class and confidence); returns eval's predictions.
-fn replay_equals_eval(cfg: Config) -> Windows {
+/// of the same window (class and confidence), both adapting by `adapt`; returns eval's
+/// predictions.
+fn replay_equals_eval(cfg: Config, adapt: &str) -> Windows {
     let dir = tempfile::tempdir().unwrap();
     let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
     let model = model_with(dir.path(), &data, cfg);
@@ -42,7 +43,7 @@ fn replay_equals_eval(cfg: Config) -> Windows {
     let st = Command::new(BIN)
         .args(["eval", "--model"])
         .arg(&model)
-        .args(["--data", FEMALE_2, "--predictions"])
+        .args(["--data", FEMALE_2, "--adapt", adapt, "--predictions"])
         .arg(&preds)
         .stdout(Stdio::null())
         .status()
@@ -54,7 +55,8 @@ fn replay_equals_eval(cfg: Config) -> Windows {
     let st = Command::new(BIN)
         .args(["stream", "--model"])
         .arg(&model)
-        .args(["--input", FEMALE_2, "--speed", "max", "--decisions"])
+        .args(["--input", FEMALE_2, "--adapt", adapt, "--speed", "max"])
+        .arg("--decisions")
         .arg(&decisions)
         .arg("--summary")
         .arg(&summary)
@@ -128,18 +130,23 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
     if !common::real_data(FEMALE_2) {
         return;
     }
-    let raw = replay_equals_eval(Config::default());
+    let raw = replay_equals_eval(Config::default(), "none");
     // With a band-pass and a mains notch: the stream filters each sample as it arrives,
     // eval filtered whole trials; both from zero state at each trial's first sample.
     let mut cfg = Config::default();
     cfg.signal.bandpass_hz = Some([20.0, 200.0]);
     cfg.signal.notch_hz = Some(50.0);
-    let filtered = replay_equals_eval(cfg);
+    let filtered = replay_equals_eval(cfg, "none");
     let moved = raw.iter().filter(|(k, v)| filtered[*k] != **v).count();
     assert!(
         moved > 2000,
         "filtering changed only {moved} of 4320 windows' decisions"
     );
+    // Unsupervised adaptation learns from every window in order: the stream's segments and
+    // eval's trials must see the same windows in the same order for the two to agree.
+    let adapted = replay_equals_eval(Config::default(), "unsupervised");
+    let moved = raw.iter().filter(|(k, v)| adapted[*k] != **v).count();
+    assert!(moved > 0, "adaptation changed no window's confidence");
 }
 
 #[test]

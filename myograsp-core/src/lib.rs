@@ -4,7 +4,10 @@
 //! same code.
 //!
 //! Modules, lowest first: [`error`], [`math`], [`isa`] (which compiled variant of the hot
-//! loops runs) and [`rng`]; [`wavelet`] (the DWT).
+//! loops runs) and [`rng`]; [`signal`] (calibration, clipping, the filter cascade) and
+//! [`window`] (the live window ring); [`wavelet`] (the DWT); [`features`]; [`model`] (the
+//! classifier, adaptation, smoothing) and [`grasp`]; [`decoder`], the decision path as one
+//! object.
 
 #![no_std]
 // Numerical kernels index several arrays with one loop variable (matrix entries, filter
@@ -15,6 +18,7 @@ extern crate alloc;
 #[cfg(any(feature = "std", test))]
 extern crate std;
 
+pub mod decoder;
 pub mod error;
 pub mod features;
 pub mod grasp;
@@ -24,6 +28,7 @@ pub mod model;
 pub mod rng;
 pub mod signal;
 pub mod wavelet;
+pub mod window;
 
 pub use error::{Error, Result};
 

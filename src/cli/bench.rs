@@ -149,7 +149,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if windows.is_empty() {
         return Err(Error::data(source, "no complete window"));
     }
-    let steps = decoder.steps_mut();
+    let (steps, calibrations) = decoder.steps_mut();
     let mut buf = ndarray::Array2::<f64>::zeros((model.channels, w.len));
     let mut feat = vec![0.0; steps.features.len()];
     // SHC + LHC: the decision's grasp planned and handed to the five finger controllers
@@ -161,7 +161,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut times: BTreeMap<Stage, Vec<f64>> = BTreeMap::new();
     let us = |t: Instant| t.elapsed().as_secs_f64() * 1e6;
     for (subject, v) in &windows {
-        let cal = steps.conditioner.calibration(subject)?.clone();
+        let cal = calibrations.of(subject)?.clone();
         let t0 = Instant::now();
         let checked = steps.conditioner.condition(&cal, *v, buf.view_mut());
         let t1 = Instant::now();

@@ -193,12 +193,15 @@ pub fn run_reporting(
         calibration,
         decoder,
     } = plan(model, input, opts, sink.drives_a_hand())?;
-    let Steps {
-        conditioner,
-        features,
-        classify,
-        grasping,
-    } = decoder.into_steps();
+    let (
+        Steps {
+            conditioner,
+            features,
+            classify,
+            grasping,
+        },
+        calibrations,
+    ) = decoder.into_steps();
     let len = model.windowing.len;
     let live = !matches!(input, Input::Replay(_));
     // On a live input every decision is on disk as soon as it is made: a session killed
@@ -284,6 +287,7 @@ pub fn run_reporting(
         let windower = scope.spawn(move || {
             stages::windowing(
                 conditioner,
+                calibrations,
                 stages::WindowingIo {
                     rx: rx_src,
                     tx: tx_win,

@@ -14,8 +14,10 @@ use super::MAX_CLASSES;
 use crate::error::Error;
 use crate::features::FeatureExtractor;
 use crate::model::decoder::{Classify, Conditioner, Flaw};
+use crate::model::Calibrations;
 use crate::model::Decision;
 use crate::signal::Calibration;
+use myograsp_core::window::WindowRing;
 
 /// How a stage ended, when not by its input running out.
 #[derive(Debug)]
@@ -105,18 +107,21 @@ pub struct WindowingIo {
     pub credits: Receiver<()>,
 }
 
-/// Windowing and conditioning: a ring of the latest samples per segment, unrolled into a
-/// window every increment, conditioned with the segment subject's calibration.
-pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) -> StageResult {
-    let (len, inc) = (conditioner.windowing().len, conditioner.windowing().inc);
-    let ch = conditioner.channels();
-    let mut ring = vec![0.0f64; len * ch];
+/// Windowing and conditioning: the core's [`WindowRing`] of the latest samples per segment
+/// (filtered as they enter), unrolled into a window every increment, conditioned with the
+/// segment subject's calibration.
+pub fn windowing(
+    conditioner: Conditioner,
+    mut calibrations: Calibrations,
+    io: WindowingIo,
+    realtime: bool,
+) -> StageResult {
+    let (len, ch) = (conditioner.windowing().len, conditioner.channels());
+    let mut ring = WindowRing::new(conditioner.windowing(), ch, conditioner.filter_state());
     let mut raw = ndarray::Array2::<f64>::zeros((len, ch));
-    let mut count = 0usize; // samples in the current segment
     let mut global = 0u64;
     let mut seq = 0u64;
     let mut segment: Option<(Arc<Segment>, Calibration)> = None;
-    let mut filter = conditioner.filter_state();
     // Which samples of the ring were interpolated, how many of them are in the window, and
     // how many of the samples still to come are.
     let mut bridged_ring = vec![false; len];
@@ -125,15 +130,12 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
     for ev in io.rx {
         match ev {
             SourceEvent::Segment(s) => {
-                let cal = conditioner.calibration(&s.subject)?.clone();
+                let cal = calibrations.of(&s.subject)?.clone();
                 segment = Some((s, cal));
-                count = 0;
+                ring.reset();
                 bridged_ring.fill(false);
                 bridged_in_ring = 0;
                 bridged_next = 0;
-                if let Some(f) = filter.as_mut() {
-                    f.reset();
-                }
             }
             SourceEvent::Bridged(n) => bridged_next += n,
             SourceEvent::Samples(data) => {
@@ -146,31 +148,20 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
                 for sample in data.chunks_exact(ch) {
                     let is_bridged = bridged_next > 0;
                     bridged_next = bridged_next.saturating_sub(1);
-                    let was_bridged = std::mem::replace(&mut bridged_ring[count % len], is_bridged);
+                    let slot = ring.slot_of(ring.count());
+                    let was_bridged = std::mem::replace(&mut bridged_ring[slot], is_bridged);
                     bridged_in_ring =
                         bridged_in_ring + u32::from(is_bridged) - u32::from(was_bridged);
-                    let at = (count % len) * ch;
-                    let slot = &mut ring[at..at + ch];
-                    slot.copy_from_slice(sample);
-                    if let Some(f) = filter.as_mut() {
-                        f.process(slot);
-                    }
-                    count += 1;
+                    let window_ends = ring.push(sample);
                     global += 1;
-                    if count < len || !(count - len).is_multiple_of(inc) {
+                    if !window_ends {
                         continue;
                     }
                     io.credits.recv().map_err(|_| StageEnd::Stopped)?;
                     // Waiting for a credit is the replay being held back, not pipeline
                     // latency: the window enters when it may proceed.
                     let entered = if realtime { entered } else { Instant::now() };
-                    // Unroll the ring into time order, then condition.
-                    for k in 0..len {
-                        let src = (count - len + k) % len;
-                        for c in 0..ch {
-                            raw[[k, c]] = ring[src * ch + c];
-                        }
-                    }
+                    ring.unroll_into(raw.view_mut());
                     let mut buf = io.free.try_recv().unwrap_or_else(|_| vec![0.0; ch * len]);
                     let view = ArrayViewMut2::from_shape((ch, len), &mut buf)
                         .map_err(|e| stage_err("windowing", e))?;
@@ -178,7 +169,7 @@ pub fn windowing(mut conditioner: Conditioner, io: WindowingIo, realtime: bool) 
                     let meta = WindowMeta {
                         seq,
                         end_sample: global - 1,
-                        start: count - len,
+                        start: ring.count() - len,
                         segment: seg.clone(),
                         mav: checked.mav,
                         flaw: checked.flaw,

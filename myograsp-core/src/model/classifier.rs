@@ -218,6 +218,11 @@ impl CompiledClassifier {
         }
     }
 
+    /// Raw feature values the classifier takes.
+    pub fn input_len(&self) -> usize {
+        self.preprocess.scaler.len()
+    }
+
     /// Machine decision values of the latest prediction, in machine order.
     pub fn decisions(&self) -> &[f64] {
         self.svm.decisions()
