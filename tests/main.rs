@@ -16,6 +16,7 @@ mod cross_session;
 mod docs_config;
 mod dwt_golden;
 mod edf;
+mod embedded;
 mod figures;
 mod filter_golden;
 mod fuzz_corpus;

@@ -27,6 +27,7 @@ pub mod math;
 pub mod model;
 pub mod rng;
 pub mod signal;
+pub mod spec;
 pub mod wavelet;
 pub mod window;
 

@@ -16,6 +16,7 @@ pub use myograsp_core::features::{
     mav, sum, turning_points, variance, waveform_length, zero_crossings, FeatureExtractor,
     TimeDomain, WaveletFeatures, A3_FEATURES, COUNT_TOLERANCE,
 };
+pub use myograsp_core::spec::FeaturePlan;
 pub use table::{FeatureTable, WindowMeta};
 
 use serde::{Deserialize, Serialize};
@@ -119,6 +120,32 @@ impl FeatureConfig {
         }
     }
 
+    /// The core's typed plan of a `paper`, `hudgins` or `amplitude` set (what a controller
+    /// running `myograsp-core` computes); the registry's `libemg` and `eeg` sets run on the
+    /// host only.
+    pub fn plan(&self) -> Result<FeaturePlan> {
+        match self.set {
+            FeatureSet::Paper => {
+                if !(1..=8).contains(&self.level) {
+                    return Err(Error::config(
+                        "features.level",
+                        format!("{} is outside 1..=8", self.level),
+                    ));
+                }
+                Ok(FeaturePlan::Paper {
+                    wavelets: self.wavelets.clone(),
+                    level: self.level,
+                })
+            }
+            FeatureSet::Hudgins => Ok(FeaturePlan::Hudgins),
+            FeatureSet::Amplitude => Ok(FeaturePlan::Amplitude),
+            FeatureSet::Libemg | FeatureSet::Eeg => Err(Error::config(
+                "features.set",
+                "the libemg and eeg sets run on the host only; a controller's core computes the paper, hudgins and amplitude sets",
+            )),
+        }
+    }
+
     /// Checks the settings and builds the extractor for `window_len` samples × `channels`
     /// recorded at `fs` Hz (the rate spectral features and LibEMG's `*_fs` parameters use).
     pub fn build(
@@ -140,25 +167,9 @@ impl FeatureConfig {
             ));
         }
         Ok(match self.set {
-            FeatureSet::Paper => {
-                if self.wavelets.is_empty() {
-                    return Err(Error::config("features.wavelets", "list is empty"));
-                }
-                if !(1..=8).contains(&self.level) {
-                    return Err(Error::config(
-                        "features.level",
-                        format!("{} is outside 1..=8", self.level),
-                    ));
-                }
-                Box::new(WaveletFeatures::new(
-                    &self.wavelets,
-                    self.level,
-                    window_len,
-                    channels,
-                )?)
+            FeatureSet::Paper | FeatureSet::Hudgins | FeatureSet::Amplitude => {
+                self.plan()?.build(window_len, channels)?
             }
-            FeatureSet::Hudgins => Box::new(TimeDomain::hudgins(window_len, channels)),
-            FeatureSet::Amplitude => Box::new(TimeDomain::amplitude(window_len, channels)),
             FeatureSet::Libemg | FeatureSet::Eeg => Box::new(registry::RegistryFeatures::new(
                 if self.set == FeatureSet::Eeg {
                     "eeg"

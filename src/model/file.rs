@@ -136,6 +136,69 @@ pub struct Model {
 }
 
 impl Model {
+    /// One subject's decoder as data ([`myograsp_core::spec::DecoderSpec`]), for a
+    /// controller that runs the core: the calibration of `subject` (the model's only one when
+    /// `None`), the filter designed at the model's rate, class → grasp through `hand`, and
+    /// `smoothing`. Only the feature sets the core computes can be exported.
+    pub fn decoder_spec(
+        &self,
+        subject: Option<&str>,
+        hand: &super::grasps::HandConfig,
+        smoothing: &super::smoothing::SmoothingConfig,
+        adapt: bool,
+    ) -> Result<myograsp_core::spec::DecoderSpec> {
+        let cal = match subject {
+            Some(s) => self.calibrations.iter().find(|c| c.subject == s),
+            None if self.calibrations.len() == 1 => self.calibrations.first(),
+            None => {
+                return Err(Error::config(
+                    "subject",
+                    format!(
+                        "the model holds {} calibrations ({}); say whose",
+                        self.calibrations.len(),
+                        self.calibrations
+                            .iter()
+                            .map(|c| c.subject.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            }
+        }
+        .ok_or_else(|| {
+            Error::config(
+                "subject",
+                format!(
+                    "the model has no calibration of `{}`",
+                    subject.unwrap_or("")
+                ),
+            )
+        })?;
+        hand.check()?;
+        Ok(myograsp_core::spec::DecoderSpec {
+            classes: self.classes.clone(),
+            grasps: self
+                .classes
+                .iter()
+                .map(|c| hand.grasp_of(c).to_string())
+                .collect(),
+            fs_hz: self.fs_hz,
+            channels: self.channels,
+            windowing: self.windowing,
+            clip_run: crate::signal::clip_run(self.fs_hz),
+            filter: self
+                .signal
+                .filters()
+                .design(self.fs_hz)?
+                .map(|d| d.sections().to_vec()),
+            calibration: cal.calibration.clone(),
+            features: self.features.plan()?,
+            classifier: self.classifier.clone(),
+            smoothing: smoothing.clone(),
+            adapt,
+        })
+    }
+
     /// Writes the model as pretty JSON.
     pub fn save(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string(self)

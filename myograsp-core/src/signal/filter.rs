@@ -10,7 +10,7 @@ use super::sample_in_range;
 use crate::prelude::*;
 
 /// One second-order section: numerator `b`, denominator `[1, a1, a2]`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Section {
     /// b0, b1, b2.
     pub b: [f64; 3],

@@ -1,0 +1,127 @@
+//! A decoder as data: everything [`Decoder`] needs, planned on the host from a model and a
+//! subject, in one serialisable value. A prosthesis's controller receives a spec (embedded
+//! at build time, or sent once) and builds the same decision path the host runs.
+
+use serde::{Deserialize, Serialize};
+
+use crate::decoder::{Classify, Conditioner, Decoder, Grasping, Steps};
+use crate::error::{Error, Result};
+use crate::features::{FeatureExtractor, TimeDomain, WaveletFeatures};
+use crate::grasp::GraspTable;
+use crate::model::adapt::FeatureTracker;
+use crate::model::classifier::Classifier;
+use crate::model::smoothing::{Smoother, SmoothingConfig};
+use crate::prelude::*;
+use crate::signal::{Calibration, FilterDesign, Section, Windowing};
+
+/// The feature sets the core computes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "set", rename_all = "lowercase")]
+pub enum FeaturePlan {
+    /// The paper's: seven features of the level-`level` DWT approximation per wavelet.
+    Paper {
+        /// Mother wavelets (PyWavelets names), in output order.
+        wavelets: Vec<String>,
+        /// DWT level.
+        level: usize,
+    },
+    /// Hudgins' time-domain set: MAV, ZC, SSC, WL.
+    Hudgins,
+    /// MAV per channel (amplitude envelopes).
+    Amplitude,
+}
+
+impl FeaturePlan {
+    /// The extractor for `window_len`-sample windows of `channels` channels.
+    pub fn build(&self, window_len: usize, channels: usize) -> Result<Box<dyn FeatureExtractor>> {
+        Ok(match self {
+            FeaturePlan::Paper { wavelets, level } => {
+                if wavelets.is_empty() || wavelets.len() > 32 {
+                    return Err(Error::config(
+                        "features.wavelets",
+                        format!("{} wavelets: give 1 to 32", wavelets.len()),
+                    ));
+                }
+                if !(1..=8).contains(level) {
+                    return Err(Error::config(
+                        "features.level",
+                        format!("{level} is outside 1..=8"),
+                    ));
+                }
+                Box::new(WaveletFeatures::new(
+                    wavelets, *level, window_len, channels,
+                )?)
+            }
+            FeaturePlan::Hudgins => Box::new(TimeDomain::hudgins(window_len, channels)),
+            FeaturePlan::Amplitude => Box::new(TimeDomain::amplitude(window_len, channels)),
+        })
+    }
+}
+
+/// One subject's decoder, planned.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DecoderSpec {
+    /// Class names, in the classifier's order.
+    pub classes: Vec<String>,
+    /// The grasp of each class (`rest` opens the hand).
+    pub grasps: Vec<String>,
+    /// Sampling rate, Hz.
+    pub fs_hz: f64,
+    /// Channels per frame.
+    pub channels: usize,
+    /// Window length and increment.
+    pub windowing: Windowing,
+    /// Shortest flat top that marks a window clipped, samples.
+    pub clip_run: usize,
+    /// The filter cascade the samples go through first, if any.
+    pub filter: Option<Vec<Section>>,
+    /// The subject's offset and MVC per channel.
+    pub calibration: Calibration,
+    /// The features.
+    pub features: FeaturePlan,
+    /// Scaler, PCA, SVM and pair sigmoids.
+    pub classifier: Classifier,
+    /// Decision smoothing.
+    pub smoothing: SmoothingConfig,
+    /// Whether the decoder adapts unsupervised to the wearer's session.
+    pub adapt: bool,
+}
+
+impl DecoderSpec {
+    /// Checks the parts fit together and builds the decoder, with the subject's
+    /// calibration.
+    pub fn decoder(&self) -> Result<(Decoder, Calibration)> {
+        self.calibration.validate(self.channels)?;
+        if self.grasps.len() != self.classes.len() {
+            return Err(Error::data(
+                "decoder spec",
+                format!(
+                    "{} grasps for {} classes",
+                    self.grasps.len(),
+                    self.classes.len()
+                ),
+            ));
+        }
+        let features = self.features.build(self.windowing.len, self.channels)?;
+        self.classifier
+            .validate(features.len(), self.classes.len())?;
+        let tracker = self
+            .adapt
+            .then(|| FeatureTracker::new(&self.classifier.preprocess.scaler));
+        let steps = Steps {
+            conditioner: Conditioner::new(
+                self.filter.clone().map(FilterDesign::new),
+                self.windowing,
+                self.channels,
+                self.clip_run,
+            ),
+            features,
+            classify: Classify::new(self.classifier.compile(), tracker),
+            grasping: Grasping::new(
+                Smoother::new(&self.smoothing, self.classes.len())?,
+                GraspTable::from_grasps(self.grasps.iter().map(String::as_str))?,
+            ),
+        };
+        Ok((Decoder::new(steps)?, self.calibration.clone()))
+    }
+}
