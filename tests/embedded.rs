@@ -296,3 +296,53 @@ fn the_firmware_decides_as_the_host_with_a_compact_model() {
     cfg.model.reduction = myograsp::model::pca::ReductionKind::None;
     firmware_decides_as_the_host("Hudgins features, no PCA", cfg);
 }
+
+#[test]
+fn export_decoder_writes_a_spec_that_decides_as_the_model_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let model_path = common::quick_model(dir.path());
+    let out = dir.path().join("spec.json");
+    let bin = env!("CARGO_BIN_EXE_myograsp");
+    let run = |args: &[&std::ffi::OsStr]| Command::new(bin).args(args).output().unwrap();
+    let o = run(&[
+        "export-decoder".as_ref(),
+        "--model".as_ref(),
+        model_path.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let spec: DecoderSpec = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    // The spec's decoder and the model's decoder decide every window alike, to the bit.
+    let model = myograsp::model::Model::load(&model_path).unwrap();
+    let data = myograsp::emgsim::simulate(&myograsp::emgsim::SimConfig {
+        trials_per_class: 2,
+        ..Default::default()
+    })
+    .unwrap();
+    let (mut core, cal) = spec.decoder().unwrap();
+    let mut host =
+        myograsp::model::Decoder::plan_default(&model, myograsp::model::Adaptation::None).unwrap();
+    let mut n = 0;
+    for t in &data.trials {
+        for (_, w) in model.windowing.windows(t.samples.view()) {
+            let a = core.decide_window(&cal, w).unwrap();
+            let b = host.decide_window(&t.subject, w).unwrap();
+            assert_eq!(a, b);
+            n += 1;
+        }
+    }
+    assert!(n >= 96, "{n} windows");
+    let o = run(&[
+        "export-decoder".as_ref(),
+        "--model".as_ref(),
+        model_path.as_os_str(),
+        "--subject".as_ref(),
+        "nobody".as_ref(),
+        "--out".as_ref(),
+        dir.path().join("x.json").as_os_str(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--subject") && err.contains("nobody"), "{err}");
+}

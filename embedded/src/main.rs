@@ -72,13 +72,20 @@ static HEAP: Counting = Counting {
 fn panic(info: &core::panic::PanicInfo) -> ! {
     hprintln!("panic: {}", info);
     debug::exit(debug::EXIT_FAILURE);
-    loop {}
+    halt()
 }
 
 fn fail(what: &str, e: impl core::fmt::Display) -> ! {
     hprintln!("error: {}: {}", what, e);
     debug::exit(debug::EXIT_FAILURE);
-    loop {}
+    halt()
+}
+
+/// After semihosting's exit (which QEMU does not return from): sleep.
+fn halt() -> ! {
+    loop {
+        cortex_m::asm::wfi();
+    }
 }
 
 fn read_u32(b: &[u8], at: &mut usize) -> Option<u32> {
@@ -198,5 +205,5 @@ fn main() -> ! {
     hprintln!("stack_bytes {}", stack_used(stack_bottom));
     hprintln!("ticks_per_1m_instructions {}", calibration);
     debug::exit(debug::EXIT_SUCCESS);
-    loop {}
+    halt()
 }

@@ -24,6 +24,7 @@ mod bench;
 mod choices;
 mod demo;
 mod eval;
+mod export;
 mod features;
 mod figures;
 mod hand;
@@ -89,6 +90,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// The whole chain on generated data: simulate, train, stream to the hand, report.
     Demo(demo::DemoArgs),
+    /// Write one subject's decoder for a controller running myograsp-core (JSON).
+    ExportDecoder(export::ExportArgs),
     /// Run one grasp on the simulated hand and measure how it forms.
     Sim(sim::SimArgs),
     /// Serve a simulated hand on a serial port (the hand protocol).
@@ -138,6 +141,7 @@ fn run_command(cli: Cli) -> Result<()> {
         Command::SimulateEmg(a) => simulate::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::ExportDecoder(a) => export::run(a),
         Command::Sim(a) => sim::run(a),
         Command::Hand(a) => hand::run(a),
     }
