@@ -40,6 +40,30 @@ pub enum PlanTarget {
     Grasp(usize),
 }
 
+impl PlanTarget {
+    /// The target a grasp name stands for in `library`: `rest` and `open` open the hand; any
+    /// other name must be a grasp of the library.
+    pub fn of(name: &str, library: &GraspLibrary) -> Result<PlanTarget> {
+        if name == "rest" || name == "open" {
+            return Ok(PlanTarget::Open);
+        }
+        library
+            .grasps
+            .iter()
+            .position(|g| g.name == name)
+            .map(PlanTarget::Grasp)
+            .ok_or_else(|| {
+                Error::config(
+                    "grasp",
+                    format!(
+                        "`{name}` is not in the grasp library (it has {}, open)",
+                        library.names()
+                    ),
+                )
+            })
+    }
+}
+
 /// A grasp turned into per-finger commands.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraspPlan {
@@ -104,23 +128,7 @@ impl Planner {
     /// The target a grasp name stands for: `rest` and `open` open the hand; any other name
     /// must be a grasp of the library.
     pub fn target(&self, name: &str) -> Result<PlanTarget> {
-        if name == "rest" || name == "open" {
-            return Ok(PlanTarget::Open);
-        }
-        self.library
-            .grasps
-            .iter()
-            .position(|g| g.name == name)
-            .map(PlanTarget::Grasp)
-            .ok_or_else(|| {
-                Error::config(
-                    "grasp",
-                    format!(
-                        "`{name}` is not in the grasp library (it has {}, open)",
-                        self.library.names()
-                    ),
-                )
-            })
+        PlanTarget::of(name, &self.library)
     }
 
     /// The plan for a decision, or [`PlanChange::Same`] when it is the grasp already planned.

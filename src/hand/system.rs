@@ -239,6 +239,11 @@ impl HandSystem {
     /// sent (a repeated grasp sends nothing).
     pub fn grasp(&mut self, name: &str) -> Result<bool> {
         let target = self.planner.target(name)?;
+        self.grasp_target(target)
+    }
+
+    /// [`Self::grasp`] of a target resolved beforehand ([`PlanTarget::of`]).
+    pub fn grasp_target(&mut self, target: PlanTarget) -> Result<bool> {
         match self.planner.decide(target)? {
             PlanChange::Same => Ok(false),
             PlanChange::New(plan) => {

@@ -8,11 +8,12 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::control::PlanTarget;
 use crate::error::{Error, Result};
 use crate::hand::link::HandClient;
 use crate::hand::protocol::Command;
 use crate::hand::system::{HandSetup, HandSystem};
-use crate::model::grasps::is_grasp_token;
+use crate::model::grasps::{is_grasp_token, GraspId, GraspTable};
 
 use super::settings::FaultAction;
 
@@ -77,13 +78,16 @@ impl HandTarget {
                 if let Some(l) = library {
                     setup.library = l.clone();
                 }
-                Out::Sim(SimLink::start(HandSystem::new(setup)?, step_s)?)
+                let library = setup.library.clone();
+                Out::Sim(SimLink::start(HandSystem::new(setup)?, step_s)?, library)
             }
             HandTarget::Serial(p, baud) => Out::Serial(Box::new(HandClient::open(p, *baud)?)),
         };
         Ok(HandSink {
             out,
-            last: String::new(),
+            names: Vec::new(),
+            targets: Vec::new(),
+            last: None,
             report: HandReport::default(),
             stopped: false,
         })
@@ -93,7 +97,8 @@ impl HandTarget {
 enum Out {
     None,
     File(std::io::BufWriter<std::fs::File>, PathBuf),
-    Sim(SimLink),
+    /// The simulated hand, and its grasp library (to resolve the bound grasps' targets).
+    Sim(SimLink, crate::control::GraspLibrary),
     Serial(Box<HandClient>),
 }
 
@@ -108,47 +113,78 @@ pub struct HandReport {
     pub seconds: f64,
 }
 
-/// An open hand link.
+/// An open hand link. It is [`bound`](HandSink::bind) to the run's grasp table before the
+/// first decision, and then sent [`GraspId`]s: names are checked and targets resolved once.
 pub struct HandSink {
     out: Out,
-    /// The grasp last sent (empty before the first; reused, so a change allocates nothing
-    /// once it has held the longest name).
-    last: String,
+    /// The bound table's grasp names, by [`GraspId`] index, each a plain token.
+    names: Vec<String>,
+    /// The simulated hand's target of each bound grasp.
+    targets: Vec<PlanTarget>,
+    /// The grasp last sent (`None` before the first).
+    last: Option<GraspId>,
     report: HandReport,
     /// The safe state was commanded (once is enough).
     stopped: bool,
 }
 
 impl HandSink {
-    /// Sends the command for `grasp` (`rest` opens the hand): the command has been written
-    /// (and, on a serial link, acknowledged) when this returns. The file sink writes every
-    /// decision; the hands get a command only when the grasp changes.
-    pub fn send(&mut self, grasp: &str) -> Result<()> {
-        // The name goes inside a command line: nothing but a plain token may, whatever the
-        // configuration said (the stream also resolves every class to a library grasp).
-        if !is_grasp_token(grasp) {
+    /// Binds the sink to the run's grasps: every name must be a plain token that may travel
+    /// inside a command line, and, for the simulated hand, a grasp of its library or `rest`.
+    /// Checked here, once, instead of at every decision.
+    pub fn bind(&mut self, table: &GraspTable) -> Result<()> {
+        let names: Vec<String> = (0..table.len())
+            .map(|i| table.name_at(i).to_string())
+            .collect();
+        if let Some(bad) = names.iter().find(|n| !is_grasp_token(n)) {
             return Err(Error::data(
                 "hand command",
                 format!(
                     "grasp name {} is not a plain token; refused",
-                    serde_json::Value::from(grasp)
+                    serde_json::Value::from(bad.as_str())
                 ),
             ));
         }
-        let changed = self.last != grasp;
-        if changed {
-            self.last.clear();
-            self.last.push_str(grasp);
-        }
+        self.targets = match &self.out {
+            Out::Sim(_, library) => names
+                .iter()
+                .map(|n| PlanTarget::of(n, library))
+                .collect::<Result<_>>()?,
+            _ => Vec::new(),
+        };
+        self.names = names;
+        self.last = None;
+        Ok(())
+    }
+
+    /// Sends the command for `grasp` of the bound table (`rest` opens the hand): the command
+    /// has been written (and, on a serial link, acknowledged) when this returns. The file
+    /// sink writes every decision; the hands get a command only when the grasp changes.
+    pub fn send(&mut self, grasp: GraspId) -> Result<()> {
+        let Some(name) = self.names.get(grasp.index()) else {
+            return Err(Error::data(
+                "hand command",
+                format!(
+                    "grasp {} of a table of {} (the sink was not bound to the run's grasps)",
+                    grasp.index(),
+                    self.names.len()
+                ),
+            ));
+        };
+        let changed = self.last != Some(grasp);
+        self.last = Some(grasp);
         match &mut self.out {
             Out::None => {}
             Out::File(w, path) => {
-                let r = writeln!(w, ">>HG{grasp}Z").and_then(|_| w.flush());
+                let r = writeln!(w, ">>HG{name}Z").and_then(|_| w.flush());
                 r.map_err(|e| Error::io(path.as_path(), e))?;
             }
-            Out::Sim(link) => {
+            Out::Sim(link, _) => {
                 if changed {
-                    link.send(SimCmd::Grasp(grasp.to_string()))?;
+                    let target = self.targets.get(grasp.index()).copied().ok_or_else(|| {
+                        Error::data("simulated hand", "the grasp has no resolved target")
+                    })?;
+                    link.send(SimCmd::Grasp(target))?;
                     self.report.commands += 1;
                 }
             }
@@ -156,7 +192,7 @@ impl HandSink {
                 if changed {
                     // On failure the stream stops and puts the hand in its safe state
                     // (`safe_stop`, once).
-                    let line = Command::Grasp(grasp.to_string()).encode();
+                    let line = Command::Grasp(name.clone()).encode();
                     c.request(&line)?;
                     self.report.commands += 1;
                 }
@@ -174,7 +210,7 @@ impl HandSink {
     /// decision's latency has been taken: the command was handed over at `send`). The hand's
     /// thread runs it; this only queues the step, in order.
     pub fn advance(&mut self) -> Result<()> {
-        if let Out::Sim(link) = &mut self.out {
+        if let Out::Sim(link, _) = &mut self.out {
             link.send(SimCmd::Advance)?;
         }
         Ok(())
@@ -183,7 +219,7 @@ impl HandSink {
     /// Waits for the simulated hand to run every queued step and takes its figures; the
     /// other sinks have nothing to wait for. A failure of the hand's thread is returned.
     pub fn finish(&mut self) -> Result<()> {
-        if let Out::Sim(link) = &mut self.out {
+        if let Out::Sim(link, _) = &mut self.out {
             if let Some(r) = link.finish()? {
                 self.report.max_force_n = r.max_force_n;
                 self.report.seconds = r.seconds;
@@ -213,12 +249,12 @@ impl HandSink {
                 let _ = writeln!(w, "{open}").and_then(|_| w.flush());
                 open
             }
-            (Out::Sim(link), FaultAction::Stop) => {
+            (Out::Sim(link, _), FaultAction::Stop) => {
                 let _ = link.send(SimCmd::SafeStop);
                 stop
             }
-            (Out::Sim(link), FaultAction::Open) => {
-                let _ = link.send(SimCmd::Grasp("rest".into()));
+            (Out::Sim(link, _), FaultAction::Open) => {
+                let _ = link.send(SimCmd::Grasp(PlanTarget::Open));
                 let _ = link.send(SimCmd::Advance);
                 open
             }
@@ -254,7 +290,7 @@ impl HandSink {
 /// What the decision path hands the simulated hand's thread.
 enum SimCmd {
     /// Form this grasp (a changed decision).
-    Grasp(String),
+    Grasp(PlanTarget),
     /// Run the time one decision stands for.
     Advance,
     /// Stop every finger (the stream failed).
@@ -278,8 +314,8 @@ impl SimLink {
                 let ticks = (step_s / hand.master().dt()).round() as u64;
                 for cmd in rx.iter() {
                     match cmd {
-                        SimCmd::Grasp(g) => {
-                            hand.grasp(&g)?;
+                        SimCmd::Grasp(target) => {
+                            hand.grasp_target(target)?;
                         }
                         SimCmd::Advance => {
                             hand.run_ticks(ticks)?;

@@ -202,6 +202,7 @@ pub fn run_reporting(
         },
         calibrations,
     ) = decoder.into_steps();
+    sink.bind(grasping.table())?;
     let len = model.windowing.len;
     let live = !matches!(input, Input::Replay(_));
     // On a live input every decision is on disk as soon as it is made: a session killed

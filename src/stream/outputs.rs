@@ -87,8 +87,8 @@ impl<'m> Outputs<'m> {
                 self.bridged += 1;
             }
             let (outcome, grasp) = self.grasping.push(d.decision, d.meta.mav);
+            sink.send(grasp)?;
             let name = self.grasping.table().name(grasp);
-            sink.send(name)?;
             let latency = d.meta.entered.elapsed().as_secs_f64() * 1e6;
             sink.advance()?;
             let _ = credits.try_send(());
