@@ -42,11 +42,13 @@ impl WindowRing {
     }
 
     /// Frames pushed since the segment began.
+    #[inline]
     pub fn count(&self) -> usize {
         self.count
     }
 
     /// The slot frame `k` of the segment occupies (for bookkeeping kept beside the ring).
+    #[inline]
     pub fn slot_of(&self, k: usize) -> usize {
         k % self.windowing.len
     }
@@ -57,6 +59,7 @@ impl WindowRing {
     ///
     /// # Panics
     /// If `frame` is not one sample per channel.
+    #[inline]
     pub fn push(&mut self, frame: &[f64]) -> bool {
         assert_eq!(frame.len(), self.channels, "one sample per channel");
         let len = self.windowing.len;
@@ -74,6 +77,7 @@ impl WindowRing {
     ///
     /// # Panics
     /// If `raw` is not `len` × channels.
+    #[inline]
     pub fn unroll_into(&self, mut raw: ArrayViewMut2<'_, f64>) {
         let (len, ch) = (self.windowing.len, self.channels);
         assert_eq!(raw.dim(), (len, ch), "window shape");

@@ -82,6 +82,7 @@ impl FilterState {
     /// Filters one frame in place. A sample that is not finite or not within the sample
     /// range is passed on unchanged (its window is then refused as flawed) and leaves the
     /// channel's state as it was, so one bad sample cannot poison the rest of a segment.
+    #[inline]
     pub fn process(&mut self, frame: &mut [f64]) {
         let n = self.sections.len();
         for (c, x) in frame.iter_mut().enumerate().take(self.channels) {

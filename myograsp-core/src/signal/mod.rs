@@ -156,6 +156,7 @@ pub fn clip_run(fs: f64) -> usize {
 
 /// Whether a raw window (samples × channels) is clipped on any channel: `run` or more
 /// consecutive samples at that channel's largest magnitude. Allocates nothing.
+#[inline]
 pub fn clipped(raw: ndarray::ArrayView2<f64>, run: usize) -> bool {
     raw.columns().into_iter().any(|col| {
         let peak = col.iter().fold(0.0f64, |m, x| m.max(x.abs()));
