@@ -121,11 +121,7 @@ impl Error {
 /// `Ok` when `v` lies within `lo..=hi` (NaN never does), else a [`Error::Config`] naming
 /// `field`: the range check of every configuration section.
 pub fn check_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
-    if v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err(Error::config(field, format!("{v} is outside {lo}..={hi}")))
-    }
+    Ok(myograsp_core::error::check_range(field, v, lo, hi)?)
 }
 
 impl fmt::Display for Error {

@@ -3,7 +3,7 @@
 //! prints every decision; they must be the host's decisions on the same samples. It also
 //! reports what the firmware used: flash, heap, stack, and instructions per decision.
 
-use crate::common;
+mod common;
 
 use std::io::Write;
 use std::path::Path;
@@ -30,17 +30,12 @@ fn tool(program: &str, arg: &str) -> bool {
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
-    if !ok {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "`{program}` is missing: under CI=true the firmware test must run (.ci/run installs it)"
-        );
-        let _ = writeln!(
-            std::io::stderr(),
-            "skipped: `{program}` is missing (the firmware test; under CI=true this fails)"
-        );
-    }
-    ok
+    common::present(
+        ok,
+        &format!("`{program}`"),
+        "the firmware test",
+        ".ci/run installs it",
+    )
 }
 
 /// Sizes of an ELF32 file's allocated sections: (flash, RAM), flash being what the image

@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Layer of each top-level module; a module may use only modules of a strictly lower layer.
+/// `rng`, `isa` and `wavelet` are the core's, re-exported (the core cannot import the host at
+/// all: that does not compile).
 const LAYERS: &[(&str, u32)] = &[
     ("error", 0),
     ("rng", 0),

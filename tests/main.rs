@@ -2,7 +2,9 @@
 //! beside this one), and they share `common`. Linking one binary instead of one per file is
 //! most of what a clean build of the tests costs. `no_alloc` (a counting global allocator)
 //! and `memory_bound` (the peak RSS of child processes) measure the whole process, so they
-//! stay binaries of their own.
+//! stay binaries of their own; so does `embedded`, whose firmware build and QEMU run would
+//! load both cores while the timing-sensitive serial-link tests here run (cargo runs test
+//! binaries one after another).
 
 mod common;
 
@@ -16,7 +18,6 @@ mod cross_session;
 mod docs_config;
 mod dwt_golden;
 mod edf;
-mod embedded;
 mod figures;
 mod filter_golden;
 mod fuzz_corpus;

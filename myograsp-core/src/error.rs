@@ -44,7 +44,7 @@ impl Error {
     }
 }
 
-/// `v` within `lo..=hi`, else a config error naming `field`.
+/// `Ok` when `v` lies within `lo..=hi` (NaN never does), else a config error naming `field`.
 pub fn check_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
     if v >= lo && v <= hi {
         Ok(())

@@ -83,19 +83,33 @@ pub fn simulated_rows(trials_per_class: usize) -> Vec<[f32; 2]> {
 /// Whether the real recordings at `path` (under `../shared/datasets`) are here. When they are
 /// not, the test says what is missing and is skipped, except under `CI=true`, where missing
 /// data is a failure.
+#[allow(dead_code)]
 pub fn real_data(path: &str) -> bool {
-    if Path::new(path).exists() {
+    present(
+        Path::new(path).exists(),
+        path,
+        "a real-data test",
+        "see datasets/README.md",
+    )
+}
+
+/// Whether a test's prerequisite `what` is `here`; when it is not, the test says so and
+/// skips (`kind` names the test, `how` where to get it), except under CI=true, where it
+/// fails.
+#[allow(dead_code)]
+pub fn present(here: bool, what: &str, kind: &str, how: &str) -> bool {
+    if here {
         return true;
     }
     assert!(
         std::env::var("CI").as_deref() != Ok("true"),
-        "{path} is missing: under CI=true the real-data tests must run (see datasets/README.md)"
+        "{what} is missing: under CI=true {kind} must run ({how})"
     );
     // Written past the test harness's capture, so that a skip is seen in a passing run.
     use std::io::Write;
     let _ = writeln!(
         std::io::stderr(),
-        "skipped: {path} is missing (a real-data test; under CI=true this fails)"
+        "skipped: {what} is missing ({kind}; under CI=true this fails)"
     );
     false
 }
@@ -104,6 +118,7 @@ pub fn real_data(path: &str) -> bool {
 /// `PROPTEST_CASES`), its failures kept in `regressions` (its
 /// `tests/<module>.proptest-regressions`) and replayed first. Proptest would look for them
 /// beside a crate root, which these modules share.
+#[allow(dead_code)]
 pub fn proptest_config(regressions: &'static str, cases: u32) -> proptest::test_runner::Config {
     proptest::test_runner::Config {
         cases: std::env::var("PROPTEST_CASES")
