@@ -23,6 +23,7 @@ use super::vmath::{exp_into, from_order_key, ln_into, order_key, sum_by, sum_by2
 use crate::error::{Error, Result};
 use crate::isa::Isa;
 use crate::wavelet::{DwtPlan, Wavelet};
+use Feature as F;
 
 /// LibEMG's feature parameters (`[features.libemg]`), by LibEMG's names and defaults.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -172,6 +173,218 @@ pub const EEG_BANDS: [(f64, f64); 5] = [
     (30.0, 45.0),
 ];
 
+/// A registry feature: LibEMG's by its name, or an EEG band power. Names are parsed to it
+/// once, when a set is planned; every window dispatches on it.
+#[allow(clippy::upper_case_acronyms, non_camel_case_types, missing_docs)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Feature {
+    MAV,
+    ZC,
+    SSC,
+    WL,
+    LS,
+    MFL,
+    MSR,
+    WAMP,
+    RMS,
+    IAV,
+    DASDV,
+    VAR,
+    M0,
+    M2,
+    M4,
+    SPARSI,
+    IRF,
+    WLF,
+    AR,
+    CC,
+    LD,
+    MAVFD,
+    MAVSLP,
+    MDF,
+    MNF,
+    MNP,
+    MPK,
+    SKEW,
+    KURT,
+    RMSPHASOR,
+    PAP,
+    WLPHASOR,
+    MZP,
+    TM,
+    SM,
+    SAMPEN,
+    FUZZYEN,
+    DFTR,
+    ISD,
+    COR,
+    MDIFF,
+    MLK,
+    ACT,
+    MOB,
+    COMP,
+    WENG,
+    WV,
+    WWL,
+    WENT,
+    MEAN,
+    DELTA,
+    THETA,
+    ALPHA,
+    BETA,
+    GAMMA,
+    RDELTA,
+    RTHETA,
+    RALPHA,
+    RBETA,
+    RGAMMA,
+}
+
+impl Feature {
+    /// Every registry feature: LibEMG's in `get_feature_list()` order, then the EEG bands.
+    pub const ALL: [Feature; 60] = [
+        Feature::MAV,
+        Feature::ZC,
+        Feature::SSC,
+        Feature::WL,
+        Feature::LS,
+        Feature::MFL,
+        Feature::MSR,
+        Feature::WAMP,
+        Feature::RMS,
+        Feature::IAV,
+        Feature::DASDV,
+        Feature::VAR,
+        Feature::M0,
+        Feature::M2,
+        Feature::M4,
+        Feature::SPARSI,
+        Feature::IRF,
+        Feature::WLF,
+        Feature::AR,
+        Feature::CC,
+        Feature::LD,
+        Feature::MAVFD,
+        Feature::MAVSLP,
+        Feature::MDF,
+        Feature::MNF,
+        Feature::MNP,
+        Feature::MPK,
+        Feature::SKEW,
+        Feature::KURT,
+        Feature::RMSPHASOR,
+        Feature::PAP,
+        Feature::WLPHASOR,
+        Feature::MZP,
+        Feature::TM,
+        Feature::SM,
+        Feature::SAMPEN,
+        Feature::FUZZYEN,
+        Feature::DFTR,
+        Feature::ISD,
+        Feature::COR,
+        Feature::MDIFF,
+        Feature::MLK,
+        Feature::ACT,
+        Feature::MOB,
+        Feature::COMP,
+        Feature::WENG,
+        Feature::WV,
+        Feature::WWL,
+        Feature::WENT,
+        Feature::MEAN,
+        Feature::DELTA,
+        Feature::THETA,
+        Feature::ALPHA,
+        Feature::BETA,
+        Feature::GAMMA,
+        Feature::RDELTA,
+        Feature::RTHETA,
+        Feature::RALPHA,
+        Feature::RBETA,
+        Feature::RGAMMA,
+    ];
+
+    /// Its name (LibEMG's, or the EEG band's).
+    pub fn name(self) -> &'static str {
+        match self {
+            Feature::MAV => "MAV",
+            Feature::ZC => "ZC",
+            Feature::SSC => "SSC",
+            Feature::WL => "WL",
+            Feature::LS => "LS",
+            Feature::MFL => "MFL",
+            Feature::MSR => "MSR",
+            Feature::WAMP => "WAMP",
+            Feature::RMS => "RMS",
+            Feature::IAV => "IAV",
+            Feature::DASDV => "DASDV",
+            Feature::VAR => "VAR",
+            Feature::M0 => "M0",
+            Feature::M2 => "M2",
+            Feature::M4 => "M4",
+            Feature::SPARSI => "SPARSI",
+            Feature::IRF => "IRF",
+            Feature::WLF => "WLF",
+            Feature::AR => "AR",
+            Feature::CC => "CC",
+            Feature::LD => "LD",
+            Feature::MAVFD => "MAVFD",
+            Feature::MAVSLP => "MAVSLP",
+            Feature::MDF => "MDF",
+            Feature::MNF => "MNF",
+            Feature::MNP => "MNP",
+            Feature::MPK => "MPK",
+            Feature::SKEW => "SKEW",
+            Feature::KURT => "KURT",
+            Feature::RMSPHASOR => "RMSPHASOR",
+            Feature::PAP => "PAP",
+            Feature::WLPHASOR => "WLPHASOR",
+            Feature::MZP => "MZP",
+            Feature::TM => "TM",
+            Feature::SM => "SM",
+            Feature::SAMPEN => "SAMPEN",
+            Feature::FUZZYEN => "FUZZYEN",
+            Feature::DFTR => "DFTR",
+            Feature::ISD => "ISD",
+            Feature::COR => "COR",
+            Feature::MDIFF => "MDIFF",
+            Feature::MLK => "MLK",
+            Feature::ACT => "ACT",
+            Feature::MOB => "MOB",
+            Feature::COMP => "COMP",
+            Feature::WENG => "WENG",
+            Feature::WV => "WV",
+            Feature::WWL => "WWL",
+            Feature::WENT => "WENT",
+            Feature::MEAN => "MEAN",
+            Feature::DELTA => "DELTA",
+            Feature::THETA => "THETA",
+            Feature::ALPHA => "ALPHA",
+            Feature::BETA => "BETA",
+            Feature::GAMMA => "GAMMA",
+            Feature::RDELTA => "RDELTA",
+            Feature::RTHETA => "RTHETA",
+            Feature::RALPHA => "RALPHA",
+            Feature::RBETA => "RBETA",
+            Feature::RGAMMA => "RGAMMA",
+        }
+    }
+
+    /// The feature a name stands for (case-insensitive).
+    pub fn parse(name: &str) -> Option<Feature> {
+        Feature::ALL
+            .into_iter()
+            .find(|f| f.name().eq_ignore_ascii_case(name))
+    }
+
+    /// An EEG feature's band (0 = delta … 4 = gamma) and whether it is relative (`R…`).
+    pub fn eeg_band(self) -> Option<(usize, bool)> {
+        let i = EEG_FEATURES.iter().position(|n| *n == self.name())?;
+        Some((i % 5, i >= 5))
+    }
+}
+
 /// LibEMG's feature groups (`get_feature_groups()`), and `EEG` (band power).
 pub fn group(name: &str) -> Option<&'static [&'static str]> {
     Some(match name {
@@ -291,18 +504,10 @@ struct Needs {
 /// One planned feature.
 #[derive(Clone, Copy, Debug)]
 struct Planned {
-    name: &'static str,
+    feature: Feature,
     layout: Layout,
     /// Output index of value (channel, i), for the per-channel layouts.
     first: usize,
-}
-
-fn canonical(name: &str) -> Option<&'static str> {
-    LIBEMG_FEATURES
-        .iter()
-        .chain(EEG_FEATURES.iter())
-        .find(|n| n.eq_ignore_ascii_case(name))
-        .copied()
 }
 
 /// A planned set of registry features for windows of one length, channel count and rate.
@@ -381,45 +586,46 @@ impl RegistryFeatures {
         let mut features = Vec::new();
         let mut len = 0usize;
         for raw in names {
-            let name = canonical(raw).ok_or_else(|| {
+            let feature = Feature::parse(raw).ok_or_else(|| {
                 Error::config(
                     "features.names",
                     format!("`{raw}` is not a LibEMG feature or EEG band (see docs/features.md)"),
                 )
             })?;
-            if features.iter().any(|f: &Planned| f.name == name) {
+            let name = feature.name();
+            if features.iter().any(|f: &Planned| f.feature == feature) {
                 return Err(Error::config(
                     "features.names",
                     format!("`{name}` is named twice"),
                 ));
             }
             let bins = dftr_bins(fs);
-            let layout = match name {
-                "AR" => Layout::ChannelMajor(params.AR_order),
-                "CC" => Layout::ChannelMajor(params.CC_order),
-                "DFTR" => Layout::IndexMajor(bins),
-                "MAVSLP" => Layout::IndexMajor(params.MAVSLP_segment - 1),
-                "WENG" | "WV" | "WWL" | "WENT" => Layout::IndexMajor(wavelet_level + 1),
-                "RMSPHASOR" | "WLPHASOR" => Layout::Pairs,
+            let layout = match feature {
+                F::AR => Layout::ChannelMajor(params.AR_order),
+                F::CC => Layout::ChannelMajor(params.CC_order),
+                F::DFTR => Layout::IndexMajor(bins),
+                F::MAVSLP => Layout::IndexMajor(params.MAVSLP_segment - 1),
+                F::WENG | F::WV | F::WWL | F::WENT => Layout::IndexMajor(wavelet_level + 1),
+                F::RMSPHASOR | F::WLPHASOR => Layout::Pairs,
                 _ => Layout::PerChannel,
             };
-            if name == "DFTR" && bins == 0 {
+            if feature == F::DFTR && bins == 0 {
                 return Err(Error::config(
                     "features.names",
                     format!("DFTR has no bin below the Nyquist frequency of {fs} Hz"),
                 ));
             }
-            if name == "MAVSLP" && n < params.MAVSLP_segment {
+            if feature == F::MAVSLP && n < params.MAVSLP_segment {
                 return Err(Error::config(
                     "features.libemg.MAVSLP_segment",
                     format!("{} segments of a {n}-sample window", params.MAVSLP_segment),
                 ));
             }
-            let min_len = match name {
-                "SAMPEN" => params.SAMPEN_dim + 3,
-                "FUZZYEN" => params.FUZZYEN_dim + 3,
-                "AR" => params.AR_order + 2,
-                "CC" => params.CC_order + 2,
+            let min_len = match feature {
+                F::SAMPEN => params.SAMPEN_dim + 3,
+                F::FUZZYEN => params.FUZZYEN_dim + 3,
+                F::AR => params.AR_order + 2,
+                F::CC => params.CC_order + 2,
                 _ => 3,
             };
             if n < min_len {
@@ -429,33 +635,34 @@ impl RegistryFeatures {
                 ));
             }
             needs.differences |= matches!(
-                name,
-                "WL" | "MFL"
-                    | "WAMP"
-                    | "DASDV"
-                    | "MAVFD"
-                    | "PAP"
-                    | "MZP"
-                    | "COR"
-                    | "MDIFF"
-                    | "MOB"
-                    | "COMP"
-                    | "M0"
-                    | "M2"
-                    | "M4"
-                    | "SPARSI"
-                    | "IRF"
-                    | "WLF"
-                    | "RMSPHASOR"
-                    | "WLPHASOR"
+                feature,
+                F::WL
+                    | F::MFL
+                    | F::WAMP
+                    | F::DASDV
+                    | F::MAVFD
+                    | F::PAP
+                    | F::MZP
+                    | F::COR
+                    | F::MDIFF
+                    | F::MOB
+                    | F::COMP
+                    | F::M0
+                    | F::M2
+                    | F::M4
+                    | F::SPARSI
+                    | F::IRF
+                    | F::WLF
+                    | F::RMSPHASOR
+                    | F::WLPHASOR
             );
-            match name {
-                "MDF" | "MNF" | "MNP" | "SM" | "DFTR" => needs.spectrum = true,
-                "WENG" | "WV" | "WWL" | "WENT" => needs.wavelet = true,
-                "LS" => needs.sorted = true,
-                "RMSPHASOR" | "WLPHASOR" => needs.phasor = true,
-                "M0" | "M2" | "M4" | "SPARSI" | "IRF" | "WLF" => needs.log_square = true,
-                n if EEG_FEATURES.contains(&n) => needs.eeg = true,
+            match feature {
+                F::MDF | F::MNF | F::MNP | F::SM | F::DFTR => needs.spectrum = true,
+                F::WENG | F::WV | F::WWL | F::WENT => needs.wavelet = true,
+                F::LS => needs.sorted = true,
+                F::RMSPHASOR | F::WLPHASOR => needs.phasor = true,
+                F::M0 | F::M2 | F::M4 | F::SPARSI | F::IRF | F::WLF => needs.log_square = true,
+                f if f.eeg_band().is_some() => needs.eeg = true,
                 _ => {}
             }
             let width = match layout {
@@ -464,7 +671,7 @@ impl RegistryFeatures {
                 Layout::Pairs => channels * channels.saturating_sub(1),
             };
             features.push(Planned {
-                name,
+                feature,
                 layout,
                 first: len,
             });
@@ -568,14 +775,14 @@ impl RegistryFeatures {
             match f.layout {
                 Layout::PerChannel => {
                     for c in 0..self.channels {
-                        out[f.first + c] = format!("{p}.ch{}.{}", c + 1, f.name);
+                        out[f.first + c] = format!("{p}.ch{}.{}", c + 1, f.feature.name());
                     }
                 }
                 Layout::ChannelMajor(k) => {
                     for c in 0..self.channels {
                         for i in 0..k {
                             out[f.first + c * k + i] =
-                                format!("{p}.ch{}.{}{}", c + 1, f.name, i + 1);
+                                format!("{p}.ch{}.{}{}", c + 1, f.feature.name(), i + 1);
                         }
                     }
                 }
@@ -583,7 +790,7 @@ impl RegistryFeatures {
                     for i in 0..k {
                         for c in 0..self.channels {
                             out[f.first + i * self.channels + c] =
-                                format!("{p}.ch{}.{}{}", c + 1, f.name, i + 1);
+                                format!("{p}.ch{}.{}{}", c + 1, f.feature.name(), i + 1);
                         }
                     }
                 }
@@ -592,9 +799,10 @@ impl RegistryFeatures {
                     let mut q = 0;
                     for a in 0..self.channels {
                         for b in a + 1..self.channels {
-                            out[f.first + q] = format!("{p}.ch{}-ch{}.{}1", a + 1, b + 1, f.name);
+                            out[f.first + q] =
+                                format!("{p}.ch{}-ch{}.{}1", a + 1, b + 1, f.feature.name());
                             out[f.first + pairs + q] =
-                                format!("{p}.ch{}-ch{}.{}2", a + 1, b + 1, f.name);
+                                format!("{p}.ch{}-ch{}.{}2", a + 1, b + 1, f.feature.name());
                             q += 1;
                         }
                     }
@@ -623,15 +831,15 @@ impl RegistryFeatures {
                 let f = self.features[k];
                 match f.layout {
                     Layout::PerChannel => {
-                        out[f.first + c] = finite(self.scalar(f.name, x));
+                        out[f.first + c] = finite(self.scalar(f.feature, x));
                     }
                     Layout::ChannelMajor(k) => {
                         let at = f.first + c * k;
-                        self.multi(f.name, x, k, &mut out[at..at + k]);
+                        self.multi(f.feature, x, k, &mut out[at..at + k]);
                     }
                     Layout::IndexMajor(k) => {
                         let mut vals = [0.0f64; 64];
-                        self.multi(f.name, x, k, &mut vals[..k]);
+                        self.multi(f.feature, x, k, &mut vals[..k]);
                         for (i, v) in vals[..k].iter().enumerate() {
                             out[f.first + i * self.channels + c] = *v;
                         }
@@ -649,7 +857,7 @@ impl RegistryFeatures {
             }
         }
         for f in self.features.iter().filter(|f| f.layout == Layout::Pairs) {
-            let (a_mag, d_mag) = if f.name == "RMSPHASOR" {
+            let (a_mag, d_mag) = if f.feature == F::RMSPHASOR {
                 (&self.rms, &self.rms_d)
             } else {
                 (&self.wl, &self.wl_d)
@@ -726,25 +934,25 @@ impl RegistryFeatures {
         }
     }
 
-    fn scalar(&mut self, name: &str, x: &[f64]) -> f64 {
+    fn scalar(&mut self, f: Feature, x: &[f64]) -> f64 {
         let n = x.len() as f64;
         let d1 = &self.d1;
         let d2 = &self.d2;
         let sum_sq = |v: &[f64]| sum_by(v, |a| a * a);
         let p = &self.params;
-        match name {
-            "MAV" => sum_by(x, f64::abs) / n,
-            "MEAN" => sum_by(x, |v| v) / n,
-            "ZC" => x
+        match f {
+            F::MAV => sum_by(x, f64::abs) / n,
+            F::MEAN => sum_by(x, |v| v) / n,
+            F::ZC => x
                 .windows(2)
                 .filter(|w| (sign(w[1]) - sign(w[0])).abs() == 2.0)
                 .count() as f64,
-            "SSC" => x
+            F::SSC => x
                 .windows(3)
                 .filter(|w| (w[1] - w[0]) * (w[1] - w[2]) >= p.SSC_threshold)
                 .count() as f64,
-            "WL" => sum_by(d1, f64::abs),
-            "LS" => {
+            F::WL => sum_by(d1, f64::abs),
+            F::LS => {
                 let s = &self.sorted;
                 let b0 = sum_by(x, |v| v) / n;
                 let b1 = s
@@ -756,8 +964,8 @@ impl RegistryFeatures {
                     / n;
                 2.0 * b1 - b0
             }
-            "MFL" => sum_by(d1, f64::abs).log10(),
-            "MSR" => {
+            F::MFL => sum_by(d1, f64::abs).log10(),
+            F::MSR => {
                 // The mean of the principal complex square root.
                 let (re, im) = x.iter().fold((0.0, 0.0), |(r, i), &v| {
                     if v >= 0.0 {
@@ -768,13 +976,13 @@ impl RegistryFeatures {
                 });
                 (re / n).hypot(im / n)
             }
-            "WAMP" => d1.iter().filter(|v| v.abs() > p.WAMP_threshold).count() as f64,
-            "RMS" => (sum_sq(x) / n).sqrt(),
-            "IAV" => sum_by(x, f64::abs),
-            "DASDV" => (sum_sq(d1) / (n - 1.0)).sqrt(),
-            "VAR" => variance(x),
-            "M0" | "M2" | "M4" | "SPARSI" | "IRF" | "WLF" => {
-                let (ebp, efp) = if name == "WLF" {
+            F::WAMP => d1.iter().filter(|v| v.abs() > p.WAMP_threshold).count() as f64,
+            F::RMS => (sum_sq(x) / n).sqrt(),
+            F::IAV => sum_by(x, f64::abs),
+            F::DASDV => (sum_sq(d1) / (n - 1.0)).sqrt(),
+            F::VAR => variance(x),
+            F::M0 | F::M2 | F::M4 | F::SPARSI | F::IRF | F::WLF => {
+                let (ebp, efp) = if f == F::WLF {
                     (
                         waveform_ratio(d1, d2),
                         waveform_ratio(&self.logsq_d1, &self.logsq_d2),
@@ -793,11 +1001,11 @@ impl RegistryFeatures {
                     l.iter_mut().for_each(|v| *v *= 0.1);
                     exp_into(self.isa, &l, &mut m);
                     let m = m.map(|v| v / 0.1);
-                    (tdpsd(name, m[0], m[1], m[2]), tdpsd(name, m[3], m[4], m[5]))
+                    (tdpsd(f, m[0], m[1], m[2]), tdpsd(f, m[3], m[4], m[5]))
                 };
                 -2.0 * efp * ebp / (efp * efp + ebp * ebp)
             }
-            "LD" => {
+            F::LD => {
                 // The scratch can be longer than the window (it also holds wavelet bands).
                 let (t, l) = (&mut self.tmp[..x.len()], &mut self.tmp2[..x.len()]);
                 for (t, &v) in t.iter_mut().zip(x) {
@@ -806,30 +1014,30 @@ impl RegistryFeatures {
                 ln_into(self.isa, t, l);
                 (sum_by(l, |v| v) / n).exp()
             }
-            "MAVFD" => sum_by(d1, f64::abs) / (n - 1.0),
-            "MPK" => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            F::MAVFD => sum_by(d1, f64::abs) / (n - 1.0),
+            F::MPK => x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             // scipy.stats: undefined (NaN, then 0) where the variance is within rounding of
             // zero relative to the mean.
-            "SKEW" => moment_ratio(x, 3, |m2| m2.powf(1.5)),
-            "KURT" => moment_ratio(x, 4, |m2| m2 * m2),
-            "PAP" => {
+            F::SKEW => moment_ratio(x, 3, |m2| m2.powf(1.5)),
+            F::KURT => moment_ratio(x, 4, |m2| m2 * m2),
+            F::PAP => {
                 let (m0, m2, m4) = (sum_sq(x).sqrt(), sum_sq(d1).sqrt(), sum_sq(d2).sqrt());
                 m0 / (m4 / m2)
             }
-            "MZP" => (sum_sq(d1) / n).sqrt(),
-            "TM" => sum_by(x, |v| v.powi(p.TM_order).abs()) / n,
-            "ISD" => sum_sq(x),
-            "COR" => {
+            F::MZP => (sum_sq(d1) / n).sqrt(),
+            F::TM => sum_by(x, |v| v.powi(p.TM_order).abs()) / n,
+            F::ISD => sum_sq(x),
+            F::COR => {
                 let isd = sum_sq(x);
                 (sum_sq(d1) / n) / ((sum_sq(d2) / n) * isd)
             }
-            "MDIFF" => sum_sq(d1) / n,
-            "MLK" => (sum_by(x, f64::abs) + f64::EPSILON).ln() / n,
-            "ACT" => sum_sq(x) / n,
-            "MOB" => ((sum_sq(d1) / n) / (sum_sq(x) / n)).sqrt(),
-            "COMP" => ((sum_sq(d2) / n) / (sum_sq(d1) / n)).sqrt(),
-            "SAMPEN" => self.sampen.compute(x, p.SAMPEN_dim, p.SAMPEN_tolerance),
-            "FUZZYEN" => self.fuzzy.value(
+            F::MDIFF => sum_sq(d1) / n,
+            F::MLK => (sum_by(x, f64::abs) + f64::EPSILON).ln() / n,
+            F::ACT => sum_sq(x) / n,
+            F::MOB => ((sum_sq(d1) / n) / (sum_sq(x) / n)).sqrt(),
+            F::COMP => ((sum_sq(d2) / n) / (sum_sq(d1) / n)).sqrt(),
+            F::SAMPEN => self.sampen.compute(x, p.SAMPEN_dim, p.SAMPEN_tolerance),
+            F::FUZZYEN => self.fuzzy.value(
                 self.isa,
                 x,
                 variance(x).sqrt(),
@@ -837,21 +1045,22 @@ impl RegistryFeatures {
                 p.FUZZYEN_tolerance,
                 p.FUZZYEN_win,
             ),
-            "MDF" | "MNF" | "MNP" | "SM" => self.spectral(name),
-            _ => self.eeg(name),
+            F::MDF | F::MNF | F::MNP | F::SM => self.spectral(f),
+            // The rest are the EEG bands: every other feature's layout routes it to `multi`.
+            _ => self.eeg(f),
         }
     }
 
     /// MDF, MNF, MNP and SM from the shared spectrum (LibEMG: FFT of `nfft` = the next power
     /// of two, divided by the window length; the first `nfft / 2` bins).
-    fn spectral(&self, name: &str) -> f64 {
+    fn spectral(&self, f: Feature) -> f64 {
         let half = self.nfft / 2;
         let fs = self.fs;
         let freq = |k: usize| k as f64 * fs / self.nfft as f64;
         let pow = &self.power[..half];
         let total: f64 = pow.iter().sum();
-        match name {
-            "MDF" => {
+        match f {
+            F::MDF => {
                 let mut cum = 0.0;
                 let idx = pow
                     .iter()
@@ -862,14 +1071,14 @@ impl RegistryFeatures {
                     .unwrap_or(0);
                 (fs / 2.0) * idx as f64 / half as f64
             }
-            "MNF" => {
+            F::MNF => {
                 pow.iter()
                     .enumerate()
                     .map(|(k, p)| p * freq(k))
                     .sum::<f64>()
                     / total
             }
-            "MNP" => total / half as f64,
+            F::MNP => total / half as f64,
             _ => pow
                 .iter()
                 .enumerate()
@@ -899,18 +1108,20 @@ impl RegistryFeatures {
     }
 
     /// An EEG feature: a band's absolute power, or (`R…`) its share of the five.
-    fn eeg(&self, name: &str) -> f64 {
-        let band = EEG_FEATURES.iter().position(|n| *n == name).unwrap_or(0) % 5;
-        if name.starts_with('R') {
+    fn eeg(&self, f: Feature) -> f64 {
+        let Some((band, relative)) = f.eeg_band() else {
+            return f64::NAN;
+        };
+        if relative {
             self.bands[band] / sum_by(&self.bands, |v| v)
         } else {
             self.bands[band]
         }
     }
 
-    fn multi(&mut self, name: &str, x: &[f64], k: usize, out: &mut [f64]) {
-        match name {
-            "AR" => {
+    fn multi(&mut self, f: Feature, x: &[f64], k: usize, out: &mut [f64]) {
+        match f {
+            F::AR => {
                 burg(
                     x,
                     k,
@@ -923,7 +1134,7 @@ impl RegistryFeatures {
                     *o = finite(*a);
                 }
             }
-            "CC" => {
+            F::CC => {
                 // LibEMG's recursion on the AR coefficients of order CC_order.
                 burg(
                     x,
@@ -946,13 +1157,13 @@ impl RegistryFeatures {
                 }
                 out.iter_mut().for_each(|v| *v = finite(*v));
             }
-            "DFTR" => {
+            F::DFTR => {
                 for (o, &(a, b)) in out.iter_mut().zip(&self.dftr_bins) {
                     let sum: f64 = self.spec[a..b].iter().map(|v| v.norm()).sum();
                     *o = finite((sum / (b - a) as f64).powf(2.0 / 3.0));
                 }
             }
-            "MAVSLP" => {
+            F::MAVSLP => {
                 let seg = self.params.MAVSLP_segment;
                 // Python's round: halves to even.
                 let m = (x.len() as f64 / seg as f64).round_ties_even() as usize;
@@ -978,14 +1189,14 @@ impl RegistryFeatures {
                         plan.detail(level + 1 - i).unwrap_or(&[])
                     }
                 };
-                if name == "WENT" {
+                if f == F::WENT {
                     wavelet_entropies(self.isa, band, &mut self.tmp, &mut self.tmp2, out);
                 } else {
                     // Each band's argument of the logarithm, then every band's logarithm in
                     // one pass through the lanes.
                     let args = &mut self.tmp[..out.len()];
                     for (i, a) in args.iter_mut().enumerate() {
-                        *a = wavelet_log_argument(name, band(i));
+                        *a = wavelet_log_argument(f, band(i));
                     }
                     ln_into(self.isa, args, out);
                     out.iter_mut().for_each(|v| *v = finite(*v));
@@ -1037,12 +1248,12 @@ pub(super) fn variance(x: &[f64]) -> f64 {
 
 /// The log-moment of Khushaba's TD-PSD features, as LibEMG's `closure`, from the three
 /// moments after their 0.1-th power and division by 0.1.
-fn tdpsd(name: &str, m0: f64, m2: f64, m4: f64) -> f64 {
-    match name {
-        "M0" => m0.abs().ln(),
-        "M2" => (m0 - m2).abs().ln(),
-        "M4" => (m0 - m4).abs().ln(),
-        "SPARSI" => {
+fn tdpsd(f: Feature, m0: f64, m2: f64, m4: f64) -> f64 {
+    match f {
+        F::M0 => m0.abs().ln(),
+        F::M2 => (m0 - m2).abs().ln(),
+        F::M4 => (m0 - m4).abs().ln(),
+        F::SPARSI => {
             let s = ((m0 - m2) * (m0 - m4)).abs().sqrt() / m0;
             s.abs().ln()
         }
@@ -1117,10 +1328,10 @@ fn burg(
 }
 
 /// What WENG, WV or WWL take the logarithm of for one band `c`.
-fn wavelet_log_argument(name: &str, c: &[f64]) -> f64 {
-    match name {
-        "WENG" => sum_by(c, |v| v * v) + 1e-10,
-        "WV" => {
+fn wavelet_log_argument(f: Feature, c: &[f64]) -> f64 {
+    match f {
+        F::WENG => sum_by(c, |v| v * v) + 1e-10,
+        F::WV => {
             let n = c.len() as f64;
             let m = sum_by(c, |v| v * v) / n;
             sum_by(c, |v| (v * v - m).powi(2)) / n + 1e-10
@@ -1207,6 +1418,21 @@ fn moment_ratio(x: &[f64], k: i32, norm: impl Fn(f64) -> f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn every_feature_name_parses_to_its_feature_and_eeg_bands_are_typed() {
+        for f in Feature::ALL {
+            assert_eq!(Feature::parse(&f.name().to_ascii_lowercase()), Some(f));
+        }
+        assert_eq!(
+            Feature::ALL.len(),
+            LIBEMG_FEATURES.len() + EEG_FEATURES.len()
+        );
+        assert_eq!(Feature::DELTA.eeg_band(), Some((0, false)));
+        assert_eq!(Feature::RALPHA.eeg_band(), Some((2, true)));
+        assert_eq!(Feature::MAV.eeg_band(), None);
+        assert_eq!(Feature::parse("BAND0"), None);
+    }
+
     use super::*;
 
     fn all() -> Vec<String> {
@@ -1345,7 +1571,7 @@ mod tests {
         assert!(GROUPS
             .iter()
             .flat_map(|g| group(g).unwrap().iter())
-            .all(|n| canonical(n).is_some()));
+            .all(|n| Feature::parse(n).is_some()));
         let p = LibemgParams::default();
         let e = RegistryFeatures::new("libemg", &["NOPE".into()], &p, 500.0, 125, 2)
             .err()
