@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use super::fuzzyen::FuzzyEntropy;
 use super::sampen::SampleEntropy;
-use super::vmath::{exp_into, from_order_key, ln_into, order_key, sum_by, sum_by2};
+use super::vmath::{exp_into, from_order_key, ln_into, order_key, sum_by, sum_by2, variance};
 use crate::error::{Error, Result};
 use crate::isa::Isa;
 use crate::wavelet::{DwtPlan, Wavelet};
@@ -1237,13 +1237,6 @@ fn sign(v: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-/// The population variance (NumPy's `var`).
-pub(super) fn variance(x: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let m = sum_by(x, |v| v) / n;
-    sum_by(x, |v| (v - m) * (v - m)) / n
 }
 
 /// The log-moment of Khushaba's TD-PSD features, as LibEMG's `closure`, from the three

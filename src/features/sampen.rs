@@ -70,7 +70,7 @@ impl SampleEntropy {
         let n = self.n.min(x.len());
         let nf = n as f64;
         let mean = sum_by(x, |v| v) / nf;
-        let std = super::registry::variance(x).sqrt();
+        let std = super::vmath::variance(x).sqrt();
         for (z, v) in self.z.iter_mut().zip(x) {
             *z = (v - mean) / std;
         }
@@ -418,7 +418,7 @@ fn direct_count(z: &[f64], m: usize, tol: f64) -> usize {
 fn direct(x: &[f64], dim: usize, tol: f64) -> f64 {
     let n = x.len();
     let mean = sum_by(x, |v| v) / n as f64;
-    let std = super::registry::variance(x).sqrt();
+    let std = super::vmath::variance(x).sqrt();
     let z: Vec<f64> = x.iter().map(|v| (v - mean) / std).collect();
     from_counts(n, dim, |m| direct_count(&z, m, tol))
 }

@@ -323,6 +323,13 @@ fn exp_reduced<const FMA: bool>(r: f64) -> f64 {
     madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, C[12]), r, 1.0)
 }
 
+/// The population variance (NumPy's `var`).
+pub(super) fn variance(x: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let m = sum_by(x, |v| v) / n;
+    sum_by(x, |v| (v - m) * (v - m)) / n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,7 +5,7 @@
 //! vectors, so bytes are time. The indexed sums run per [`Isa`]: AVX-512 gathers, AVX2 loads
 //! into eight partial sums, portable scalar loads.
 
-use super::svm::PairMachine;
+use super::pair::PairMachine;
 use crate::isa::Isa;
 use crate::prelude::*;
 

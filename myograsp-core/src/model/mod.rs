@@ -8,6 +8,7 @@ pub mod adapt;
 pub mod aligned;
 pub mod classifier;
 pub mod decision;
+pub mod pair;
 pub mod pca;
 pub mod preprocess;
 pub mod probability;

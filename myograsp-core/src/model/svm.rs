@@ -3,25 +3,12 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::pair::PairMachine;
+
 use super::decision::PairSums;
 use crate::error::{Error, Result};
 use crate::isa::Isa;
 use crate::prelude::*;
-
-/// One binary machine: class `pos` (decision > 0) against class `neg`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PairMachine {
-    /// The class voted for when the decision value is positive.
-    pub pos: usize,
-    /// The class voted for otherwise.
-    pub neg: usize,
-    /// Indices into the pooled support vectors.
-    pub sv: Vec<u32>,
-    /// yᵢαᵢ for each of `sv`.
-    pub coef: Vec<f64>,
-    /// Bias ρ: decision = Σ coef · K − ρ.
-    pub rho: f64,
-}
 
 /// A trained one-vs-one RBF-SVM over `classes` classes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
