@@ -311,10 +311,9 @@ impl Decoder {
             return Ok(None);
         }
         self.ring.unroll_into(self.raw.view_mut());
-        let raw = core::mem::take(&mut self.raw);
-        let d = self.decide_window(cal, raw.view());
-        self.raw = raw;
-        d.map(Some)
+        let (steps, conditioned, features) =
+            (&mut self.steps, &mut self.conditioned, &mut self.features);
+        decide_all(steps, conditioned, features, cal, self.raw.view()).map(Some)
     }
 
     /// Pushes interleaved frames (`samples.len()` a multiple of the channel count) and
@@ -356,24 +355,13 @@ impl Decoder {
         cal: &Calibration,
         raw: ArrayView2<'_, f64>,
     ) -> Result<WindowDecision> {
-        let s = &mut self.steps;
-        let c = &s.conditioner;
-        let conditioned = Conditioner::check(c.clip_run, cal, raw, self.conditioned.view_mut());
-        let decision = match conditioned.flaw {
-            Some(_) => None,
-            None => {
-                s.features
-                    .extract(self.conditioned.view(), &mut self.features)?;
-                Some(s.classify.decide(&mut self.features))
-            }
-        };
-        let (outcome, grasp) = s.grasping.push(decision, conditioned.mav);
-        Ok(WindowDecision {
-            decision,
-            conditioned,
-            outcome,
-            grasp,
-        })
+        decide_all(
+            &mut self.steps,
+            &mut self.conditioned,
+            &mut self.features,
+            cal,
+            raw,
+        )
     }
 
     /// Decides one raw window conditioned by `cal` through conditioning, features and the
@@ -409,4 +397,31 @@ impl Decoder {
     pub fn into_steps(self) -> Steps {
         self.steps
     }
+}
+
+/// Every step on one raw window, into the decoder's buffers (a free function so that
+/// [`Decoder::push`] can pass its own window buffer beside them).
+fn decide_all(
+    s: &mut Steps,
+    conditioned_buf: &mut Array2<f64>,
+    features: &mut [f64],
+    cal: &Calibration,
+    raw: ArrayView2<'_, f64>,
+) -> Result<WindowDecision> {
+    let c = &s.conditioner;
+    let conditioned = Conditioner::check(c.clip_run, cal, raw, conditioned_buf.view_mut());
+    let decision = match conditioned.flaw {
+        Some(_) => None,
+        None => {
+            s.features.extract(conditioned_buf.view(), features)?;
+            Some(s.classify.decide(features))
+        }
+    };
+    let (outcome, grasp) = s.grasping.push(decision, conditioned.mav);
+    Ok(WindowDecision {
+        decision,
+        conditioned,
+        outcome,
+        grasp,
+    })
 }

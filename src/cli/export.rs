@@ -51,9 +51,7 @@ pub fn run(a: ExportArgs) -> Result<()> {
         "{}: decoder of `{}` for myograsp-core: {} classes, {} channels at {} Hz, {} support vectors × {}, {} bytes",
         a.out.display(),
         model
-            .calibrations
-            .iter()
-            .find(|c| c.calibration == spec.calibration)
+            .calibration_for(a.subject.as_deref())
             .map_or("?", |c| c.subject.as_str()),
         spec.classes.len(),
         spec.channels,

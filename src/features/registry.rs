@@ -380,8 +380,20 @@ impl Feature {
 
     /// An EEG feature's band (0 = delta … 4 = gamma) and whether it is relative (`R…`).
     pub fn eeg_band(self) -> Option<(usize, bool)> {
-        let i = EEG_FEATURES.iter().position(|n| *n == self.name())?;
-        Some((i % 5, i >= 5))
+        use Feature::*;
+        Some(match self {
+            DELTA => (0, false),
+            THETA => (1, false),
+            ALPHA => (2, false),
+            BETA => (3, false),
+            GAMMA => (4, false),
+            RDELTA => (0, true),
+            RTHETA => (1, true),
+            RALPHA => (2, true),
+            RBETA => (3, true),
+            RGAMMA => (4, true),
+            _ => return None,
+        })
     }
 }
 

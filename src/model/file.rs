@@ -147,31 +147,22 @@ impl Model {
         smoothing: &super::smoothing::SmoothingConfig,
         adapt: bool,
     ) -> Result<myograsp_core::spec::DecoderSpec> {
-        let cal = match subject {
-            Some(s) => self.calibrations.iter().find(|c| c.subject == s),
-            None if self.calibrations.len() == 1 => self.calibrations.first(),
-            None => {
-                return Err(Error::config(
-                    "subject",
-                    format!(
-                        "the model holds {} calibrations ({}); say whose",
-                        self.calibrations.len(),
-                        self.calibrations
-                            .iter()
-                            .map(|c| c.subject.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ))
-            }
-        }
-        .ok_or_else(|| {
+        let cal = self.calibration_for(subject).ok_or_else(|| {
+            let names: Vec<&str> = self
+                .calibrations
+                .iter()
+                .map(|c| c.subject.as_str())
+                .collect();
             Error::config(
                 "subject",
-                format!(
-                    "the model has no calibration of `{}`",
-                    subject.unwrap_or("")
-                ),
+                match subject {
+                    Some(s) => format!("the model has no calibration of `{s}`"),
+                    None => format!(
+                        "the model holds {} calibrations ({}); say whose",
+                        names.len(),
+                        names.join(", ")
+                    ),
+                },
             )
         })?;
         hand.check()?;
