@@ -34,4 +34,16 @@ fn the_shipped_recording_protocol_parses_and_schedules() {
     assert_eq!(phases.len(), 2 * 2 + 6 * 6 * 2);
     let seconds: usize = phases.iter().map(|ph| ph.samples).sum::<usize>() / 500;
     assert_eq!(seconds, 2 * 10 + 36 * 6);
+    // The Cyton's: the same schedule at the board's rate.
+    let c = myograsp::record::Protocol::load(Path::new("docs/configs/cyton-cues.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((c.fs_hz, c.channels), (250.0, 2));
+    let input = myograsp::stream::cyton::CytonInput::parse("cyton:/dev/ttyUSB0,channels=1-2")
+        .unwrap()
+        .unwrap();
+    input
+        .check_fits("the protocol", c.fs_hz, c.channels)
+        .unwrap();
+    let samples: usize = c.schedule().iter().map(|ph| ph.samples).sum();
+    assert_eq!(samples / 250, seconds);
 }

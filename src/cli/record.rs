@@ -14,8 +14,9 @@ use crate::stream::source::{self, Input, SourceEvent};
 /// Arguments of `myograsp record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// `serial:<device>[,baud]` (the EMG frame format of docs/streaming.md) or `-` (CSV rows on
-    /// standard input, the recording format).
+    /// `serial:<device>[,baud]` (the EMG frame format of docs/streaming.md), an OpenBCI
+    /// board (`cyton:<device>[,gain=N][,channels=1-4]`, `cyton-daisy:…`; docs/devices.md)
+    /// or `-` (CSV rows on standard input, the recording format).
     #[arg(long)]
     pub input: String,
     /// The cue protocol (TOML: rate, channels, cues, repetitions, timing; see
@@ -85,10 +86,13 @@ pub fn run(a: RecordArgs) -> Result<()> {
         return Err(Error::config(
             "--input",
             format!(
-                "`{}`: record reads a live source (`serial:<device>` or `-`); a recorded file is already a recording",
+                "`{}`: record reads a live source (`serial:<device>`, `cyton:<device>` or `-`); a recorded file is already a recording",
                 p.display()
             ),
         ));
+    }
+    if let Input::Cyton(board) = &input {
+        board.check_fits("the protocol", protocol.fs_hz, protocol.channels)?;
     }
     let subject = a
         .subject
@@ -182,7 +186,7 @@ pub fn run(a: RecordArgs) -> Result<()> {
     };
     let live = source::LiveOptions::default();
     let ended = match &input {
-        Input::Serial { path, baud } => source::serial(
+        Input::Serial { path, baud } => crate::stream::live::serial(
             path,
             *baud,
             protocol.channels,
@@ -198,6 +202,9 @@ pub fn run(a: RecordArgs) -> Result<()> {
             &watch,
             &mut emit,
         ),
+        Input::Cyton(board) => {
+            crate::stream::cyton::board::stream(board, &subject, &live, &watch, &mut emit)
+        }
         Input::Replay(_) => unreachable!("refused above"),
     };
     let report = recorder.finish()?;
@@ -211,6 +218,14 @@ pub fn run(a: RecordArgs) -> Result<()> {
             eprintln!(
                 "note: {} frames failed their checksum and {} had a bad channel count (dropped by the decoder)",
                 f.bad_checksum, f.bad_channels
+            );
+        }
+    }
+    if let Some(p) = stats.as_ref().and_then(|s| s.packets.as_ref()) {
+        if p.bad_footer + p.unpaired > 0 {
+            eprintln!(
+                "note: {} packets had a bad footer and {} Daisy halves had no other half (dropped by the reader)",
+                p.bad_footer, p.unpaired
             );
         }
     }

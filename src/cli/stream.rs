@@ -16,8 +16,10 @@ pub struct StreamArgs {
     /// The model file.
     #[arg(long)]
     pub model: PathBuf,
-    /// A recording (.mat/.csv file or directory) to replay, `-` for CSV on stdin, or
-    /// `serial:<device>[,baud]` for frames from a serial port.
+    /// A recording (.mat/.csv file or directory) to replay, `-` for CSV on stdin,
+    /// `serial:<device>[,baud]` for frames from a serial port, or an OpenBCI board:
+    /// `cyton:<device>[,gain=N][,channels=1-4]` (8 channels, 250 Hz) or `cyton-daisy:…`
+    /// (16, 125 Hz).
     #[arg(long)]
     pub input: String,
     /// Replay pace: `realtime` (paced by the sampling rate) or `max`.
@@ -97,7 +99,11 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     let mut ins = vec![a.model.as_path()];
     ins.extend(a.config.as_deref());
     ins.extend(a.grasps.as_deref());
-    if !(a.input == "-" || a.input.starts_with("serial:")) {
+    if !(a.input == "-"
+        || ["serial:", "cyton:", "cyton-daisy:"]
+            .iter()
+            .any(|s| a.input.starts_with(s)))
+    {
         ins.push(std::path::Path::new(&a.input));
     }
     let mut outs = Vec::new();
@@ -182,6 +188,15 @@ pub fn print_summary(s: &Summary) {
             f.bad_channels,
             f.other_width,
             f.skipped_bytes
+        );
+    }
+    if let Some(p) = &s.source.packets {
+        outln!(
+            "packets: {} good, {} with a bad footer, {} Daisy halves unpaired, {} bytes skipped",
+            p.packets,
+            p.bad_footer,
+            p.unpaired,
+            p.skipped_bytes
         );
     }
     if let Some(q) = &s.source.sequence {

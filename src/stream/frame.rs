@@ -85,6 +85,11 @@ impl FrameDecoder {
         }
     }
 
+    /// Channels per frame.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
     fn frame_len(n: usize) -> usize {
         2 + 2 + 1 + 4 * n + 1
     }

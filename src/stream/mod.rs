@@ -5,9 +5,11 @@
 //! and feature vectors circulate through return channels, so memory stays flat. See
 //! `docs/streaming.md`.
 
+pub mod cyton;
 pub mod frame;
 pub mod hand_sink;
 pub mod latency;
+pub mod live;
 mod outputs;
 pub mod record;
 pub mod sequence;
@@ -277,7 +279,11 @@ pub fn run_reporting(
                 }
                 Input::Stdin => source::stdin_stream(ch, fs, default_subject, watch, emit),
                 Input::Serial { path, baud } => {
-                    source::serial(path, *baud, ch, default_subject, live_opts, watch, emit)
+                    live::serial(path, *baud, ch, default_subject, live_opts, watch, emit)
+                }
+                Input::Cyton(board) => {
+                    let mut emit = emit;
+                    cyton::board::stream(board, default_subject, live_opts, watch, &mut emit)
                 }
             };
             stats.map_err(|e| match e {
@@ -441,6 +447,10 @@ fn plan(
             let d = crate::io::Dataset::load(p, Some(fs))?;
             model.check_fits(&d, &p.display().to_string())?;
             Some(d)
+        }
+        Input::Cyton(board) => {
+            board.check_fits("the model", fs, model.channels)?;
+            None
         }
         _ => None,
     };

@@ -1,15 +1,44 @@
-//! Frame ordering of a live source: where each frame's 16-bit counter puts it. A frame is
-//! next in order, follows a short gap that is bridged (the missing samples interpolated, the
-//! windows that hold them flagged), follows a long gap (a new segment), repeats the last
-//! frame (a retransmission), arrives late (after its slot was bridged), or shows that the
-//! device restarted its counter. A repeated or swapped frame is never read as a wrap of the
+//! Frame ordering of a live source: where each frame's counter puts it. A frame is next in
+//! order, follows a short gap that is bridged (the missing samples interpolated, the windows
+//! that hold them flagged), follows a long gap (a new segment), repeats the last frame (a
+//! retransmission), arrives late (after its slot was bridged), or shows that the device
+//! restarted its counter. A repeated or swapped frame is never read as a wrap of the
 //! counter, i.e. as 65 535 lost frames.
+//!
+//! Counters differ by device ([`CounterSpace`]): myograsp's frame format counts to 65 536
+//! and its links may repeat or reorder frames; an OpenBCI Cyton counts samples to 256 over
+//! a serial line that does neither, so there every counter ahead is a gap.
 
 use serde::Serialize;
 
 /// How far behind the expected counter a frame may be and still count as late (reordered)
 /// rather than as a device that restarted its counter.
-pub const LATE_HORIZON: u16 = 64;
+pub const LATE_HORIZON: u32 = 64;
+
+/// A device's frame counter: it wraps at `modulus`, and a counter up to `behind` steps
+/// behind the expected one is a repeat, a late frame or a restart; any other is ahead.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CounterSpace {
+    /// The counter wraps to 0 at this value (at least 2).
+    pub modulus: u32,
+    /// How far behind the expected counter a frame is still read as behind (1: only a
+    /// repeat of the last frame), at most half the modulus.
+    pub behind: u32,
+}
+
+impl CounterSpace {
+    /// myograsp's frame format: 16 bits, half of them behind (repeats and reordering).
+    pub const FRAME: CounterSpace = CounterSpace {
+        modulus: 1 << 16,
+        behind: 1 << 15,
+    };
+
+    /// A serial line that neither repeats nor reorders, counting to `modulus`: only the
+    /// last counter again is behind, every other one is a gap ahead.
+    pub const fn in_order(modulus: u32) -> CounterSpace {
+        CounterSpace { modulus, behind: 1 }
+    }
+}
 
 /// Where a frame goes, from its counter.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,7 +88,9 @@ pub struct SequenceStats {
 #[derive(Clone, Debug)]
 pub struct Sequencer {
     /// The counter of the last frame taken.
-    last: Option<u16>,
+    last: Option<u32>,
+    /// The counter's range.
+    space: CounterSpace,
     /// Longest gap bridged, in frames (0: every gap starts a new segment).
     bridge_limit: u64,
     /// Counts so far.
@@ -67,25 +98,31 @@ pub struct Sequencer {
 }
 
 impl Sequencer {
-    /// A sequencer that bridges gaps of at most `bridge_limit` frames.
-    pub fn new(bridge_limit: u64) -> Self {
+    /// A sequencer for `space`'s counters that bridges gaps of at most `bridge_limit`
+    /// frames.
+    pub fn new(space: CounterSpace, bridge_limit: u64) -> Self {
         Sequencer {
             last: None,
+            space,
             bridge_limit,
             stats: SequenceStats::default(),
         }
     }
 
     /// Places the frame with `counter` and counts it. The first frame is [`Placement::Next`].
-    pub fn place(&mut self, counter: u16) -> Placement {
+    /// Counters at or beyond the modulus are taken modulo it.
+    pub fn place(&mut self, counter: u32) -> Placement {
+        let m = self.space.modulus.max(2);
+        let counter = counter % m;
         let Some(last) = self.last else {
             self.last = Some(counter);
             return Placement::Next;
         };
-        let ahead = counter.wrapping_sub(last.wrapping_add(1));
+        // Steps past the expected counter, in 0..m.
+        let ahead = (counter + m - (last + 1) % m) % m;
         let placement = if ahead == 0 {
             Placement::Next
-        } else if ahead < 0x8000 {
+        } else if ahead < m - self.space.behind.clamp(1, m / 2) {
             let missing = u64::from(ahead);
             if missing <= self.bridge_limit {
                 self.stats.bridged += missing;
@@ -98,7 +135,7 @@ impl Sequencer {
             }
         } else {
             // Behind: `back` frames before the expected one (1 = the last frame again).
-            let back = 0u16.wrapping_sub(ahead);
+            let back = m - ahead;
             if back == 1 {
                 self.stats.duplicates += 1;
                 return Placement::Duplicate;
@@ -129,8 +166,8 @@ pub fn interpolate(from: &[f64], to: &[f64], missing: u64, out: &mut Vec<f64>) {
 mod tests {
     use super::*;
 
-    fn places(bridge: u64, counters: &[u16]) -> (Vec<Placement>, SequenceStats) {
-        let mut s = Sequencer::new(bridge);
+    fn places(bridge: u64, counters: &[u32]) -> (Vec<Placement>, SequenceStats) {
+        let mut s = Sequencer::new(CounterSpace::FRAME, bridge);
         let p = counters.iter().map(|&c| s.place(c)).collect();
         (p, s.stats)
     }
@@ -176,6 +213,26 @@ mod tests {
         let (p, st) = places(2, &[5000, 5001, 0, 1]);
         assert_eq!(p, [Next, Next, Restart, Next]);
         assert_eq!(st.restarts, 1);
+    }
+
+    #[test]
+    fn an_in_order_counter_reads_everything_ahead_as_a_gap() {
+        use Placement::*;
+        let mut s = Sequencer::new(CounterSpace::in_order(256), 8);
+        let p: Vec<_> = [254, 255, 0, 2, 2, 200, 199].map(|c| s.place(c)).into();
+        assert_eq!(
+            p,
+            [
+                Next,
+                Next,
+                Next,
+                Bridge { missing: 1 },
+                Duplicate,
+                Gap { missing: 197 },
+                Gap { missing: 254 }
+            ]
+        );
+        assert_eq!((s.stats.lost, s.stats.late, s.stats.restarts), (451, 0, 0));
     }
 
     #[test]

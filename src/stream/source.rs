@@ -1,5 +1,5 @@
-//! Sample sources: replay of a recording (real-time or as fast as possible), CSV on stdin,
-//! and a serial port speaking the frame format of [`super::frame`]. Live sources are
+//! Sample sources: replay of a recording (real-time or as fast as possible), CSV on stdin;
+//! the live devices' reading loop is [`super::live`]'s. Live sources are
 //! watched ([`Watch`]): a stop request (a signal) or a silence longer than the limit ends
 //! them with the reason, as a lost link does, so the stream can put the hand in its safe
 //! state.
@@ -13,8 +13,9 @@ use std::time::{Duration, Instant};
 use crate::error::{Error, Result};
 use crate::io::{CsvRecordingReader, Dataset};
 
-use super::frame::{Decoded, FrameDecoder, FrameStats};
-use super::sequence::{interpolate, Placement, SequenceStats, Sequencer};
+use super::cyton::{CytonInput, PacketStats};
+use super::frame::FrameStats;
+use super::sequence::SequenceStats;
 
 /// A contiguous run of samples whose windows start at its first sample: a trial of a
 /// recording, or a stretch of a live stream between gaps.
@@ -154,13 +155,19 @@ pub enum Input {
         /// Baud rate.
         baud: u32,
     },
+    /// `cyton:<path>[,gain=N][,channels=…][,inputs=…]` or `cyton-daisy:…`: an OpenBCI
+    /// board.
+    Cyton(CytonInput),
 }
 
 impl Input {
-    /// Parses `-`/`stdin`, `serial:<path>[,baud]`, or a path.
+    /// Parses `-`/`stdin`, `serial:<path>[,baud]`, `cyton:…`, `cyton-daisy:…`, or a path.
     pub fn parse(spec: &str) -> Result<Self> {
         if spec == "-" || spec == "stdin" {
             return Ok(Input::Stdin);
+        }
+        if let Some(board) = CytonInput::parse(spec)? {
+            return Ok(Input::Cyton(board));
         }
         if let Some(rest) = spec.strip_prefix("serial:") {
             let (path, baud) = parse_serial(rest, "input")?;
@@ -170,13 +177,15 @@ impl Input {
         // (one letter before the colon may be a Windows drive).
         if let Some((scheme, _)) = spec.split_once(':') {
             if scheme.len() > 1
-                && scheme.chars().all(|c| c.is_ascii_alphanumeric())
+                && scheme
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '+')
                 && !Path::new(spec).exists()
             {
                 return Err(Error::config(
                     "input",
                     format!(
-                        "`{scheme}:` is not an input this build reads; give a recording file or directory, `-` for standard input, or serial:<device>[,baud]"
+                        "`{scheme}:` is not an input this build reads; give a recording file or directory, `-` for standard input, serial:<device>[,baud], cyton:<device> or cyton-daisy:<device>"
                     ),
                 ));
             }
@@ -209,6 +218,9 @@ pub struct SourceStats {
     pub samples: u64,
     /// Frame decoder counts (serial sources).
     pub frames: Option<FrameStats>,
+    /// Packet counts (an OpenBCI board).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub packets: Option<PacketStats>,
     /// Where the frame counters placed the frames: gaps bridged and not, duplicates, late
     /// frames (serial sources).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -280,7 +292,7 @@ pub const CHUNK: usize = 25;
 
 /// Takes the pending samples out of `buf` (leaving an empty buffer of the same capacity) as
 /// one `Samples` event, or `None` when nothing is pending.
-fn take_chunk(buf: &mut Vec<f64>) -> Option<SourceEvent> {
+pub(super) fn take_chunk(buf: &mut Vec<f64>) -> Option<SourceEvent> {
     if buf.is_empty() {
         return None;
     }
@@ -528,124 +540,6 @@ pub fn csv_stream<R: BufRead>(
         samples: global,
         ended: SourceEnd::EndOfInput,
         ..SourceStats::default()
-    })
-}
-
-/// Reads frames from a serial port until it closes, fails, stalls or is stopped (see
-/// [`read_frames`]).
-pub fn serial(
-    path: &str,
-    baud: u32,
-    channels: usize,
-    subject: &str,
-    live: &LiveOptions,
-    watch: &Watch,
-    mut emit: impl FnMut(SourceEvent) -> Result<()>,
-) -> Result<SourceStats> {
-    let mut port = serialport::new(path, baud)
-        .timeout(POLL)
-        .open()
-        .map_err(|e| Error::source(format!("opening serial port {path}"), e))?;
-    read_frames(&mut port, channels, subject, live, watch, &mut emit)
-}
-
-/// The frame-reading loop of [`serial`], over any byte reader whose reads time out now and
-/// then (tests use a pipe or a pty). The frame counters place every frame
-/// ([`Sequencer`]): a short gap is bridged by interpolation (announced with
-/// [`SourceEvent::Bridged`]), a longer one starts a new segment, a repeated or late frame
-/// is dropped. Frames of another channel count with no good frame between them are an
-/// error naming both counts.
-pub fn read_frames(
-    port: &mut dyn Read,
-    channels: usize,
-    subject: &str,
-    live: &LiveOptions,
-    watch: &Watch,
-    emit: &mut dyn FnMut(SourceEvent) -> Result<()>,
-) -> Result<SourceStats> {
-    let mut dec = FrameDecoder::new(channels);
-    let mut seq = Sequencer::new(live.bridge_limit);
-    let mut bytes = vec![0u8; 4096];
-    let mut buf: Vec<f64> = Vec::with_capacity(CHUNK * channels);
-    let mut previous = vec![0.0f64; channels];
-    let mut global = 0u64;
-    let mut started = false;
-    let mut last_sample: Option<Instant> = None;
-    let mut events: Vec<SourceEvent> = Vec::new();
-    let ended = loop {
-        if let Some(end) = watch.check(last_sample) {
-            break end;
-        }
-        let n = match port.read(&mut bytes) {
-            Ok(0) => break SourceEnd::PortClosed,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => break SourceEnd::LinkLost(e.to_string()),
-        };
-        let before = global;
-        dec.push(&bytes[..n], |Decoded::Frame { counter, values }| {
-            let placement = seq.place(counter);
-            let new_segment = match placement {
-                Placement::Duplicate | Placement::Late => return,
-                Placement::Next | Placement::Bridge { .. } => !started,
-                Placement::Gap { .. } | Placement::Restart => true,
-            };
-            if new_segment {
-                events.extend(take_chunk(&mut buf));
-                events.push(SourceEvent::Segment(Arc::new(Segment {
-                    subject: subject.to_string(),
-                    label: None,
-                    trial: None,
-                    first_sample: global,
-                    lost_before: match placement {
-                        Placement::Gap { missing } if started => missing,
-                        _ => 0,
-                    },
-                })));
-                started = true;
-            } else if let Placement::Bridge { missing } = placement {
-                events.extend(take_chunk(&mut buf));
-                events.push(SourceEvent::Bridged(missing));
-                interpolate(&previous, values, missing, &mut buf);
-                global += missing;
-                events.extend(take_chunk(&mut buf));
-            }
-            previous.copy_from_slice(values);
-            buf.extend_from_slice(values);
-            global += 1;
-            if buf.len() >= CHUNK * channels {
-                events.extend(take_chunk(&mut buf));
-            }
-        });
-        if global > before {
-            last_sample = Some(Instant::now());
-        }
-        if let Some((run, other)) = dec.other_width_run() {
-            if run >= live.other_width_limit {
-                return Err(Error::data(
-                    "serial input",
-                    format!(
-                        "the device sends frames of {other} channels; {channels} are expected (the model's, or the protocol's `channels`)"
-                    ),
-                ));
-            }
-        }
-        // What this read completed goes out now, so a slow link adds no latency.
-        events.extend(take_chunk(&mut buf));
-        // The reader may have all it needs (a recording's schedule is over): the counts so
-        // far are still its to report.
-        match events.drain(..).try_for_each(&mut *emit) {
-            Ok(()) => {}
-            Err(Error::Stopped) => break SourceEnd::Taken,
-            Err(e) => return Err(e),
-        }
-    };
-    Ok(SourceStats {
-        samples: global,
-        frames: Some(dec.stats.clone()),
-        sequence: Some(seq.stats.clone()),
-        ended,
     })
 }
 
