@@ -103,7 +103,7 @@ fn bench(c: &mut Criterion) {
         stop: None,
         hand: HandConfig::default(),
         grasps: None,
-        decisions: None,
+        decisions: Vec::new(),
         status: false,
         panic_features_at: None,
     };

@@ -26,6 +26,7 @@ mod hand_safety;
 mod hostile_inputs;
 mod layers;
 mod libemg_golden;
+mod libemg_listeners;
 mod openbci;
 mod probability_golden;
 mod properties;

@@ -173,6 +173,12 @@ impl Classify {
         self.classifier.votes()
     }
 
+    /// Every class's calibrated probability for the latest decision, when the model has
+    /// pair sigmoids.
+    pub fn probabilities(&self) -> Option<&[f64]> {
+        self.classifier.probabilities()
+    }
+
     /// Starts a new session: adaptation forgets what it learnt.
     pub fn new_session(&mut self) {
         self.tracker.clone_from(&self.fresh);

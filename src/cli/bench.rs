@@ -206,7 +206,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         stop: None,
         hand: run_cfg.hand.clone(),
         grasps: None,
-        decisions: None,
+        decisions: Vec::new(),
         status: false,
         panic_features_at: None,
     };

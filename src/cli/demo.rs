@@ -95,7 +95,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         input: test_path.display().to_string(),
         speed: super::choices::SpeedArg::Max,
         hand: format!("file:{}", commands.display()),
-        decisions: Some(dir.join("decisions.jsonl").display().to_string()),
+        decisions: vec![dir.join("decisions.jsonl").display().to_string()],
         summary: None,
         subject: None,
         config: Some(stream_cfg),

@@ -29,10 +29,13 @@ pub struct StreamArgs {
     /// or `serial:<path>[,baud]` (a hand, or `myograsp hand`, on a serial link).
     #[arg(long, default_value = "none")]
     pub hand: String,
-    /// One JSON object per decision: a JSONL file, or `udp:<port>` / `udp:<host>:<port>`
-    /// for one datagram each (`udp:12346` is LibEMG's default listener on loopback).
+    /// Where every decision goes (repeat for several): one JSON object each to a JSONL
+    /// file or to `udp:<port>` / `udp:<host>:<port>` (a datagram each); or LibEMG's text
+    /// messages to `libemg+udp:<host>:<port>` (LibEMG's listeners default to
+    /// 127.0.0.1:12346) or, for a listener that connects, `libemg+tcp:<host>:<port>`; add
+    /// `,probabilities` for LibEMG's probabilities form.
     #[arg(long)]
-    pub decisions: Option<String>,
+    pub decisions: Vec<String>,
     /// The summary as JSON.
     #[arg(long)]
     pub summary: Option<PathBuf>,
@@ -72,12 +75,14 @@ pub fn run(a: StreamArgs) -> Result<()> {
     if let Some(p) = &a.summary {
         super::train::write_json(p, &summary)?;
     }
-    let kept = match &a.decisions {
-        Some(d) => format!(
-            "the {} decisions made were all written to {d}",
-            summary.decisions
-        ),
-        None => format!("{} decisions were made", summary.decisions),
+    let kept = if a.decisions.is_empty() {
+        format!("{} decisions were made", summary.decisions)
+    } else {
+        format!(
+            "the {} decisions made were all written to {}",
+            summary.decisions,
+            a.decisions.join(" and ")
+        )
     };
     match &summary.source.ended {
         stream::SourceEnd::Interrupted(signal) => Err(Error::Interrupted {
@@ -109,11 +114,13 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     let mut outs = Vec::new();
     let decisions = a
         .decisions
-        .as_deref()
-        .map(stream::record::DecisionSink::parse)
-        .transpose()?;
-    if let Some(stream::record::DecisionSink::File(p)) = &decisions {
-        outs.push(("--decisions", p.as_path()));
+        .iter()
+        .map(|d| stream::record::DecisionSink::parse(d))
+        .collect::<Result<Vec<_>>>()?;
+    for d in &decisions {
+        if let stream::record::DecisionSink::File(p) = d {
+            outs.push(("--decisions", p.as_path()));
+        }
     }
     outs.extend(a.summary.as_deref().map(|p| ("--summary", p)));
     if let Some(f) = a.hand.strip_prefix("file:") {
@@ -129,6 +136,21 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
                 p.display()
             );
         }
+    }
+    if decisions
+        .iter()
+        .any(|d| matches!(d, stream::record::DecisionSink::Libemg { .. }))
+    {
+        let order: Vec<String> = model
+            .classes
+            .iter()
+            .enumerate()
+            .map(|(i, c)| format!("{i} {c}"))
+            .collect();
+        outln!(
+            "LibEMG class indices (the model's order): {}; -1 is no decision",
+            order.join(", ")
+        );
     }
     let run_cfg = Config::load_or_default(a.config.as_deref())?;
     let speed = Speed::from(a.speed);

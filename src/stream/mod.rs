@@ -71,7 +71,7 @@ pub struct StreamOptions {
     /// class must map to one of its grasps before the stream drives a hand.
     pub grasps: Option<crate::control::GraspLibrary>,
     /// One JSON object per decision: a JSONL file or UDP datagrams.
-    pub decisions: Option<record::DecisionSink>,
+    pub decisions: Vec<record::DecisionSink>,
     /// A live status line on stderr.
     pub status: bool,
     /// The live session's guards: source timeout, gap bridging, the hand's safe state.
@@ -209,10 +209,23 @@ pub fn run_reporting(
     let live = !matches!(input, Input::Replay(_));
     // On a live input every decision is on disk as soon as it is made: a session killed
     // any way keeps them all.
-    let mut decisions_out = match &opts.decisions {
-        Some(s) => Some(record::DecisionWriter::open(s, live)?),
-        None => None,
-    };
+    if opts
+        .decisions
+        .iter()
+        .any(record::DecisionSink::needs_probabilities)
+        && model.classifier.probability.is_none()
+    {
+        return Err(Error::config(
+            "decisions",
+            "LibEMG's probabilities form needs calibrated probabilities, and this model has no pair sigmoids; send its predictions form (without `,probabilities`)",
+        )
+        .into());
+    }
+    let mut decisions_out = opts
+        .decisions
+        .iter()
+        .map(|s| record::DecisionWriter::open(s, live))
+        .collect::<Result<Vec<_>>>()?;
     // The pipeline's own stop, raised when deciding ends for any reason, so a source
     // waiting on a silent device ends too.
     let halt = StopFlag::new();
@@ -335,7 +348,7 @@ pub fn run_reporting(
             &rx_dec,
             &credit_tx,
             &mut sink,
-            decisions_out.as_mut(),
+            &mut decisions_out,
             opts.status,
             t0,
         );
@@ -411,7 +424,7 @@ pub fn run_reporting(
             None => Ok(summary),
         }
     });
-    if let Some(w) = &mut decisions_out {
+    for w in &mut decisions_out {
         w.flush()?;
     }
     result

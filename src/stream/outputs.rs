@@ -37,6 +37,8 @@ pub(super) struct Outputs<'m> {
     /// Decisions carried through to the hand and the outputs (a decision whose hand
     /// command failed is not one of them).
     completed: u64,
+    /// The class named `rest`, if the model has one (a rest decision's class index).
+    rest_class: Option<usize>,
     /// The label's class and expected grasp of the latest segment, by segment.
     segment: Option<(Arc<Segment>, Option<usize>, Option<crate::model::GraspId>)>,
 }
@@ -56,6 +58,7 @@ impl<'m> Outputs<'m> {
             judged: 0,
             right: 0,
             completed: 0,
+            rest_class: model.classes.iter().position(|c| c == "rest"),
             segment: None,
         }
     }
@@ -65,7 +68,7 @@ impl<'m> Outputs<'m> {
         rx: &crossbeam_channel::Receiver<DecisionMsg>,
         credits: &crossbeam_channel::Sender<()>,
         sink: &mut HandSink,
-        mut decisions: Option<&mut DecisionWriter>,
+        decisions: &mut [DecisionWriter],
         status: bool,
         t0: Instant,
     ) -> Result<()> {
@@ -125,9 +128,9 @@ impl<'m> Outputs<'m> {
                     }
                 }
             }
-            if let Some(w) = decisions.as_deref_mut() {
+            if !decisions.is_empty() {
                 let m = &d.meta;
-                w.write(&DecisionRecord {
+                let record = DecisionRecord {
                     seq: m.seq,
                     window_end_sample: m.end_sample,
                     start_sample: m.start,
@@ -147,7 +150,16 @@ impl<'m> Outputs<'m> {
                     scores: &d.votes[..classes.len()],
                     confidence: rounded(d.decision.map_or(0.0, |x| x.confidence), 6),
                     latency_us: rounded(latency, 1),
-                })?;
+                    decided: match outcome {
+                        Outcome::Class(c) => Some(c),
+                        Outcome::Rest => self.rest_class,
+                        Outcome::Rejected => None,
+                    },
+                    probabilities: d.probabilities.as_ref().map(|p| &p[..classes.len()]),
+                };
+                for w in decisions.iter_mut() {
+                    w.write(&record)?;
+                }
             }
             self.completed += 1;
             if status && last_status.elapsed().as_millis() >= 200 {

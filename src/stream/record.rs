@@ -1,10 +1,18 @@
-//! The decision record: one JSON object per decision (`--decisions`), written by
-//! `serde_json` so every string is escaped and no number is `inf` or `NaN`: as a line of a
-//! JSONL file, or as one UDP datagram (LibEMG's tools listen on 127.0.0.1:12346).
+//! The decision record (`--decisions`): one JSON object per decision, written by
+//! `serde_json` so every string is escaped and no number is `inf` or `NaN`, as a line of a
+//! JSONL file or as one UDP datagram; or LibEMG's text messages (`libemg+udp:`,
+//! `libemg+tcp:`), which LibEMG-driven games, prosthesis bridges and Unity scenes read.
+//!
+//! LibEMG's `OnlineEMGClassifier` sends, per decision, either its predictions form,
+//! `<class index>\n` (−1 for a rejected decision), or its probabilities form: every
+//! class's probability to two decimals, then the time in seconds since the Unix epoch,
+//! joined by spaces. Over UDP one message is one datagram; over TCP LibEMG is the server
+//! that a listener connects to, and so is myograsp.
 
 use std::io::Write;
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs, UdpSocket};
 use std::path::PathBuf;
+use std::time::Duration;
 
 use serde::Serialize;
 
@@ -17,15 +25,64 @@ pub enum DecisionSink {
     File(PathBuf),
     /// One datagram per record to this address (`udp:<port>` is loopback).
     Udp(SocketAddr),
+    /// LibEMG's text messages: a datagram each to the address (`libemg+udp:`), or over a
+    /// TCP connection a listener makes to the address (`libemg+tcp:`).
+    Libemg {
+        /// UDP or TCP.
+        transport: Transport,
+        /// The address: sent to (UDP), or listened on (TCP).
+        addr: SocketAddr,
+        /// Which of LibEMG's messages.
+        form: LibemgForm,
+    },
+}
+
+/// How LibEMG's messages travel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Transport {
+    /// One datagram per message.
+    Udp,
+    /// A stream a listener connects to.
+    Tcp,
+}
+
+/// Which of LibEMG's two messages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LibemgForm {
+    /// `<class index>\n`.
+    Predictions,
+    /// Every class's probability, then a timestamp.
+    Probabilities,
 }
 
 impl DecisionSink {
-    /// Parses `udp:<port>`, `udp:<host>:<port>` or a file path.
+    /// Parses `udp:<port>`, `udp:<host>:<port>`, `libemg+udp:…` / `libemg+tcp:…` (each with
+    /// an optional `,probabilities`), or a file path.
     pub fn parse(spec: &str) -> Result<Self> {
-        let Some(rest) = spec.strip_prefix("udp:") else {
+        let bad = |why: String| Error::config("decisions", format!("`{spec}`: {why}"));
+        let (scheme, rest) = if let Some(r) = spec.strip_prefix("udp:") {
+            ("udp", r)
+        } else if let Some(r) = spec.strip_prefix("libemg+udp:") {
+            ("libemg+udp", r)
+        } else if let Some(r) = spec.strip_prefix("libemg+tcp:") {
+            ("libemg+tcp", r)
+        } else {
             return Ok(DecisionSink::File(PathBuf::from(spec)));
         };
-        let bad = |why: String| Error::config("decisions", format!("`{spec}`: {why}"));
+        let (rest, form) = match rest.split_once(',') {
+            None => (rest, LibemgForm::Predictions),
+            Some((r, "probabilities")) if scheme != "udp" => (r, LibemgForm::Probabilities),
+            Some((_, other)) => {
+                return Err(bad(format!(
+                    "`{other}` is not an option{}",
+                    if scheme == "udp" {
+                        ""
+                    } else {
+                        "; LibEMG's forms are the predictions (the default) and `,probabilities`"
+                    }
+                )))
+            }
+        };
         let target = if rest.parse::<u16>().is_ok() {
             format!("127.0.0.1:{rest}")
         } else {
@@ -35,15 +92,38 @@ impl DecisionSink {
             .to_socket_addrs()
             .map_err(|e| {
                 bad(format!(
-                    "not a host and port ({e}); use udp:<port> or udp:<host>:<port>"
+                    "not a host and port ({e}); use {scheme}:<port> or {scheme}:<host>:<port>"
                 ))
             })?
             .next()
             .ok_or_else(|| bad("the host has no address".into()))?;
-        if addr.port() == 0 {
+        if addr.port() == 0 && scheme != "libemg+tcp" {
             return Err(bad("port 0 cannot be sent to".into()));
         }
-        Ok(DecisionSink::Udp(addr))
+        Ok(match scheme {
+            "udp" => DecisionSink::Udp(addr),
+            "libemg+udp" => DecisionSink::Libemg {
+                transport: Transport::Udp,
+                addr,
+                form,
+            },
+            _ => DecisionSink::Libemg {
+                transport: Transport::Tcp,
+                addr,
+                form,
+            },
+        })
+    }
+
+    /// Whether the sink needs every class's probability (LibEMG's probabilities form).
+    pub fn needs_probabilities(&self) -> bool {
+        matches!(
+            self,
+            DecisionSink::Libemg {
+                form: LibemgForm::Probabilities,
+                ..
+            }
+        )
     }
 }
 
@@ -57,7 +137,20 @@ pub enum DecisionWriter {
     File(std::io::BufWriter<std::fs::File>, PathBuf, bool),
     /// A socket, the listener's address and the datagram buffer (reused).
     Udp(UdpSocket, SocketAddr, Vec<u8>),
+    /// LibEMG's messages: where they go, the form, the message buffer (reused).
+    Libemg(LibemgLink, LibemgForm, String),
 }
+
+/// Where LibEMG's messages go.
+pub enum LibemgLink {
+    /// A socket and the listener's address.
+    Udp(UdpSocket, SocketAddr),
+    /// The listener's connection and its address.
+    Tcp(TcpStream, SocketAddr),
+}
+
+/// How long `libemg+tcp:` waits for its listener to connect before the stream starts.
+pub const LISTENER_WAIT: Duration = Duration::from_secs(60);
 
 impl DecisionWriter {
     /// Creates the file, or binds a socket of the listener's address family. With
@@ -79,6 +172,45 @@ impl DecisionWriter {
                 let socket = UdpSocket::bind(local)
                     .map_err(|e| Error::source(format!("binding a UDP socket for {addr}"), e))?;
                 Ok(DecisionWriter::Udp(socket, *addr, Vec::with_capacity(512)))
+            }
+            DecisionSink::Libemg {
+                transport: Transport::Udp,
+                addr,
+                form,
+            } => {
+                let DecisionWriter::Udp(socket, addr, _) =
+                    Self::open(&DecisionSink::Udp(*addr), false)?
+                else {
+                    unreachable!("a UDP sink opens as one")
+                };
+                Ok(DecisionWriter::Libemg(
+                    LibemgLink::Udp(socket, addr),
+                    *form,
+                    String::with_capacity(512),
+                ))
+            }
+            DecisionSink::Libemg {
+                transport: Transport::Tcp,
+                addr,
+                form,
+            } => {
+                let listener = TcpListener::bind(addr)
+                    .map_err(|e| Error::source(format!("listening on tcp:{addr}"), e))?;
+                let at = listener.local_addr().unwrap_or(*addr);
+                eprintln!(
+                    "waiting up to {} s for a LibEMG listener to connect to {at}…",
+                    LISTENER_WAIT.as_secs()
+                );
+                let (conn, peer) = accept_within(&listener, LISTENER_WAIT).map_err(|e| {
+                    Error::source(format!("waiting for a LibEMG listener on tcp:{at}"), e)
+                })?;
+                let _ = conn.set_nodelay(true);
+                eprintln!("LibEMG listener connected from {peer}");
+                Ok(DecisionWriter::Libemg(
+                    LibemgLink::Tcp(conn, peer),
+                    *form,
+                    String::with_capacity(512),
+                ))
             }
         }
     }
@@ -111,13 +243,25 @@ impl DecisionWriter {
                     serde_json::to_writer(&mut *buf, &short)
                         .map_err(|e| Error::source("encoding a decision", e))?;
                 }
-                match socket.send_to(buf, *addr) {
-                    Ok(_) => Ok(()),
-                    Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
-                    Err(e) => Err(Error::source(
-                        format!("sending a decision to udp:{addr}"),
-                        e,
-                    )),
+                send_datagram(socket, *addr, buf)
+            }
+            DecisionWriter::Libemg(link, form, msg) => {
+                msg.clear();
+                libemg_message(record, *form, msg);
+                match link {
+                    LibemgLink::Udp(socket, addr) => send_datagram(socket, *addr, msg.as_bytes()),
+                    LibemgLink::Tcp(conn, peer) => {
+                        // LibEMG's TCP probabilities have no end of their own: a line each.
+                        if *form == LibemgForm::Probabilities {
+                            msg.push('\n');
+                        }
+                        conn.write_all(msg.as_bytes()).map_err(|e| {
+                            Error::source(
+                                format!("sending a decision to the LibEMG listener at {peer}"),
+                                e,
+                            )
+                        })
+                    }
                 }
             }
         }
@@ -127,7 +271,72 @@ impl DecisionWriter {
     pub fn flush(&mut self) -> Result<()> {
         match self {
             DecisionWriter::File(w, p, _) => w.flush().map_err(|e| Error::io(p.as_path(), e)),
-            DecisionWriter::Udp(..) => Ok(()),
+            DecisionWriter::Udp(..) | DecisionWriter::Libemg(..) => Ok(()),
+        }
+    }
+}
+
+/// Sends one datagram; nobody listening on its port is not an error (the decisions are
+/// offered, as LibEMG's are).
+fn send_datagram(socket: &UdpSocket, addr: SocketAddr, bytes: &[u8]) -> Result<()> {
+    match socket.send_to(bytes, addr) {
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
+        Err(e) => Err(Error::source(
+            format!("sending a decision to udp:{addr}"),
+            e,
+        )),
+    }
+}
+
+/// Accepts one connection on `listener` within `wait`.
+fn accept_within(
+    listener: &TcpListener,
+    wait: Duration,
+) -> std::io::Result<(TcpStream, SocketAddr)> {
+    listener.set_nonblocking(true)?;
+    let deadline = std::time::Instant::now() + wait;
+    loop {
+        match listener.accept() {
+            Ok((conn, peer)) => {
+                conn.set_nonblocking(false)?;
+                return Ok((conn, peer));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                if std::time::Instant::now() >= deadline {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::TimedOut,
+                        format!("no listener connected within {} s", wait.as_secs()),
+                    ));
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Writes `record` as LibEMG's message of `form` onto `out`: the class index after
+/// smoothing (−1 when nothing was decided, as LibEMG's rejection), or every class's
+/// probability to two decimals (all 0.00 for a window not decided) and the time.
+pub fn libemg_message(record: &DecisionRecord<'_>, form: LibemgForm, out: &mut String) {
+    use std::fmt::Write as _;
+    match form {
+        LibemgForm::Predictions => {
+            let _ = match record.decided {
+                Some(c) => writeln!(out, "{c}"),
+                None => writeln!(out, "-1"),
+            };
+        }
+        LibemgForm::Probabilities => {
+            for i in 0..record.scores.len() {
+                let p = record.probabilities.and_then(|p| p.get(i)).copied();
+                let _ = write!(out, "{:.2} ", p.unwrap_or(0.0));
+            }
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let _ = write!(out, "{now}");
         }
     }
 }
@@ -167,6 +376,14 @@ pub struct DecisionRecord<'a> {
     pub confidence: f64,
     /// Last sample in → hand command written, µs (to 0.1).
     pub latency_us: f64,
+    /// The class after smoothing, by index in the model's order (`None`: rejected,
+    /// invalid, or a rest the model has no class for). LibEMG's messages carry it.
+    #[serde(skip)]
+    pub decided: Option<usize>,
+    /// Every class's calibrated probability, when the model has them and the window was
+    /// decided. LibEMG's probabilities form carries them.
+    #[serde(skip)]
+    pub probabilities: Option<&'a [f64]>,
 }
 
 impl DecisionRecord<'_> {
@@ -262,6 +479,8 @@ mod tests {
             scores: &[3, 1],
             confidence: 0.9,
             latency_us: 12.5,
+            decided: Some(0),
+            probabilities: None,
         };
         w.write(&record).unwrap();
         let mut buf = vec![0u8; 1 << 17];
@@ -269,5 +488,64 @@ mod tests {
         let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
         assert_eq!(v["seq"], 7);
         assert!(v.get("label").is_none(), "{n} bytes");
+    }
+
+    #[test]
+    fn libemg_sinks_parse_and_their_messages_are_libemgs() {
+        let udp = DecisionSink::parse("libemg+udp:12346").unwrap();
+        assert_eq!(
+            udp,
+            DecisionSink::Libemg {
+                transport: Transport::Udp,
+                addr: "127.0.0.1:12346".parse().unwrap(),
+                form: LibemgForm::Predictions
+            }
+        );
+        let tcp = DecisionSink::parse("libemg+tcp:127.0.0.1:0,probabilities").unwrap();
+        assert!(tcp.needs_probabilities());
+        for (spec, says) in [
+            ("libemg+udp:127.0.0.1:1,votes", "`votes` is not an option"),
+            ("udp:127.0.0.1:1,probabilities", "not an option"),
+            ("libemg+udp:nowhere", "libemg+udp:<port>"),
+        ] {
+            let e = DecisionSink::parse(spec).unwrap_err().to_string();
+            assert!(e.contains(says), "{spec}: {e}");
+        }
+        let p = [0.125, 0.8, 0.075];
+        let mut record = DecisionRecord {
+            seq: 0,
+            window_end_sample: 124,
+            start_sample: 0,
+            label: None,
+            trial: None,
+            class: "b",
+            grasp: "power",
+            smoothing: "class",
+            flaw: None,
+            bridged: 0,
+            mav: 0.5,
+            scores: &[1, 2, 0],
+            confidence: 0.8,
+            latency_us: 1.0,
+            decided: Some(1),
+            probabilities: Some(&p),
+        };
+        let mut m = String::new();
+        libemg_message(&record, LibemgForm::Predictions, &mut m);
+        assert_eq!(m, "1\n");
+        m.clear();
+        libemg_message(&record, LibemgForm::Probabilities, &mut m);
+        let parts: Vec<&str> = m.split(' ').collect();
+        assert_eq!(&parts[..3], ["0.12", "0.80", "0.07"], "{m}");
+        let t: f64 = parts[3].parse().unwrap();
+        assert!(t > 1.7e9, "seconds since the epoch: {m}");
+        record.decided = None;
+        record.probabilities = None;
+        m.clear();
+        libemg_message(&record, LibemgForm::Predictions, &mut m);
+        assert_eq!(m, "-1\n");
+        m.clear();
+        libemg_message(&record, LibemgForm::Probabilities, &mut m);
+        assert!(m.starts_with("0.00 0.00 0.00 "), "{m}");
     }
 }

@@ -93,6 +93,9 @@ pub struct DecisionMsg {
     pub decision: Option<Decision>,
     /// One-vs-one votes per class.
     pub votes: [u32; MAX_CLASSES],
+    /// Every class's calibrated probability, when the model has them and the window was
+    /// decided.
+    pub probabilities: Option<[f64; MAX_CLASSES]>,
 }
 
 /// Channels of the windowing stage.
@@ -243,9 +246,15 @@ pub struct ClassifyIo {
 pub fn classify(mut step: Classify, classes: usize, io: ClassifyIo) -> StageResult {
     for mut msg in io.rx {
         let mut votes = [0u32; MAX_CLASSES];
+        let mut probabilities = None;
         let decision = if msg.meta.flaw.is_none() {
             let d = step.decide(&mut msg.features);
             votes[..classes].copy_from_slice(step.votes());
+            probabilities = step.probabilities().map(|p| {
+                let mut all = [0.0; MAX_CLASSES];
+                all[..classes].copy_from_slice(&p[..classes]);
+                all
+            });
             Some(d)
         } else {
             None
@@ -256,6 +265,7 @@ pub fn classify(mut step: Classify, classes: usize, io: ClassifyIo) -> StageResu
                 meta: msg.meta,
                 decision,
                 votes,
+                probabilities,
             })
             .map_err(|_| StageEnd::Stopped)?;
     }

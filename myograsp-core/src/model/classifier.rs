@@ -233,6 +233,12 @@ impl CompiledClassifier {
         self.svm.votes()
     }
 
+    /// The coupled Platt probability of every class for the latest [`Self::decide`], when
+    /// the model has pair sigmoids.
+    pub fn probabilities(&self) -> Option<&[f64]> {
+        self.probability.as_ref().map(|_| &self.coupling.p[..])
+    }
+
     /// The class pair (pos, neg) of each machine.
     pub fn pairs(&self) -> &[(usize, usize)] {
         &self.pairs
