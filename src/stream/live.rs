@@ -195,3 +195,70 @@ pub fn read_live(
         ..SourceStats::default()
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stream::cyton::packets::{encode_packet, CytonSamples};
+    use crate::stream::cyton::CytonInput;
+
+    /// A Cyton's packets with sample numbers 250..=255, 0..=3, (4, 5 lost) 6..=9, (10..=29
+    /// lost) 30..=40, read to the end of the bytes.
+    #[test]
+    fn a_cytons_sample_numbers_bridge_short_gaps_and_split_long_ones() {
+        let numbers: Vec<u8> = (250..=255)
+            .chain(0..=3)
+            .chain(6..=9)
+            .chain(30..=40)
+            .collect();
+        let mut bytes = Vec::new();
+        for &n in &numbers {
+            encode_packet(n, &[i32::from(n); 8], &mut bytes);
+        }
+        let input = CytonInput::parse("cyton:x,gain=1,channels=1")
+            .unwrap()
+            .unwrap();
+        let mut samples = CytonSamples::new(&input);
+        let mut events = Vec::new();
+        let stats = read_live(
+            &mut std::io::Cursor::new(bytes),
+            &mut samples,
+            "w01",
+            &LiveOptions {
+                bridge_limit: 8,
+                ..LiveOptions::default()
+            },
+            &Watch::default(),
+            &mut |ev| {
+                events.push(ev);
+                Ok(())
+            },
+        )
+        .unwrap();
+        assert_eq!(stats.ended, SourceEnd::PortClosed);
+        let q = stats.sequence.unwrap();
+        assert_eq!((q.bridged, q.bridges, q.lost, q.gaps), (2, 1, 20, 1));
+        let mut segments = Vec::new();
+        let mut values = Vec::new();
+        for ev in events {
+            match ev {
+                SourceEvent::Segment(s) => segments.push((s.first_sample, s.lost_before)),
+                SourceEvent::Samples(v) => values.extend(v),
+                SourceEvent::Bridged(n) => assert_eq!(n, 2),
+            }
+        }
+        // Two segments: the first holds 250..=9 with 4 and 5 interpolated (14 + 2 samples).
+        assert_eq!(segments, [(0, 0), (16, 20)]);
+        let counts: Vec<i64> = values
+            .iter()
+            .map(|v| (v / input.scale()).round() as i64)
+            .collect();
+        assert_eq!(
+            &counts[8..14],
+            [2, 3, 4, 5, 6, 7],
+            "4 and 5 bridged linearly"
+        );
+        assert_eq!(counts.len(), 16 + 11);
+        assert_eq!(stats.samples, 27);
+    }
+}
