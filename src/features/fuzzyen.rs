@@ -4,17 +4,14 @@
 //!
 //! Every pair costs an exponential (about 15 000 on 125 samples), and no pair can be skipped
 //! exactly: the membership is continuous and never 0. So the work is one pass over the pairs
-//! with nothing stored: with AVX2, eight templates side by side take their distances, the
-//! exponentials ([`super::vmath`]'s reduction and polynomial, in 256-bit registers) and the
-//! sum in registers. Each template's row is summed in lanes rather than in NumPy's pairwise
-//! order, and −dʷ/r is a product with −1/r, so the value is LibEMG's within rounding, not to
-//! the bit (tested against the definition to 1e-12, and against LibEMG in the golden test).
-
-#[cfg(target_arch = "x86_64")]
-use std::arch::x86_64::*;
+//! with nothing stored: eight templates side by side take their distances, the exponentials
+//! ([`super::vmath`]'s branch-free reduction and polynomial) and the sum in lanes, portable
+//! code the compiler vectorises. Each template's row is summed in lanes rather than in
+//! NumPy's pairwise order, and −dʷ/r is a product with −1/r, so the value is LibEMG's within
+//! rounding, not to the bit (tested against the definition to 1e-12, and against LibEMG in
+//! the golden test).
 
 use super::vmath::exp_nonpositive;
-use crate::isa::Isa;
 
 /// Templates taken side by side.
 const LANES: usize = 8;
@@ -44,7 +41,7 @@ impl FuzzyEntropy {
     /// FUZZYEN of `x` (the planned length; dimension `dim`, at most the planned one, with
     /// `x.len() ≥ dim + 3`), tolerance `tol` times the window's standard deviation,
     /// membership exponent `win` ≥ 1. `std` is the window's population standard deviation.
-    pub fn value(&mut self, isa: Isa, x: &[f64], std: f64, dim: usize, tol: f64, win: i32) -> f64 {
+    pub fn value(&mut self, x: &[f64], std: f64, dim: usize, tol: f64, win: i32) -> f64 {
         debug_assert_eq!(x.len(), self.n);
         let (n, stride) = (self.n, self.stride);
         let neg_inv_r = -1.0 / (tol * std);
@@ -66,7 +63,7 @@ impl FuzzyEntropy {
             // LibEMG sums, for each of the first n − m templates, the membership of all
             // n − m + 1 (itself, 1, excluded). The membership is symmetric: each pair among
             // the first n − m counts twice, a pair with the last template once.
-            let total = pass_sum(isa, rows, stride, last, win, neg_inv_r);
+            let total = pass_sum(rows, stride, last, win, neg_inv_r);
             *phi = total / (n as f64 - m as f64 - 1.0) / last as f64;
         }
         ((phi[0] + f64::EPSILON) / (phi[1] + f64::EPSILON)).ln()
@@ -75,20 +72,7 @@ impl FuzzyEntropy {
 
 /// The memberships of every template k < `last` against templates k + 1 ..= `last`,
 /// weighted 2 (1 for `last`) and summed.
-fn pass_sum(isa: Isa, rows: &[f64], stride: usize, last: usize, win: i32, neg_inv_r: f64) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if isa.has_avx2_fma() {
-        let m = rows.len() / stride;
-        // SAFETY: `isa` comes from `Isa::detect` or `or_portable`: the CPU has AVX2 and FMA.
-        // LibEMG's defaults (dimension 2, exponent 2) take loops of a fixed count.
-        return unsafe {
-            match (m, win) {
-                (2, 2) => pass_sum_avx2::<2, 2>(rows, stride, last, win, neg_inv_r),
-                (3, 2) => pass_sum_avx2::<3, 2>(rows, stride, last, win, neg_inv_r),
-                _ => pass_sum_avx2::<0, 0>(rows, stride, last, win, neg_inv_r),
-            }
-        };
-    }
+fn pass_sum(rows: &[f64], stride: usize, last: usize, win: i32, neg_inv_r: f64) -> f64 {
     (0..last)
         .map(|k| row_sum_portable(rows, stride, k, last, win, neg_inv_r))
         .sum()
@@ -147,91 +131,6 @@ fn row_sum_portable(
     total
 }
 
-/// Half the weights of a last block of c templates (c = 1 ..= 8) as `HALF_WEIGHTS[8 − c ..
-/// 16 − c]`: 1 before `last`, ½ on it, 0 past it.
-const HALF_WEIGHTS: [f64; 2 * LANES] = [
-    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-];
-
-/// [`pass_sum`] in AVX2 registers: every template's row in blocks of eight, summed in two
-/// vectors, the last block of each row weighted lane by lane. `M` and `W`, when not 0, are
-/// the template length (rows) and `win`, fixed at compile time.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn pass_sum_avx2<const M: usize, const W: i32>(
-    rows: &[f64],
-    stride: usize,
-    last: usize,
-    win: i32,
-    neg_inv_r: f64,
-) -> f64 {
-    // Every block reads templates j0 .. j0 + 8 with j0 ≤ last of each of the m rows.
-    assert!(last + LANES <= stride && rows.len().is_multiple_of(stride) && !rows.is_empty());
-    let (mut acc0, mut acc1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    for k in 0..last {
-        let tail = tail_start(k, last);
-        let mut j0 = k + 1;
-        while j0 < tail {
-            // SAFETY: j0 < tail ≤ last, checked above against the rows' stride.
-            let (e0, e1) = unsafe { block_avx2::<M, W>(rows, stride, k, j0, win, neg_inv_r) };
-            acc0 = _mm256_add_pd(acc0, e0);
-            acc1 = _mm256_add_pd(acc1, e1);
-            j0 += LANES;
-        }
-        // The main blocks' weight 2 is applied once at the end, so the last block's is
-        // halved here.
-        let w = &HALF_WEIGHTS[LANES - (last - tail + 1)..];
-        // SAFETY: tail ≤ last, as above; `w` holds at least 8 values.
-        let (e0, e1) = unsafe { block_avx2::<M, W>(rows, stride, k, tail, win, neg_inv_r) };
-        acc0 = _mm256_fmadd_pd(e0, _mm256_loadu_pd(w.as_ptr()), acc0);
-        acc1 = _mm256_fmadd_pd(e1, _mm256_loadu_pd(w[4..].as_ptr()), acc1);
-    }
-    let mut lanes = [0.0f64; 4];
-    _mm256_storeu_pd(lanes.as_mut_ptr(), _mm256_add_pd(acc0, acc1));
-    2.0 * lanes.iter().sum::<f64>()
-}
-
-/// The memberships of template `k` against templates j0 .. j0 + 8, as two vectors.
-///
-/// # Safety
-/// `rows` is whole rows of `stride` (`M` of them when `M` is not 0), k < j0 and
-/// j0 + 8 ≤ `stride`; the CPU has AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[inline]
-unsafe fn block_avx2<const M: usize, const W: i32>(
-    rows: &[f64],
-    stride: usize,
-    k: usize,
-    j0: usize,
-    win: i32,
-    neg_inv_r: f64,
-) -> (__m256d, __m256d) {
-    let sign = _mm256_set1_pd(-0.0);
-    let (mut d0, mut d1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    let mut row = rows.as_ptr();
-    let m = if M > 0 { M } else { rows.len() / stride };
-    for _ in 0..m {
-        // SAFETY: row + j0 + 8 and row + k stay within this row (the caller's bounds).
-        let (tk, t) = unsafe { (_mm256_broadcast_sd(&*row.add(k)), row.add(j0)) };
-        let (a0, a1) = unsafe { (_mm256_loadu_pd(t), _mm256_loadu_pd(t.add(4))) };
-        d0 = _mm256_max_pd(d0, _mm256_andnot_pd(sign, _mm256_sub_pd(a0, tk)));
-        d1 = _mm256_max_pd(d1, _mm256_andnot_pd(sign, _mm256_sub_pd(a1, tk)));
-        // SAFETY: one row further, at most to the end of `rows` (not read there).
-        row = unsafe { row.add(stride) };
-    }
-    let (mut p0, mut p1) = (d0, d1);
-    for _ in 1..if W > 0 { W } else { win } {
-        p0 = _mm256_mul_pd(p0, d0);
-        p1 = _mm256_mul_pd(p1, d1);
-    }
-    let s = _mm256_set1_pd(neg_inv_r);
-    (
-        super::vmath::exp_nonpositive_avx2(_mm256_mul_pd(p0, s)),
-        super::vmath::exp_nonpositive_avx2(_mm256_mul_pd(p1, s)),
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -269,7 +168,7 @@ mod tests {
     }
 
     #[test]
-    fn matches_the_definition_on_every_instruction_set() {
+    fn matches_the_definition() {
         let mut rng = Rng::new(7);
         for n in [5usize, 6, 9, 12, 17, 40, 125, 131] {
             let x: Vec<f64> = (0..n).map(|_| rng.normal() * 0.1).collect();
@@ -280,14 +179,11 @@ mod tests {
                     continue;
                 }
                 let want = direct(&x, dim, tol, win);
-                let mut plan = FuzzyEntropy::new(n, 4);
-                for isa in Isa::available() {
-                    let got = plan.value(isa, &x, std, dim, tol, win);
-                    assert!(
-                        (got - want).abs() <= 1e-12 * want.abs().max(1e-3),
-                        "n={n} dim={dim} tol={tol} win={win} on {isa:?}: {got} against {want}"
-                    );
-                }
+                let got = FuzzyEntropy::new(n, 4).value(&x, std, dim, tol, win);
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1e-3),
+                    "n={n} dim={dim} tol={tol} win={win}: {got} against {want}"
+                );
             }
         }
     }

@@ -21,7 +21,6 @@ use super::fuzzyen::FuzzyEntropy;
 use super::sampen::SampleEntropy;
 use super::vmath::{exp_into, from_order_key, ln_into, order_key, sum_by, sum_by2, variance};
 use crate::error::{Error, Result};
-use crate::isa::Isa;
 use crate::wavelet::{DwtPlan, Wavelet};
 use Feature as F;
 
@@ -532,8 +531,6 @@ pub struct RegistryFeatures {
     features: Vec<Planned>,
     len: usize,
     needs: Needs,
-    /// The instruction set of the logarithm and exponential lanes.
-    isa: Isa,
     // Scratch, sized once.
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
@@ -722,7 +719,6 @@ impl RegistryFeatures {
             features,
             len,
             needs,
-            isa: Isa::detect(),
             tmp: vec![0.0; scratch_n],
             tmp2: vec![0.0; scratch_n],
             d1: vec![0.0; n - 1],
@@ -916,7 +912,7 @@ impl RegistryFeatures {
             for (t, &v) in t.iter_mut().zip(x) {
                 *t = v * v + eps;
             }
-            ln_into(self.isa, t, &mut self.logsq);
+            ln_into(t, &mut self.logsq);
             differences(&self.logsq, &mut self.logsq_d1);
             differences(&self.logsq_d1, &mut self.logsq_d2);
         }
@@ -1009,9 +1005,9 @@ impl RegistryFeatures {
                         &self.logsq_d2,
                     ));
                     let mut l = [0.0f64; 6];
-                    ln_into(self.isa, &m, &mut l);
+                    ln_into(&m, &mut l);
                     l.iter_mut().for_each(|v| *v *= 0.1);
-                    exp_into(self.isa, &l, &mut m);
+                    exp_into(&l, &mut m);
                     let m = m.map(|v| v / 0.1);
                     (tdpsd(f, m[0], m[1], m[2]), tdpsd(f, m[3], m[4], m[5]))
                 };
@@ -1023,7 +1019,7 @@ impl RegistryFeatures {
                 for (t, &v) in t.iter_mut().zip(x) {
                     *t = v.abs() + 1.0;
                 }
-                ln_into(self.isa, t, l);
+                ln_into(t, l);
                 (sum_by(l, |v| v) / n).exp()
             }
             F::MAVFD => sum_by(d1, f64::abs) / (n - 1.0),
@@ -1050,7 +1046,6 @@ impl RegistryFeatures {
             F::COMP => ((sum_sq(d2) / n) / (sum_sq(d1) / n)).sqrt(),
             F::SAMPEN => self.sampen.compute(x, p.SAMPEN_dim, p.SAMPEN_tolerance),
             F::FUZZYEN => self.fuzzy.value(
-                self.isa,
                 x,
                 variance(x).sqrt(),
                 p.FUZZYEN_dim,
@@ -1202,7 +1197,7 @@ impl RegistryFeatures {
                     }
                 };
                 if f == F::WENT {
-                    wavelet_entropies(self.isa, band, &mut self.tmp, &mut self.tmp2, out);
+                    wavelet_entropies(band, &mut self.tmp, &mut self.tmp2, out);
                 } else {
                     // Each band's argument of the logarithm, then every band's logarithm in
                     // one pass through the lanes.
@@ -1210,7 +1205,7 @@ impl RegistryFeatures {
                     for (i, a) in args.iter_mut().enumerate() {
                         *a = wavelet_log_argument(f, band(i));
                     }
-                    ln_into(self.isa, args, out);
+                    ln_into(args, out);
                     out.iter_mut().for_each(|v| *v = finite(*v));
                 }
             }
@@ -1353,7 +1348,6 @@ fn wavelet_log_argument(f: Feature, c: &[f64]) -> f64 {
 /// that their logarithms take one pass through the lanes (`p` and `ln_p`: scratch at least
 /// as long as all the bands together).
 fn wavelet_entropies<'a>(
-    isa: Isa,
     band: impl Fn(usize) -> &'a [f64],
     p: &mut [f64],
     ln_p: &mut [f64],
@@ -1368,7 +1362,7 @@ fn wavelet_entropies<'a>(
         }
         end += c.len();
     }
-    ln_into(isa, &p[..end], &mut ln_p[..end]);
+    ln_into(&p[..end], &mut ln_p[..end]);
     let mut start = 0;
     for (i, o) in out.iter_mut().enumerate() {
         let range = start..start + band(i).len();

@@ -10,14 +10,11 @@
 //! all. The comparisons are exactly the direct method's (`(zₐ − z_b).abs() <= tol`), so the
 //! counts, and the value, are the same to the bit (tested against [`direct`]).
 //!
-//! With AVX2 and a window of at most 128 samples no rows are made through the sort: the
-//! pairs are counted lag by lag ([`lag_counts_avx2`]). Every sample pair is compared once, in
-//! lanes, n²/2 comparisons against the sort's n log n, but without a branch: the sort's and
-//! the two pointers' branches depend on the data, and on real windows, one after another, the
-//! CPU mispredicts them.
+//! A window of at most 128 samples keeps each bit row in one `u128`. Portable code: the
+//! registry's per-feature time is no user's figure (a window's SAMPEN takes microseconds
+//! beside a 250 ms budget), so no intrinsics.
 
 use super::vmath::{order_key, sum_by};
-use crate::isa::Isa;
 
 /// Planned scratch for one window length.
 pub struct SampleEntropy {
@@ -33,23 +30,11 @@ pub struct SampleEntropy {
     rows: Vec<u64>,
     /// The current template's match row.
     acc: Vec<u64>,
-    /// Whether the CPU counts bits in one instruction.
-    popcnt: bool,
-    /// The instruction set narrow windows are counted in.
-    isa: Isa,
-    /// The z-scored window followed by NaN, for [`lag_counts_avx2`] (no pair with NaN is
-    /// within the tolerance).
-    padded: [f64; PADDED],
 }
 
 impl SampleEntropy {
-    /// Scratch for `n`-sample windows, on the widest instruction set of this CPU.
+    /// Scratch for `n`-sample windows.
     pub fn new(n: usize) -> Self {
-        Self::with_isa(n, Isa::detect())
-    }
-
-    /// Scratch for `n`-sample windows on `isa` (the portable variant if this CPU lacks it).
-    pub fn with_isa(n: usize, isa: Isa) -> Self {
         let words = n.div_ceil(64).max(1);
         SampleEntropy {
             n,
@@ -59,9 +44,6 @@ impl SampleEntropy {
             prefix: vec![0; (n + 1) * words],
             rows: vec![0; n * words],
             acc: vec![0; words],
-            popcnt: Isa::has_popcnt(),
-            isa: isa.or_portable(),
-            padded: [f64::NAN; PADDED],
         }
     }
 
@@ -100,24 +82,10 @@ impl SampleEntropy {
         self.order[..n].sort_unstable();
     }
 
-    /// Windows of at most 128 samples: by lag with AVX2 ([`lag_counts_avx2`]); otherwise a bit
-    /// row is one `u128`, the counts as in [`Self::neighbour_rows`] and [`Self::counts`], but
-    /// each row holds only the bits above its own (template k's matches c > k read bit c + r
-    /// of row k + r).
+    /// Windows of at most 128 samples: a bit row is one `u128`, the counts as in
+    /// [`Self::neighbour_rows`] and [`Self::counts`], but each row holds only the bits above
+    /// its own (template k's matches c > k read bit c + r of row k + r).
     fn narrow(&mut self, n: usize, dim: usize, tol: f64) -> [usize; 2] {
-        #[cfg(target_arch = "x86_64")]
-        if self.isa.has_avx2_fma() && self.popcnt {
-            // SAFETY: `isa` is supported by this CPU (`with_isa`), so it has AVX2, and
-            // `popcnt` is set only when it has the instruction; dim + 1 < n <= 128.
-            return unsafe {
-                let (z, padded) = (&self.z[..n], &mut self.padded);
-                match dim {
-                    2 => lag_counts_avx2::<2>(z, tol, dim, padded),
-                    3 => lag_counts_avx2::<3>(z, tol, dim, padded),
-                    _ => lag_counts_avx2::<0>(z, tol, dim, padded),
-                }
-            };
-        }
         let mut rows = [0u128; 128];
         self.sort(n);
         let (z, order) = (&self.z[..n], &self.order[..n]);
@@ -128,17 +96,7 @@ impl SampleEntropy {
         neighbour_runs(z, order, tol, |i, lo, hi| {
             rows[i] = prefix[hi + 1] & !prefix[lo] & above(i)
         });
-        self.narrow_counts(&rows, n, dim)
-    }
-
-    /// [`narrow_counts`], its bit counts in one instruction where the CPU has it.
-    fn narrow_counts(&self, rows: &[u128; 128], n: usize, dim: usize) -> [usize; 2] {
-        #[cfg(target_arch = "x86_64")]
-        if self.popcnt {
-            // SAFETY: `popcnt` is set only when the CPU has the instruction (`with_isa`).
-            return unsafe { narrow_counts_popcnt(rows, n, dim) };
-        }
-        narrow_counts(rows, n, dim)
+        narrow_counts(&rows, n, dim)
     }
 
     /// Fills `rows` from the sorted order.
@@ -169,25 +127,8 @@ impl SampleEntropy {
     /// in one pass: a template's match row for `dim + 1` is its row for `dim` and one more
     /// shifted row.
     fn counts(&mut self, n: usize, dim: usize) -> [usize; 2] {
-        #[cfg(target_arch = "x86_64")]
-        if self.popcnt {
-            // SAFETY: `popcnt` is set only when the CPU has the instruction (`new`).
-            return unsafe { counts_popcnt(&self.rows, &mut self.acc, self.words, n, dim) };
-        }
         counts_generic(&self.rows, &mut self.acc, self.words, n, dim)
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "popcnt")]
-unsafe fn counts_popcnt(
-    rows: &[u64],
-    acc: &mut [u64],
-    w: usize,
-    n: usize,
-    dim: usize,
-) -> [usize; 2] {
-    counts_generic(rows, acc, w, n, dim)
 }
 
 #[inline(always)]
@@ -271,90 +212,11 @@ fn narrow_counts(rows: &[u128; 128], n: usize, dim: usize) -> [usize; 2] {
     totals
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "popcnt")]
-unsafe fn narrow_counts_popcnt(rows: &[u128; 128], n: usize, dim: usize) -> [usize; 2] {
-    narrow_counts(rows, n, dim)
-}
-
 /// The bits of a `u128` row above bit i.
 #[inline(always)]
 fn above(i: usize) -> u128 {
     !(u128::MAX >> (127 - i))
 }
-
-/// The counts of [`direct_count`] for lengths `DIM` and `DIM + 1` by lag, for a window of
-/// n = `z.len()` <= 128 samples with AVX2 (`DIM` = 0: `dim`, known only at run time);
-/// `padded` is scratch.
-///
-/// The window is counted reversed, y[i] = z[n − 1 − i]: template pair (k, k + d) of z matches
-/// exactly when pair (n − m − d − k, n − m − k) of y does (the same samples, and
-/// |yₐ − y_b| is |z_b' − zₐ'| to the bit), and z's pairs with its last template, which
-/// LibEMG counts once rather than twice, become y's pairs (0, d). For lag d, bit i of one
-/// `u128` row is `(y[i] - y[i + d]).abs() <= tol` (zero from i = n − d on, where y is NaN
-/// past the window); pair (a, a + d) matches at length m when bits a … a + m − 1 are set,
-/// the AND of m shifts of the row, and the lag adds twice its population count less bit 0.
-/// At the last lag, d = n − dim, the row has dim bits and length dim + 1 counts nothing.
-///
-/// The row is made in lanes: four samples against the four d further on, two such vectors
-/// to a byte, every pair compared once and no branch on the data. The bytes are shifted
-/// into two `u64` halves in registers: stored as 16 bytes and read back as one `u128`, the
-/// row waited on a failed store forward each lag (measured: no faster than comparing
-/// template rows one by one).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,popcnt")]
-unsafe fn lag_counts_avx2<const DIM: usize>(
-    z: &[f64],
-    tol: f64,
-    dim: usize,
-    padded: &mut [f64; PADDED],
-) -> [usize; 2] {
-    use std::arch::x86_64::*;
-    let dim = if DIM == 0 { dim } else { DIM };
-    let n = z.len();
-    debug_assert!(n <= 128 && dim + 1 < n);
-    for (y, &v) in padded[..n].iter_mut().zip(z.iter().rev()) {
-        *y = v;
-    }
-    padded[n..].fill(f64::NAN);
-    let sign = _mm256_set1_pd(-0.0);
-    let t = _mm256_set1_pd(tol);
-    let p = padded.as_ptr();
-    let count = |acc: u128| 2 * acc.count_ones() as usize - (acc & 1) as usize;
-    let mut totals = [0usize; 2];
-    for d in 1..=n - dim {
-        // Blocks of eight i from 0 while i < n − d, each a byte of the row's two halves. In
-        // bounds: the last block starts at i <= n − d − 1, so its loads end at
-        // i + d + 8 <= n + 7 < PADDED.
-        let blocks = (n - d).div_ceil(8);
-        let byte = |b: usize| {
-            let (a, c) = (p.add(b * 8), p.add(b * 8 + d));
-            let da = _mm256_sub_pd(_mm256_loadu_pd(a), _mm256_loadu_pd(c));
-            let dc = _mm256_sub_pd(_mm256_loadu_pd(a.add(4)), _mm256_loadu_pd(c.add(4)));
-            let lo = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, da), t);
-            let hi = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, dc), t);
-            (_mm256_movemask_pd(lo) | _mm256_movemask_pd(hi) << 4) as u64
-        };
-        let (mut low, mut high) = (0u64, 0u64);
-        for b in 0..blocks.min(8) {
-            low |= byte(b) << (b * 8);
-        }
-        for b in 8..blocks {
-            high |= byte(b) << ((b - 8) * 8);
-        }
-        let row = low as u128 | (high as u128) << 64;
-        let mut acc = row;
-        for r in 1..dim {
-            acc &= row >> r;
-        }
-        totals[0] += count(acc);
-        totals[1] += count(acc & row >> dim);
-    }
-    totals
-}
-
-/// The length of [`lag_counts_avx2`]'s padded window: 128 samples and a block of NaN.
-const PADDED: usize = 136;
 
 /// For each sorted position p, the run [lo, hi] of sorted positions within `tol` of it
 /// (`f(sample, lo, hi)`), by two pointers that only move forward: `z` is finite and sorted
@@ -430,11 +292,8 @@ mod tests {
     #[test]
     fn bit_rows_count_exactly_the_pairs_the_definition_counts() {
         let mut rng = crate::rng::Rng::new(3);
-        for (n, isa) in [5usize, 7, 8, 9, 63, 64, 65, 125, 127, 128, 129, 300]
-            .into_iter()
-            .flat_map(|n| Isa::available().into_iter().map(move |isa| (n, isa)))
-        {
-            let mut plan = SampleEntropy::with_isa(n, isa);
+        for n in [5usize, 7, 8, 9, 63, 64, 65, 125, 127, 128, 129, 300] {
+            let mut plan = SampleEntropy::new(n);
             for case in 0..6 {
                 let x: Vec<f64> = (0..n)
                     .map(|i| match case {
@@ -459,8 +318,7 @@ mod tests {
                     assert_eq!(
                         got.to_bits(),
                         want.to_bits(),
-                        "n = {n}, {}, case {case}, dim {dim}, tol {tol}: {got} against {want}",
-                        isa.name()
+                        "n = {n}, case {case}, dim {dim}, tol {tol}: {got} against {want}"
                     );
                 }
             }

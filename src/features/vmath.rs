@@ -1,43 +1,25 @@
 //! The registry's arithmetic over a window: sums in NumPy's pairwise order ([`sum_by`]), an
-//! order-preserving integer key for sorting ([`order_key`]), and `exp` and `ln` over slices of `f64`, branch-free so the compiler runs them in SIMD
-//! lanes, compiled once per instruction set ([`Isa`]). The registry's logarithmic features
+//! order-preserving integer key for sorting ([`order_key`]), and `exp` and `ln` over slices
+//! of `f64`, branch-free so the compiler runs them in SIMD lanes (portable code: no
+//! intrinsics; the baseline's lanes, SSE2 on x86-64, NEON on aarch64). The registry's logarithmic features
 //! take 125 logarithms per channel and FUZZYEN two exponentials per template pair; through
 //! libm one at a time those cost more than the rest of the feature.
 //!
 //! `ln` is musl's `log`; `exp` is fdlibm's reduction with a Taylor polynomial. Both are within
-//! 1 ulp of `std`'s value on their lanes' range (tested below on every instruction set).
+//! 1 ulp of `std`'s value on their lanes' range (tested below).
 //! Inputs outside it (zero, negative, subnormal, infinite, NaN for `ln`; below −708.39 or
 //! above 709.78, NaN for `exp`) are handed to `std` in a second pass, so every input gets
 //! `std`'s answer there.
 
-use crate::isa::Isa;
-
 /// `out[i] = ln(x[i])`. The slices must have the same length.
-pub fn ln_into(isa: Isa, x: &[f64], out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if isa.has_avx2_fma() {
-        // SAFETY: `isa` comes from `Isa::detect` or `or_portable`, so the CPU has AVX2 and
-        // FMA, which the function enables.
-        if unsafe { ln_avx2(x, out) } {
-            fix(x, out, ln_outside, f64::ln);
-        }
-        return;
-    }
+pub fn ln_into(x: &[f64], out: &mut [f64]) {
     if ln_generic::<false>(x, out) {
         fix(x, out, ln_outside, f64::ln);
     }
 }
 
 /// `out[i] = e^x[i]`. The slices must have the same length.
-pub fn exp_into(isa: Isa, x: &[f64], out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if isa.has_avx2_fma() {
-        // SAFETY: as in `ln_into`.
-        if unsafe { exp_avx2(x, out) } {
-            fix(x, out, exp_outside, f64::exp);
-        }
-        return;
-    }
+pub fn exp_into(x: &[f64], out: &mut [f64]) {
     if exp_generic::<false>(x, out) {
         fix(x, out, exp_outside, f64::exp);
     }
@@ -124,18 +106,6 @@ fn fix(x: &[f64], out: &mut [f64], outside: fn(f64) -> bool, f: fn(f64) -> f64) 
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn ln_avx2(x: &[f64], out: &mut [f64]) -> bool {
-    ln_generic::<true>(x, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn exp_avx2(x: &[f64], out: &mut [f64]) -> bool {
-    exp_generic::<true>(x, out)
-}
-
 #[inline(always)]
 fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     if FMA {
@@ -193,7 +163,7 @@ fn ln_normal<const FMA: bool>(x: f64) -> f64 {
     let t1 = w * madd::<FMA>(w, madd::<FMA>(w, LG6, LG4), LG2);
     let t2 = z * madd::<FMA>(w, madd::<FMA>(w, madd::<FMA>(w, LG7, LG5), LG3), LG1);
     let r = t2 + t1;
-    // k as f64 through the mantissa (no packed i64 → f64 conversion before AVX-512).
+    // k as f64 through the mantissa (SIMD lanes have no packed i64 → f64 conversion).
     let dk = f64::from_bits(ROUND.to_bits().wrapping_add(k as u64)) - ROUND;
     s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
 }
@@ -260,40 +230,6 @@ const EXP_C: [f64; 13] = [
     0.5,
     1.0,
 ];
-
-/// [`exp_nonpositive`] of four lanes in AVX2 registers: the same operations in the same
-/// order, so the same bits (tested).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[inline]
-pub(super) fn exp_nonpositive_avx2(x: std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d {
-    use std::arch::x86_64::*;
-    let c = _mm256_set1_pd;
-    // max(lo, x) is x when x is NaN (the second operand), as `exp_nonpositive`'s comparison.
-    let xc = _mm256_max_pd(c(EXP_LO), x);
-    let t = _mm256_fmadd_pd(xc, c(std::f64::consts::LOG2_E), c(ROUND));
-    let kf = _mm256_sub_pd(t, c(ROUND));
-    let r = _mm256_fnmadd_pd(kf, c(LN2_LO), _mm256_fnmadd_pd(kf, c(LN2_HI), xc));
-    let r2 = _mm256_mul_pd(r, r);
-    let r4 = _mm256_mul_pd(r2, r2);
-    let r8 = _mm256_mul_pd(r4, r4);
-    let pair = |a: f64, b: f64| _mm256_fmadd_pd(c(b), r, c(a));
-    let s0 = _mm256_fmadd_pd(pair(EXP_C[8], EXP_C[7]), r2, pair(EXP_C[10], EXP_C[9]));
-    let s1 = _mm256_fmadd_pd(pair(EXP_C[4], EXP_C[3]), r2, pair(EXP_C[6], EXP_C[5]));
-    let s2 = _mm256_fmadd_pd(c(EXP_C[0]), r2, pair(EXP_C[2], EXP_C[1]));
-    let high = _mm256_fmadd_pd(s2, r8, _mm256_fmadd_pd(s1, r4, s0));
-    let e = _mm256_fmadd_pd(
-        _mm256_fmadd_pd(_mm256_fmadd_pd(high, r, c(EXP_C[11])), r, c(EXP_C[12])),
-        r,
-        c(1.0),
-    );
-    let k = _mm256_sub_epi64(
-        _mm256_castpd_si256(t),
-        _mm256_set1_epi64x(ROUND.to_bits() as i64),
-    );
-    let scale = _mm256_slli_epi64::<52>(_mm256_add_epi64(k, _mm256_set1_epi64x(1023)));
-    _mm256_mul_pd(e, _mm256_castsi256_pd(scale))
-}
 
 /// x = k·ln 2 + r with |r| ≤ ln2/2: `t` holds k in its low mantissa bits (t = k + ROUND),
 /// and r is reduced with ln 2 split in two (LN2_HI · k exact).
@@ -380,38 +316,33 @@ mod tests {
     }
 
     #[test]
-    fn ln_and_exp_are_within_one_ulp_of_std_on_every_instruction_set() {
+    fn ln_and_exp_are_within_one_ulp_of_std() {
         let x = inputs();
         let mut out = vec![0.0; x.len()];
-        for isa in Isa::available() {
-            for (name, f, g) in [
-                (
-                    "ln",
-                    ln_into as fn(Isa, &[f64], &mut [f64]),
-                    f64::ln as fn(f64) -> f64,
-                ),
-                ("exp", exp_into, f64::exp),
-            ] {
-                f(isa, &x, &mut out);
-                for (&v, &o) in x.iter().zip(&out) {
-                    let want = g(v);
-                    if want.is_nan() {
-                        assert!(o.is_nan(), "{name}({v}) = {o} on {isa:?}, want NaN");
-                    } else if want.is_infinite() || want == 0.0 || !want.is_normal() {
-                        assert_eq!(o.to_bits(), want.to_bits(), "{name}({v}) on {isa:?}");
-                    } else {
-                        assert!(
-                            ulps(o, want) <= 1,
-                            "{name}({v}) = {o}, std {want} on {isa:?}"
-                        );
-                    }
+        for (name, f, g) in [
+            (
+                "ln",
+                ln_into as fn(&[f64], &mut [f64]),
+                f64::ln as fn(f64) -> f64,
+            ),
+            ("exp", exp_into, f64::exp),
+        ] {
+            f(&x, &mut out);
+            for (&v, &o) in x.iter().zip(&out) {
+                let want = g(v);
+                if want.is_nan() {
+                    assert!(o.is_nan(), "{name}({v}) = {o}, want NaN");
+                } else if want.is_infinite() || want == 0.0 || !want.is_normal() {
+                    assert_eq!(o.to_bits(), want.to_bits(), "{name}({v})");
+                } else {
+                    assert!(ulps(o, want) <= 1, "{name}({v}) = {o}, std {want}");
                 }
             }
         }
     }
 
     #[test]
-    fn exp_nonpositive_is_within_one_ulp_of_std_and_its_lanes_give_the_same_bits() {
+    fn exp_nonpositive_is_within_one_ulp_of_std() {
         let mut x: Vec<f64> = inputs()
             .into_iter()
             .filter(|v| v.is_nan() || *v <= 0.0)
@@ -430,25 +361,6 @@ mod tests {
             } else {
                 for got in [plain, fused] {
                     assert!(ulps(got, v.exp()) <= 1, "e^{v} = {got}, std {}", v.exp());
-                }
-            }
-        }
-        #[cfg(target_arch = "x86_64")]
-        if Isa::detect().has_avx2_fma() {
-            for chunk in x.chunks_exact(4) {
-                let mut got = [0.0f64; 4];
-                // SAFETY: the CPU has AVX2 and FMA (just checked).
-                unsafe {
-                    use std::arch::x86_64::*;
-                    let v = _mm256_loadu_pd(chunk.as_ptr());
-                    _mm256_storeu_pd(got.as_mut_ptr(), exp_nonpositive_avx2(v));
-                }
-                for (&v, g) in chunk.iter().zip(got) {
-                    let want = exp_nonpositive::<true>(v);
-                    assert!(
-                        g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
-                        "e^{v}: lanes {g}, scalar {want}"
-                    );
                 }
             }
         }
