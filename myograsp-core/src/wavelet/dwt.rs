@@ -20,12 +20,6 @@ pub struct DwtPlan {
     hi_rev: Vec<f64>,
     /// Symmetrically extended input of one level (length `len + 2 (taps − 1)`).
     ext: Vec<f64>,
-    /// Whether outputs are computed in AVX2 lanes (from `even` and `odd`): with AVX2 and a
-    /// filter of 4 taps or more (for haar's 2 the split costs more than it saves).
-    lanes: bool,
-    /// `ext`'s even- and odd-indexed samples.
-    even: Vec<f64>,
-    odd: Vec<f64>,
     /// Approximation of the current level, and of the one before (ping-pong).
     approx: [Vec<f64>; 2],
     /// Which of `approx` holds the final approximation after a run.
@@ -63,9 +57,6 @@ impl DwtPlan {
             lo_rev: rev(wavelet.dec_lo()),
             hi_rev: rev(wavelet.dec_hi()),
             ext: vec![0.0; longest_in + 2 * (taps - 1)],
-            lanes: taps >= 4 && crate::isa::Isa::detect().has_avx2_fma(),
-            even: vec![0.0; (longest_in + 2 * (taps - 1)).div_ceil(2)],
-            odd: vec![0.0; (longest_in + 2 * (taps - 1)) / 2],
             approx: [vec![0.0; longest_out], vec![0.0; longest_out]],
             last: 0,
             details: lens.iter().map(|&l| vec![0.0; l]).collect(),
@@ -150,28 +141,11 @@ impl DwtPlan {
             }
             let ext_len = src_len + 2 * (taps - 1);
             let ext = &self.ext[..ext_len];
-            let (even, odd) = (
-                &mut self.even[..ext_len.div_ceil(2)],
-                &mut self.odd[..ext_len / 2],
-            );
-            if self.lanes {
-                deinterleave(ext, even, odd);
-            }
-            let (even, odd) = (&*even, &*odd);
             let (a0, a1) = self.approx.split_at_mut(1);
             let dst = if cur == 0 { &mut a0[0] } else { &mut a1[0] };
-            let lanes = self.lanes;
+            convolve_down(ext, &self.lo_rev, &mut dst[..out_len]);
             if with_details {
-                convolve_down_pair(
-                    lanes,
-                    ext,
-                    even,
-                    odd,
-                    [&self.lo_rev, &self.hi_rev],
-                    [&mut dst[..out_len], &mut self.details[l][..out_len]],
-                );
-            } else {
-                convolve_down(lanes, ext, even, odd, &self.lo_rev, &mut dst[..out_len]);
+                convolve_down(ext, &self.hi_rev, &mut self.details[l][..out_len]);
             }
             self.last = cur;
             src_len = out_len;
@@ -233,30 +207,15 @@ macro_rules! by_taps {
 
 /// `out[k] = Σ_j h[j] · x[2k + 1 − j]` (j ascending, PyWavelets' summation order), where
 /// `filt_rev` is h reversed and `ext` the extended signal: the taps of output k are the
-/// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. `even` and `odd`
-/// hold `ext`'s even and odd samples: for filter lengths 2 to 20 (with `lanes`),
-/// [`OUT_LANES`] outputs are computed side by side from them, each with the same products
-/// added in the same order as the one-output loop, so the values are the same to the bit.
-fn convolve_down(
-    lanes: bool,
-    ext: &[f64],
-    even: &[f64],
-    odd: &[f64],
-    filt_rev: &[f64],
-    out: &mut [f64],
-) {
-    // The lanes exist only on x86-64 (`DwtPlan::new` sets `lanes` only there).
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = lanes;
+/// contiguous slice `ext[2k + 1 .. 2k + 1 + taps]`, walked from its end. Filter lengths 2
+/// to 20 take a loop of fixed length (unrolled). Portable code, no intrinsics: AVX2 lanes
+/// saved about 0.25 µs of the 1.4 µs that the five level-3 approximations of a 125-sample
+/// channel take, half a microsecond of a decision (EPYC VM, 2026-12-22).
+fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
     macro_rules! fixed {
-        ($t:literal) => {{
-            #[cfg(target_arch = "x86_64")]
-            if lanes {
-                // SAFETY: `lanes` is set only when the CPU has AVX2 (`DwtPlan::new`).
-                return unsafe { convolve_fixed_avx2::<$t>(ext, even, odd, filt_rev, out) };
-            }
-            convolve_fixed::<$t>(false, ext, even, odd, filt_rev, out)
-        }};
+        ($t:literal) => {
+            convolve_fixed::<$t>(ext, filt_rev, out)
+        };
     }
     by_taps!(filt_rev.len(), fixed, {
         let taps = filt_rev.len();
@@ -272,165 +231,20 @@ fn convolve_down(
     })
 }
 
-/// [`convolve_down`] of both filters of a level (`filt_rev` = [low, high] reversed) into
-/// `out` = [approximation, detail]: in lanes, the two filters share each block's loads and
-/// their sums run as independent chains side by side (one filter's chains alone leave half
-/// the adders idle waiting on their latency). The values are [`convolve_down`]'s, to the bit.
-fn convolve_down_pair(
-    lanes: bool,
-    ext: &[f64],
-    even: &[f64],
-    odd: &[f64],
-    filt_rev: [&[f64]; 2],
-    out: [&mut [f64]; 2],
-) {
-    macro_rules! fixed {
-        ($t:literal) => {{
-            #[cfg(target_arch = "x86_64")]
-            if lanes {
-                // SAFETY: `lanes` is set only when the CPU has AVX2 (`DwtPlan::new`).
-                return unsafe { convolve_pair_avx2::<$t>(even, odd, filt_rev, out) };
-            }
-        }};
-    }
-    if filt_rev[0].len() == filt_rev[1].len()
-        && out[0].len() == out[1].len()
-        && out[0].len() >= OUT_LANES
-    {
-        by_taps!(filt_rev[0].len(), fixed, {})
-    }
-    let [lo, hi] = out;
-    convolve_down(lanes, ext, even, odd, filt_rev[0], lo);
-    convolve_down(lanes, ext, even, odd, filt_rev[1], hi);
-}
-
-/// [`convolve_pair`] compiled for AVX2 (no FMA, as in [`convolve_fixed_avx2`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn convolve_pair_avx2<const T: usize>(
-    even: &[f64],
-    odd: &[f64],
-    filt_rev: [&[f64]; 2],
-    out: [&mut [f64]; 2],
-) {
-    convolve_pair::<T>(even, odd, filt_rev, out)
-}
-
-/// The lane path of [`convolve_fixed`] for two filters at once: each output's products
-/// added in the same order as there.
-#[cfg(target_arch = "x86_64")]
+/// [`convolve_down`] for a filter of `T` taps.
 #[inline(always)]
-fn convolve_pair<const T: usize>(
-    even: &[f64],
-    odd: &[f64],
-    filt_rev: [&[f64]; 2],
-    out: [&mut [f64]; 2],
-) {
-    let (mut h, mut g) = ([0.0; T], [0.0; T]);
-    h.copy_from_slice(filt_rev[0]);
-    g.copy_from_slice(filt_rev[1]);
-    let [lo, hi] = out;
-    let len = lo.len();
-    let last = len - OUT_LANES;
-    for k0 in (0..last).step_by(OUT_LANES).chain(core::iter::once(last)) {
-        let e = &even[k0..k0 + OUT_LANES + T / 2];
-        let o = &odd[k0..k0 + OUT_LANES + T / 2 - 1];
-        let mut acc = [0.0f64; OUT_LANES];
-        let mut acd = [0.0f64; OUT_LANES];
-        for p in (0..T / 2).rev() {
-            let (se, so) = (&e[p + 1..p + 1 + OUT_LANES], &o[p..p + OUT_LANES]);
-            let (he, ho) = (h[2 * p + 1], h[2 * p]);
-            let (ge, go) = (g[2 * p + 1], g[2 * p]);
-            for l in 0..OUT_LANES {
-                acc[l] += se[l] * he;
-                acd[l] += se[l] * ge;
-            }
-            for l in 0..OUT_LANES {
-                acc[l] += so[l] * ho;
-                acd[l] += so[l] * go;
-            }
-        }
-        lo[k0..k0 + OUT_LANES].copy_from_slice(&acc);
-        hi[k0..k0 + OUT_LANES].copy_from_slice(&acd);
-    }
-}
-
-/// [`convolve_fixed`] in lanes, compiled for AVX2 (products and sums stay separate
-/// instructions: no FMA, whose single rounding would change the values).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn convolve_fixed_avx2<const T: usize>(
-    ext: &[f64],
-    even: &[f64],
-    odd: &[f64],
-    filt_rev: &[f64],
-    out: &mut [f64],
-) {
-    convolve_fixed::<T>(true, ext, even, odd, filt_rev, out)
-}
-
-/// Outputs computed side by side in [`convolve_down`].
-const OUT_LANES: usize = 16;
-
-#[inline(always)]
-fn convolve_fixed<const T: usize>(
-    lanes: bool,
-    ext: &[f64],
-    even: &[f64],
-    odd: &[f64],
-    filt_rev: &[f64],
-    out: &mut [f64],
-) {
+fn convolve_fixed<const T: usize>(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
     let mut h = [0.0; T];
     h.copy_from_slice(filt_rev);
-    let len = out.len();
-    if !lanes || len < OUT_LANES {
-        for (k, o) in out.iter_mut().enumerate() {
-            let s: &[f64; T] = ext[2 * k + 1..2 * k + 1 + T]
-                .try_into()
-                .expect("slice of length T");
-            let mut acc = 0.0;
-            for t in (0..T).rev() {
-                acc += s[t] * h[t];
-            }
-            *o = acc;
+    for (k, o) in out.iter_mut().enumerate() {
+        let s: &[f64; T] = ext[2 * k + 1..2 * k + 1 + T]
+            .try_into()
+            .expect("slice of length T");
+        let mut acc = 0.0;
+        for t in (0..T).rev() {
+            acc += s[t] * h[t];
         }
-        return;
-    }
-    // Tap t of output k is ext[2k + 1 + t]: even[k + (t + 1) / 2] for odd t, odd[k + t / 2]
-    // for even t, so tap t of OUT_LANES consecutive outputs is a contiguous run. Blocks
-    // start every OUT_LANES outputs; the last one ends at the last output, overlapping the
-    // block before it (which computes the shared outputs identically).
-    let last = len - OUT_LANES;
-    for k0 in (0..last).step_by(OUT_LANES).chain(core::iter::once(last)) {
-        // The block's inputs, sliced once so that every index below is a constant offset.
-        let e = &even[k0..k0 + OUT_LANES + T / 2];
-        let o = &odd[k0..k0 + OUT_LANES + T / 2 - 1];
-        let mut acc = [0.0f64; OUT_LANES];
-        // Taps from the last (odd) down, two at a time: 2p + 1 from `even`, 2p from `odd`.
-        for p in (0..T / 2).rev() {
-            let (se, so) = (&e[p + 1..p + 1 + OUT_LANES], &o[p..p + OUT_LANES]);
-            let (he, ho) = (h[2 * p + 1], h[2 * p]);
-            for l in 0..OUT_LANES {
-                acc[l] += se[l] * he;
-            }
-            for l in 0..OUT_LANES {
-                acc[l] += so[l] * ho;
-            }
-        }
-        out[k0..k0 + OUT_LANES].copy_from_slice(&acc);
-    }
-}
-
-/// Splits `ext` into its even- and odd-indexed samples.
-fn deinterleave(ext: &[f64], even: &mut [f64], odd: &mut [f64]) {
-    let (pairs, rest) = ext.as_chunks::<2>();
-    for ((e, o), p) in even.iter_mut().zip(odd.iter_mut()).zip(pairs) {
-        *e = p[0];
-        *o = p[1];
-    }
-    if let ([v], Some(e)) = (rest, even.get_mut(pairs.len())) {
-        *e = *v;
+        *o = acc;
     }
 }
 
@@ -463,7 +277,7 @@ mod tests {
 
     #[test]
     fn matches_naive_convolution_to_the_bit_on_short_and_long_signals() {
-        // Every filter length the lanes are compiled for (2 … 20), and longer ones (coif5: 30).
+        // Every filter length with a fixed loop (2 … 20), and longer ones (coif5: 30).
         for name in [
             "haar", "db2", "db3", "db4", "bior4.4", "coif2", "db7", "sym8", "db9", "sym10",
             "coif5", "bior6.8",
