@@ -2,8 +2,8 @@
 //! reads: per machine, the support vectors at the box bound (coefficient exactly ±C, about
 //! half of them) as bare index lists, the others as (index, coefficient). Each entry is then
 //! 4 or 12 bytes instead of 12, and these sums stream from memory alongside the support
-//! vectors, so bytes are time. The indexed sums run per [`Isa`]: AVX-512 gathers, AVX2 loads
-//! into eight partial sums, portable scalar loads.
+//! vectors, so bytes are time. The indexed sums run per [`Isa`]: AVX2 loads into eight partial
+//! sums, portable scalar loads.
 
 use super::pair::PairMachine;
 use crate::isa::Isa;
@@ -106,25 +106,25 @@ impl PairSums {
         self.decisions_with(Isa::detect(), kernel, out)
     }
 
-    /// [`Self::decisions`] compiled for `isa` (the portable variant if the CPU lacks it).
+    /// [`Self::decisions`] compiled for `isa`.
     pub fn decisions_with(&self, isa: Isa, kernel: &[f32], out: &mut [f64]) {
         assert!(kernel.len() >= self.kernel_len() && out.len() >= self.machines.len());
         let kernel = &kernel[..self.kernel_len()];
-        match isa.or_portable() {
-            // SAFETY (both): the CPU has the features (`or_portable` checked), and every
-            // index is at most `count` (`new` clamps them) < `kernel.len()`.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.run_avx512(kernel, out) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2Fma => unsafe { self.run_avx2(kernel, out) },
-            // SAFETY: as above, every index is below `kernel.len()`.
-            _ => unsafe { self.run::<Portable>(kernel, out) },
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = isa;
+        #[cfg(target_arch = "x86_64")]
+        if isa.has_avx2_fma() {
+            // SAFETY: an `Isa` with AVX2 and FMA exists only when detection found them, and
+            // every index is at most `count` (`new` clamps them) < `kernel.len()`.
+            return unsafe { self.run_avx2(kernel, out) };
         }
+        // SAFETY: as above, every index is below `kernel.len()`.
+        unsafe { self.run::<Portable>(kernel, out) }
     }
 
     /// Whether [`Self::decisions_of_four`] has a body for `isa` (AVX2).
     pub fn has_four(isa: Isa) -> bool {
-        cfg!(target_arch = "x86_64") && isa.or_portable() == Isa::Avx2Fma
+        cfg!(target_arch = "x86_64") && isa.has_avx2_fma()
     }
 
     /// Each machine's decision value for four inputs at once, from their kernel rows
@@ -144,7 +144,7 @@ impl PairSums {
         let _ = isa;
         #[cfg(target_arch = "x86_64")]
         if Self::has_four(isa) {
-            // SAFETY: the CPU has AVX2 and FMA (`or_portable` kept the variant), and every
+            // SAFETY: an `Isa` with AVX2 and FMA exists only when detection found them, and every
             // index is at most `count` (`new` clamps them), so 4·index + 3 < kernel4.len().
             unsafe { self.four_avx2(kernel4, out) };
             return true;
@@ -192,12 +192,6 @@ impl PairSums {
     #[target_feature(enable = "avx2,fma")]
     unsafe fn run_avx2(&self, kernel: &[f32], out: &mut [f64]) {
         self.run::<Avx2>(kernel, out)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-    unsafe fn run_avx512(&self, kernel: &[f32], out: &mut [f64]) {
-        self.run::<Avx512>(kernel, out)
     }
 }
 
@@ -372,36 +366,6 @@ unsafe fn sum_of_four<const WEIGHTED: bool>(
     _mm256_add_pd(total, tail)
 }
 
-/// AVX-512 gathers, 8 lanes × 2 accumulators.
-#[cfg(target_arch = "x86_64")]
-struct Avx512;
-
-#[cfg(target_arch = "x86_64")]
-impl Gather for Avx512 {
-    #[inline(always)]
-    unsafe fn sum<const WEIGHTED: bool>(idx: &[u32], coef: &[f64], kernel: &[f32]) -> f64 {
-        use core::arch::x86_64::*;
-        let (mut a0, mut a1) = (_mm512_setzero_pd(), _mm512_setzero_pd());
-        let body = idx.len() / 16 * 16;
-        let (p, c, k) = (idx.as_ptr(), coef.as_ptr(), kernel.as_ptr());
-        for i in (0..body).step_by(16) {
-            let i0 = _mm256_loadu_si256(p.add(i) as *const __m256i);
-            let i1 = _mm256_loadu_si256(p.add(i + 8) as *const __m256i);
-            let k0 = _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i0));
-            let k1 = _mm512_cvtps_pd(_mm256_i32gather_ps::<4>(k, i1));
-            if WEIGHTED {
-                a0 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i)), k0, a0);
-                a1 = _mm512_fmadd_pd(_mm512_loadu_pd(c.add(i + 8)), k1, a1);
-            } else {
-                a0 = _mm512_add_pd(a0, k0);
-                a1 = _mm512_add_pd(a1, k1);
-            }
-        }
-        _mm512_reduce_add_pd(_mm512_add_pd(a0, a1))
-            + scalar_tail::<WEIGHTED>(idx, coef, kernel, body)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -513,9 +477,9 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_loads_sum_what_the_hardware_gathers_sum_to_the_bit() {
-        if !Isa::Avx2Fma.supported() {
+        let Some(avx2) = Isa::avx2_fma() else {
             return;
-        }
+        };
         let mut rng = Rng::new(9);
         for (count, c) in [(700, 2.0), (5_000, 1e3), (40, 0.01)] {
             let machines = random_machines(&mut rng, count, c);
@@ -525,7 +489,7 @@ mod tests {
                 .collect();
             kernel.push(0.0);
             let (mut loads, mut gathers) = (vec![0.0; 12], vec![1.0; 12]);
-            sums.decisions_with(Isa::Avx2Fma, &kernel, &mut loads);
+            sums.decisions_with(avx2, &kernel, &mut loads);
             // SAFETY: the CPU has AVX2 and FMA (checked above); `new` clamps every index.
             unsafe { run_gathers(&sums, &kernel, &mut gathers) };
             for (m, (l, g)) in loads.iter().zip(&gathers).enumerate() {

@@ -128,7 +128,7 @@ impl Sweep {
 fn block_distances<const FMA: bool>(x: &[f64], block: &[f32]) -> [f32; LANES] {
     #[cfg(target_arch = "x86_64")]
     if FMA {
-        // SAFETY: `FMA` is true only in the `*_avx2` and `*_avx512` entry points, whose
+        // SAFETY: `FMA` is true only in the `*_avx2` entry points, whose
         // callers have checked that the CPU has AVX2 and FMA.
         return unsafe { block_distances_avx2(x, block) };
     }
@@ -165,9 +165,7 @@ fn block_distances<const FMA: bool>(x: &[f64], block: &[f32]) -> [f32; LANES] {
 /// multiply-add latency), and nothing spills. The plain loop's even and odd sums would take
 /// 16 registers, all AVX2 has, and the compiler kept them on the stack. The sum over the
 /// components runs in order, so the values differ from the portable loop's in the last
-/// bits; every AVX2 path (kernel rows, cached distances, training kernels) shares this one,
-/// and so do the AVX-512 entry points (this machine has no AVX-512 to measure a wider body
-/// on).
+/// bits; every AVX2 path (kernel rows, cached distances, training kernels) shares this one.
 ///
 /// # Safety
 /// The CPU has AVX2 and FMA.
@@ -294,27 +292,8 @@ unsafe fn rows_avx2(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-unsafe fn rows_avx512(
-    xs: &[f64],
-    svs: &Blocked,
-    gamma: f64,
-    out: &mut [f32],
-    stride: usize,
-    first: usize,
-) {
-    rows_generic::<true>(xs, svs, gamma, out, stride, first)
-}
-
-#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn row_avx2(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
-    row_generic::<true>(x, svs, gamma, out, sweep)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-unsafe fn row_avx512(x: &[f64], svs: &Blocked, gamma: f64, out: &mut [f32], sweep: Sweep) {
     row_generic::<true>(x, svs, gamma, out, sweep)
 }
 
@@ -335,24 +314,27 @@ unsafe fn exp_avx2(values: &mut [f32], gamma: f64) {
 /// bit, so distances computed once serve every γ.
 pub fn distance_row_with(isa: Isa, x: &[f64], svs: &Blocked, out: &mut [f32]) {
     debug_assert!(x.len() == svs.dim && out.len() == svs.count);
-    match isa.or_portable() {
-        // SAFETY (both): `or_portable` has just checked that the CPU has the features
-        // (AVX-512 implies AVX2 and FMA, and the AVX-512 kernel row uses the FMA variant).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 | Isa::Avx2Fma => unsafe { distances_avx2(x, svs, out) },
-        _ => distances_generic::<false>(x, svs, out),
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = isa;
+    #[cfg(target_arch = "x86_64")]
+    if isa.has_avx2_fma() {
+        // SAFETY: an `Isa` with AVX2 and FMA exists only when detection found them.
+        return unsafe { distances_avx2(x, svs, out) };
     }
+    distances_generic::<false>(x, svs, out)
 }
 
 /// Replaces each squared distance d in `values` by exp(−γ·d), as [`kernel_row_with`] takes
 /// it for `isa`.
 pub fn kernel_from_distances(isa: Isa, values: &mut [f32], gamma: f64) {
-    match isa.or_portable() {
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = isa;
+    #[cfg(target_arch = "x86_64")]
+    if isa.has_avx2_fma() {
         // SAFETY: as in `distance_row_with`.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 | Isa::Avx2Fma => unsafe { exp_avx2(values, gamma) },
-        _ => exp_generic::<false>(values, gamma),
+        return unsafe { exp_avx2(values, gamma) };
     }
+    exp_generic::<false>(values, gamma)
 }
 
 /// Writes exp(−γ‖x − sv_s‖²) for every support vector `s` into `out` (`svs.count()` long;
@@ -377,14 +359,14 @@ pub fn kernel_row_with(
     sweep: Sweep,
 ) {
     debug_assert!(x.len() == svs.dim && out.len() == svs.count);
-    match isa.or_portable() {
-        // SAFETY (both): `or_portable` has just checked that the CPU has the features.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { row_avx512(x, svs, gamma, out, sweep) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2Fma => unsafe { row_avx2(x, svs, gamma, out, sweep) },
-        _ => row_generic::<false>(x, svs, gamma, out, sweep),
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = isa;
+    #[cfg(target_arch = "x86_64")]
+    if isa.has_avx2_fma() {
+        // SAFETY: as in `distance_row_with`.
+        return unsafe { row_avx2(x, svs, gamma, out, sweep) };
     }
+    row_generic::<false>(x, svs, gamma, out, sweep)
 }
 
 /// Inputs per call of [`kernel_rows_with`] that keep the work per support vector read
@@ -434,14 +416,14 @@ pub fn kernel_rows_from(
         out.len()
     );
     let first = first / LANES;
-    match isa.or_portable() {
-        // SAFETY (both): `or_portable` has just checked that the CPU has the features.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { rows_avx512(xs, svs, gamma, out, stride, first) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2Fma => unsafe { rows_avx2(xs, svs, gamma, out, stride, first) },
-        _ => rows_generic::<false>(xs, svs, gamma, out, stride, first),
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = isa;
+    #[cfg(target_arch = "x86_64")]
+    if isa.has_avx2_fma() {
+        // SAFETY: as in `distance_row_with`.
+        return unsafe { rows_avx2(xs, svs, gamma, out, stride, first) };
     }
+    rows_generic::<false>(xs, svs, gamma, out, stride, first)
 }
 
 #[cfg(test)]

@@ -184,7 +184,7 @@ impl SvmModel {
     pub fn compile_for(&self, isa: Isa) -> CompiledSvm {
         let sums = PairSums::new(&self.machines, self.c, self.support_count());
         CompiledSvm {
-            isa: isa.or_portable(),
+            isa,
             gamma: self.gamma,
             blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             sweep: super::rbf::Sweep::Forward,

@@ -9,8 +9,8 @@ use crate::isa::Isa;
 pub fn scan_up(isa: Isa, yg: &[f64], up: &[bool]) -> (f64, usize) {
     #[cfg(target_arch = "x86_64")]
     if isa.has_avx2_fma() {
-        // SAFETY: `isa` was chosen by `Isa::detect` (or checked by `or_portable`), so the
-        // CPU has AVX2 and FMA, which the function enables.
+        // SAFETY: an `Isa` with AVX2 and FMA exists only when detection found them (the
+        // type proves it), and the function enables just those.
         return unsafe { scan_up_avx2(yg, up) };
     }
     scan_up_tail(yg, up, 0, f64::NEG_INFINITY, usize::MAX)
