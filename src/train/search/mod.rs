@@ -13,149 +13,23 @@
 use std::path::Path;
 use std::time::Instant;
 
-use ndarray::ArrayView2;
 use rayon::prelude::*;
 
-use super::checkpoint::{Checkpoint, Fingerprint, Unit, RESULTS_REVISION};
+use super::checkpoint::{Checkpoint, Unit};
 use super::fit::{max_iter, pair_problem, pool, row_slices, support_of, SolvedPair};
 use super::folds::Folds;
 use super::grid::select_best;
 use super::smo::{self, DenseKernel, Distances, SmoParams};
 use crate::error::{Error, Result};
 use crate::model::classifier::Classifier;
-use crate::model::preprocess::{PreprocessConfig, Preprocessor};
 use crate::model::report::GridPoint;
 use crate::model::svm::class_pairs;
 
-/// One γ of a search and the values of C tried at it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GammaRow {
-    /// log₂ γ.
-    pub log2_gamma: f64,
-    /// log₂ C values, walked in ascending order with warm starts.
-    pub log2_c: Vec<f64>,
-}
+mod fold_data;
+mod problem;
 
-/// The rows of the full grid `log2_c` × `log2_gamma`.
-pub fn full_grid(log2_c: &[f64], log2_gamma: &[f64]) -> Vec<GammaRow> {
-    log2_gamma
-        .iter()
-        .map(|&g| GammaRow {
-            log2_gamma: g,
-            log2_c: log2_c.to_vec(),
-        })
-        .collect()
-}
-
-/// How hard each binary SMO run of a search may work, and on how much of its fold.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SearchBudget {
-    /// Stop each run after this many iterations per training sample of its class pair and use
-    /// the α reached (`None`: run to the tolerance, with only the solver's generous cap). The
-    /// iterations a run spends after its decisions have settled move CV accuracy by hundredths
-    /// of a point, and they are most of the cost of over-fitted (large C) points.
-    pub iterations_per_sample: Option<usize>,
-    /// Train on every `window_stride`-th training window of each fold, in recording order
-    /// (1: all; 0 is taken as 1). The front end is still fitted on all of them, and every
-    /// validation window is scored. With s, a solve costs about 1/s² of one on all windows:
-    /// a screening stage's ranking, not a final figure (neighbouring windows of a
-    /// contraction are alike, so a third of them rank (C, γ) much as all of them do).
-    pub window_stride: usize,
-}
-
-impl SearchBudget {
-    /// Whether the run trains on the training window at `position` in its fold's training
-    /// list ([`Self::window_stride`]).
-    pub fn trains_on(&self, position: usize) -> bool {
-        position.is_multiple_of(self.window_stride.max(1))
-    }
-}
-
-impl Default for SearchBudget {
-    /// Every run to the tolerance, on every training window.
-    fn default() -> Self {
-        SearchBudget {
-            iterations_per_sample: None,
-            window_stride: 1,
-        }
-    }
-}
-
-/// Everything a cross-validation run produced.
-#[derive(Clone, Debug)]
-pub struct CvOutcome {
-    /// One entry per point, in the order of the rows, and within a row by ascending C.
-    pub points: Vec<GridPoint>,
-    /// Predicted class of every window for every point (`predictions[p][w]`).
-    pub predictions: Vec<Vec<u8>>,
-    /// SMO runs that stopped at the solver's own iteration cap (a pathological problem).
-    pub unconverged: usize,
-    /// SMO runs that the [`SearchBudget`] stopped before the tolerance was met (by design).
-    pub budget_stops: usize,
-    /// For a one-point run: every window's pair decision values (in the compiled
-    /// classifier's pair order) from the fold that held it out.
-    pub decisions: Option<Vec<Vec<f64>>>,
-    /// Wall time.
-    pub seconds: f64,
-}
-
-/// One point's decisions on a fold's validation windows: each window's class, and (for a
-/// one-point run) its pair decision values.
-type Decided = (Vec<u8>, Option<Vec<Vec<f64>>>);
-
-/// Inputs shared by every fold.
-pub struct CvProblem<'a> {
-    /// Raw features, windows × features.
-    pub x: ArrayView2<'a, f64>,
-    /// Class of each window.
-    pub y: &'a [usize],
-    /// Number of classes.
-    pub classes: usize,
-    /// Rows of the feature matrix (wavelets), for `wavelet` PCA.
-    pub matrix_rows: usize,
-    /// Front-end settings.
-    pub preprocess: &'a PreprocessConfig,
-}
-
-/// A fingerprint of everything the results of a cross-validation depend on (for
-/// [`Checkpoint`]s).
-pub fn search_fingerprint(
-    problem: &CvProblem<'_>,
-    folds: &Folds,
-    rows: &[GammaRow],
-    eps: f64,
-    budget: SearchBudget,
-) -> u64 {
-    let mut h = Fingerprint::default();
-    h.usizes([
-        RESULTS_REVISION as usize,
-        problem.x.nrows(),
-        problem.x.ncols(),
-        problem.classes,
-        problem.matrix_rows,
-    ])
-    .f64s(problem.x.iter().copied())
-    .usizes(problem.y.iter().copied())
-    .usizes([folds.k()])
-    .usizes(folds.assignment().iter().copied())
-    .usizes([rows.len()]);
-    for r in rows {
-        h.f64s([r.log2_gamma])
-            .usizes([r.log2_c.len()])
-            .f64s(r.log2_c.iter().copied());
-    }
-    h.f64s([eps])
-        .usizes([
-            budget.iterations_per_sample.map_or(0, |k| k + 1),
-            budget.window_stride.max(1),
-        ])
-        .bytes(
-            serde_json::to_string(problem.preprocess)
-                .unwrap_or_default()
-                .as_bytes(),
-        );
-    h.finish()
-}
+use fold_data::{Cache, FoldData, DISTANCE_CACHE_BYTES};
+pub use problem::*;
 
 /// Cross-validates every (C, γ) of the full grid `log2_c` × `log2_gamma` over `folds`, each
 /// SMO run to the tolerance: [`cross_validate_rows`] of [`full_grid`].
@@ -567,87 +441,6 @@ pub fn cross_validate_prepared(
         decisions,
         seconds: earlier_seconds + t0.elapsed().as_secs_f64(),
     })
-}
-
-/// One fold's front end, fitted on its training windows, and those windows transformed.
-struct FoldData {
-    pre: Preprocessor,
-    yt: Vec<usize>,
-    zt: ndarray::Array2<f64>,
-    /// The validation windows' raw features, in fold order.
-    val_x: ndarray::Array2<f64>,
-    /// The transformed windows' squared distances, when every fold's fit in
-    /// [`DISTANCE_CACHE_BYTES`].
-    distances: Option<Distances>,
-    /// The validation windows' squared distances (through the front end) to the training
-    /// windows, when several points are scored and every fold's fit in
-    /// [`DISTANCE_CACHE_BYTES`]: each model of the fold decides from them.
-    val_distances: Option<Distances>,
-}
-
-/// Which distances the folds keep.
-#[derive(Clone, Copy)]
-struct Cache {
-    training: bool,
-    validation: bool,
-}
-
-/// The most memory the folds' cached distances of each kind may take together. UCI DB1
-/// per subject with five folds takes 240 MB among training windows and 60 MB from the
-/// validation ones; a pooled fold alone would take 1.2 GB among its training windows, so
-/// pooled searches compute each pair's kernel from its rows.
-const DISTANCE_CACHE_BYTES: usize = 512 << 20;
-
-impl FoldData {
-    /// Fits fold `f`'s front end on `train`, and computes the distances `cache` asks for.
-    fn fit(
-        problem: &CvProblem<'_>,
-        train: &[usize],
-        val: &[usize],
-        f: usize,
-        cache: Cache,
-    ) -> Result<Self> {
-        let yt: Vec<usize> = train.iter().map(|&w| problem.y[w]).collect();
-        for c in 0..problem.classes {
-            if !yt.contains(&c) {
-                return Err(Error::data(
-                    "cross-validation",
-                    format!("fold {f}: class {c} has no training windows"),
-                ));
-            }
-        }
-        let xt = problem.x.select(ndarray::Axis(0), train);
-        let pre = Preprocessor::fit(xt.view(), problem.matrix_rows, problem.preprocess)?;
-        let zt = pre.transform(xt.view());
-        let train_rows = row_slices(zt.view(), "cross-validation")?;
-        let distances = cache.training.then(|| Distances::of(&train_rows));
-        // Each validation window through the front end as the compiled classifier takes it
-        // (`Preprocessor::apply` on a copy of its raw features).
-        let val_distances = cache.validation.then(|| {
-            let mut raw = vec![0.0; problem.x.ncols()];
-            let reduced: Vec<Vec<f64>> = val
-                .iter()
-                .map(|&w| {
-                    raw.iter_mut()
-                        .zip(problem.x.row(w))
-                        .for_each(|(r, &v)| *r = v);
-                    let mut out = vec![0.0; zt.ncols()];
-                    pre.apply(&mut raw, &mut out);
-                    out
-                })
-                .collect();
-            let from: Vec<&[f64]> = reduced.iter().map(Vec::as_slice).collect();
-            Distances::between(&from, &train_rows)
-        });
-        Ok(FoldData {
-            val_x: problem.x.select(ndarray::Axis(0), val),
-            pre,
-            yt,
-            zt,
-            distances,
-            val_distances,
-        })
-    }
 }
 
 /// The best point over the folds with no unit left (`left[f] == 0`), for the progress
