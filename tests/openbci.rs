@@ -336,24 +336,12 @@ fn brainflow_reads_the_same_samples_from_the_same_daisy_bytes() {
 /// A 2-channel model at 250 Hz (simulated sEMG), saved in `dir`; its window length and
 /// increment.
 fn model_250(dir: &Path) -> (PathBuf, usize, usize) {
-    use myograsp::config::Config;
-    use myograsp::emgsim::{simulate, SimConfig};
-    use myograsp::train::{train, GridConfig, TrainOptions};
-    let data = simulate(&SimConfig {
+    let sim = myograsp::emgsim::SimConfig {
         fs: 250.0,
         channels: 2,
-        trials_per_class: 3,
         ..Default::default()
-    })
-    .unwrap();
-    let cfg = Config {
-        grid: GridConfig::point(3.0, -5.0, 3),
-        ..Config::default()
     };
-    let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
-    let w = model.windowing;
-    let path = dir.join("m250.json");
-    model.save(&path).unwrap();
+    let (path, w) = common::quick_model_of(dir, "m250.json", sim);
     (path, w.len, w.inc)
 }
 

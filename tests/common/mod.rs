@@ -12,21 +12,30 @@ use myograsp::train::{train, GridConfig, TrainOptions};
 /// as `m.json` in `dir`.
 #[allow(dead_code)]
 pub fn quick_model(dir: &Path) -> PathBuf {
+    quick_model_of(dir, "m.json", SimConfig::default()).0
+}
+
+/// [`quick_model`] on `sim`'s recording (its rate and channels; 3 trials per class), saved
+/// as `name` in `dir`; the path and the model's window geometry.
+#[allow(dead_code)]
+pub fn quick_model_of(
+    dir: &Path,
+    name: &str,
+    sim: SimConfig,
+) -> (PathBuf, myograsp::signal::Windowing) {
     let data = simulate(&SimConfig {
         trials_per_class: 3,
-        ..Default::default()
+        ..sim
     })
     .expect("simulated data");
     let cfg = Config {
         grid: GridConfig::point(3.0, -5.0, 3),
         ..Config::default()
     };
-    let path = dir.join("m.json");
-    train(&data, &cfg, &TrainOptions::default())
-        .expect("training on simulated data")
-        .save(&path)
-        .expect("saving the model");
-    path
+    let path = dir.join(name);
+    let model = train(&data, &cfg, &TrainOptions::default()).expect("training on simulated data");
+    model.save(&path).expect("saving the model");
+    (path, model.windowing)
 }
 
 /// A pseudo-terminal pair for a child process to open as a serial port: the master, and the
