@@ -93,6 +93,22 @@ impl Board {
         Board { child, link }
     }
 
+    /// A board playing [`RECORDING`] (10 µV per unit) that writes the counts it sends to
+    /// `dump`; `more` are further emulator options.
+    fn playing(dir: &Path, name: &str, dump: &Path, more: &[&str]) -> Board {
+        let dump = dump.to_str().unwrap();
+        let mut args = vec![
+            "--recording",
+            RECORDING,
+            "--uv-per-unit",
+            "10",
+            "--dump",
+            dump,
+        ];
+        args.extend_from_slice(more);
+        Board::start(dir, name, &args)
+    }
+
     fn port(&self) -> String {
         self.link.display().to_string()
     }
@@ -203,19 +219,11 @@ fn ten_minutes_from_a_cyton_are_recorded_to_the_count_at_the_gain_set() {
     let (dump, log) = (dir.path().join("dump.csv"), dir.path().join("log.txt"));
     // 10 repetitions of 30 s rest + 30 s hold: 600 s, 150 000 samples at 250 Hz.
     let proto = protocol(dir.path(), 250.0, 8, 30.0, 10);
-    let board = Board::start(
+    let board = Board::playing(
         dir.path(),
         "cyton",
-        &[
-            "--recording",
-            RECORDING,
-            "--uv-per-unit",
-            "10",
-            "--dump",
-            dump.to_str().unwrap(),
-            "--log",
-            log.to_str().unwrap(),
-        ],
+        &dump,
+        &["--log", log.to_str().unwrap()],
     );
     let (rows, err) = record(
         dir.path(),
@@ -246,19 +254,7 @@ fn a_daisy_session_keeps_the_channels_chosen() {
     let dir = tempfile::tempdir().unwrap();
     let dump = dir.path().join("dump.csv");
     let proto = protocol(dir.path(), 125.0, 4, 4.0, 1);
-    let board = Board::start(
-        dir.path(),
-        "daisy",
-        &[
-            "--daisy",
-            "--recording",
-            RECORDING,
-            "--uv-per-unit",
-            "10",
-            "--dump",
-            dump.to_str().unwrap(),
-        ],
-    );
+    let board = Board::playing(dir.path(), "daisy", &dump, &["--daisy"]);
     let (rows, err) = record(
         dir.path(),
         &format!("cyton-daisy:{},gain=8,channels=1+8-9+16", board.port()),
