@@ -8,6 +8,7 @@
 pub mod cyton;
 pub mod frame;
 pub mod hand_sink;
+pub mod input;
 pub mod latency;
 pub mod live;
 mod outputs;
