@@ -18,8 +18,8 @@ pub struct StreamArgs {
     pub model: PathBuf,
     /// A recording (.mat/.csv file or directory) to replay, `-` for CSV on stdin,
     /// `serial:<device>[,baud]` for frames from a serial port, or an OpenBCI board:
-    /// `cyton:<device>[,gain=N][,channels=1-4]` (8 channels, 250 Hz) or `cyton-daisy:…`
-    /// (16, 125 Hz).
+    /// `cyton:<device>[,gain=N][,channels=1-4][,inputs=bipolar|referential]` (8 channels,
+    /// 250 Hz) or `cyton-daisy:…` (16, 125 Hz); docs/devices.md.
     #[arg(long)]
     pub input: String,
     /// Replay pace: `realtime` (paced by the sampling rate) or `max`.
@@ -101,15 +101,12 @@ pub fn execute(a: &StreamArgs) -> Result<Summary> {
 
 /// As [`execute`], keeping the summary of a stream that failed.
 fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Failed> {
+    let input = Input::parse(&a.input)?;
     let mut ins = vec![a.model.as_path()];
     ins.extend(a.config.as_deref());
     ins.extend(a.grasps.as_deref());
-    if !(a.input == "-"
-        || ["serial:", "cyton:", "cyton-daisy:"]
-            .iter()
-            .any(|s| a.input.starts_with(s)))
-    {
-        ins.push(std::path::Path::new(&a.input));
+    if let Input::Replay(p) = &input {
+        ins.push(p.as_path());
     }
     let mut outs = Vec::new();
     let decisions = a
@@ -128,7 +125,6 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     }
     super::refuse_overwrite(&ins, &outs)?;
     let model = crate::model::Model::load(&a.model)?;
-    let input = Input::parse(&a.input)?;
     if let Input::Replay(p) = &input {
         if model.holds_training_recordings(p) {
             outln!(

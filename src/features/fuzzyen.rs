@@ -117,7 +117,7 @@ fn row_sum_portable(
                 p[l] *= d[l];
             }
         }
-        p.map(|p| exp_nonpositive::<false>(p * neg_inv_r))
+        p.map(|p| exp_nonpositive(p * neg_inv_r))
     };
     let tail = tail_start(k, last);
     let mut acc = [0.0f64; LANES];

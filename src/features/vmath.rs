@@ -13,14 +13,14 @@
 
 /// `out[i] = ln(x[i])`. The slices must have the same length.
 pub fn ln_into(x: &[f64], out: &mut [f64]) {
-    if ln_generic::<false>(x, out) {
+    if ln_generic(x, out) {
         fix(x, out, ln_outside, f64::ln);
     }
 }
 
 /// `out[i] = e^x[i]`. The slices must have the same length.
 pub fn exp_into(x: &[f64], out: &mut [f64]) {
-    if exp_generic::<false>(x, out) {
+    if exp_generic(x, out) {
         fix(x, out, exp_outside, f64::exp);
     }
 }
@@ -107,12 +107,8 @@ fn fix(x: &[f64], out: &mut [f64], outside: fn(f64) -> bool, f: fn(f64) -> f64) 
 }
 
 #[inline(always)]
-fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if FMA {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
+fn madd(a: f64, b: f64, c: f64) -> f64 {
+    a * b + c
 }
 
 /// ln 2 split so that k·LN2_HI is exact for |k| < 2^20 (fdlibm's constants, by their bits).
@@ -129,10 +125,10 @@ fn ln_outside(v: f64) -> bool {
 
 /// The lanes; true if some input is outside their range.
 #[inline(always)]
-fn ln_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
+fn ln_generic(x: &[f64], out: &mut [f64]) -> bool {
     let mut outside = 0u64;
     for (o, &v) in out.iter_mut().zip(x) {
-        *o = ln_normal::<FMA>(v);
+        *o = ln_normal(v);
         outside |= u64::from(ln_outside(v));
     }
     outside != 0
@@ -141,7 +137,7 @@ fn ln_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
 /// musl's `log` for a positive normal finite `x` (other inputs give garbage, which
 /// [`fix`] replaces).
 #[inline(always)]
-fn ln_normal<const FMA: bool>(x: f64) -> f64 {
+fn ln_normal(x: f64) -> f64 {
     const LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593);
     const LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04);
     const LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359);
@@ -160,8 +156,8 @@ fn ln_normal<const FMA: bool>(x: f64) -> f64 {
     let s = f / (2.0 + f);
     let z = s * s;
     let w = z * z;
-    let t1 = w * madd::<FMA>(w, madd::<FMA>(w, LG6, LG4), LG2);
-    let t2 = z * madd::<FMA>(w, madd::<FMA>(w, madd::<FMA>(w, LG7, LG5), LG3), LG1);
+    let t1 = w * madd(w, madd(w, LG6, LG4), LG2);
+    let t2 = z * madd(w, madd(w, madd(w, LG7, LG5), LG3), LG1);
     let r = t2 + t1;
     // k as f64 through the mantissa (SIMD lanes have no packed i64 → f64 conversion).
     let dk = f64::from_bits(ROUND.to_bits().wrapping_add(k as u64)) - ROUND;
@@ -180,10 +176,10 @@ fn exp_outside(v: f64) -> bool {
 
 /// The lanes; true if some input is outside their range.
 #[inline(always)]
-fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
+fn exp_generic(x: &[f64], out: &mut [f64]) -> bool {
     let mut outside = 0u64;
     for (o, &v) in out.iter_mut().zip(x) {
-        *o = exp_normal::<FMA>(v);
+        *o = exp_normal(v);
         outside |= u64::from(exp_outside(v));
     }
     outside != 0
@@ -193,9 +189,9 @@ fn exp_generic<const FMA: bool>(x: &[f64], out: &mut [f64]) -> bool {
 /// Taylor polynomial (truncation below 4e-18 relative), 2^k written into the exponent bits
 /// (split in two factors so that k = 1024 and k = −1022 stay representable).
 #[inline(always)]
-fn exp_normal<const FMA: bool>(x: f64) -> f64 {
-    let (t, r) = exp_reduce::<FMA>(x.clamp(EXP_LO, EXP_HI));
-    let e = exp_reduced::<FMA>(r);
+fn exp_normal(x: f64) -> f64 {
+    let (t, r) = exp_reduce(x.clamp(EXP_LO, EXP_HI));
+    let e = exp_reduced(r);
     // k sits in t's low mantissa bits; 2^k as 2^(k − h) · 2^h with h = k / 2.
     let k = (t.to_bits().wrapping_sub(ROUND.to_bits())) as i64;
     let h = k >> 1;
@@ -208,10 +204,10 @@ fn exp_normal<const FMA: bool>(x: f64) -> f64 {
 /// reduction and polynomial of [`exp_normal`], with one factor 2^k (k ≥ −1022 is normal).
 /// Below EXP_LO it gives e^EXP_LO (< 2.3e-308) where `std` gives less or 0; NaN stays NaN.
 #[inline(always)]
-pub(super) fn exp_nonpositive<const FMA: bool>(x: f64) -> f64 {
-    let (t, r) = exp_reduce::<FMA>(if x < EXP_LO { EXP_LO } else { x });
+pub(super) fn exp_nonpositive(x: f64) -> f64 {
+    let (t, r) = exp_reduce(if x < EXP_LO { EXP_LO } else { x });
     let k = t.to_bits().wrapping_sub(ROUND.to_bits());
-    exp_reduced::<FMA>(r) * f64::from_bits(k.wrapping_add(1023) << 52)
+    exp_reduced(r) * f64::from_bits(k.wrapping_add(1023) << 52)
 }
 
 /// 1 / i! for i = 13 down to 1: the exponential's Taylor coefficients.
@@ -234,16 +230,16 @@ const EXP_C: [f64; 13] = [
 /// x = k·ln 2 + r with |r| ≤ ln2/2: `t` holds k in its low mantissa bits (t = k + ROUND),
 /// and r is reduced with ln 2 split in two (LN2_HI · k exact).
 #[inline(always)]
-fn exp_reduce<const FMA: bool>(x: f64) -> (f64, f64) {
-    let t = madd::<FMA>(x, std::f64::consts::LOG2_E, ROUND);
+fn exp_reduce(x: f64) -> (f64, f64) {
+    let t = madd(x, std::f64::consts::LOG2_E, ROUND);
     let kf = t - ROUND;
-    (t, madd::<FMA>(-kf, LN2_LO, madd::<FMA>(-kf, LN2_HI, x)))
+    (t, madd(-kf, LN2_LO, madd(-kf, LN2_HI, x)))
 }
 
 /// e^r for |r| ≤ ln2/2 by its degree-13 Taylor polynomial (truncation below 4e-18
 /// relative).
 #[inline(always)]
-fn exp_reduced<const FMA: bool>(r: f64) -> f64 {
+fn exp_reduced(r: f64) -> f64 {
     const C: [f64; 13] = EXP_C;
     // The terms r³/3! … r¹³/13! by Estrin's scheme (pairs, then pairs of pairs: a chain of
     // four multiply-adds), the last three by Horner's, whose final steps keep the error
@@ -251,12 +247,12 @@ fn exp_reduced<const FMA: bool>(r: f64) -> f64 {
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    let pair = |a: f64, b: f64| madd::<FMA>(b, r, a);
-    let s0 = madd::<FMA>(pair(C[8], C[7]), r2, pair(C[10], C[9]));
-    let s1 = madd::<FMA>(pair(C[4], C[3]), r2, pair(C[6], C[5]));
-    let s2 = madd::<FMA>(C[0], r2, pair(C[2], C[1]));
-    let high = madd::<FMA>(s2, r8, madd::<FMA>(s1, r4, s0));
-    madd::<FMA>(madd::<FMA>(madd::<FMA>(high, r, C[11]), r, C[12]), r, 1.0)
+    let pair = |a: f64, b: f64| madd(b, r, a);
+    let s0 = madd(pair(C[8], C[7]), r2, pair(C[10], C[9]));
+    let s1 = madd(pair(C[4], C[3]), r2, pair(C[6], C[5]));
+    let s2 = madd(C[0], r2, pair(C[2], C[1]));
+    let high = madd(s2, r8, madd(s1, r4, s0));
+    madd(madd(madd(high, r, C[11]), r, C[12]), r, 1.0)
 }
 
 /// The population variance (NumPy's `var`).
@@ -349,19 +345,13 @@ mod tests {
             .collect();
         x.extend([EXP_LO, EXP_LO / 2.0, -1e-300, -0.0]);
         for &v in &x {
-            let (plain, fused) = (exp_nonpositive::<false>(v), exp_nonpositive::<true>(v));
+            let got = exp_nonpositive(v);
             if v.is_nan() {
-                assert!(plain.is_nan() && fused.is_nan(), "{v}");
+                assert!(got.is_nan(), "{v}");
             } else if v < EXP_LO {
-                assert_eq!(
-                    fused.to_bits(),
-                    exp_nonpositive::<true>(EXP_LO).to_bits(),
-                    "{v}"
-                );
+                assert_eq!(got.to_bits(), exp_nonpositive(EXP_LO).to_bits(), "{v}");
             } else {
-                for got in [plain, fused] {
-                    assert!(ulps(got, v.exp()) <= 1, "e^{v} = {got}, std {}", v.exp());
-                }
+                assert!(ulps(got, v.exp()) <= 1, "e^{v} = {got}, std {}", v.exp());
             }
         }
     }

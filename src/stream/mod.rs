@@ -296,8 +296,7 @@ pub fn run_reporting(
                     live::serial(path, *baud, ch, default_subject, live_opts, watch, emit)
                 }
                 Input::Cyton(board) => {
-                    let mut emit = emit;
-                    cyton::board::stream(board, default_subject, live_opts, watch, &mut emit)
+                    cyton::board::stream(board, default_subject, live_opts, watch, emit)
                 }
             };
             stats.map_err(|e| match e {

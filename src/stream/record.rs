@@ -163,32 +163,20 @@ impl DecisionWriter {
                 p.clone(),
                 flush_each,
             )),
-            DecisionSink::Udp(addr) => {
-                let local = if addr.is_ipv4() {
-                    "0.0.0.0:0"
-                } else {
-                    "[::]:0"
-                };
-                let socket = UdpSocket::bind(local)
-                    .map_err(|e| Error::source(format!("binding a UDP socket for {addr}"), e))?;
-                Ok(DecisionWriter::Udp(socket, *addr, Vec::with_capacity(512)))
-            }
+            DecisionSink::Udp(addr) => Ok(DecisionWriter::Udp(
+                udp_socket(*addr)?,
+                *addr,
+                Vec::with_capacity(512),
+            )),
             DecisionSink::Libemg {
                 transport: Transport::Udp,
                 addr,
                 form,
-            } => {
-                let DecisionWriter::Udp(socket, addr, _) =
-                    Self::open(&DecisionSink::Udp(*addr), false)?
-                else {
-                    unreachable!("a UDP sink opens as one")
-                };
-                Ok(DecisionWriter::Libemg(
-                    LibemgLink::Udp(socket, addr),
-                    *form,
-                    String::with_capacity(512),
-                ))
-            }
+            } => Ok(DecisionWriter::Libemg(
+                LibemgLink::Udp(udp_socket(*addr)?, *addr),
+                *form,
+                String::with_capacity(512),
+            )),
             DecisionSink::Libemg {
                 transport: Transport::Tcp,
                 addr,
@@ -274,6 +262,16 @@ impl DecisionWriter {
             DecisionWriter::Udp(..) | DecisionWriter::Libemg(..) => Ok(()),
         }
     }
+}
+
+/// A socket of `addr`'s family to send datagrams to it from.
+fn udp_socket(addr: SocketAddr) -> Result<UdpSocket> {
+    let local = if addr.is_ipv4() {
+        "0.0.0.0:0"
+    } else {
+        "[::]:0"
+    };
+    UdpSocket::bind(local).map_err(|e| Error::source(format!("binding a UDP socket for {addr}"), e))
 }
 
 /// Sends one datagram; nobody listening on its port is not an error (the decisions are

@@ -10,9 +10,12 @@ use crate::error::{Error, Result};
 use crate::stream::live::read_live;
 use crate::stream::source::{LiveOptions, SourceEvent, SourceStats, Watch, POLL};
 
-/// Reads until `$$$` ends an answer or `timeout` passes; the answer's text (lossy UTF-8,
-/// without the `$$$`), or `None` on timeout with what had come.
-fn read_answer<R: Read + ?Sized>(port: &mut R, timeout: Duration) -> (Option<String>, String) {
+/// Reads until `$$$` ends an answer or `timeout` passes: the answer's text (lossy UTF-8,
+/// without the `$$$`), or, on timeout or a closed port, what had come.
+fn read_answer<R: Read + ?Sized>(
+    port: &mut R,
+    timeout: Duration,
+) -> std::result::Result<String, String> {
     let deadline = Instant::now() + timeout;
     let mut got: Vec<u8> = Vec::new();
     let mut byte = [0u8; 256];
@@ -25,8 +28,7 @@ fn read_answer<R: Read + ?Sized>(port: &mut R, timeout: Duration) -> (Option<Str
                     .windows(END_OF_ANSWER.len())
                     .position(|w| w == END_OF_ANSWER)
                 {
-                    let text = String::from_utf8_lossy(&got[..end]).trim().to_string();
-                    return (Some(text.clone()), text);
+                    return Ok(String::from_utf8_lossy(&got[..end]).trim().to_string());
                 }
             }
             Err(e)
@@ -37,7 +39,7 @@ fn read_answer<R: Read + ?Sized>(port: &mut R, timeout: Duration) -> (Option<Str
             Err(_) => break,
         }
     }
-    (None, String::from_utf8_lossy(&got).trim().to_string())
+    Err(String::from_utf8_lossy(&got).trim().to_string())
 }
 
 /// A one-line excerpt of what a board said, for an error.
@@ -58,6 +60,7 @@ fn excerpt(text: &str) -> String {
 /// and what the board said.
 pub fn start<P: Read + Write + ?Sized>(port: &mut P, input: &CytonInput) -> Result<String> {
     let dev = &input.device;
+    let refused = |why: String| Error::data(format!("OpenBCI board on {dev}"), why);
     let write = |port: &mut P, cmd: &[u8]| -> Result<()> {
         port.write_all(cmd)
             .and_then(|()| port.flush())
@@ -67,61 +70,46 @@ pub fn start<P: Read + Write + ?Sized>(port: &mut P, input: &CytonInput) -> Resu
     // with the banner.
     write(port, b"s")?;
     write(port, b"v")?;
-    let banner = match read_answer(port, ANSWER_TIMEOUT) {
-        (Some(b), _) => b,
-        (None, got) => {
-            return Err(Error::data(
-                format!("OpenBCI board on {dev}"),
-                format!(
-                    "no answer to the soft reset `v` ending in `$$$` within {} s (it said {}); is it a Cyton's dongle, and is the board switched on (PC)?",
-                    ANSWER_TIMEOUT.as_secs(),
-                    excerpt(&got)
-                ),
-            ))
-        }
-    };
+    let banner = read_answer(port, ANSWER_TIMEOUT).map_err(|got| {
+        refused(format!(
+            "no answer to the soft reset `v` ending in `$$$` within {} s (it said {}); is it a Cyton's dongle, and is the board switched on (PC)?",
+            ANSWER_TIMEOUT.as_secs(),
+            excerpt(&got)
+        ))
+    })?;
     if banner.contains("Failure") {
-        return Err(Error::data(
-            format!("OpenBCI board on {dev}"),
-            format!(
-                "the dongle answered but the board did not ({}): switch the Cyton on (PC), and keep it within radio range",
-                excerpt(&banner)
-            ),
-        ));
+        return Err(refused(format!(
+            "the dongle answered but the board did not ({}): switch the Cyton on (PC), and keep it within radio range",
+            excerpt(&banner)
+        )));
     }
     for cmd in input.setup_commands() {
         write(port, &cmd)?;
         let shown = String::from_utf8_lossy(&cmd).to_string();
         let answer = match read_answer(port, ANSWER_TIMEOUT) {
-            (Some(a), _) => a,
+            Ok(a) => a,
             // Older firmware answers `c` on a board without a Daisy with nothing.
-            (None, _) if cmd == b"c" => String::new(),
-            (None, got) => {
-                return Err(Error::data(
-                    format!("OpenBCI board on {dev}"),
-                    format!(
-                        "no answer to `{shown}` ending in `$$$` within {} s (it said {})",
-                        ANSWER_TIMEOUT.as_secs(),
-                        excerpt(&got)
-                    ),
-                ))
+            Err(_) if cmd == b"c" => String::new(),
+            Err(got) => {
+                return Err(refused(format!(
+                    "no answer to `{shown}` ending in `$$$` within {} s (it said {})",
+                    ANSWER_TIMEOUT.as_secs(),
+                    excerpt(&got)
+                )))
             }
         };
         let lower = answer.to_ascii_lowercase();
         if cmd == b"C" && lower.contains("no daisy") {
-            return Err(Error::data(
-                format!("OpenBCI board on {dev}"),
-                format!(
-                    "no Daisy is attached ({}): use cyton:{dev} for the board's 8 channels",
-                    excerpt(&answer)
-                ),
-            ));
+            return Err(refused(format!(
+                "no Daisy is attached ({}): use cyton:{dev} for the board's 8 channels",
+                excerpt(&answer)
+            )));
         }
         if lower.contains("failure") || lower.contains("invalid") {
-            return Err(Error::data(
-                format!("OpenBCI board on {dev}"),
-                format!("the board refused `{shown}`: {}", excerpt(&answer)),
-            ));
+            return Err(refused(format!(
+                "the board refused `{shown}`: {}",
+                excerpt(&answer)
+            )));
         }
     }
     write(port, b"b")?;
@@ -137,7 +125,7 @@ pub fn stream(
     subject: &str,
     live: &LiveOptions,
     watch: &Watch,
-    emit: &mut dyn FnMut(SourceEvent) -> Result<()>,
+    mut emit: impl FnMut(SourceEvent) -> Result<()>,
 ) -> Result<SourceStats> {
     let dev = &input.device;
     let mut port = serialport::new(dev, BAUD)
@@ -159,7 +147,7 @@ pub fn stream(
         input.scale()
     );
     let mut samples = CytonSamples::new(input);
-    let read = read_live(&mut port, &mut samples, subject, live, watch, emit)?;
+    let read = read_live(&mut port, &mut samples, subject, live, watch, &mut emit)?;
     Ok(SourceStats {
         packets: Some(samples.stats.clone()),
         ..read

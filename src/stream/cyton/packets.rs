@@ -35,7 +35,7 @@ pub struct CytonSamples {
     buf: Vec<u8>,
     /// A Daisy half waiting for its board half: its sample number and counts.
     daisy_half: Option<(u8, [i32; 8])>,
-    all: Vec<f64>,
+    /// The kept channels' values of the latest sample, µV.
     kept: Vec<f64>,
     /// Counts so far.
     pub stats: PacketStats,
@@ -50,7 +50,6 @@ impl CytonSamples {
             keep: input.channels.clone(),
             buf: Vec::with_capacity(4096),
             daisy_half: None,
-            all: vec![0.0; input.board.channels()],
             kept: vec![0.0; input.channels.len()],
             stats: PacketStats::default(),
         }
@@ -58,11 +57,8 @@ impl CytonSamples {
 
     /// Hands on the sample `counts` (all of the board's channels) under `counter`.
     fn emit(&mut self, counter: u32, counts: &[i32], on: &mut dyn FnMut(u32, &[f64])) {
-        for (v, &c) in self.all.iter_mut().zip(counts) {
-            *v = f64::from(c) * self.scale;
-        }
         for (k, &c) in self.kept.iter_mut().zip(&self.keep) {
-            *k = self.all[c];
+            *k = f64::from(counts[c]) * self.scale;
         }
         on(counter, &self.kept);
     }
