@@ -13,7 +13,7 @@ use super::{Finger, JOINT_LIMITS_DEG, POSITION_FULL_SCALE, THUMB_ROTATION_LIMIT_
 use crate::error::{Error, Result};
 
 /// The built-in library (the file shipped in the repository).
-pub const BUILTIN_TOML: &str = include_str!("../../docs/configs/grasps.toml");
+pub const BUILTIN_TOML: &str = include_str!("../../../docs/configs/grasps.toml");
 
 /// Defaults shared by every grasp.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
