@@ -6,9 +6,10 @@
 use myograsp::control::kinematics::curl;
 use myograsp::control::shc::HandGeometry;
 use myograsp::control::{to_position, ControlMode, Drive, Finger, FingerCommand, Plant};
+use myograsp::hand::grasp_report::run_grasp;
 use myograsp::hand::protocol::{Command, Reply};
 use myograsp::hand::sim::Contact;
-use myograsp::hand::system::{run_grasp, HandSetup, HandSystem, ObjectChoice};
+use myograsp::hand::system::{HandSetup, HandSystem, ObjectChoice};
 
 const GRASPS: [&str; 6] = ["power", "precision", "hook", "pinch", "palm-up", "oblique"];
 

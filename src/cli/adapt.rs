@@ -45,7 +45,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
     let mut ins: Vec<&std::path::Path> = a.data.iter().map(PathBuf::as_path).collect();
     ins.push(&a.model);
     ins.extend(a.config.as_deref());
-    super::refuse_overwrite(&ins, &[("--out", &a.out)])?;
+    super::args::refuse_overwrite(&ins, &[("--out", &a.out)])?;
     let keep = KeepTraining::from(a.keep_training);
     if !(1..=1000).contains(&a.reps) {
         return Err(Error::config(

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::Serialize;
 
-use super::parse_adaptation;
+use super::args::parse_adaptation;
 use crate::error::{Error, Result};
 use crate::features::FeatureTable;
 use crate::io::Dataset;
@@ -114,7 +114,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     outs.extend(a.report.as_deref().map(|p| ("--report", p)));
     outs.extend(a.predictions.as_deref().map(|p| ("--predictions", p)));
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
-    super::refuse_overwrite(&ins, &outs)?;
+    super::args::refuse_overwrite(&ins, &outs)?;
     let model = Model::load(&a.model)?;
     let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
     let adapt = a.adapt;

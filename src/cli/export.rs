@@ -32,7 +32,7 @@ pub struct ExportArgs {
 pub fn run(a: ExportArgs) -> Result<()> {
     let mut ins = vec![a.model.as_path()];
     ins.extend(a.config.as_deref());
-    super::refuse_overwrite(&ins, &[("--out", &a.out)])?;
+    super::args::refuse_overwrite(&ins, &[("--out", &a.out)])?;
     let model = Model::load(&a.model)?;
     let cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
     let spec = model.decoder_spec(

@@ -13,7 +13,7 @@ use crate::features::FeatureTable;
 pub struct FeaturesArgs {
     /// Recordings and configuration.
     #[command(flatten)]
-    pub input: super::DataArgs,
+    pub input: super::args::DataArgs,
     /// Where to write the CSV (`-` for standard output).
     #[arg(long)]
     pub out: PathBuf,
@@ -23,7 +23,7 @@ pub struct FeaturesArgs {
 pub fn run(a: FeaturesArgs) -> Result<()> {
     let t0 = Instant::now();
     if a.out.as_os_str() != "-" {
-        super::refuse_overwrite(&a.input.inputs(), &[("--out", &a.out)])?;
+        super::args::refuse_overwrite(&a.input.inputs(), &[("--out", &a.out)])?;
     }
     let cfg = a.input.config()?;
     let mut data = a.input.load(&cfg)?;

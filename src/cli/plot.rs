@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use super::args::DataArgs;
 use super::figures::recording::{recording_svg, Decided};
-use super::DataArgs;
 use crate::error::{Error, Result};
 
 /// Arguments of `myograsp plot`.
@@ -37,7 +37,7 @@ pub struct PlotArgs {
 pub fn run(a: PlotArgs) -> Result<()> {
     let mut inputs = a.input.inputs();
     inputs.extend(a.decisions.as_deref());
-    super::refuse_overwrite(&inputs, &[("--out", &a.out)])?;
+    super::args::refuse_overwrite(&inputs, &[("--out", &a.out)])?;
     if !(a.start_s.is_finite() && a.start_s >= 0.0) {
         return Err(Error::config(
             "--start-s",

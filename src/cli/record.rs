@@ -117,7 +117,7 @@ pub fn run(a: RecordArgs) -> Result<()> {
     if let Some(m) = &mvc_path {
         outputs.push(("--out (MVC block)", m.as_path()));
     }
-    super::refuse_overwrite(&[a.protocol.as_path()], &outputs)?;
+    super::args::refuse_overwrite(&[a.protocol.as_path()], &outputs)?;
     if !a.force {
         for (flag, p) in &outputs {
             if p.exists() {
@@ -179,7 +179,7 @@ pub fn run(a: RecordArgs) -> Result<()> {
         }
     };
     let watch = source::Watch {
-        stop: vec![super::stop_on_signals()?],
+        stop: vec![super::args::stop_on_signals()?],
         silence: Some(std::time::Duration::from_millis(
             crate::stream::settings::DEFAULT_SOURCE_TIMEOUT_MS,
         )),

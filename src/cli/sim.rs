@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::error::{Error, Result};
-use crate::hand::system::{run_grasp, HandSetup};
+use crate::hand::grasp_report::run_grasp;
+use crate::hand::system::HandSetup;
 
 /// Arguments of `myograsp sim`.
 #[derive(Debug, Args)]

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::parse_adaptation;
+use super::args::parse_adaptation;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::model::Adaptation;
@@ -123,7 +123,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
     if let Some(f) = a.hand.strip_prefix("file:") {
         outs.push(("--hand", std::path::Path::new(f)));
     }
-    super::refuse_overwrite(&ins, &outs)?;
+    super::args::refuse_overwrite(&ins, &outs)?;
     let model = crate::model::Model::load(&a.model)?;
     if let Input::Replay(p) = &input {
         if model.holds_training_recordings(p) {
@@ -157,7 +157,7 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         adapt: a.adapt,
         smoothing: run_cfg.stream.smoothing(),
         guard: stream::Guard::from(&run_cfg.stream),
-        stop: Some(super::stop_on_signals()?),
+        stop: Some(super::args::stop_on_signals()?),
         hand: run_cfg.hand,
         grasps: match &a.grasps {
             Some(p) => Some(crate::control::GraspLibrary::load(p)?),

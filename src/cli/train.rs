@@ -16,7 +16,7 @@ use crate::train::{train, GridPreset, Progress, ProgressSink, TrainOptions};
 pub struct TrainArgs {
     /// Recordings and configuration.
     #[command(flatten)]
-    pub input: super::DataArgs,
+    pub input: super::args::DataArgs,
     /// Where to write the model (a directory with --per-subject).
     #[arg(long)]
     pub out: PathBuf,
@@ -53,7 +53,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let mut outs = vec![("--out", a.out.as_path())];
     outs.extend(a.report.as_deref().map(|p| ("--report", p)));
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
-    super::refuse_overwrite(&a.input.inputs(), &outs)?;
+    super::args::refuse_overwrite(&a.input.inputs(), &outs)?;
     // Every output's directory must exist before the search, not after it.
     for (flag, p) in &outs {
         let dir = match p.parent() {

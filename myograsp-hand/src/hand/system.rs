@@ -3,8 +3,6 @@
 //! a serial port, the stream's `--hand sim` runs it in-process, and `myograsp sim` runs one
 //! grasp on it and measures how the grasp forms ([`GraspReport`]).
 
-use serde::Serialize;
-
 use super::protocol::{Command, Reply, HELP};
 use super::sim::{Contact, SimHand, SimParams};
 use crate::control::finger::FUZZY_MIN_LIMIT_N;
@@ -165,11 +163,11 @@ pub struct TraceRow {
 
 /// Planner + master + simulated hand.
 pub struct HandSystem {
-    planner: Planner,
+    pub(super) planner: Planner,
     master: Master,
     plant: SimHand,
     setup: HandSetup,
-    trace: Option<Vec<TraceRow>>,
+    pub(super) trace: Option<Vec<TraceRow>>,
 }
 
 impl HandSystem {
@@ -407,162 +405,4 @@ impl HandSystem {
         })();
         r.unwrap_or_else(|e| Reply::Err(e.to_string()))
     }
-}
-
-/// How one grasp formed on the simulated hand (`myograsp sim --json`).
-#[derive(Clone, Debug, Serialize)]
-pub struct GraspReport {
-    /// Grasp.
-    pub grasp: String,
-    /// Controller.
-    pub controller: ControlMode,
-    /// Load at each fingertip, g.
-    pub load_g: f64,
-    /// Command → every used finger holding its force within tolerance (to the end of the
-    /// run), ms; `null` if that never happened.
-    pub formed_ms: Option<f64>,
-    /// Per finger id: first fingertip contact, ms.
-    pub contact_ms: std::collections::BTreeMap<char, Option<f64>>,
-    /// Per finger id: contact → holding within tolerance to the end of the run, ms.
-    pub settle_ms: std::collections::BTreeMap<char, Option<f64>>,
-    /// Per finger id: fingertip force at the end, N.
-    pub force_n: std::collections::BTreeMap<char, f64>,
-    /// Per finger id that grips: the fingertip force set point, N.
-    pub target_n: std::collections::BTreeMap<char, f64>,
-    /// The largest fingertip force of any finger at any tick, N.
-    pub max_force_n: f64,
-    /// The grasp's force limit, N.
-    pub limit_n: f64,
-    /// Mean |force − target| over the last 50 ms, worst finger, N.
-    pub steady_state_error_n: f64,
-    /// Largest relative deviation from θ1/θ2 = 0.5 or θ2/θ3 = 1.5 before contact (MCP
-    /// above 3°), any used finger on the constraints.
-    pub constraint_error: f64,
-    /// Largest joint angle of an unused finger, degrees.
-    pub unused_max_deg: f64,
-    /// Command → every used joint within 0.5° of its final angle to the end of the run
-    /// (the hand has stopped moving), ms; `null` if it never stopped. The fuzzy position
-    /// controller's "formed": it stops at contact or at the set point and regulates no force.
-    pub still_ms: Option<f64>,
-    /// Simulated duration, ms.
-    pub duration_ms: f64,
-}
-
-/// Runs `grasp` for `seconds` from an open hand and measures it.
-pub fn run_grasp(
-    setup: &HandSetup,
-    grasp: &str,
-    seconds: f64,
-) -> Result<(GraspReport, Vec<TraceRow>)> {
-    let mut sys = HandSystem::new(setup.clone())?;
-    sys.record();
-    sys.grasp(grasp)?;
-    sys.run_for(seconds)?;
-    let plan = sys.planner.plan(sys.planner.target(grasp)?)?;
-    let trace = sys.trace.take().unwrap_or_default();
-    let tol = setup.library.defaults.tolerance_n;
-    let contact_n = setup.library.defaults.contact_n;
-    let mut contact_ms = std::collections::BTreeMap::new();
-    let mut settle_ms = std::collections::BTreeMap::new();
-    let mut force_n = std::collections::BTreeMap::new();
-    let mut target_n = std::collections::BTreeMap::new();
-    let (mut max_force, mut sse, mut cerr, mut unused_max, mut limit) =
-        (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let mut formed: Option<f64> = Some(0.0);
-    let tail = trace.len().saturating_sub(50);
-    for f in Finger::ALL {
-        let k = f.index();
-        let goal = plan.fingers[k].goal;
-        let fo: Vec<f64> = trace.iter().map(|r| r.force[k]).collect();
-        max_force = max_force.max(fo.iter().cloned().fold(0.0, f64::max));
-        force_n.insert(f.id(), fo.last().copied().unwrap_or(0.0));
-        if !goal.used {
-            for r in &trace {
-                for j in 0..f.joints() {
-                    unused_max = unused_max.max(r.joints[k][j].to_degrees());
-                }
-            }
-            continue;
-        }
-        let first = trace.iter().position(|r| r.force[k] >= contact_n);
-        contact_ms.insert(f.id(), first.map(|i| trace[i].t * 1000.0));
-        if goal.contact.is_some() {
-            target_n.insert(f.id(), goal.force_n);
-        }
-        if goal.on_constraints {
-            for r in &trace[..first.unwrap_or(trace.len())] {
-                let q = r.joints[k];
-                if q[0] > 3f64.to_radians() {
-                    let e1 = ((q[0] / q[1]) / 0.5 - 1.0).abs();
-                    let e2 = ((q[1] / q[2]) / 1.5 - 1.0).abs();
-                    cerr = cerr.max(e1).max(e2);
-                }
-            }
-        }
-        if goal.contact.is_none() {
-            continue;
-        }
-        limit = limit.max(goal.limit_n);
-        // Holding within tolerance from index `since` to the end.
-        let since = fo
-            .iter()
-            .rposition(|&x| (x - goal.force_n).abs() > tol)
-            .map(|i| i + 1)
-            .unwrap_or(0);
-        let held = since < fo.len();
-        let t_since = if held {
-            Some(trace[since].t * 1000.0)
-        } else {
-            None
-        };
-        settle_ms.insert(
-            f.id(),
-            match (first, t_since) {
-                (Some(i), Some(t)) => Some(t - trace[i].t * 1000.0),
-                _ => None,
-            },
-        );
-        formed = match (formed, t_since) {
-            (Some(a), Some(b)) => Some(a.max(b)),
-            _ => None,
-        };
-        if tail < fo.len() {
-            let e = fo[tail..]
-                .iter()
-                .map(|x| (x - goal.force_n).abs())
-                .sum::<f64>()
-                / (fo.len() - tail) as f64;
-            sse = sse.max(e);
-        }
-    }
-    // The last tick at which any used joint was more than 0.5° from its final angle.
-    let still_ms = trace.last().map(|last| {
-        let moving = trace.iter().rposition(|r| {
-            Finger::ALL.iter().any(|f| {
-                let k = f.index();
-                plan.fingers[k].goal.used
-                    && (0..f.joints())
-                        .any(|j| (r.joints[k][j] - last.joints[k][j]).abs() > 0.5f64.to_radians())
-            })
-        });
-        moving.map_or(0.0, |i| trace[(i + 1).min(trace.len() - 1)].t * 1000.0)
-    });
-    let report = GraspReport {
-        still_ms,
-        grasp: grasp.to_string(),
-        controller: setup.control.mode,
-        load_g: setup.load_kg * 1000.0,
-        formed_ms: formed,
-        contact_ms,
-        settle_ms,
-        force_n,
-        target_n,
-        max_force_n: max_force,
-        limit_n: limit,
-        steady_state_error_n: sse,
-        constraint_error: cerr,
-        unused_max_deg: unused_max,
-        duration_ms: seconds * 1000.0,
-    };
-    Ok((report, trace))
 }

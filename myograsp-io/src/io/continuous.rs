@@ -8,8 +8,8 @@ use std::path::Path;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
+use super::dataset::{check_finite, Dataset, Trial};
 use super::mat::MatArray;
-use super::{check_finite, Dataset, Trial};
 use crate::error::{Error, Result};
 
 /// Recording-layout settings (TOML section `[io]`).

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
-use super::{check_finite, Dataset, Trial};
+use super::dataset::{check_finite, Dataset, Trial};
 use crate::error::{Error, Result};
 
 /// An incremental reader: metadata and header on construction, then one sample per call,

@@ -14,7 +14,7 @@ use edf_rs::record::Samples;
 use edf_rs::EDFSpecifications;
 use ndarray::Array2;
 
-use super::{Dataset, Trial};
+use super::dataset::{Dataset, Trial};
 use crate::error::{Error, Result};
 
 /// Most samples per channel a recording may hold (a day at 10 kHz).

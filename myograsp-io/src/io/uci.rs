@@ -5,8 +5,8 @@ use std::path::Path;
 
 use ndarray::Array2;
 
+use super::dataset::{check_finite, Dataset, Trial};
 use super::mat::MatArray;
-use super::{check_finite, Dataset, Trial};
 use crate::error::{Error, Result};
 
 /// The database's sampling rate; MAT-files do not record it.
@@ -118,7 +118,7 @@ pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset>
         for (c, (_, a)) in chans.iter().enumerate() {
             for (s, column) in a.data.chunks_exact(rows.max(1)).take(cols).enumerate() {
                 for (row, (&v, trial)) in column.iter().zip(samples.iter_mut()).enumerate() {
-                    if !super::sample_in_range(v) {
+                    if !super::dataset::sample_in_range(v) {
                         check_finite(v, path, || {
                             format!("array `{}`, trial row {row}, sample {s}", a.name)
                         })?;

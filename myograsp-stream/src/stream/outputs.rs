@@ -9,7 +9,7 @@ use super::latency::LatencyHistogram;
 use super::record::{rounded, DecisionRecord, DecisionWriter};
 use super::source::{Segment, SourceStats};
 use super::stages::{stage_err, DecisionMsg};
-use super::{Summary, BUDGET_US};
+use super::summary::{Summary, BUDGET_US};
 use crate::error::Result;
 use crate::model::decoder::Grasping;
 use crate::model::{Model, Outcome};

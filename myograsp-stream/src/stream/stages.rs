@@ -10,7 +10,7 @@ use crossbeam_channel::{Receiver, Sender};
 use ndarray::{ArrayView2, ArrayViewMut2};
 
 use super::source::{Segment, SourceEvent};
-use super::MAX_CLASSES;
+use super::summary::MAX_CLASSES;
 use crate::error::Error;
 use crate::features::FeatureExtractor;
 use crate::model::decoder::{Classify, Conditioner, Flaw};

@@ -5,8 +5,8 @@ use ndarray::ArrayView2;
 use rayon::prelude::*;
 
 use super::folds::Folds;
+use super::prepared::Prepared;
 use super::smo::{self, DenseKernel, SmoParams};
-use super::Prepared;
 use crate::error::{Error, Result};
 use crate::model::classifier::Classifier;
 use crate::model::preprocess::{PreprocessConfig, Preprocessor};

@@ -9,11 +9,13 @@ pub mod coarse_to_fine;
 pub mod fit;
 pub mod folds;
 pub mod grid;
+mod prepared;
 pub mod search;
 pub mod smo;
 
 pub use adapt::KeepTraining;
 pub use grid::{GridConfig, GridPreset};
+pub use prepared::{Prepared, TrainSettings};
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -24,18 +26,13 @@ use grid::select_best;
 use search::{cross_validate, CvProblem, SearchBudget};
 
 use crate::error::{Error, Result};
-use crate::features::FeatureConfig;
-use crate::features::{FeatureSet, FeatureTable};
 use crate::io::Dataset;
 use crate::metrics::{score, Metrics};
 use crate::model::file::{
     Model, SolverSettings, SubjectCalibration, TrainingWindows, MODEL_FORMAT, MODEL_VERSION,
 };
-use crate::model::pca::ReductionKind;
 use crate::model::report::{CvReport, GridPoint, GridReport, LosoReport, TrainReport};
 use crate::model::svm::FitParams;
-use crate::model::PreprocessConfig;
-use crate::signal::SignalConfig;
 
 /// What training reports while it runs; the command line draws it as a progress bar.
 pub trait Progress: Send + Sync {
@@ -95,85 +92,6 @@ pub struct TrainOptions {
     pub progress: ProgressSink,
     /// Save the searches' progress here and resume from it (see [`checkpoint`]).
     pub checkpoint: Option<std::path::PathBuf>,
-}
-
-/// The settings training reads: the configuration's `[signal]`, `[features]`, `[model]`
-/// and `[grid]` sections (a `&Config` converts into them).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct TrainSettings {
-    /// Conditioning and windowing.
-    pub signal: SignalConfig,
-    /// The feature set.
-    pub features: FeatureConfig,
-    /// Scaling and reduction.
-    pub model: PreprocessConfig,
-    /// The search and cross-validation.
-    pub grid: GridConfig,
-}
-
-impl TrainSettings {
-    /// Checks every value's range; errors name the field.
-    pub fn check(&self) -> Result<()> {
-        self.signal.check()?;
-        self.features.check()?;
-        self.model.check()?;
-        self.grid.check()
-    }
-}
-
-/// A dataset's feature table with labels and trial groups, ready for training.
-pub struct Prepared {
-    /// The features and calibrations.
-    pub table: FeatureTable,
-    /// Class index of each window.
-    pub y: Vec<usize>,
-    /// Trial index of each window.
-    pub group: Vec<usize>,
-    /// Rows of the feature matrix (wavelets) for `wavelet` PCA.
-    pub matrix_rows: usize,
-}
-
-impl Prepared {
-    /// Computes the table of `data` and the labels of its windows.
-    pub fn new(data: &Dataset, cfg: impl Into<TrainSettings>) -> Result<Self> {
-        let cfg: TrainSettings = cfg.into();
-        if data.classes.len() < 2 {
-            return Err(Error::data(
-                "training data",
-                format!("{} class(es); need at least two", data.classes.len()),
-            ));
-        }
-        if let Some(t) = data.trials.iter().find(|t| t.label.is_empty()) {
-            return Err(Error::data(
-                t.source.display().to_string(),
-                "unlabelled samples cannot train a classifier",
-            ));
-        }
-        let matrix_rows = match (cfg.features.set, cfg.model.reduction) {
-            (FeatureSet::Paper, _) => cfg.features.wavelets.len(),
-            (_, ReductionKind::Wavelet) => {
-                return Err(Error::config(
-                    "model.reduction",
-                    "`wavelet` PCA needs the `paper` feature set; use `feature` or `none`",
-                ))
-            }
-            _ => 1,
-        };
-        let table = FeatureTable::compute(data, &cfg.signal, &cfg.features)?;
-        let class_of = |label: &str| data.classes.iter().position(|c| c == label).unwrap_or(0);
-        let y = table
-            .windows
-            .iter()
-            .map(|w| class_of(&data.trials[w.trial_index].label))
-            .collect();
-        let group = table.windows.iter().map(|w| w.trial_index).collect();
-        Ok(Prepared {
-            table,
-            y,
-            group,
-            matrix_rows,
-        })
-    }
 }
 
 /// Trains a model on `data` (all of it: select a subject beforehand for a per-subject model).

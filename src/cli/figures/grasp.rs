@@ -9,7 +9,8 @@ use plotters::prelude::*;
 use super::{draw_error, save};
 use crate::control::Finger;
 use crate::error::Result;
-use crate::hand::system::{GraspReport, TraceRow};
+use crate::hand::grasp_report::GraspReport;
+use crate::hand::system::TraceRow;
 
 /// At most this many points per curve (the trace has one row per control tick).
 const MAX_POINTS: usize = 800;

@@ -439,7 +439,7 @@ impl RegistryFeatures {
     }
 }
 
-impl super::FeatureExtractor for RegistryFeatures {
+impl myograsp_core::features::FeatureExtractor for RegistryFeatures {
     fn len(&self) -> usize {
         self.len
     }

@@ -1,7 +1,7 @@
 //! One fold of a search: its front end fitted on its training windows, the windows through
 //! it, and the squared distances the fold keeps.
 
-use super::CvProblem;
+use super::problem::CvProblem;
 use crate::error::{Error, Result};
 use crate::model::preprocess::Preprocessor;
 use crate::train::fit::row_slices;

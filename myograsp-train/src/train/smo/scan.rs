@@ -1,8 +1,10 @@
 //! The solver's per-iteration scans (WSS2's two halves) and gradient update: plain loops,
 //! and AVX2 + FMA versions chosen by the [`Isa`] the solve runs with.
 
-use super::TAU;
 use crate::isa::Isa;
+
+/// The smallest curvature a pair step divides by (libsvm's `TAU`).
+pub(super) const TAU: f64 = 1e-12;
 
 /// The first half of WSS2: the largest −yG over I_up (`up`) and its sample, ties to the
 /// later one (`usize::MAX` if I_up is empty).

@@ -1,5 +1,6 @@
 //! Tests of the parent module.
 
+use super::work::{in_low, in_up};
 use super::*;
 
 /// The dual objective ½ Σᵢⱼ αᵢαⱼyᵢyⱼKᵢⱼ − Σ αᵢ, from the kernel.
