@@ -156,6 +156,11 @@ fn run_firmware(
             [name, value] => {
                 report.insert(name.to_string(), value.parse().unwrap());
             }
+            ["step_ticks", steps @ ..] => {
+                for pair in steps.chunks(2) {
+                    report.insert(format!("{}_ticks", pair[0]), pair[1].parse().unwrap());
+                }
+            }
             _ => panic!("unexpected firmware output: {line}"),
         }
     }
@@ -261,7 +266,8 @@ fn firmware_decides_as_the_host(what: &str, cfg: Config) {
          {same_bits} same to the bit; accuracy {:.1} % (host {:.1} %); instructions per \
          decision mean {:.0}, max {:.0}; flash {flash} B, of it the spec {} B and the test \
          samples {} B; RAM: the decoder {model_heap} B (heap), besides it {working} B (heap \
-         {} B more at peak, stack {} B, statics {} B)",
+         {} B more at peak, stack {} B, statics {} B); one window's steps: conditioning \
+         {:.0}, features {:.0}, classifier {:.0} instructions",
         svm.support_vectors.len() / svm.dim.max(1),
         svm.dim,
         host.len(),
@@ -274,6 +280,9 @@ fn firmware_decides_as_the_host(what: &str, cfg: Config) {
         report["heap_peak_bytes"] - model_heap,
         report["stack_bytes"],
         ram - report["heap_bytes"],
+        report["conditioning_ticks"] as f64 * per_tick,
+        report["features_ticks"] as f64 * per_tick,
+        report["classifier_ticks"] as f64 * per_tick,
     );
 }
 

@@ -25,6 +25,7 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use embedded_alloc::LlffHeap;
 use myograsp_core::decoder::Decoder;
+use myograsp_core::math::Precision;
 use myograsp_core::spec::DecoderSpec;
 
 static SPEC: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/spec.cbor"));
@@ -148,7 +149,9 @@ fn main() -> ! {
     let (mut decoder, cal): (Decoder, _) = {
         let spec: DecoderSpec =
             ciborium::from_reader(SPEC).unwrap_or_else(|e| fail("decoder spec", e));
-        spec.decoder().unwrap_or_else(|e| fail("decoder spec", e))
+        // The M4F's FPU is single precision: f64 would run in software.
+        spec.decoder_in(Precision::Single)
+            .unwrap_or_else(|e| fail("decoder spec", e))
     };
     let heap_decoder = HEAP.now.load(Ordering::Relaxed);
     HEAP.peak.store(heap_decoder, Ordering::Relaxed);
@@ -196,6 +199,44 @@ fn main() -> ! {
                 Err(e) => fail("decoding", e),
             }
         }
+    }
+    // Where one decision's instructions go: the first window of the first trial through each
+    // step on its own (conditioning, features, classifier), after the run.
+    {
+        let w = decoder.steps_mut().conditioner.windowing();
+        let mut raw = ndarray::Array2::<f64>::zeros((w.len, channels));
+        let mut at = 8;
+        for mut row in raw.rows_mut() {
+            for v in row.iter_mut() {
+                let b = SAMPLES
+                    .get(at..at + 8)
+                    .unwrap_or_else(|| fail("samples", "short"));
+                *v = f64::from_le_bytes(b.try_into().unwrap_or([0; 8]));
+                at += 8;
+            }
+        }
+        let mut conditioned = ndarray::Array2::<f64>::zeros((channels, w.len));
+        let steps = decoder.steps_mut();
+        let mut features = alloc::vec![0.0f64; steps.features.len()];
+        let t = cortex_m::peripheral::SYST::get_current();
+        cal.condition(raw.view(), conditioned.view_mut())
+            .unwrap_or_else(|e| fail("conditioning", e));
+        let conditioning = ticks(t);
+        let t = cortex_m::peripheral::SYST::get_current();
+        steps
+            .features
+            .extract(conditioned.view(), &mut features)
+            .unwrap_or_else(|e| fail("features", e));
+        let extracting = ticks(t);
+        let t = cortex_m::peripheral::SYST::get_current();
+        let _ = steps.classify.decide(&mut features);
+        let classifying = ticks(t);
+        hprintln!(
+            "step_ticks conditioning {} features {} classifier {}",
+            conditioning,
+            extracting,
+            classifying
+        );
     }
     hprintln!("decisions {}", decisions);
     hprintln!("spec_bytes {}", SPEC.len());

@@ -78,3 +78,69 @@ float_impl!(
     tanh() -> f32 = libm::tanhf;
     mul_add(a, b) -> f32 = libm::fmaf;
 );
+
+/// The arithmetic the DWT, the feature statistics and the decision sums share, for `f32` and
+/// `f64` alike.
+pub trait Real:
+    Float
+    + Default
+    + PartialOrd
+    + core::ops::Add<Output = Self>
+    + core::ops::Sub<Output = Self>
+    + core::ops::Mul<Output = Self>
+    + core::ops::Div<Output = Self>
+    + core::ops::AddAssign
+    + core::iter::Sum
+{
+    /// The value nearest `v`.
+    fn from_f64(v: f64) -> Self;
+    /// This value as an `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// |self|.
+    fn magnitude(self) -> Self;
+    /// Relative size below which a sample or a difference counts as zero in the counting
+    /// features: rounding noise in this precision, not signal (1e-10 in `f64`, 1e-5 in `f32`,
+    /// about 100 × the rounding of a level-3 approximation).
+    const COUNT_TOLERANCE: Self;
+}
+
+impl Real for f64 {
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn magnitude(self) -> Self {
+        self.abs()
+    }
+    const COUNT_TOLERANCE: f64 = 1e-10;
+}
+
+impl Real for f32 {
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    fn magnitude(self) -> Self {
+        self.abs()
+    }
+    const COUNT_TOLERANCE: f32 = 1e-5;
+}
+
+/// The precision the decoder computes its wavelet features and decision sums in.
+///
+/// `Double` (the default) is the host's, and what training scored. `Single` is for a
+/// controller whose FPU has no double precision, such as the Cortex-M4F, where `f64` runs in
+/// software: it decides the same class on almost every window (tests/embedded.rs measures
+/// it) at a fraction of the instructions. The kernel rows are `f32` in both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Precision {
+    /// `f64`.
+    #[default]
+    Double,
+    /// `f32`.
+    Single,
+}

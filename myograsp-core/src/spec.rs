@@ -8,6 +8,8 @@ use crate::decoder::{Classify, Conditioner, Decoder, Grasping, Steps};
 use crate::error::{Error, Result};
 use crate::features::{FeatureExtractor, TimeDomain, WaveletFeatures};
 use crate::grasp::GraspTable;
+use crate::isa::Isa;
+use crate::math::Precision;
 use crate::model::adapt::FeatureTracker;
 use crate::model::classifier::Classifier;
 use crate::model::smoothing::{Smoother, SmoothingConfig};
@@ -34,6 +36,17 @@ pub enum FeaturePlan {
 impl FeaturePlan {
     /// The extractor for `window_len`-sample windows of `channels` channels.
     pub fn build(&self, window_len: usize, channels: usize) -> Result<Box<dyn FeatureExtractor>> {
+        self.build_in(window_len, channels, Precision::Double)
+    }
+
+    /// [`Self::build`], with the wavelet features computed in `precision` (the time-domain
+    /// sets are cheap and stay in `f64`).
+    pub fn build_in(
+        &self,
+        window_len: usize,
+        channels: usize,
+        precision: Precision,
+    ) -> Result<Box<dyn FeatureExtractor>> {
         Ok(match self {
             FeaturePlan::Paper { wavelets, level } => {
                 if wavelets.is_empty() || wavelets.len() > 32 {
@@ -48,8 +61,8 @@ impl FeaturePlan {
                         format!("{level} is outside 1..=8"),
                     ));
                 }
-                Box::new(WaveletFeatures::new(
-                    wavelets, *level, window_len, channels,
+                Box::new(WaveletFeatures::in_precision(
+                    wavelets, *level, window_len, channels, precision,
                 )?)
             }
             FeaturePlan::Hudgins => Box::new(TimeDomain::hudgins(window_len, channels)),
@@ -91,6 +104,12 @@ impl DecoderSpec {
     /// Checks the parts fit together and builds the decoder, with the subject's
     /// calibration.
     pub fn decoder(&self) -> Result<(Decoder, Calibration)> {
+        self.decoder_in(Precision::Double)
+    }
+
+    /// [`Self::decoder`] computing its wavelet features and decision sums in `precision`:
+    /// [`Precision::Single`] on a controller without a double-precision FPU.
+    pub fn decoder_in(&self, precision: Precision) -> Result<(Decoder, Calibration)> {
         self.calibration.validate(self.channels)?;
         if self.grasps.len() != self.classes.len() {
             return Err(Error::data(
@@ -102,7 +121,9 @@ impl DecoderSpec {
                 ),
             ));
         }
-        let features = self.features.build(self.windowing.len, self.channels)?;
+        let features = self
+            .features
+            .build_in(self.windowing.len, self.channels, precision)?;
         self.classifier
             .validate(features.len(), self.classes.len())?;
         let tracker = self
@@ -116,7 +137,10 @@ impl DecoderSpec {
                 self.clip_run,
             ),
             features,
-            classify: Classify::new(self.classifier.compile(), tracker),
+            classify: Classify::new(
+                self.classifier.compile_in(Isa::detect(), precision),
+                tracker,
+            ),
             grasping: Grasping::new(
                 Smoother::new(&self.smoothing, self.classes.len())?,
                 GraspTable::from_grasps(self.grasps.iter().map(String::as_str))?,

@@ -1,53 +1,69 @@
 //! Scalar descriptors of a sequence; the formulas are written out in `docs/features.md`.
+//! Each takes `f64` or `f32` samples ([`Real`]) and computes in their precision.
+
+use crate::math::Real;
 
 /// Σ x.
-pub fn sum(x: &[f64]) -> f64 {
-    x.iter().sum()
+pub fn sum<T: Real>(x: &[T]) -> T {
+    x.iter().copied().sum()
 }
 
 /// Mean absolute value, (1/N) Σ |x|; 0 for an empty slice.
-pub fn mav(x: &[f64]) -> f64 {
+pub fn mav<T: Real>(x: &[T]) -> T {
     if x.is_empty() {
-        return 0.0;
+        return T::default();
     }
-    x.iter().map(|v| v.abs()).sum::<f64>() / x.len() as f64
+    x.iter().map(|v| v.magnitude()).sum::<T>() / T::from_f64(x.len() as f64)
 }
 
 /// Sample variance with N − 1 in the denominator; 0 when N < 2.
-pub fn variance(x: &[f64]) -> f64 {
+pub fn variance<T: Real>(x: &[T]) -> T {
     let n = x.len();
     if n < 2 {
-        return 0.0;
+        return T::default();
     }
-    let mean = sum(x) / n as f64;
-    x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1) as f64
+    let mean = sum(x) / T::from_f64(n as f64);
+    x.iter().map(|&v| (v - mean) * (v - mean)).sum::<T>() / T::from_f64((n - 1) as f64)
 }
 
-/// Relative size below which a sample or a difference counts as zero: coefficients that are
-/// equal in exact arithmetic (common on quantised recordings) differ by rounding noise only,
-/// and that noise must not decide a count.
-pub const COUNT_TOLERANCE: f64 = 1e-10;
+/// Relative size below which an `f64` sample or a difference counts as zero: coefficients
+/// that are equal in exact arithmetic (common on quantised recordings) differ by rounding
+/// noise only, and that noise must not decide a count ([`Real::COUNT_TOLERANCE`] in `f32`).
+pub const COUNT_TOLERANCE: f64 = <f64 as Real>::COUNT_TOLERANCE;
 
-/// The noise floor of `x` for the counts: `COUNT_TOLERANCE · max|x|`.
-pub fn noise_floor(x: &[f64]) -> f64 {
-    COUNT_TOLERANCE * x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+/// The noise floor of `x` for the counts: the precision's tolerance · max|x|.
+pub fn noise_floor<T: Real>(x: &[T]) -> T {
+    T::COUNT_TOLERANCE * peak(x)
+}
+
+/// max |x| (0 for an empty slice).
+pub fn peak<T: Real>(x: &[T]) -> T {
+    x.iter().fold(T::default(), |m, v| {
+        let a = v.magnitude();
+        if a > m {
+            a
+        } else {
+            m
+        }
+    })
 }
 
 /// Sign changes along the sequence of non-zero samples: samples with |x| ≤ 1e-10 · max|x|
-/// count as zero and are skipped, so `+, 0, −` is one crossing and `+, 0, +` none.
-pub fn zero_crossings(x: &[f64]) -> usize {
+/// (1e-5 in `f32`) count as zero and are skipped, so `+, 0, −` is one crossing and `+, 0, +`
+/// none.
+pub fn zero_crossings<T: Real>(x: &[T]) -> usize {
     zero_crossings_above(x, noise_floor(x))
 }
 
 /// [`zero_crossings`] with a given noise floor.
-pub fn zero_crossings_above(x: &[f64], tol: f64) -> usize {
+pub fn zero_crossings_above<T: Real>(x: &[T], tol: T) -> usize {
     let mut count = 0;
     let mut prev_positive: Option<bool> = None;
     for &v in x {
-        if v.abs() <= tol {
+        if v.magnitude() <= tol {
             continue;
         }
-        let positive = v > 0.0;
+        let positive = v > T::default();
         if prev_positive.is_some_and(|p| p != positive) {
             count += 1;
         }
@@ -57,25 +73,26 @@ pub fn zero_crossings_above(x: &[f64], tol: f64) -> usize {
 }
 
 /// Turning points (slope sign changes): interior samples strictly above both neighbours or
-/// strictly below both, where a difference of at most 1e-10 · max|x| counts as equal
+/// strictly below both, where a difference of at most the noise floor counts as equal
 /// (a plateau, not a turn).
-pub fn turning_points(x: &[f64]) -> usize {
+pub fn turning_points<T: Real>(x: &[T]) -> usize {
     turning_points_above(x, noise_floor(x))
 }
 
 /// [`turning_points`] with a given noise floor.
-pub fn turning_points_above(x: &[f64], tol: f64) -> usize {
+pub fn turning_points_above<T: Real>(x: &[T], tol: T) -> usize {
+    let zero = T::default();
     x.windows(3)
         .filter(|w| {
             let (l, r) = (w[1] - w[0], w[1] - w[2]);
-            l.abs() > tol && r.abs() > tol && (l > 0.0) == (r > 0.0)
+            l.magnitude() > tol && r.magnitude() > tol && (l > zero) == (r > zero)
         })
         .count()
 }
 
 /// Waveform length, Σ `|x[i] − x[i−1]|`.
-pub fn waveform_length(x: &[f64]) -> f64 {
-    x.windows(2).map(|w| (w[1] - w[0]).abs()).sum()
+pub fn waveform_length<T: Real>(x: &[T]) -> T {
+    x.windows(2).map(|w| (w[1] - w[0]).magnitude()).sum()
 }
 
 #[cfg(test)]
@@ -104,7 +121,7 @@ mod tests {
 
     #[test]
     fn moments() {
-        let x = [1.0, -2.0, 3.0, -4.0];
+        let x = [1.0f64, -2.0, 3.0, -4.0];
         assert_eq!(sum(&x), -2.0);
         assert_eq!(mav(&x), 2.5);
         // mean −0.5; squared deviations 2.25 + 2.25 + 12.25 + 12.25 = 29; / 3

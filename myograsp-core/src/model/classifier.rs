@@ -10,6 +10,7 @@ use super::rbf::ROWS_AT_ONCE;
 use super::svm::{CompiledSvm, SvmModel};
 use crate::error::{Error, Result};
 use crate::isa::Isa;
+use crate::math::Precision;
 use crate::prelude::*;
 
 /// Scaler → reduction → SVM.
@@ -85,10 +86,15 @@ impl Classifier {
     /// Compiles the classifier with the SVM's hot loops for `isa` (for tests and benchmarks
     /// of each variant).
     pub fn compile_for(&self, isa: Isa) -> CompiledClassifier {
+        self.compile_in(isa, Precision::Double)
+    }
+
+    /// [`Self::compile_for`], with the SVM's decision sums in `precision`.
+    pub fn compile_in(&self, isa: Isa, precision: Precision) -> CompiledClassifier {
         let classes = self.svm.classes;
         CompiledClassifier {
             preprocess: self.preprocess.clone(),
-            svm: self.svm.compile_for(isa),
+            svm: self.svm.compile_in(isa, precision),
             probability: self.probability.clone(),
             pairs: self.svm.machines.iter().map(|m| (m.pos, m.neg)).collect(),
             coupling: Coupling::new(classes),

@@ -32,6 +32,8 @@ pub struct PairSums {
     bound: f64,
     index: Vec<u32>,
     coef: Vec<f64>,
+    /// `coef` rounded to `f32`, for [`Self::decisions_single`].
+    coef32: Vec<f32>,
     count: usize,
 }
 
@@ -70,6 +72,7 @@ impl PairSums {
         PairSums {
             machines: out,
             bound: c,
+            coef32: coef.iter().map(|&a| a as f32).collect(),
             index,
             coef,
             count,
@@ -120,6 +123,51 @@ impl PairSums {
         }
         // SAFETY: as above, every index is below `kernel.len()`.
         unsafe { self.run::<Portable>(kernel, out) }
+    }
+
+    /// [`Self::decisions_with`] accumulated in `f32` (each machine's three sums; the last
+    /// combination with C and ρ in `f64`), for a controller without a double FPU
+    /// ([`crate::math::Precision::Single`]). Within a few `f32` roundings of each sum's
+    /// magnitude of the `f64` values; portable, and safe (indexed loads).
+    ///
+    /// # Panics
+    /// If `kernel` is shorter than [`Self::kernel_len`] or `out` than [`Self::len`].
+    pub fn decisions_single(&self, kernel: &[f32], out: &mut [f64]) {
+        assert!(kernel.len() >= self.kernel_len() && out.len() >= self.machines.len());
+        let kernel = &kernel[..self.kernel_len()];
+        let bare = |idx: &[u32]| -> f32 {
+            let mut acc = [0.0f32; 4];
+            let mut chunks = idx.chunks_exact(4);
+            for c in &mut chunks {
+                for j in 0..4 {
+                    acc[j] += kernel[c[j] as usize];
+                }
+            }
+            let tail: f32 = chunks.remainder().iter().map(|&i| kernel[i as usize]).sum();
+            (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+        };
+        for (m, o) in self.machines.iter().zip(out.iter_mut()) {
+            let up = bare(&self.index[m.upper.0..m.upper.1]);
+            let low = bare(&self.index[m.lower.0..m.lower.1]);
+            let idx = &self.index[m.free.0..m.free.1];
+            let coef = &self.coef32[m.free.0 - m.coef_shift..m.free.1 - m.coef_shift];
+            let mut acc = [0.0f32; 4];
+            let mut pairs = idx.chunks_exact(4).zip(coef.chunks_exact(4));
+            for (i, a) in &mut pairs {
+                for j in 0..4 {
+                    // Not `mul_add`: without std it is libm's, in software.
+                    acc[j] += a[j] * kernel[i[j] as usize];
+                }
+            }
+            let body = idx.len() / 4 * 4;
+            let tail: f32 = idx[body..]
+                .iter()
+                .zip(&coef[body..])
+                .map(|(&i, &a)| a * kernel[i as usize])
+                .sum();
+            let free = (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
+            *o = self.bound * f64::from(up - low) + f64::from(free) - m.rho;
+        }
     }
 
     /// Whether [`Self::decisions_of_four`] has a body for `isa` (AVX2).
@@ -410,6 +458,25 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    #[test]
+    fn single_precision_sums_are_within_f32_rounding_of_the_direct_ones() {
+        let mut rng = Rng::new(11);
+        let (count, c) = (700, 2.0);
+        let machines = random_machines(&mut rng, count, c);
+        let sums = PairSums::new(&machines, c, count);
+        let mut kernel: Vec<f32> = (0..count).map(|_| rng.uniform() as f32).collect();
+        kernel.push(0.0);
+        let want = direct(&machines, &kernel);
+        let mut got = vec![f64::NAN; machines.len()];
+        sums.decisions_single(&kernel, &mut got);
+        for (m, (g, w)) in got.iter().zip(&want).enumerate() {
+            // Each of n terms rounded once in f32 and summed: n·2⁻²⁴ of the terms' magnitude.
+            let n = machines[m].coef.len() as f64 + 1.0;
+            let scale: f64 = machines[m].coef.iter().map(|a| a.abs()).sum::<f64>() + 1.0;
+            assert!((g - w).abs() <= n * 6e-8 * scale, "machine {m}: {g} vs {w}");
+        }
     }
 
     #[test]

@@ -8,6 +8,7 @@ pub use super::pair::PairMachine;
 use super::decision::PairSums;
 use crate::error::{Error, Result};
 use crate::isa::Isa;
+use crate::math::Precision;
 use crate::prelude::*;
 
 /// A trained one-vs-one RBF-SVM over `classes` classes.
@@ -182,9 +183,15 @@ impl SvmModel {
     /// Compiles the model with the hot loops for `isa` (the portable variant if the CPU
     /// lacks it): for tests and benchmarks of each variant.
     pub fn compile_for(&self, isa: Isa) -> CompiledSvm {
+        self.compile_in(isa, Precision::Double)
+    }
+
+    /// [`Self::compile_for`], with the decision sums in `precision`.
+    pub fn compile_in(&self, isa: Isa, precision: Precision) -> CompiledSvm {
         let sums = PairSums::new(&self.machines, self.c, self.support_count());
         CompiledSvm {
             isa,
+            precision,
             gamma: self.gamma,
             blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
             sweep: super::rbf::Sweep::Forward,
@@ -245,6 +252,8 @@ fn most_votes(votes: &[u32]) -> usize {
 #[derive(Clone, Debug)]
 pub struct CompiledSvm {
     isa: Isa,
+    /// What the decision sums accumulate in (the kernel rows are `f32` either way).
+    precision: Precision,
     gamma: f64,
     blocked: super::rbf::Blocked,
     sweep: super::rbf::Sweep,
@@ -367,6 +376,11 @@ impl CompiledSvm {
     /// The decision values and the vote from the kernel row in `self.kernel`.
     fn vote(&mut self) -> usize {
         let len = self.sums.kernel_len();
+        if self.precision == Precision::Single {
+            self.sums
+                .decisions_single(&self.kernel[..len], &mut self.decisions);
+            return tally(&self.sums, &self.decisions, &mut self.votes);
+        }
         vote(
             &self.sums,
             self.isa,

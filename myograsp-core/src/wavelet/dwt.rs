@@ -2,33 +2,35 @@
 
 use super::{coeff_len, Wavelet};
 use crate::error::{Error, Result};
+use crate::math::Real;
 use crate::prelude::*;
 
 /// A multi-level DWT for one signal length, wavelet and level, with all buffers owned.
 ///
 /// `decompose` reproduces `pywt.wavedec(x, wavelet, mode='symmetric', level)`;
 /// `approximation` computes only the low-pass path (the approximation at the last level),
-/// which is all the paper's features need. Neither allocates.
+/// which is all the paper's features need. Neither allocates. `T` is the precision it
+/// computes in: `f64` (PyWavelets' own), or `f32` for a controller without a double FPU.
 #[derive(Clone, Debug)]
-pub struct DwtPlan {
+pub struct DwtPlan<T: Real = f64> {
     wavelet: Wavelet,
     n: usize,
     /// `lens[l]`: coefficient count after level `l + 1`.
     lens: Vec<usize>,
     /// Filters reversed, so one output is a dot product with a contiguous slice.
-    lo_rev: Vec<f64>,
-    hi_rev: Vec<f64>,
+    lo_rev: Vec<T>,
+    hi_rev: Vec<T>,
     /// Symmetrically extended input of one level (length `len + 2 (taps − 1)`).
-    ext: Vec<f64>,
+    ext: Vec<T>,
     /// Approximation of the current level, and of the one before (ping-pong).
-    approx: [Vec<f64>; 2],
+    approx: [Vec<T>; 2],
     /// Which of `approx` holds the final approximation after a run.
     last: usize,
     /// Detail coefficients per level (index 0 = level 1).
-    details: Vec<Vec<f64>>,
+    details: Vec<Vec<T>>,
 }
 
-impl DwtPlan {
+impl<T: Real> DwtPlan<T> {
     /// Plans a `level`-level DWT of signals of length `n`.
     pub fn new(n: usize, wavelet: Wavelet, level: usize) -> Result<Self> {
         if n == 0 {
@@ -47,7 +49,7 @@ impl DwtPlan {
             len = coeff_len(len, taps);
             lens.push(len);
         }
-        let rev = |f: &[f64]| f.iter().rev().copied().collect::<Vec<f64>>();
+        let rev = |f: &[f64]| f.iter().rev().map(|&v| T::from_f64(v)).collect::<Vec<T>>();
         // A signal shorter than the filter grows from level to level, so size by the longest.
         let longest_out = lens.iter().copied().max().unwrap_or(n);
         let longest_in = n.max(longest_out);
@@ -56,10 +58,13 @@ impl DwtPlan {
             n,
             lo_rev: rev(wavelet.dec_lo()),
             hi_rev: rev(wavelet.dec_hi()),
-            ext: vec![0.0; longest_in + 2 * (taps - 1)],
-            approx: [vec![0.0; longest_out], vec![0.0; longest_out]],
+            ext: vec![T::default(); longest_in + 2 * (taps - 1)],
+            approx: [
+                vec![T::default(); longest_out],
+                vec![T::default(); longest_out],
+            ],
             last: 0,
-            details: lens.iter().map(|&l| vec![0.0; l]).collect(),
+            details: lens.iter().map(|&l| vec![T::default(); l]).collect(),
             lens,
         })
     }
@@ -85,36 +90,36 @@ impl DwtPlan {
     }
 
     /// Computes only the approximation coefficients at the last level and returns them.
-    pub fn approximation(&mut self, x: &[f64]) -> Result<&[f64]> {
+    pub fn approximation(&mut self, x: &[T]) -> Result<&[T]> {
         self.run(x, false)?;
         Ok(&self.approx[self.last][..self.approx_len()])
     }
 
     /// Full decomposition; read the result with [`Self::approx`] and [`Self::detail`].
-    pub fn decompose(&mut self, x: &[f64]) -> Result<()> {
+    pub fn decompose(&mut self, x: &[T]) -> Result<()> {
         self.run(x, true)
     }
 
     /// Approximation at the last level from the latest run.
-    pub fn approx(&self) -> &[f64] {
+    pub fn approx(&self) -> &[T] {
         &self.approx[self.last][..self.approx_len()]
     }
 
     /// Detail coefficients of `level` (1-based) from the latest [`Self::decompose`].
-    pub fn detail(&self, level: usize) -> Option<&[f64]> {
+    pub fn detail(&self, level: usize) -> Option<&[T]> {
         self.details
             .get(level.checked_sub(1)?)
             .map(|d| d.as_slice())
     }
 
     /// The coefficients in `pywt.wavedec` order: `[cA_L, cD_L, …, cD_1]`.
-    pub fn coeffs(&self) -> Vec<&[f64]> {
+    pub fn coeffs(&self) -> Vec<&[T]> {
         let mut out = vec![self.approx()];
         out.extend(self.details.iter().rev().map(|d| d.as_slice()));
         out
     }
 
-    fn run(&mut self, x: &[f64], with_details: bool) -> Result<()> {
+    fn run(&mut self, x: &[T], with_details: bool) -> Result<()> {
         if x.len() != self.n {
             return Err(Error::data(
                 format!(
@@ -132,7 +137,7 @@ impl DwtPlan {
             // Level 1 reads the caller's signal; later levels the previous approximation.
             let (cur, prev) = if l % 2 == 0 { (0, 1) } else { (1, 0) };
             {
-                let src: &[f64] = if l == 0 {
+                let src: &[T] = if l == 0 {
                     x
                 } else {
                     &self.approx[prev][..src_len]
@@ -157,7 +162,7 @@ impl DwtPlan {
 /// Writes `src` with `pad` samples of half-sample symmetric extension on each side
 /// (PyWavelets' `symmetric`: … x1 x0 | x0 x1 … xn−1 | xn−1 xn−2 …), reflecting again as
 /// often as needed when the signal is shorter than the padding.
-fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
+fn extend_symmetric<T: Copy>(src: &[T], pad: usize, ext: &mut [T]) {
     let n = src.len();
     ext[pad..pad + n].copy_from_slice(src);
     if pad <= n {
@@ -171,7 +176,7 @@ fn extend_symmetric(src: &[f64], pad: usize, ext: &mut [f64]) {
         return;
     }
     let period = 2 * n;
-    let mirror = |i: isize| -> f64 {
+    let mirror = |i: isize| -> T {
         let m = i.rem_euclid(period as isize) as usize;
         if m < n {
             src[m]
@@ -211,10 +216,10 @@ macro_rules! by_taps {
 /// to 20 take a loop of fixed length (unrolled). Portable code, no intrinsics: AVX2 lanes
 /// saved about 0.25 µs of the 1.4 µs that the five level-3 approximations of a 125-sample
 /// channel take, half a microsecond of a decision (EPYC VM, 2026-12-22).
-fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
+fn convolve_down<T: Real>(ext: &[T], filt_rev: &[T], out: &mut [T]) {
     macro_rules! fixed {
         ($t:literal) => {
-            convolve_fixed::<$t>(ext, filt_rev, out)
+            convolve_fixed::<T, $t>(ext, filt_rev, out)
         };
     }
     by_taps!(filt_rev.len(), fixed, {
@@ -225,7 +230,7 @@ fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
                 .iter()
                 .rev()
                 .zip(filt_rev.iter().rev())
-                .map(|(a, b)| a * b)
+                .map(|(&a, &b)| a * b)
                 .sum();
         }
     })
@@ -233,14 +238,14 @@ fn convolve_down(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
 
 /// [`convolve_down`] for a filter of `T` taps.
 #[inline(always)]
-fn convolve_fixed<const T: usize>(ext: &[f64], filt_rev: &[f64], out: &mut [f64]) {
-    let mut h = [0.0; T];
+fn convolve_fixed<R: Real, const T: usize>(ext: &[R], filt_rev: &[R], out: &mut [R]) {
+    let mut h = [R::default(); T];
     h.copy_from_slice(filt_rev);
     for (k, o) in out.iter_mut().enumerate() {
-        let s: &[f64; T] = ext[2 * k + 1..2 * k + 1 + T]
+        let s: &[R; T] = ext[2 * k + 1..2 * k + 1 + T]
             .try_into()
             .expect("slice of length T");
-        let mut acc = 0.0;
+        let mut acc = R::default();
         for t in (0..T).rev() {
             acc += s[t] * h[t];
         }
@@ -273,6 +278,27 @@ mod tests {
                     .sum()
             })
             .collect()
+    }
+
+    #[test]
+    fn the_f32_plan_is_within_f32_rounding_of_the_f64_one() {
+        for name in ["haar", "db4", "sym4", "coif2", "bior4.4"] {
+            let w = Wavelet::by_name(name).unwrap();
+            let n = 125;
+            let x: Vec<f64> = (0..n).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.3).collect();
+            let x32: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+            let mut wide = DwtPlan::<f64>::new(n, w, 3).unwrap();
+            let mut narrow = DwtPlan::<f32>::new(n, w, 3).unwrap();
+            let a = wide.approximation(&x).unwrap().to_vec();
+            let b = narrow.approximation(&x32).unwrap();
+            let peak = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (p, q) in a.iter().zip(b) {
+                assert!(
+                    (p - f64::from(*q)).abs() <= 1e-6 * peak,
+                    "{name}: {p} vs {q}"
+                );
+            }
+        }
     }
 
     #[test]
