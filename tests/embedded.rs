@@ -256,6 +256,17 @@ fn firmware_decides_as_the_host(what: &str, cfg: Config) {
     );
     let per_tick = 1e6 / report["ticks_per_1m_instructions"] as f64;
     let svm = &spec.classifier.svm;
+    // What build.rs puts in flash for the model: the compiled SVM's arrays and the spec.
+    let compiled = svm.compile_in(
+        myograsp_core::isa::Isa::PORTABLE,
+        myograsp_core::math::Precision::Single,
+    );
+    let model_flash = 4
+        * (compiled.blocked().values().len()
+            + compiled.sums().index().len()
+            + compiled.sums().coef32().len())
+        + std::mem::size_of_val(compiled.sums().machines())
+        + report["spec_bytes"] as usize;
     let model_heap = report["heap_decoder_bytes"];
     let working = report["heap_peak_bytes"] - model_heap
         + report["stack_bytes"]
@@ -264,8 +275,9 @@ fn firmware_decides_as_the_host(what: &str, cfg: Config) {
         std::io::stderr(),
         "firmware, {what} ({} support vectors × {}): {} windows, {same_class} same class, \
          {same_bits} same to the bit; accuracy {:.1} % (host {:.1} %); instructions per \
-         decision mean {:.0}, max {:.0}; flash {flash} B, of it the spec {} B and the test \
-         samples {} B; RAM: the decoder {model_heap} B (heap), besides it {working} B (heap \
+         decision mean {:.0}, max {:.0}; flash {flash} B, of it the model {model_flash} B (the \
+         spec {} B) and the test samples {} B; RAM: the decoder {model_heap} B (heap), \
+         besides it {working} B (heap \
          {} B more at peak, stack {} B, statics {} B); one window's steps: conditioning \
          {:.0}, features {:.0}, classifier {:.0} instructions",
         svm.support_vectors.len() / svm.dim.max(1),

@@ -25,14 +25,20 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use embedded_alloc::LlffHeap;
 use myograsp_core::decoder::Decoder;
-use myograsp_core::math::Precision;
+use myograsp_core::model::in_place::StaticSvm;
 use myograsp_core::spec::DecoderSpec;
 
 static SPEC: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/spec.cbor"));
+
+/// The spec's SVM, compiled by build.rs: read in place from flash, never copied to RAM.
+mod model {
+    include!(concat!(env!("OUT_DIR"), "/model.rs"));
+}
 static SAMPLES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/samples.bin"));
 
-/// Heap for the decoder and the spec while it is parsed.
-const HEAP_BYTES: usize = 3 * 1024 * 1024 + 512 * 1024;
+/// Heap for the decoder and the spec while it is parsed: the SVM's arrays stay in flash, so
+/// 64 KB is the most this needs (the test reports the peak).
+const HEAP_BYTES: usize = 64 * 1024;
 /// Stack below its top painted to measure how deep the decisions go.
 const STACK_PAINT_BYTES: usize = 48 * 1024;
 const PAINT: u32 = 0xDEAD_BEEF;
@@ -149,8 +155,16 @@ fn main() -> ! {
     let (mut decoder, cal): (Decoder, _) = {
         let spec: DecoderSpec =
             ciborium::from_reader(SPEC).unwrap_or_else(|e| fail("decoder spec", e));
-        // The M4F's FPU is single precision: f64 would run in software.
-        spec.decoder_in(Precision::Single)
+        // In f32 (the M4F's FPU is single precision: f64 would run in software), around
+        // the SVM in flash.
+        let svm = StaticSvm {
+            count: model::COUNT,
+            blocked: &model::BLOCKED,
+            index: &model::INDEX,
+            coef: &model::COEF,
+            machines: &model::MACHINES,
+        };
+        spec.decoder_in_place(&svm)
             .unwrap_or_else(|e| fail("decoder spec", e))
     };
     let heap_decoder = HEAP.now.load(Ordering::Relaxed);

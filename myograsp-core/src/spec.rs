@@ -11,7 +11,8 @@ use crate::grasp::GraspTable;
 use crate::isa::Isa;
 use crate::math::Precision;
 use crate::model::adapt::FeatureTracker;
-use crate::model::classifier::Classifier;
+use crate::model::classifier::{Classifier, CompiledClassifier};
+use crate::model::in_place::StaticSvm;
 use crate::model::smoothing::{Smoother, SmoothingConfig};
 use crate::prelude::*;
 use crate::signal::{Calibration, FilterDesign, Section, Windowing};
@@ -110,6 +111,42 @@ impl DecoderSpec {
     /// [`Self::decoder`] computing its wavelet features and decision sums in `precision`:
     /// [`Precision::Single`] on a controller without a double-precision FPU.
     pub fn decoder_in(&self, precision: Precision) -> Result<(Decoder, Calibration)> {
+        self.check_parts()?;
+        let features = self
+            .features
+            .build_in(self.windowing.len, self.channels, precision)?;
+        self.classifier
+            .validate(features.len(), self.classes.len())?;
+        let classifier = self.classifier.compile_in(Isa::detect(), precision);
+        self.assemble(features, classifier)
+    }
+
+    /// The decoder of a firmware, in `f32`: this spec's calibration, filter, features,
+    /// front end and smoothing, around the SVM whose arrays the firmware holds in flash
+    /// (`svm`, from this spec's model); the spec's own vectors and machines are not read.
+    pub fn decoder_in_place(&self, svm: &StaticSvm) -> Result<(Decoder, Calibration)> {
+        self.check_parts()?;
+        let features =
+            self.features
+                .build_in(self.windowing.len, self.channels, Precision::Single)?;
+        let model = &self.classifier.svm;
+        if model.classes != self.classes.len() {
+            return Err(Error::data(
+                "decoder spec",
+                format!(
+                    "{} SVM classes for {} classes",
+                    model.classes,
+                    self.classes.len()
+                ),
+            ));
+        }
+        self.classifier
+            .validate_front(features.len(), svm.machines.len())?;
+        let classifier = self.classifier.with_svm(svm.compile(model)?);
+        self.assemble(features, classifier)
+    }
+
+    fn check_parts(&self) -> Result<()> {
         self.calibration.validate(self.channels)?;
         if self.grasps.len() != self.classes.len() {
             return Err(Error::data(
@@ -121,11 +158,14 @@ impl DecoderSpec {
                 ),
             ));
         }
-        let features = self
-            .features
-            .build_in(self.windowing.len, self.channels, precision)?;
-        self.classifier
-            .validate(features.len(), self.classes.len())?;
+        Ok(())
+    }
+
+    fn assemble(
+        &self,
+        features: Box<dyn FeatureExtractor>,
+        classifier: CompiledClassifier,
+    ) -> Result<(Decoder, Calibration)> {
         let tracker = self
             .adapt
             .then(|| FeatureTracker::new(&self.classifier.preprocess.scaler));
@@ -137,10 +177,7 @@ impl DecoderSpec {
                 self.clip_run,
             ),
             features,
-            classify: Classify::new(
-                self.classifier.compile_in(Isa::detect(), precision),
-                tracker,
-            ),
+            classify: Classify::new(classifier, tracker),
             grasping: Grasping::new(
                 Smoother::new(&self.smoothing, self.classes.len())?,
                 GraspTable::from_grasps(self.grasps.iter().map(String::as_str))?,

@@ -29,10 +29,26 @@ pub struct Classifier {
 impl Classifier {
     /// Checks that the parts fit together for `features` input values and `classes` classes.
     pub fn validate(&self, features: usize, classes: usize) -> Result<()> {
-        self.preprocess.reduction.validate()?;
         self.svm.validate()?;
+        if self.svm.classes != classes {
+            return Err(Error::data(
+                "model classifier",
+                format!(
+                    "SVM has {} classes, the model names {classes}",
+                    self.svm.classes
+                ),
+            ));
+        }
+        self.validate_front(features, self.svm.machines.len())
+    }
+
+    /// The checks of [`Self::validate`] that do not read the SVM's vectors and machines:
+    /// the front end against `features` and the SVM's dimension, the sigmoids against
+    /// `machines` (for an SVM read in place, [`super::in_place`]).
+    pub fn validate_front(&self, features: usize, machines: usize) -> Result<()> {
+        self.preprocess.reduction.validate()?;
         if let Some(p) = &self.probability {
-            p.validate(self.svm.machines.len())?;
+            p.validate(machines)?;
         }
         let p = &self.preprocess;
         let bad = |m: String| Err(Error::data("model classifier", m));
@@ -69,12 +85,6 @@ impl Classifier {
                 self.svm.dim
             ));
         }
-        if self.svm.classes != classes {
-            return bad(format!(
-                "SVM has {} classes, the model names {classes}",
-                self.svm.classes
-            ));
-        }
         Ok(())
     }
 
@@ -91,12 +101,23 @@ impl Classifier {
 
     /// [`Self::compile_for`], with the SVM's decision sums in `precision`.
     pub fn compile_in(&self, isa: Isa, precision: Precision) -> CompiledClassifier {
+        self.with_svm(self.svm.compile_in(isa, precision))
+    }
+
+    /// This classifier's front end and sigmoids around `svm`, compiled already (or read in
+    /// place, [`super::in_place`]).
+    pub fn with_svm(&self, svm: CompiledSvm) -> CompiledClassifier {
         let classes = self.svm.classes;
         CompiledClassifier {
             preprocess: self.preprocess.clone(),
-            svm: self.svm.compile_in(isa, precision),
+            pairs: svm
+                .sums()
+                .machines()
+                .iter()
+                .map(|m| (m.pos, m.neg))
+                .collect(),
+            svm,
             probability: self.probability.clone(),
-            pairs: self.svm.machines.iter().map(|m| (m.pos, m.neg)).collect(),
             coupling: Coupling::new(classes),
             reduced: vec![0.0; ROWS_AT_ONCE * self.preprocess.output_len()],
             scratch: vec![0.0; self.preprocess.scaler.len()],

@@ -8,6 +8,7 @@ pub mod adapt;
 pub mod aligned;
 pub mod classifier;
 pub mod decision;
+pub mod in_place;
 pub mod pair;
 pub mod pca;
 pub mod preprocess;
@@ -15,6 +16,7 @@ pub mod probability;
 pub mod rbf;
 pub mod scaler;
 pub mod smoothing;
+pub mod store;
 pub mod svm;
 
 pub use adapt::Adaptation;

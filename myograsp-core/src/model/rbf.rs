@@ -6,10 +6,12 @@
 //! L2 cache holds, the time is set by how fast they stream in, not by the arithmetic.
 
 use super::aligned::AlignedF32;
+use super::store::Store;
+use crate::error::{Error, Result};
 use crate::isa::Isa;
-// libm's `mul_add` without std; std's own with it.
+// `format!`, and `Float`: libm's `mul_add` without std, std's own with it.
 #[allow(unused_imports)]
-use crate::math::Float as _;
+use crate::prelude::*;
 
 /// e^x in `f32` for x ≤ 0: within 1.5e-7 relative of the exact value above −87 (see the
 /// tests), 0 below −87, where e^x < 1.7e-38 and cannot change a decision value. (The input
@@ -54,12 +56,16 @@ fn exp_nonpositive<const FMA: bool>(x: f32) -> f32 {
 /// Support vectors per block of the SIMD layout.
 pub const LANES: usize = 64;
 
+/// Largest support-vector component a model file may hold: support vectors live in the
+/// z-scored (and reduced) feature space, where a trained model's values are a few units.
+pub const MAX_SUPPORT_VALUE: f64 = 1e12;
+
 /// The support vectors rearranged for [`kernel_row`]: blocks of [`LANES`] vectors,
 /// dimension-major inside a block (`block[j · LANES + l]` = component `j` of vector `l`), the
 /// last block padded with zeros. One distance per lane, no horizontal sums.
 #[derive(Clone, Debug)]
 pub struct Blocked {
-    data: AlignedF32,
+    data: Store<AlignedF32, f32>,
     dim: usize,
     count: usize,
 }
@@ -76,7 +82,46 @@ impl Blocked {
                 data[b * LANES * dim + j * LANES + l] = *v as f32;
             }
         }
-        Blocked { data, dim, count }
+        Blocked {
+            data: Store::Owned(data),
+            dim,
+            count,
+        }
+    }
+
+    /// `count` vectors of `dim` values already in this layout, read in place (a model
+    /// compiled into a controller's flash, as [`Self::values`] wrote them). Errors when the
+    /// length is not that of `count` vectors or a value is not finite.
+    pub fn from_static(data: &'static [f32], count: usize, dim: usize) -> Result<Self> {
+        let want = count.div_ceil(LANES) * LANES * dim;
+        if dim == 0 || data.len() != want {
+            return Err(Error::data(
+                "support vectors",
+                format!(
+                    "{} values for {count} vectors of {dim} (need {want})",
+                    data.len()
+                ),
+            ));
+        }
+        if data
+            .iter()
+            .any(|v| !v.is_finite() || f64::from(v.abs()) > MAX_SUPPORT_VALUE)
+        {
+            return Err(Error::data(
+                "support vectors",
+                "a value is not finite or beyond the largest a model holds",
+            ));
+        }
+        Ok(Blocked {
+            data: Store::Static(data),
+            dim,
+            count,
+        })
+    }
+
+    /// The values in this layout, padding included (for [`Self::from_static`]).
+    pub fn values(&self) -> &[f32] {
+        &self.data
     }
 
     /// Number of vectors.

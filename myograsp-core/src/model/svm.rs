@@ -52,9 +52,7 @@ pub fn class_pairs(classes: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// Largest support-vector component a model file may hold: support vectors live in the
-/// z-scored (and reduced) feature space, where a trained model's values are a few units.
-pub const MAX_SUPPORT_VALUE: f64 = 1e12;
+pub use super::rbf::MAX_SUPPORT_VALUE;
 
 impl SvmModel {
     /// Number of pooled support vectors.
@@ -189,23 +187,17 @@ impl SvmModel {
     /// [`Self::compile_for`], with the decision sums in `precision`.
     pub fn compile_in(&self, isa: Isa, precision: Precision) -> CompiledSvm {
         let sums = PairSums::new(&self.machines, self.c, self.support_count());
-        CompiledSvm {
+        let blocked = super::rbf::Blocked::new(&self.support_vectors, self.dim);
+        let rows = super::rbf::ROWS_AT_ONCE;
+        CompiledSvm::assemble(
             isa,
             precision,
-            gamma: self.gamma,
-            blocked: super::rbf::Blocked::new(&self.support_vectors, self.dim),
-            sweep: super::rbf::Sweep::Forward,
-            kernel: vec![0.0f32; super::rbf::ROWS_AT_ONCE * sums.kernel_len()],
-            kernel4: if PairSums::has_four(isa) {
-                vec![0.0f32; 4 * sums.kernel_len()]
-            } else {
-                Vec::new()
-            },
-            decisions4: vec![0.0; 4 * sums.len()],
-            decisions: vec![0.0; sums.len()],
+            self.gamma,
+            blocked,
             sums,
-            votes: vec![0; self.classes],
-        }
+            rows,
+            self.classes,
+        )
     }
 }
 
@@ -214,11 +206,15 @@ impl SvmModel {
 fn vote(
     sums: &PairSums,
     isa: Isa,
+    precision: Precision,
     kernel: &[f32],
     decisions: &mut [f64],
     votes: &mut [u32],
 ) -> usize {
-    sums.decisions_with(isa, kernel, decisions);
+    match precision {
+        Precision::Double => sums.decisions_with(isa, kernel, decisions),
+        Precision::Single => sums.decisions_single(kernel, decisions),
+    }
     tally(sums, decisions, votes)
 }
 
@@ -261,6 +257,8 @@ pub struct CompiledSvm {
     /// trailing zero (`f32`: the values are computed in `f32`, so storing them wider would
     /// add nothing). A single prediction uses the first.
     kernel: Vec<f32>,
+    /// How many rows `kernel` holds.
+    rows: usize,
     /// Four of those rows interleaved, for [`PairSums::decisions_of_four`] (empty where
     /// the instruction set has no four-input sums), and the four inputs' decisions.
     kernel4: Vec<f32>,
@@ -271,6 +269,52 @@ pub struct CompiledSvm {
 }
 
 impl CompiledSvm {
+    /// The compiled form of `blocked` and `sums`, with kernel buffers for `rows` inputs at
+    /// a time (more rows, fewer passes over the vectors; one on a controller).
+    pub(super) fn assemble(
+        isa: Isa,
+        precision: Precision,
+        gamma: f64,
+        blocked: super::rbf::Blocked,
+        sums: PairSums,
+        rows: usize,
+        classes: usize,
+    ) -> CompiledSvm {
+        let four = PairSums::has_four(isa) && sums.has_double();
+        CompiledSvm {
+            isa,
+            precision,
+            gamma,
+            blocked,
+            sweep: super::rbf::Sweep::Forward,
+            kernel: vec![0.0f32; rows.max(1) * sums.kernel_len()],
+            rows: rows.max(1),
+            kernel4: if four {
+                vec![0.0f32; 4 * sums.kernel_len()]
+            } else {
+                Vec::new()
+            },
+            decisions4: if four {
+                vec![0.0; 4 * sums.len()]
+            } else {
+                Vec::new()
+            },
+            decisions: vec![0.0; sums.len()],
+            sums,
+            votes: vec![0; classes],
+        }
+    }
+
+    /// The support vectors in their compiled layout.
+    pub fn blocked(&self) -> &super::rbf::Blocked {
+        &self.blocked
+    }
+
+    /// The decision sums.
+    pub fn sums(&self) -> &PairSums {
+        &self.sums
+    }
+
     /// Predicts the class of `x`: the one-vs-one vote, ties to the lowest class index (as
     /// libsvm). Per-class votes and the machines' decision values are kept for
     /// [`Self::votes`] and [`Self::decisions`]. Allocates nothing.
@@ -319,7 +363,7 @@ impl CompiledSvm {
         );
         let (count, len) = (self.blocked.count(), self.sums.kernel_len());
         let mut i = 0;
-        for group in xs.chunks(super::rbf::ROWS_AT_ONCE * dim) {
+        for group in xs.chunks(self.rows * dim) {
             super::rbf::kernel_rows_with(
                 self.isa,
                 group,
@@ -336,6 +380,7 @@ impl CompiledSvm {
                     let class = vote(
                         &self.sums,
                         self.isa,
+                        self.precision,
                         row,
                         &mut self.decisions,
                         &mut self.votes,
@@ -376,14 +421,10 @@ impl CompiledSvm {
     /// The decision values and the vote from the kernel row in `self.kernel`.
     fn vote(&mut self) -> usize {
         let len = self.sums.kernel_len();
-        if self.precision == Precision::Single {
-            self.sums
-                .decisions_single(&self.kernel[..len], &mut self.decisions);
-            return tally(&self.sums, &self.decisions, &mut self.votes);
-        }
         vote(
             &self.sums,
             self.isa,
+            self.precision,
             &self.kernel[..len],
             &mut self.decisions,
             &mut self.votes,

@@ -5,23 +5,30 @@
 //! vectors, so bytes are time. The indexed sums run per [`Isa`]: AVX2 loads into eight partial
 //! sums, portable scalar loads.
 
+mod single;
+
 use super::pair::PairMachine;
+use super::store::Store;
 use crate::isa::Isa;
 use crate::prelude::*;
 
 /// One machine's slices of [`PairSums`]'s arrays.
-#[derive(Clone, Debug)]
-struct Machine {
-    pos: usize,
-    neg: usize,
-    rho: f64,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Machine {
+    /// The class a positive decision votes for.
+    pub pos: usize,
+    /// The class a negative decision votes for.
+    pub neg: usize,
+    /// The machine's offset ρ.
+    pub rho: f64,
     /// `index[upper.0..upper.1]`: coefficient +C.
-    upper: (usize, usize),
+    pub upper: (usize, usize),
     /// `index[lower.0..lower.1]`: coefficient −C.
-    lower: (usize, usize),
+    pub lower: (usize, usize),
     /// `index[free.0..free.1]`, coefficients `coef[free.0 - coef_shift..]`.
-    free: (usize, usize),
-    coef_shift: usize,
+    pub free: (usize, usize),
+    /// Where the free entries' coefficients start, counted back from their indices.
+    pub coef_shift: usize,
 }
 
 /// The decision sums of a set of machines, over a kernel row of `count` values followed by
@@ -30,10 +37,11 @@ struct Machine {
 pub struct PairSums {
     machines: Vec<Machine>,
     bound: f64,
-    index: Vec<u32>,
+    index: Store<Vec<u32>, u32>,
+    /// Empty for sums read in place ([`Self::from_static`]), which run in `f32` only.
     coef: Vec<f64>,
     /// `coef` rounded to `f32`, for [`Self::decisions_single`].
-    coef32: Vec<f32>,
+    coef32: Store<Vec<f32>, f32>,
     count: usize,
 }
 
@@ -72,11 +80,37 @@ impl PairSums {
         PairSums {
             machines: out,
             bound: c,
-            coef32: coef.iter().map(|&a| a as f32).collect(),
-            index,
+            coef32: Store::Owned(coef.iter().map(|&a| a as f32).collect()),
+            index: Store::Owned(index),
             coef,
             count,
         }
+    }
+
+    /// Each machine's ranges, for [`Self::from_static`].
+    pub fn machines(&self) -> &[Machine] {
+        &self.machines
+    }
+
+    /// The support-vector index of every entry, machine by machine.
+    pub fn index(&self) -> &[u32] {
+        &self.index
+    }
+
+    /// The free entries' coefficients, rounded to `f32`.
+    pub fn coef32(&self) -> &[f32] {
+        &self.coef32
+    }
+
+    /// The box bound C.
+    pub fn bound(&self) -> f64 {
+        self.bound
+    }
+
+    /// Whether the `f64` sums can run: not for sums read in place, which hold `f32`
+    /// coefficients only.
+    pub fn has_double(&self) -> bool {
+        self.coef.len() == self.coef32.len()
     }
 
     /// Length of the kernel row [`Self::decisions`] reads: `count` values and a zero.
@@ -111,6 +145,10 @@ impl PairSums {
 
     /// [`Self::decisions`] compiled for `isa`.
     pub fn decisions_with(&self, isa: Isa, kernel: &[f32], out: &mut [f64]) {
+        if !self.has_double() {
+            // Read in place: `f32` coefficients only.
+            return self.decisions_single(kernel, out);
+        }
         assert!(kernel.len() >= self.kernel_len() && out.len() >= self.machines.len());
         let kernel = &kernel[..self.kernel_len()];
         #[cfg(not(target_arch = "x86_64"))]
@@ -123,51 +161,6 @@ impl PairSums {
         }
         // SAFETY: as above, every index is below `kernel.len()`.
         unsafe { self.run::<Portable>(kernel, out) }
-    }
-
-    /// [`Self::decisions_with`] accumulated in `f32` (each machine's three sums; the last
-    /// combination with C and ρ in `f64`), for a controller without a double FPU
-    /// ([`crate::math::Precision::Single`]). Within a few `f32` roundings of each sum's
-    /// magnitude of the `f64` values; portable, and safe (indexed loads).
-    ///
-    /// # Panics
-    /// If `kernel` is shorter than [`Self::kernel_len`] or `out` than [`Self::len`].
-    pub fn decisions_single(&self, kernel: &[f32], out: &mut [f64]) {
-        assert!(kernel.len() >= self.kernel_len() && out.len() >= self.machines.len());
-        let kernel = &kernel[..self.kernel_len()];
-        let bare = |idx: &[u32]| -> f32 {
-            let mut acc = [0.0f32; 4];
-            let mut chunks = idx.chunks_exact(4);
-            for c in &mut chunks {
-                for j in 0..4 {
-                    acc[j] += kernel[c[j] as usize];
-                }
-            }
-            let tail: f32 = chunks.remainder().iter().map(|&i| kernel[i as usize]).sum();
-            (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-        };
-        for (m, o) in self.machines.iter().zip(out.iter_mut()) {
-            let up = bare(&self.index[m.upper.0..m.upper.1]);
-            let low = bare(&self.index[m.lower.0..m.lower.1]);
-            let idx = &self.index[m.free.0..m.free.1];
-            let coef = &self.coef32[m.free.0 - m.coef_shift..m.free.1 - m.coef_shift];
-            let mut acc = [0.0f32; 4];
-            let mut pairs = idx.chunks_exact(4).zip(coef.chunks_exact(4));
-            for (i, a) in &mut pairs {
-                for j in 0..4 {
-                    // Not `mul_add`: without std it is libm's, in software.
-                    acc[j] += a[j] * kernel[i[j] as usize];
-                }
-            }
-            let body = idx.len() / 4 * 4;
-            let tail: f32 = idx[body..]
-                .iter()
-                .zip(&coef[body..])
-                .map(|(&i, &a)| a * kernel[i as usize])
-                .sum();
-            let free = (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
-            *o = self.bound * f64::from(up - low) + f64::from(free) - m.rho;
-        }
     }
 
     /// Whether [`Self::decisions_of_four`] has a body for `isa` (AVX2).
@@ -188,6 +181,9 @@ impl PairSums {
     /// If `kernel4` is shorter than 4 × [`Self::kernel_len`] or `out` than 4 × [`Self::len`].
     pub fn decisions_of_four(&self, isa: Isa, kernel4: &[f32], out: &mut [f64]) -> bool {
         assert!(kernel4.len() >= 4 * self.kernel_len() && out.len() >= 4 * self.machines.len());
+        if !self.has_double() {
+            return false;
+        }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = isa;
         #[cfg(target_arch = "x86_64")]
