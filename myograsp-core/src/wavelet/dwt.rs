@@ -216,6 +216,9 @@ macro_rules! by_taps {
 /// to 20 take a loop of fixed length (unrolled). Portable code, no intrinsics: AVX2 lanes
 /// saved about 0.25 µs of the 1.4 µs that the five level-3 approximations of a 125-sample
 /// channel take, half a microsecond of a decision (EPYC VM, 2026-12-22).
+// Out of line, as one function per precision with every filter length unrolled: inlined
+// into `run`, its loops came out a quarter slower (sym4, EPYC, 2026-12-22).
+#[inline(never)]
 fn convolve_down<T: Real>(ext: &[T], filt_rev: &[T], out: &mut [T]) {
     macro_rules! fixed {
         ($t:literal) => {
