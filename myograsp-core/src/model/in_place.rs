@@ -6,11 +6,10 @@
 
 use super::decision::{Machine, PairSums};
 use super::rbf::Blocked;
-use super::svm::{class_pairs, CompiledSvm, SvmModel};
-use crate::error::{Error, Result};
+use super::svm::{CompiledSvm, SvmModel};
+use crate::error::Result;
 use crate::isa::Isa;
 use crate::math::Precision;
-use crate::prelude::*;
 
 /// The arrays of one SVM's compiled form, borrowed for the program's life.
 #[derive(Clone, Copy, Debug)]
@@ -32,25 +31,7 @@ impl StaticSvm {
     /// `f32` ([`Precision::Single`]), with one kernel row. `model`'s own vectors and
     /// machines are not read (a firmware's spec holds none).
     pub fn compile(&self, model: &SvmModel) -> Result<CompiledSvm> {
-        let bad = |m: String| Err(Error::data("compiled SVM", m));
-        if !(model.gamma > 1e-12 && model.gamma <= 1e6) {
-            return bad(format!("gamma {} is outside 1e-12..=1e6", model.gamma));
-        }
-        if model.classes < 2 || self.machines.len() != model.classes * (model.classes - 1) / 2 {
-            return bad(format!(
-                "{} machines for {} classes",
-                self.machines.len(),
-                model.classes
-            ));
-        }
-        for (m, (a, b)) in self.machines.iter().zip(class_pairs(model.classes)) {
-            if (m.pos, m.neg) != (a, b) {
-                return bad(format!(
-                    "machine {}/{} where class pair {a}/{b} belongs",
-                    m.pos, m.neg
-                ));
-            }
-        }
+        model.check_machines(self.machines.iter().map(|m| (m.pos, m.neg)))?;
         let blocked = Blocked::from_static(self.blocked, self.count, model.dim)?;
         let sums = PairSums::from_static(
             self.machines.to_vec(),
@@ -75,6 +56,8 @@ impl StaticSvm {
 mod tests {
     use super::*;
     use crate::model::pair::PairMachine;
+    use crate::model::svm::class_pairs;
+    use crate::prelude::*;
     use crate::rng::Rng;
 
     fn leak<T: Clone>(v: &[T]) -> &'static [T] {

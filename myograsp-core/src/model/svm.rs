@@ -63,6 +63,42 @@ impl SvmModel {
             .unwrap_or(0)
     }
 
+    /// γ, C and the class pairs of `machines` (positive class, negative class, in order):
+    /// what [`Self::validate`] checks beside the vectors, and an SVM read in place
+    /// ([`super::in_place`]) is checked by too.
+    pub fn check_machines(
+        &self,
+        machines: impl ExactSizeIterator<Item = (usize, usize)>,
+    ) -> Result<()> {
+        let bad = |m: String| Err(Error::data("model SVM", m));
+        // A trained γ or C outside these ranges is corruption: γ > 1e6 makes every kernel
+        // value of a z-scored input 0, C > 1e12 is no box at all.
+        if !(self.gamma > 1e-12 && self.gamma <= 1e6) {
+            return bad(format!("gamma {} is outside 1e-12..=1e6", self.gamma));
+        }
+        if !(self.c > 1e-12 && self.c <= 1e12) {
+            return bad(format!("C {} is outside 1e-12..=1e12", self.c));
+        }
+        let want = self.classes * self.classes.saturating_sub(1) / 2;
+        if self.classes < 2 || machines.len() != want {
+            return bad(format!(
+                "{} machines for {} classes (need {want})",
+                machines.len(),
+                self.classes
+            ));
+        }
+        // Exactly one machine per class pair, in libsvm's order: a duplicated pair would
+        // leave another unjudged and bias the vote.
+        for ((pos, neg), (a, b)) in machines.zip(class_pairs(self.classes)) {
+            if (pos, neg) != (a, b) {
+                return bad(format!(
+                    "machine {pos}/{neg} where class pair {a}/{b} belongs (one machine per pair, in order)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks shapes and indices (used when loading a model file).
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::data("model SVM", m));
@@ -73,32 +109,7 @@ impl SvmModel {
                 self.dim
             ));
         }
-        // A trained γ or C outside these ranges is corruption: γ > 1e6 makes every kernel
-        // value of a z-scored input 0, C > 1e12 is no box at all.
-        if !(self.gamma > 1e-12 && self.gamma <= 1e6) {
-            return bad(format!("gamma {} is outside 1e-12..=1e6", self.gamma));
-        }
-        if !(self.c > 1e-12 && self.c <= 1e12) {
-            return bad(format!("C {} is outside 1e-12..=1e12", self.c));
-        }
-        let want = self.classes * self.classes.saturating_sub(1) / 2;
-        if self.classes < 2 || self.machines.len() != want {
-            return bad(format!(
-                "{} machines for {} classes (need {want})",
-                self.machines.len(),
-                self.classes
-            ));
-        }
-        // Exactly one machine per class pair, in libsvm's order: a duplicated pair would
-        // leave another unjudged and bias the vote.
-        for (m, (a, b)) in self.machines.iter().zip(class_pairs(self.classes)) {
-            if (m.pos, m.neg) != (a, b) {
-                return bad(format!(
-                    "machine {}/{} where class pair {a}/{b} belongs (one machine per pair, in order)",
-                    m.pos, m.neg
-                ));
-            }
-        }
+        self.check_machines(self.machines.iter().map(|m| (m.pos, m.neg)))?;
         let count = self.support_count() as u32;
         for m in &self.machines {
             if m.pos >= self.classes || m.neg >= self.classes || m.sv.len() != m.coef.len() {

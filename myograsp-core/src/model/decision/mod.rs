@@ -456,15 +456,22 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn single_precision_sums_are_within_f32_rounding_of_the_direct_ones() {
-        let mut rng = Rng::new(11);
+    /// Random machines over `count` = 700 vectors at C = 2, their sums, a kernel row (with
+    /// its trailing zero) and the direct sums of that row.
+    fn fixture(seed: u64) -> (Vec<PairMachine>, PairSums, Vec<f32>, Vec<f64>) {
+        let mut rng = Rng::new(seed);
         let (count, c) = (700, 2.0);
         let machines = random_machines(&mut rng, count, c);
         let sums = PairSums::new(&machines, c, count);
         let mut kernel: Vec<f32> = (0..count).map(|_| rng.uniform() as f32).collect();
         kernel.push(0.0);
         let want = direct(&machines, &kernel);
+        (machines, sums, kernel, want)
+    }
+
+    #[test]
+    fn single_precision_sums_are_within_f32_rounding_of_the_direct_ones() {
+        let (machines, sums, kernel, want) = fixture(11);
         let mut got = vec![f64::NAN; machines.len()];
         sums.decisions_single(&kernel, &mut got);
         for (m, (g, w)) in got.iter().zip(&want).enumerate() {
@@ -477,13 +484,9 @@ mod tests {
 
     #[test]
     fn every_variant_gives_the_direct_sums() {
-        let mut rng = Rng::new(5);
-        let (count, c) = (700, 2.0);
-        let machines = random_machines(&mut rng, count, c);
-        let sums = PairSums::new(&machines, c, count);
-        let mut kernel: Vec<f32> = (0..count).map(|_| rng.uniform() as f32).collect();
-        kernel.push(0.0);
-        let want = direct(&machines, &kernel);
+        let (machines, sums, kernel, want) = fixture(5);
+        let mut rng = Rng::new(6);
+        let count = sums.kernel_len() - 1;
         for isa in Isa::available() {
             let mut got = vec![f64::NAN; machines.len()];
             sums.decisions_with(isa, &kernel, &mut got);
