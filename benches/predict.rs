@@ -34,14 +34,15 @@ fn bench(c: &mut Criterion) {
     let model = train(&data, &cfg, &TrainOptions::default()).expect("training");
     let prep = Prepared::new(&data, &cfg).expect("features");
     let clf = &model.classifier;
-    let sv = clf.svm.support_count();
+    let svm = clf.svm().expect("the built-in configuration trains an SVM");
+    let sv = svm.support_count();
     let row: Vec<f64> = prep.table.values.row(100).to_vec();
     let mut buf = row.clone();
     let mut compiled = clf.compile();
     c.bench_function(
         &format!(
             "predict scaler+pca+svm+confidence ({source}, {sv} SVs, dim {})",
-            clf.svm.dim
+            svm.dim
         ),
         |b| {
             b.iter(|| {

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::features::FeatureConfig;
 use crate::io::IoConfig;
-use crate::model::PreprocessConfig;
+use crate::model::{ClassifierConfig, PreprocessConfig};
 use crate::signal::SignalConfig;
 use crate::stream::{HandConfig, StreamConfig};
 use crate::train::GridConfig;
@@ -25,8 +25,10 @@ pub struct Config {
     pub signal: SignalConfig,
     /// The feature set.
     pub features: FeatureConfig,
-    /// Scaling and reduction in front of the SVM.
+    /// Scaling and reduction in front of the classifier.
     pub model: PreprocessConfig,
+    /// The classifier: the paper's SVM, or LDA.
+    pub classifier: ClassifierConfig,
     /// The (C, γ) grid search and cross-validation.
     pub grid: GridConfig,
     /// Decision smoothing and the live session's guards (timeout, bridging, safe state).
@@ -76,6 +78,7 @@ impl Config {
         self.signal.check()?;
         self.features.check()?;
         self.model.check()?;
+        self.classifier.check()?;
         self.grid.check()?;
         self.stream.check()?;
         self.hand.check()
@@ -110,6 +113,7 @@ impl From<&Config> for crate::train::TrainSettings {
             signal: c.signal.clone(),
             features: c.features.clone(),
             model: c.model.clone(),
+            classifier: c.classifier.clone(),
             grid: c.grid.clone(),
         }
     }

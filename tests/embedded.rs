@@ -255,7 +255,7 @@ fn firmware_decides_as_the_host(what: &str, cfg: Config) {
         "{acc_mcu} vs {acc_host}"
     );
     let per_tick = 1e6 / report["ticks_per_1m_instructions"] as f64;
-    let svm = &spec.classifier.svm;
+    let svm = spec.classifier.svm().expect("the paper's model is an SVM");
     // What build.rs puts in flash for the model: the compiled SVM's arrays and the spec.
     let compiled = svm.compile_in(
         myograsp_core::isa::Isa::PORTABLE,

@@ -102,19 +102,20 @@ fn female_1_meets_the_reference_floor_and_is_reproducible() {
     let prepared = Prepared::new(&data, &cfg).unwrap();
     let clf = &loaded.classifier;
     let mut reduced = vec![0.0; clf.preprocess.output_len()];
-    let mut svm = clf.svm.compile();
+    let model_svm = clf.svm().unwrap();
+    let mut svm = model_svm.compile();
     let (mut flips, mut smallest_margin, mut worst) = (0, f64::INFINITY, 0.0f64);
     for (row, &fast) in prepared.table.values.rows().into_iter().zip(&preds) {
         let mut x = row.to_vec();
         clf.preprocess.apply(&mut x, &mut reduced);
-        let d = clf.svm.decision_values(&reduced);
+        let d = model_svm.decision_values(&reduced);
         svm.predict(&reduced);
         for (f, e) in svm.decisions().iter().zip(&d) {
             worst = worst.max((f - e).abs());
         }
         let margin = d.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
         smallest_margin = smallest_margin.min(margin);
-        if clf.svm.vote(&d) != fast {
+        if model_svm.vote(&d) != fast {
             assert!(
                 margin < 1e-6,
                 "fast path flipped a window with margin {margin}"
@@ -155,7 +156,7 @@ fn a_small_grid_picks_its_best_point() {
     cfg.grid.log2_gamma = vec![-5.0, 3.0];
     cfg.grid.eval_folds = 5;
     let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
-    let g = &model.report.as_ref().unwrap().grid;
+    let g = model.report.as_ref().unwrap().grid.as_ref().unwrap();
     assert_eq!(g.points, 4);
     let top = g.table.iter().map(|p| p.cv_accuracy).fold(0.0, f64::max);
     assert_eq!(g.best.cv_accuracy, top);

@@ -25,6 +25,7 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use embedded_alloc::LlffHeap;
 use myograsp_core::decoder::Decoder;
+use myograsp_core::math::Precision;
 use myograsp_core::model::in_place::StaticSvm;
 use myograsp_core::spec::DecoderSpec;
 
@@ -156,16 +157,20 @@ fn main() -> ! {
         let spec: DecoderSpec =
             ciborium::from_reader(SPEC).unwrap_or_else(|e| fail("decoder spec", e));
         // In f32 (the M4F's FPU is single precision: f64 would run in software), around
-        // the SVM in flash.
-        let svm = StaticSvm {
-            count: model::COUNT,
-            blocked: &model::BLOCKED,
-            index: &model::INDEX,
-            coef: &model::COEF,
-            machines: &model::MACHINES,
+        // the SVM in flash; an LDA is small and comes whole with the spec.
+        let built = if model::IN_PLACE {
+            let svm = StaticSvm {
+                count: model::COUNT,
+                blocked: &model::BLOCKED,
+                index: &model::INDEX,
+                coef: &model::COEF,
+                machines: &model::MACHINES,
+            };
+            spec.decoder_in_place(&svm)
+        } else {
+            spec.decoder_in(Precision::Single)
         };
-        spec.decoder_in_place(&svm)
-            .unwrap_or_else(|e| fail("decoder spec", e))
+        built.unwrap_or_else(|e| fail("decoder spec", e))
     };
     let heap_decoder = HEAP.now.load(Ordering::Relaxed);
     HEAP.peak.store(heap_decoder, Ordering::Relaxed);

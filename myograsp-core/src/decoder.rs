@@ -1,5 +1,5 @@
 //! The decision path as one object: conditioning (a subject's [`Calibration`]) →
-//! features → (adaptation) → scaler → PCA → SVM → calibrated confidence → smoothing →
+//! features → (adaptation) → scaler → PCA → SVM or LDA → calibrated confidence → smoothing →
 //! grasp. Live samples enter by [`Decoder::push`] (filter, window ring, then every step);
 //! whole windows by [`Decoder::decide_window`]. Every command decides through it, and a
 //! microcontroller does too. After [`Decoder::new`] nothing allocates per window.
@@ -164,17 +164,19 @@ impl Classify {
         let d = self.classifier.decide(features);
         if let Some(t) = &mut self.tracker {
             t.learn(&self.raw);
+            // An LDA also moves its class means toward the session's (causal EM).
+            self.classifier.learn();
         }
         d
     }
 
-    /// One-vs-one votes per class of the latest decision.
+    /// One-vs-one votes per class of the latest decision (all zero for an LDA).
     pub fn votes(&self) -> &[u32] {
         self.classifier.votes()
     }
 
     /// Every class's calibrated probability for the latest decision, when the model has
-    /// pair sigmoids.
+    /// them (an SVM with pair sigmoids, an LDA).
     pub fn probabilities(&self) -> Option<&[f64]> {
         self.classifier.probabilities()
     }
@@ -182,6 +184,7 @@ impl Classify {
     /// Starts a new session: adaptation forgets what it learnt.
     pub fn new_session(&mut self) {
         self.tracker.clone_from(&self.fresh);
+        self.classifier.new_session();
     }
 
     /// The compiled classifier.

@@ -32,6 +32,9 @@ pub enum FeaturePlan {
     Hudgins,
     /// MAV per channel (amplitude envelopes).
     Amplitude,
+    /// The logarithm of each channel's MAV.
+    #[serde(rename = "log-mav")]
+    LogMav,
 }
 
 impl FeaturePlan {
@@ -68,6 +71,7 @@ impl FeaturePlan {
             }
             FeaturePlan::Hudgins => Box::new(TimeDomain::hudgins(window_len, channels)),
             FeaturePlan::Amplitude => Box::new(TimeDomain::amplitude(window_len, channels)),
+            FeaturePlan::LogMav => Box::new(TimeDomain::log_mav(window_len, channels)),
         })
     }
 }
@@ -129,7 +133,12 @@ impl DecoderSpec {
         let features =
             self.features
                 .build_in(self.windowing.len, self.channels, Precision::Single)?;
-        let model = &self.classifier.svm;
+        let model = self.classifier.svm().ok_or_else(|| {
+            Error::data(
+                "decoder spec",
+                "an SVM read in place needs an SVM model; this one is an LDA (decode it with `decoder_in`)",
+            )
+        })?;
         if model.classes != self.classes.len() {
             return Err(Error::data(
                 "decoder spec",

@@ -89,7 +89,7 @@ pub fn run(a: AdaptArgs) -> Result<()> {
             r.repetitions,
             100.0 * r.stored_accuracy_on_labelled,
             r.kept_training_windows,
-            adapted.classifier.svm.support_count(),
+            adapted.classifier.svm().map_or(0, |s| s.support_count()),
             a.out.display()
         );
     }

@@ -232,7 +232,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         },
         realtime_factor: summary.realtime_factor,
         windows: windows.len(),
-        support_vectors: model.classifier.svm.support_count(),
+        support_vectors: model.classifier.svm().map_or(0, |s| s.support_count()),
         isa: isa.name().to_string(),
         data: source,
     };

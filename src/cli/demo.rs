@@ -81,9 +81,16 @@ pub fn run(a: DemoArgs) -> Result<()> {
         .report
         .as_ref()
         .ok_or_else(|| Error::data("demo", "no report"))?;
+    let chosen = match &r.grid {
+        Some(g) => format!(
+            "grid {} points → C = 2^{:.0}, γ = 2^{:.0}",
+            g.points, g.best.log2_c, g.best.log2_gamma
+        ),
+        None => "LDA".to_string(),
+    };
     outln!(
-        "2. trained: grid {} points → C = 2^{:.0}, γ = 2^{:.0}; 10-fold grouped CV window accuracy {:.1} %, trial {:.1} %; rest gate at MAV {:.3}",
-        r.grid.points, r.grid.best.log2_c, r.grid.best.log2_gamma, 100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote, rest_mav
+        "2. trained: {chosen}; 10-fold grouped CV window accuracy {:.1} %, trial {:.1} %; rest gate at MAV {:.3}",
+        100.0 * r.cv.metrics.accuracy_window, 100.0 * r.cv.metrics.accuracy_trial_vote, rest_mav
     );
 
     let commands = dir.join("hand_commands.log");

@@ -46,9 +46,16 @@ pub fn run(a: ExportArgs) -> Result<()> {
     let text = serde_json::to_string(&spec)
         .map_err(|e| Error::source(format!("writing {}", a.out.display()), e))?;
     std::fs::write(&a.out, &text).map_err(|e| Error::io(&a.out, e))?;
-    let svm = &spec.classifier.svm;
+    let back_end = match spec.classifier.svm() {
+        Some(svm) => format!(
+            "{} support vectors × {}",
+            svm.support_vectors.len() / svm.dim.max(1),
+            svm.dim
+        ),
+        None => format!("LDA of {} inputs", spec.classifier.preprocess.output_len()),
+    };
     outln!(
-        "{}: decoder of `{}` for myograsp-core: {} classes, {} channels at {} Hz, {} support vectors × {}, {} bytes",
+        "{}: decoder of `{}` for myograsp-core: {} classes, {} channels at {} Hz, {back_end}, {} bytes",
         a.out.display(),
         model
             .calibration_for(a.subject.as_deref())
@@ -56,8 +63,6 @@ pub fn run(a: ExportArgs) -> Result<()> {
         spec.classes.len(),
         spec.channels,
         spec.fs_hz,
-        svm.support_vectors.len() / svm.dim.max(1),
-        svm.dim,
         text.len()
     );
     Ok(())

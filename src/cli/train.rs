@@ -197,30 +197,41 @@ pub fn run(a: TrainArgs) -> Result<()> {
 }
 
 fn print_summary(scope: &str, r: &TrainReport, out: &Path) {
+    match &r.grid {
+        Some(g) => outln!(
+            "{scope}: {} windows, {} trials; grid {} ({} points × {} folds) in {:.1} s → C = 2^{:.1}, γ = 2^{:.1} (CV {:.1} %)",
+            r.windows,
+            r.trials,
+            g.preset,
+            g.points,
+            g.folds,
+            g.seconds,
+            g.best.log2_c,
+            g.best.log2_gamma,
+            100.0 * g.best.cv_accuracy
+        ),
+        None => outln!(
+            "{scope}: {} windows, {} trials; LDA (no grid) on {} inputs",
+            r.windows,
+            r.trials,
+            r.reduced_dim
+        ),
+    }
+    let size = match &r.grid {
+        Some(_) => format!("{} support vectors", r.support_vectors),
+        None => "LDA".to_string(),
+    };
     outln!(
-        "{scope}: {} windows, {} trials; grid {} ({} points × {} folds) in {:.1} s → C = 2^{:.1}, γ = 2^{:.1} (CV {:.1} %)",
-        r.windows,
-        r.trials,
-        r.grid.preset,
-        r.grid.points,
-        r.grid.folds,
-        r.grid.seconds,
-        r.grid.best.log2_c,
-        r.grid.best.log2_gamma,
-        100.0 * r.grid.best.cv_accuracy
-    );
-    outln!(
-        "  {}-fold grouped CV: window {:.1} %, trial (majority vote) {:.1} %; {} support vectors; model {}",
+        "  {}-fold grouped CV: window {:.1} %, trial (majority vote) {:.1} %; {size}; model {}",
         r.cv.folds,
         100.0 * r.cv.metrics.accuracy_window,
         100.0 * r.cv.metrics.accuracy_trial_vote,
-        r.support_vectors,
         out.display()
     );
-    if r.grid.unconverged > 0 {
+    if let Some(g) = r.grid.as_ref().filter(|g| g.unconverged > 0) {
         outln!(
             "  note: {} binary SMO runs stopped at the iteration cap",
-            r.grid.unconverged
+            g.unconverged
         );
     }
 }

@@ -1,6 +1,8 @@
 //! Time-domain sets of the conditioned window, per channel: Hudgins' (MAV, ZC, SSC, WL) and
 //! the amplitude set (MAV alone, for recordings that are already amplitude envelopes, where
-//! the window's level per channel is the whole signal).
+//! the window's level per channel is the whole signal) and the log-MAV set (its logarithm:
+//! a gain change of the skin contact or the amplifier becomes an offset, which a linear
+//! classifier and the session tracker undo more easily than a scale).
 
 use ndarray::ArrayView2;
 
@@ -12,6 +14,10 @@ use crate::prelude::*;
 /// Names of the Hudgins features per channel, in output order.
 pub const HUDGINS_FEATURES: [&str; 4] = ["mav", "zc", "ssc", "wl"];
 
+/// The smallest MAV the log-MAV set takes the logarithm of (conditioned units): a flat
+/// channel gives ln(1e-6) ≈ −13.8, not −∞.
+pub const LOG_MAV_FLOOR: f64 = 1e-6;
+
 /// A time-domain set: the first `per_channel` of `HUDGINS_FEATURES` (mav, zc, ssc, wl) for each channel,
 /// channel-major, named `<set>.ch<k>.<feature>`. ZC and SSC use no amplitude threshold (the
 /// same definitions as the paper's `zc` and `tp`).
@@ -19,6 +25,7 @@ pub const HUDGINS_FEATURES: [&str; 4] = ["mav", "zc", "ssc", "wl"];
 pub struct TimeDomain {
     set: &'static str,
     per_channel: usize,
+    log: bool,
     window_len: usize,
     channels: usize,
 }
@@ -30,6 +37,7 @@ impl TimeDomain {
         TimeDomain {
             set: "hudgins",
             per_channel: 4,
+            log: false,
             window_len,
             channels,
         }
@@ -40,6 +48,18 @@ impl TimeDomain {
         TimeDomain {
             set: "amplitude",
             per_channel: 1,
+            log: false,
+            window_len,
+            channels,
+        }
+    }
+
+    /// The log-MAV set, `log-mav.ch<k>.mav`: ln(max(MAV, [`LOG_MAV_FLOOR`])) per channel.
+    pub fn log_mav(window_len: usize, channels: usize) -> Self {
+        TimeDomain {
+            set: "log-mav",
+            per_channel: 1,
+            log: true,
             window_len,
             channels,
         }
@@ -76,6 +96,9 @@ impl FeatureExtractor for TimeDomain {
             })?;
             let o = &mut out[c * k..c * k + k];
             o[0] = stats::mav(x);
+            if self.log {
+                o[0] = libm::log(o[0].max(LOG_MAV_FLOOR));
+            }
             if k == 4 {
                 o[1] = stats::zero_crossings(x) as f64;
                 o[2] = stats::turning_points(x) as f64;
@@ -105,5 +128,12 @@ mod tests {
         h.extract(w.view(), &mut all).unwrap();
         assert_eq!((all[0], all[4]), (1.5, 0.5), "the same MAV in Hudgins' set");
         assert_eq!(h.names()[5], "hudgins.ch2.zc");
+        let mut l = TimeDomain::log_mav(4, 2);
+        let mut logs = [0.0; 2];
+        l.extract(w.view(), &mut logs).unwrap();
+        assert_eq!(logs, [1.5f64.ln(), 0.5f64.ln()]);
+        let flat = ndarray::Array2::<f64>::zeros((2, 4));
+        l.extract(flat.view(), &mut logs).unwrap();
+        assert_eq!(logs, [LOG_MAV_FLOOR.ln(); 2], "a flat channel is finite");
     }
 }

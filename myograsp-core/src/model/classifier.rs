@@ -1,9 +1,10 @@
-//! The trained classifier: front end (z-scoring, PCA) + one-vs-one SVM + pair sigmoids, and
-//! its compiled form that predicts.
+//! The trained classifier: front end (z-scoring, PCA) + back end (the one-vs-one SVM with
+//! its pair sigmoids, or an LDA), and its compiled form that predicts.
 
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
+use super::lda::{CompiledLda, LdaModel};
 use super::preprocess::Preprocessor;
 use super::probability::{Coupling, PairSigmoids};
 use super::rbf::ROWS_AT_ONCE;
@@ -13,41 +14,162 @@ use crate::isa::Isa;
 use crate::math::Precision;
 use crate::prelude::*;
 
-/// Scaler → reduction → SVM.
+/// What decides after the front end.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BackEnd {
+    /// The paper's one-vs-one RBF SVM.
+    Svm {
+        /// The machines and their support vectors.
+        svm: SvmModel,
+        /// Platt sigmoids of the class pairs, for calibrated confidences (absent in models
+        /// trained before they existed: their confidence is the vote share).
+        probability: Option<PairSigmoids>,
+    },
+    /// Linear discriminant analysis with a pooled, shrunk covariance.
+    Lda(LdaModel),
+}
+
+/// Scaler → reduction → SVM or LDA. In the model file the back end is the `svm` field
+/// (with `probability`) or the `lda` field.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ClassifierFields", into = "ClassifierFields")]
 pub struct Classifier {
     /// Fitted z-scoring and PCA.
     pub preprocess: Preprocessor,
-    /// The one-vs-one SVM.
-    pub svm: SvmModel,
-    /// Platt sigmoids of the class pairs, for calibrated confidences (absent in models
-    /// trained before they existed: their confidence is the vote share).
+    /// The SVM or LDA after it.
+    pub back: BackEnd,
+}
+
+/// The stored form of a [`Classifier`]: exactly one of `svm` and `lda`.
+#[derive(Clone, Serialize, Deserialize)]
+struct ClassifierFields {
+    preprocess: Preprocessor,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub probability: Option<PairSigmoids>,
+    svm: Option<SvmModel>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    probability: Option<PairSigmoids>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    lda: Option<LdaModel>,
+}
+
+impl TryFrom<ClassifierFields> for Classifier {
+    type Error = String;
+    fn try_from(f: ClassifierFields) -> core::result::Result<Self, String> {
+        let back = match (f.svm, f.lda) {
+            (Some(svm), None) => BackEnd::Svm {
+                svm,
+                probability: f.probability,
+            },
+            (None, Some(lda)) if f.probability.is_none() => BackEnd::Lda(lda),
+            (None, Some(_)) => return Err("an LDA classifier has no pair sigmoids".into()),
+            (Some(_), Some(_)) => {
+                return Err("the classifier holds both `svm` and `lda`; give one".into())
+            }
+            (None, None) => return Err("the classifier holds neither `svm` nor `lda`".into()),
+        };
+        Ok(Classifier {
+            preprocess: f.preprocess,
+            back,
+        })
+    }
+}
+
+impl From<Classifier> for ClassifierFields {
+    fn from(c: Classifier) -> Self {
+        let (svm, probability, lda) = match c.back {
+            BackEnd::Svm { svm, probability } => (Some(svm), probability, None),
+            BackEnd::Lda(lda) => (None, None, Some(lda)),
+        };
+        ClassifierFields {
+            preprocess: c.preprocess,
+            svm,
+            probability,
+            lda,
+        }
+    }
 }
 
 impl Classifier {
+    /// The SVM, when the back end is one.
+    pub fn svm(&self) -> Option<&SvmModel> {
+        match &self.back {
+            BackEnd::Svm { svm, .. } => Some(svm),
+            BackEnd::Lda(_) => None,
+        }
+    }
+
+    /// The SVM's pair sigmoids, when the back end is an SVM that has them.
+    pub fn probability(&self) -> Option<&PairSigmoids> {
+        match &self.back {
+            BackEnd::Svm { probability, .. } => probability.as_ref(),
+            BackEnd::Lda(_) => None,
+        }
+    }
+
+    /// Whether every decision carries calibrated class probabilities (an SVM with pair
+    /// sigmoids, or an LDA's posteriors).
+    pub fn has_probabilities(&self) -> bool {
+        match &self.back {
+            BackEnd::Svm { probability, .. } => probability.is_some(),
+            BackEnd::Lda(_) => true,
+        }
+    }
+
+    /// The back end's name, as configured (`svm`, `lda`).
+    pub fn kind(&self) -> &'static str {
+        match &self.back {
+            BackEnd::Svm { .. } => "svm",
+            BackEnd::Lda(_) => "lda",
+        }
+    }
+
+    /// The back end's class count.
+    pub fn classes(&self) -> usize {
+        match &self.back {
+            BackEnd::Svm { svm, .. } => svm.classes,
+            BackEnd::Lda(lda) => lda.classes,
+        }
+    }
+
+    /// The back end's input dimension.
+    fn back_dim(&self) -> usize {
+        match &self.back {
+            BackEnd::Svm { svm, .. } => svm.dim,
+            BackEnd::Lda(lda) => lda.dim,
+        }
+    }
+
     /// Checks that the parts fit together for `features` input values and `classes` classes.
     pub fn validate(&self, features: usize, classes: usize) -> Result<()> {
-        self.svm.validate()?;
-        if self.svm.classes != classes {
+        let machines = match &self.back {
+            BackEnd::Svm { svm, .. } => {
+                svm.validate()?;
+                svm.machines.len()
+            }
+            BackEnd::Lda(lda) => {
+                lda.validate()?;
+                0
+            }
+        };
+        if self.classes() != classes {
             return Err(Error::data(
                 "model classifier",
                 format!(
-                    "SVM has {} classes, the model names {classes}",
-                    self.svm.classes
+                    "the {} has {} classes, the model names {classes}",
+                    self.kind().to_uppercase(),
+                    self.classes()
                 ),
             ));
         }
-        self.validate_front(features, self.svm.machines.len())
+        self.validate_front(features, machines)
     }
 
-    /// The checks of [`Self::validate`] that do not read the SVM's vectors and machines:
-    /// the front end against `features` and the SVM's dimension, the sigmoids against
+    /// The checks of [`Self::validate`] that do not read the back end's arrays: the front
+    /// end against `features` and the back end's dimension, the sigmoids against
     /// `machines` (for an SVM read in place, [`super::in_place`]).
     pub fn validate_front(&self, features: usize, machines: usize) -> Result<()> {
         self.preprocess.reduction.validate()?;
-        if let Some(p) = &self.probability {
+        if let Some(p) = self.probability() {
             p.validate(machines)?;
         }
         let p = &self.preprocess;
@@ -78,17 +200,19 @@ impl Classifier {
                 p.reduction.input_len()
             ));
         }
-        if p.reduction.output_len() != self.svm.dim {
+        if p.reduction.output_len() != self.back_dim() {
             return bad(format!(
-                "reduction gives {} values, the SVM takes {}",
+                "reduction gives {} values, the {} takes {}",
                 p.reduction.output_len(),
-                self.svm.dim
+                self.kind().to_uppercase(),
+                self.back_dim()
             ));
         }
         Ok(())
     }
 
-    /// Compiles the classifier for prediction on this CPU.
+    /// Compiles the classifier for prediction on this CPU (the model must pass
+    /// [`Self::validate`]).
     pub fn compile(&self) -> CompiledClassifier {
         self.compile_for(Isa::detect())
     }
@@ -99,17 +223,28 @@ impl Classifier {
         self.compile_in(isa, Precision::Double)
     }
 
-    /// [`Self::compile_for`], with the SVM's decision sums in `precision`.
+    /// [`Self::compile_for`], with the SVM's decision sums in `precision` (an LDA decides in
+    /// `f64`: its few multiply-adds per class cost little in software).
+    ///
+    /// # Panics
+    /// If an LDA's covariance is not positive definite, which [`Self::validate`] refuses.
     pub fn compile_in(&self, isa: Isa, precision: Precision) -> CompiledClassifier {
-        self.with_svm(self.svm.compile_in(isa, precision))
+        match &self.back {
+            BackEnd::Svm { svm, .. } => self.with_svm(svm.compile_in(isa, precision)),
+            BackEnd::Lda(lda) => {
+                let lda = lda
+                    .compile()
+                    .expect("a validated LDA's covariance is positive definite");
+                self.assemble(CompiledBackEnd::Lda(lda))
+            }
+        }
     }
 
     /// This classifier's front end and sigmoids around `svm`, compiled already (or read in
     /// place, [`super::in_place`]).
     pub fn with_svm(&self, svm: CompiledSvm) -> CompiledClassifier {
-        let classes = self.svm.classes;
-        CompiledClassifier {
-            preprocess: self.preprocess.clone(),
+        let classes = self.classes();
+        self.assemble(CompiledBackEnd::Svm {
             pairs: svm
                 .sums()
                 .machines()
@@ -117,10 +252,19 @@ impl Classifier {
                 .map(|m| (m.pos, m.neg))
                 .collect(),
             svm,
-            probability: self.probability.clone(),
+            probability: self.probability().cloned(),
             coupling: Coupling::new(classes),
+        })
+    }
+
+    fn assemble(&self, back: CompiledBackEnd) -> CompiledClassifier {
+        let classes = self.classes();
+        CompiledClassifier {
+            preprocess: self.preprocess.clone(),
+            back,
             reduced: vec![0.0; ROWS_AT_ONCE * self.preprocess.output_len()],
             scratch: vec![0.0; self.preprocess.scaler.len()],
+            no_votes: vec![0; classes],
             classes,
         }
     }
@@ -129,26 +273,37 @@ impl Classifier {
 /// One window's decision.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Decision {
-    /// The class decided (one-vs-one vote, as libsvm).
+    /// The class decided (one-vs-one vote, as libsvm; an LDA's largest discriminant).
     pub class: usize,
     /// Its confidence in [0, 1]: the coupled Platt probability of `class` when the model has
-    /// pair sigmoids, else the share of one-vs-one votes it won.
+    /// pair sigmoids, an LDA's posterior, else the share of one-vs-one votes it won.
     pub confidence: f64,
 }
 
-/// A [`Classifier`] compiled for prediction: the front end, the [`CompiledSvm`] and the
+/// A compiled back end. One lives in each decoder, so the variants' sizes do not matter.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+enum CompiledBackEnd {
+    Svm {
+        svm: CompiledSvm,
+        probability: Option<PairSigmoids>,
+        pairs: Vec<(usize, usize)>,
+        coupling: Coupling,
+    },
+    Lda(CompiledLda),
+}
+
+/// A [`Classifier`] compiled for prediction: the front end, the compiled back end and the
 /// confidence coupling, with every buffer owned. Nothing it does after
 /// [`Classifier::compile`] allocates. Training's cross-validation scores its folds with
 /// this same type, so the search's figures come from the code that ships.
 #[derive(Clone, Debug)]
 pub struct CompiledClassifier {
     preprocess: Preprocessor,
-    svm: CompiledSvm,
-    probability: Option<PairSigmoids>,
-    pairs: Vec<(usize, usize)>,
-    coupling: Coupling,
+    back: CompiledBackEnd,
     reduced: Vec<f64>,
     scratch: Vec<f64>,
+    no_votes: Vec<u32>,
     classes: usize,
 }
 
@@ -157,7 +312,10 @@ impl CompiledClassifier {
     pub fn predict(&mut self, features: &mut [f64]) -> usize {
         let reduced = &mut self.reduced[..self.preprocess.output_len()];
         self.preprocess.apply(features, reduced);
-        self.svm.predict(reduced)
+        match &mut self.back {
+            CompiledBackEnd::Svm { svm, .. } => svm.predict(reduced),
+            CompiledBackEnd::Lda(lda) => lda.predict(reduced),
+        }
     }
 
     /// The class of a raw feature vector (left unchanged).
@@ -169,28 +327,47 @@ impl CompiledClassifier {
         class
     }
 
-    /// The class of an input already through the front end, from its squared distance to
-    /// each support vector ([`CompiledSvm::predict_from_distances`]): what a search uses
-    /// to score many models of one fold on distances computed once.
-    pub fn predict_from_distances(&mut self, distance: impl Fn(usize) -> f32) -> usize {
-        self.svm.predict_from_distances(distance)
+    /// The compiled SVM, when the back end is one: its decision values, votes, class pairs
+    /// and distance-based prediction, which a search and its tests use.
+    pub fn svm(&mut self) -> Option<&mut CompiledSvm> {
+        match &mut self.back {
+            CompiledBackEnd::Svm { svm, .. } => Some(svm),
+            CompiledBackEnd::Lda(_) => None,
+        }
+    }
+
+    /// The compiled LDA, when the back end is one.
+    pub fn lda(&mut self) -> Option<&mut CompiledLda> {
+        match &mut self.back {
+            CompiledBackEnd::Lda(lda) => Some(lda),
+            CompiledBackEnd::Svm { .. } => None,
+        }
     }
 
     /// The class and its confidence for a raw feature vector (overwritten by its scaled
     /// form).
     pub fn decide(&mut self, features: &mut [f64]) -> Decision {
         let class = self.predict(features);
-        let confidence = match &self.probability {
-            Some(s) => self
-                .coupling
-                .couple(s, &self.pairs, self.svm.decisions())
+        let confidence = match &mut self.back {
+            CompiledBackEnd::Svm {
+                svm,
+                probability: Some(s),
+                pairs,
+                coupling,
+            } => coupling
+                .couple(s, pairs, svm.decisions())
                 .get(class)
                 .copied()
                 .unwrap_or(0.0),
-            None => {
+            CompiledBackEnd::Svm {
+                svm,
+                probability: None,
+                ..
+            } => {
                 let k = self.classes.max(2) - 1;
-                self.svm.votes().get(class).copied().unwrap_or(0) as f64 / k as f64
+                svm.votes().get(class).copied().unwrap_or(0) as f64 / k as f64
             }
+            CompiledBackEnd::Lda(lda) => lda.posteriors().get(class).copied().unwrap_or(0.0),
         };
         Decision { class, confidence }
     }
@@ -203,7 +380,8 @@ impl CompiledClassifier {
     }
 
     /// Predicts every row of a raw feature matrix as [`Self::predict_row`] would, to the bit,
-    /// calling `each(row, class, decisions)` in row order. Rows go through the SVM in groups
+    /// calling `each(row, class, values)` in row order, with `values` the SVM's machine
+    /// decisions or the LDA's class discriminants. An SVM takes rows in groups
     /// ([`CompiledSvm::predict_each`]), which reads the support vectors once per group.
     /// Allocates nothing.
     ///
@@ -216,17 +394,21 @@ impl CompiledClassifier {
     ) {
         assert_eq!(x.ncols(), self.scratch.len(), "features per row");
         let out = self.preprocess.output_len();
-        if out == 0 {
-            // Nothing to group (a model `validate` rejects): one at a time.
+        if out == 0 || matches!(self.back, CompiledBackEnd::Lda(_)) {
+            // One at a time: an LDA reads a few numbers per class, and a zero-width front
+            // end (a model `validate` rejects) has nothing to group.
             for (i, row) in x.rows().into_iter().enumerate() {
                 self.scratch.iter_mut().zip(row).for_each(|(s, &v)| *s = v);
                 let mut buf = core::mem::take(&mut self.scratch);
                 let class = self.predict(&mut buf);
                 self.scratch = buf;
-                each(i, class, self.svm.decisions());
+                each(i, class, self.values());
             }
             return;
         }
+        let CompiledBackEnd::Svm { svm, .. } = &mut self.back else {
+            unreachable!("the LDA returned above")
+        };
         let mut first = 0;
         while first < x.nrows() {
             let group = (x.nrows() - first).min(ROWS_AT_ONCE);
@@ -237,10 +419,9 @@ impl CompiledClassifier {
                 self.preprocess
                     .apply(&mut self.scratch, &mut reduced[..out]);
             }
-            self.svm
-                .predict_each(&self.reduced[..group * out], |r, class, decisions| {
-                    each(first + r, class, decisions)
-                });
+            svm.predict_each(&self.reduced[..group * out], |r, class, decisions| {
+                each(first + r, class, decisions)
+            });
             first += group;
         }
     }
@@ -250,29 +431,66 @@ impl CompiledClassifier {
         self.preprocess.scaler.len()
     }
 
-    /// Machine decision values of the latest prediction, in machine order.
-    pub fn decisions(&self) -> &[f64] {
-        self.svm.decisions()
+    /// The latest prediction's values: the SVM's machine decisions in machine order, or
+    /// the LDA's discriminant per class.
+    pub fn values(&self) -> &[f64] {
+        match &self.back {
+            CompiledBackEnd::Svm { svm, .. } => svm.decisions(),
+            CompiledBackEnd::Lda(lda) => lda.scores(),
+        }
     }
 
-    /// Votes per class of the latest prediction.
-    pub fn votes(&self) -> &[u32] {
-        self.svm.votes()
-    }
-
-    /// The coupled Platt probability of every class for the latest [`Self::decide`], when
-    /// the model has pair sigmoids.
-    pub fn probabilities(&self) -> Option<&[f64]> {
-        self.probability.as_ref().map(|_| &self.coupling.p[..])
-    }
-
-    /// The class pair (pos, neg) of each machine.
+    /// The class pair (pos, neg) of each SVM machine (none for an LDA).
     pub fn pairs(&self) -> &[(usize, usize)] {
-        &self.pairs
+        match &self.back {
+            CompiledBackEnd::Svm { pairs, .. } => pairs,
+            CompiledBackEnd::Lda(_) => &[],
+        }
     }
 
-    /// The instruction set of the SVM's hot loops.
+    /// Votes per class of the latest prediction (an SVM's one-vs-one votes; all zero for
+    /// an LDA, which does not vote).
+    pub fn votes(&self) -> &[u32] {
+        match &self.back {
+            CompiledBackEnd::Svm { svm, .. } => svm.votes(),
+            CompiledBackEnd::Lda(_) => &self.no_votes,
+        }
+    }
+
+    /// Every class's calibrated probability for the latest [`Self::decide`]: the coupled
+    /// Platt probabilities when the SVM has pair sigmoids, an LDA's posteriors.
+    pub fn probabilities(&self) -> Option<&[f64]> {
+        match &self.back {
+            CompiledBackEnd::Svm {
+                probability: Some(_),
+                coupling,
+                ..
+            } => Some(&coupling.p[..]),
+            CompiledBackEnd::Svm { .. } => None,
+            CompiledBackEnd::Lda(lda) => Some(lda.posteriors()),
+        }
+    }
+
+    /// Unsupervised adaptation of the back end after a decision: an LDA's causal EM step
+    /// of its class means ([`CompiledLda::learn`]); an SVM has none of its own.
+    pub fn learn(&mut self) {
+        if let CompiledBackEnd::Lda(lda) = &mut self.back {
+            lda.learn();
+        }
+    }
+
+    /// Starts a new session: what [`Self::learn`] learnt is forgotten.
+    pub fn new_session(&mut self) {
+        if let CompiledBackEnd::Lda(lda) = &mut self.back {
+            lda.new_session();
+        }
+    }
+
+    /// The instruction set of the SVM's hot loops (portable for an LDA).
     pub fn isa(&self) -> Isa {
-        self.svm.isa()
+        match &self.back {
+            CompiledBackEnd::Svm { svm, .. } => svm.isa(),
+            CompiledBackEnd::Lda(_) => Isa::PORTABLE,
+        }
     }
 }

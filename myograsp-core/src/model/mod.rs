@@ -1,6 +1,7 @@
 //! The trained classifier and what runs it per window: z-scoring and PCA
 //! ([`preprocess`]), the one-vs-one RBF SVM ([`svm`], its kernel rows [`rbf`] and pair
-//! sums [`decision`]), calibrated confidence ([`probability`]), unsupervised adaptation
+//! sums [`decision`]) or linear discriminant analysis ([`lda`]), calibrated confidence
+//! ([`probability`]), unsupervised adaptation
 //! ([`adapt`]) and decision smoothing ([`smoothing`]). Fitting them from recordings is the
 //! host's (`myograsp::train`).
 
@@ -9,6 +10,7 @@ pub mod aligned;
 pub mod classifier;
 pub mod decision;
 pub mod in_place;
+pub mod lda;
 pub mod pair;
 pub mod pca;
 pub mod preprocess;
@@ -20,6 +22,6 @@ pub mod store;
 pub mod svm;
 
 pub use adapt::Adaptation;
-pub use classifier::{Classifier, CompiledClassifier, Decision};
+pub use classifier::{BackEnd, Classifier, CompiledClassifier, Decision};
 pub use preprocess::PreprocessConfig;
 pub use smoothing::{Outcome, Smoother, SmoothingConfig};

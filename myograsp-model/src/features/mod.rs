@@ -34,6 +34,9 @@ pub enum FeatureSet {
     Hudgins,
     /// MAV per channel, for recordings that are already amplitude envelopes.
     Amplitude,
+    /// ln MAV per channel (`log-mav`): a gain becomes an offset.
+    #[serde(rename = "log-mav")]
+    LogMav,
     /// LibEMG's features by name (`names` or `group`), columns `libemg.ch<k>.<NAME>`.
     Libemg,
     /// EEG band power (delta … gamma, absolute and relative), columns `eeg.ch<k>.<BAND>`.
@@ -120,7 +123,7 @@ impl FeatureConfig {
         }
     }
 
-    /// The core's typed plan of a `paper`, `hudgins` or `amplitude` set (what a controller
+    /// The core's typed plan of a `paper`, `hudgins`, `amplitude` or `log-mav` set (what a controller
     /// running `myograsp-core` computes); the registry's `libemg` and `eeg` sets run on the
     /// host only.
     pub fn plan(&self) -> Result<FeaturePlan> {
@@ -139,9 +142,10 @@ impl FeatureConfig {
             }
             FeatureSet::Hudgins => Ok(FeaturePlan::Hudgins),
             FeatureSet::Amplitude => Ok(FeaturePlan::Amplitude),
+            FeatureSet::LogMav => Ok(FeaturePlan::LogMav),
             FeatureSet::Libemg | FeatureSet::Eeg => Err(Error::config(
                 "features.set",
-                "the libemg and eeg sets run on the host only; a controller's core computes the paper, hudgins and amplitude sets",
+                "the libemg and eeg sets run on the host only; a controller's core computes the paper, hudgins, amplitude and log-mav sets",
             )),
         }
     }
@@ -167,9 +171,10 @@ impl FeatureConfig {
             ));
         }
         Ok(match self.set {
-            FeatureSet::Paper | FeatureSet::Hudgins | FeatureSet::Amplitude => {
-                self.plan()?.build(window_len, channels)?
-            }
+            FeatureSet::Paper
+            | FeatureSet::Hudgins
+            | FeatureSet::Amplitude
+            | FeatureSet::LogMav => self.plan()?.build(window_len, channels)?,
             FeatureSet::Libemg | FeatureSet::Eeg => Box::new(registry::RegistryFeatures::new(
                 if self.set == FeatureSet::Eeg {
                     "eeg"

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::back_end::ClassifierConfig;
 use super::classifier::Classifier;
 use super::preprocess::PreprocessConfig;
 use super::report::TrainReport;
@@ -16,9 +17,11 @@ use crate::signal::{Calibration, SignalConfig, Windowing};
 
 /// The `format` field of every model file.
 pub const MODEL_FORMAT: &str = "myograsp-model";
-/// The model file version this build writes. It also reads version 1, which stored the
-/// whole training configuration in one `config` field (its run-time sections are ignored).
-pub const MODEL_VERSION: u32 = 2;
+/// The model file version this build writes (3: the classifier may be an LDA, and its
+/// settings are stored). It also reads version 2 (an SVM, the same fields otherwise) and
+/// version 1, which stored the whole training configuration in one `config` field (its
+/// run-time sections are ignored).
+pub const MODEL_VERSION: u32 = 3;
 
 /// How the model's SVM was solved, so a refit ([`crate::train::adapt`]) solves the same way.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,7 +107,7 @@ pub struct Model {
     pub version: u32,
     /// The myograsp version that wrote it.
     pub created_by: String,
-    /// Class names, in the order of the SVM's class indices.
+    /// Class names, in the order of the classifier's class indices.
     pub classes: Vec<String>,
     /// Sampling rate of the training data, Hz.
     pub fs_hz: f64,
@@ -118,6 +121,9 @@ pub struct Model {
     pub features: FeatureConfig,
     /// Scaling and reduction settings the classifier's front end was fitted with.
     pub preprocess: PreprocessConfig,
+    /// Which classifier was fitted, and how (`[classifier]`).
+    #[serde(default)]
+    pub classifier_settings: ClassifierConfig,
     /// How the SVM was solved.
     pub solver: SolverSettings,
     /// Calibration of every training subject.
@@ -225,13 +231,15 @@ impl Model {
         let mut value = value;
         match value.get("version").and_then(|v| v.as_u64()) {
             Some(v) if v == MODEL_VERSION as u64 => {}
+            // Version 2 holds an SVM and no `classifier_settings`, whose default is the SVM.
+            Some(2) => {}
             Some(1) => upgrade_v1(&mut value).map_err(|m| Error::format(path, "", m))?,
             other => {
                 return Err(Error::format(
                     path,
                     "field `version`",
                     format!(
-                        "unknown model version {other:?}; this build reads versions 1 and {MODEL_VERSION}"
+                        "unknown model version {other:?}; this build reads versions 1 to {MODEL_VERSION}"
                     ),
                 ))
             }
@@ -254,6 +262,17 @@ impl Model {
         self.signal.check()?;
         self.features.check()?;
         self.preprocess.check()?;
+        self.classifier_settings.check()?;
+        if self.classifier_settings.kind.as_str() != self.classifier.kind() {
+            return Err(Error::data(
+                "model",
+                format!(
+                    "the classifier is an {} and its settings say {}",
+                    self.classifier.kind(),
+                    self.classifier_settings.kind.as_str()
+                ),
+            ));
+        }
         if !(self.solver.eps >= 1e-9 && self.solver.eps <= 1.0) {
             return Err(Error::data(
                 "model solver",

@@ -97,15 +97,16 @@ pub struct TrainReport {
     pub trials: usize,
     /// Length of the feature vector.
     pub feature_dim: usize,
-    /// Length after the reduction (the SVM's input).
+    /// Length after the reduction (the classifier's input).
     pub reduced_dim: usize,
-    /// The grid search.
-    pub grid: GridReport,
+    /// The SVM's grid search (an LDA has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<GridReport>,
     /// Cross-validation at the chosen point.
     pub cv: CvReport,
     /// Leave-one-subject-out, when asked for.
     pub loso: Option<LosoReport>,
-    /// Support vectors of the final model.
+    /// Support vectors of the final model (0 for an LDA).
     pub support_vectors: usize,
     /// Wall time of the whole training.
     pub seconds: f64,

@@ -160,7 +160,7 @@ pub fn run_reporting(
         .decisions
         .iter()
         .any(record::DecisionSink::needs_probabilities)
-        && model.classifier.probability.is_none()
+        && !model.classifier.has_probabilities()
     {
         return Err(Error::config(
             "decisions",

@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::features::{FeatureSet, FeatureTable};
 use crate::io::Dataset;
 use crate::model::adapt::AdaptationRecord;
+use crate::model::classifier::BackEnd;
 use crate::model::file::{Model, SubjectCalibration, TrainingWindows};
 use crate::model::svm::FitParams;
 use crate::signal::Calibration;
@@ -83,9 +84,10 @@ pub struct LabelledSession<'a> {
     pub repetitions: usize,
 }
 
-/// Refits `model` with the labelled windows of `session`. The classifier keeps the model's
-/// feature set, preprocessing and (C, γ); `keep` decides whether the model's training
-/// windows join the session's.
+/// Refits `model` with the labelled windows of `session`. An SVM keeps the model's feature
+/// set, preprocessing and (C, γ), and `keep` decides whether the model's training windows
+/// join the session's; an LDA mixes its class means and covariance with the session's
+/// ([`super::lda::adapt_lda`]).
 pub fn adapt_labelled(
     model: &Model,
     session: &LabelledSession<'_>,
@@ -127,6 +129,42 @@ pub fn adapt_labelled(
     let stored_accuracy =
         stored.iter().zip(&y).filter(|(p, t)| p == t).count() as f64 / y.len() as f64;
     let classes = model.classes.len();
+    let mut sessions: Vec<String> = Vec::new();
+    for t in &data.trials {
+        let s = t.source.display().to_string();
+        if !sessions.contains(&s) {
+            sessions.push(s);
+        }
+    }
+    let mut out = model.clone();
+    out.calibrations = vec![SubjectCalibration {
+        subject: subject.to_string(),
+        calibration: calibration.clone(),
+    }];
+    let mut record = AdaptationRecord {
+        kind: crate::model::adapt::AdaptationKind::Labelled,
+        repetitions,
+        labelled_windows: rows.len(),
+        stored_accuracy_on_labelled: stored_accuracy,
+        kept_training_windows: 0,
+        sessions,
+    };
+    if matches!(model.classifier.back, BackEnd::Lda(_)) {
+        // An LDA mixes its stored means and covariance with the session's; it keeps no
+        // training windows.
+        out.classifier = super::lda::adapt_lda(
+            &model.classifier,
+            new_x.view(),
+            &y,
+            model.classifier_settings.shrinkage,
+        )?;
+        out.adaptation = Some(record);
+        out.validate()?;
+        return Ok(out);
+    }
+    let Some(stored_svm) = model.classifier.svm() else {
+        return Err(Error::data("labelled adaptation", "the model has no SVM"));
+    };
     let missing: Vec<usize> = (0..classes).filter(|c| !y.contains(c)).collect();
     let keep_all = match keep {
         KeepTraining::Always => true,
@@ -179,41 +217,20 @@ pub fn adapt_labelled(
         preprocess: &model.preprocess,
         classes,
         svm: FitParams {
-            c: model.classifier.svm.c,
-            gamma: model.classifier.svm.gamma,
+            c: stored_svm.c,
+            gamma: stored_svm.gamma,
             eps: model.solver.eps,
         },
     };
     let (mut classifier, sv_rows) = fit_on(x.view(), &y, &spec)?;
-    classifier.probability = Some(fit_sigmoids(
-        x.view(),
-        &y,
-        &group,
-        &spec,
-        model.solver.seed,
-    )?);
-    let mut sessions: Vec<String> = Vec::new();
-    for t in &data.trials {
-        let s = t.source.display().to_string();
-        if !sessions.contains(&s) {
-            sessions.push(s);
-        }
+    let sigmoids = fit_sigmoids(x.view(), &y, &group, &spec, model.solver.seed)?;
+    if let BackEnd::Svm { probability, .. } = &mut classifier.back {
+        *probability = Some(sigmoids);
     }
-    let mut out = model.clone();
     out.training_windows = Some(TrainingWindows::from_rows(x.view(), &y, &sv_rows));
     out.classifier = classifier;
-    out.calibrations = vec![SubjectCalibration {
-        subject: subject.to_string(),
-        calibration: calibration.clone(),
-    }];
-    out.adaptation = Some(AdaptationRecord {
-        kind: crate::model::adapt::AdaptationKind::Labelled,
-        repetitions,
-        labelled_windows: rows.len(),
-        stored_accuracy_on_labelled: stored_accuracy,
-        kept_training_windows: old_rows.len(),
-        sessions,
-    });
+    record.kept_training_windows = old_rows.len();
+    out.adaptation = Some(record);
     out.validate()?;
     Ok(out)
 }

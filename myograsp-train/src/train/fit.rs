@@ -8,7 +8,7 @@ use super::folds::Folds;
 use super::prepared::Prepared;
 use super::smo::{self, DenseKernel, SmoParams};
 use crate::error::{Error, Result};
-use crate::model::classifier::Classifier;
+use crate::model::classifier::{BackEnd, Classifier};
 use crate::model::preprocess::{PreprocessConfig, Preprocessor};
 use crate::model::probability::PairSigmoids;
 use crate::model::report::GridPoint;
@@ -217,8 +217,10 @@ pub fn fit_on(
     Ok((
         Classifier {
             preprocess,
-            svm,
-            probability: None,
+            back: BackEnd::Svm {
+                svm,
+                probability: None,
+            },
         },
         sv_rows,
     ))
@@ -273,7 +275,7 @@ pub fn fit_sigmoids(
         for &w in &val {
             buf.iter_mut().zip(x.row(w)).for_each(|(b, v)| *b = *v);
             clf.predict(&mut buf);
-            values.add(clf.pairs(), y[w], clf.decisions());
+            values.add(clf.pairs(), y[w], clf.values());
         }
     }
     Ok(values.fit())

@@ -1,5 +1,5 @@
 //! Training: feature table → grouped grid search → grouped cross-validation at the chosen
-//! point → final fit on everything → [`Model`]. The solver, the search, its folds and
+//! point → final fit on everything → [`Model`] (an LDA skips the search: [`lda`]). The solver, the search, its folds and
 //! checkpoints, and the labelled refit live here; what a model does once trained lives in
 //! [`crate::model`].
 
@@ -9,6 +9,7 @@ pub mod coarse_to_fine;
 pub mod fit;
 pub mod folds;
 pub mod grid;
+pub mod lda;
 mod prepared;
 pub mod search;
 pub mod smo;
@@ -28,11 +29,13 @@ use search::{cross_validate, CvProblem, SearchBudget};
 use crate::error::{Error, Result};
 use crate::io::Dataset;
 use crate::metrics::{score, Metrics};
+use crate::model::classifier::{BackEnd, Classifier};
 use crate::model::file::{
     Model, SolverSettings, SubjectCalibration, TrainingWindows, MODEL_FORMAT, MODEL_VERSION,
 };
 use crate::model::report::{CvReport, GridPoint, GridReport, LosoReport, TrainReport};
 use crate::model::svm::FitParams;
+use crate::model::ClassifierKind;
 
 /// What training reports while it runs; the command line draws it as a progress bar.
 pub trait Progress: Send + Sync {
@@ -123,67 +126,39 @@ pub fn train(
         preprocess: &cfg.model,
     };
     let grid = &cfg.grid;
-    let (log2_c, log2_gamma) = grid.axes()?;
-
-    // 1. The search.
-    let folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.folds, grid.seed)?;
-    let search = search(&problem, &folds, grid, &log2_c, &log2_gamma, opts)?;
-    let best = select_best(&search.points)
-        .cloned()
-        .ok_or_else(|| Error::data("grid search", "no grid points"))?;
-
-    // 2. Cross-validated figures at the chosen point, with the evaluation folds.
     let eval_folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.eval_folds, grid.seed)?;
-    let bar = &opts.progress;
-    bar.begin("cross-validation", grid.eval_folds as u64, "folds");
-    let cv = cross_validate(
-        &problem,
-        &eval_folds,
-        &[best.log2_c],
-        &[best.log2_gamma],
-        grid.eps,
-        opts.checkpoint.as_deref(),
-        &mut |d, _, _| bar.update(d as u64, || None),
-    )?;
-    bar.end();
-    let pred: Vec<usize> = cv.predictions[0].iter().map(|&p| p as usize).collect();
-    let metrics = score(&prep.y, &pred, &prep.group, classes);
-
-    // 3. The final model on every window, its pair sigmoids, and the windows it keeps.
-    let x_all = prep.table.values.view();
-    let spec = FitSpec {
-        matrix_rows: prep.matrix_rows,
-        preprocess: &cfg.model,
-        classes,
-        svm: FitParams {
-            c: best.c,
-            gamma: best.gamma,
-            eps: grid.eps,
-        },
+    let fitted = match cfg.classifier.kind {
+        ClassifierKind::Svm => train_svm(&problem, &prep, cfg, &eval_folds, opts)?,
+        ClassifierKind::Lda => {
+            let bar = &opts.progress;
+            bar.begin("cross-validation", grid.eval_folds as u64, "folds");
+            let shrinkage = cfg.classifier.shrinkage;
+            let (pred, fold_accuracy, seconds) =
+                lda::cross_validate_lda(&prep, &eval_folds, &cfg.model, classes, shrinkage)?;
+            bar.update(grid.eval_folds as u64, || None);
+            bar.end();
+            let x = prep.table.values.view();
+            let classifier = lda::fit_lda_classifier(
+                x,
+                &prep.y,
+                prep.matrix_rows,
+                &cfg.model,
+                classes,
+                shrinkage,
+            )?;
+            Fitted {
+                classifier,
+                predictions: pred,
+                fold_accuracy,
+                cv_seconds: seconds,
+                grid: None,
+                kept: None,
+            }
+        }
     };
-    let (mut classifier, sv_rows) = fit_on(x_all, &prep.y, &spec)?;
-    // The pair sigmoids from the evaluation's held-out decision values (every window's from
-    // a model that did not see its trial, as libsvm's internal cross-validation does), or by
-    // their own 5-fold cross-validation where the evaluation came from a checkpoint without
-    // them.
-    let pairs: Vec<(usize, usize)> = classifier
-        .svm
-        .machines
-        .iter()
-        .map(|m| (m.pos, m.neg))
-        .collect();
-    let sigmoids = match cv
-        .decisions
-        .as_deref()
-        .and_then(|d| fit::sigmoids_from_decisions(&prep.y, d, &pairs))
-    {
-        Some(s) => s,
-        None => fit_sigmoids(x_all, &prep.y, &prep.group, &spec, grid.seed)?,
-    };
-    classifier.probability = Some(sigmoids);
-    let kept = TrainingWindows::from_rows(x_all, &prep.y, &sv_rows);
+    let metrics = score(&prep.y, &fitted.predictions, &prep.group, classes);
 
-    // 4. Leave-one-subject-out, on request.
+    // Leave-one-subject-out, on request.
     let subjects = data.subjects();
     let loso = if opts.loso {
         if subjects.len() < 2 {
@@ -192,10 +167,33 @@ pub fn train(
                 "needs at least two subjects in the data",
             ));
         }
-        Some(leave_one_subject_out(data, &prep, cfg, classes, &best)?)
+        let best = fitted.grid.as_ref().map(|g| g.best.clone());
+        Some(leave_one_subject_out(
+            data,
+            &prep,
+            classes,
+            |train| match &best {
+                Some(point) => {
+                    fit_classifier(&prep, &cfg.model, Some(train), classes, point, grid.eps)
+                }
+                None => {
+                    let x = prep.table.values.select(ndarray::Axis(0), train);
+                    let y: Vec<usize> = train.iter().map(|&w| prep.y[w]).collect();
+                    lda::fit_lda_classifier(
+                        x.view(),
+                        &y,
+                        prep.matrix_rows,
+                        &cfg.model,
+                        classes,
+                        cfg.classifier.shrinkage,
+                    )
+                }
+            },
+        )?)
     } else {
         None
     };
+    let classifier = fitted.classifier;
 
     let report = TrainReport {
         classes: data.classes.clone(),
@@ -216,26 +214,15 @@ pub fn train(
         trials: data.trials.len(),
         feature_dim: prep.table.values.ncols(),
         reduced_dim: classifier.preprocess.output_len(),
-        grid: GridReport {
-            preset: format!("{:?}", grid.preset).to_lowercase(),
-            points: search.points.len(),
-            folds: grid.folds,
-            seed: grid.seed,
-            seconds: search.seconds,
-            best: best.clone(),
-            unconverged: search.unconverged,
-            table: search.points,
-            stages: search.stages,
-            screening: search.screening,
-        },
+        grid: fitted.grid,
         cv: CvReport {
             folds: grid.eval_folds,
             metrics,
-            fold_accuracy: cv.points[0].fold_accuracy.clone(),
-            seconds: cv.seconds,
+            fold_accuracy: fitted.fold_accuracy,
+            seconds: fitted.cv_seconds,
         },
         loso,
-        support_vectors: classifier.svm.support_count(),
+        support_vectors: classifier.svm().map_or(0, |s| s.support_count()),
         seconds: t0.elapsed().as_secs_f64(),
     };
     let model = Model {
@@ -249,6 +236,7 @@ pub fn train(
         signal: cfg.signal.clone(),
         features: cfg.features.clone(),
         preprocess: cfg.model.clone(),
+        classifier_settings: cfg.classifier.clone(),
         solver: SolverSettings {
             eps: grid.eps,
             seed: grid.seed,
@@ -263,12 +251,112 @@ pub fn train(
             })
             .collect(),
         classifier,
-        training_windows: Some(kept),
+        training_windows: fitted.kept,
         report: Some(report),
         adaptation: None,
     };
     model.validate()?;
     Ok(model)
+}
+
+/// What fitting one kind of classifier gave training.
+struct Fitted {
+    classifier: Classifier,
+    /// Held-out prediction of every window.
+    predictions: Vec<usize>,
+    fold_accuracy: Vec<f64>,
+    cv_seconds: f64,
+    grid: Option<GridReport>,
+    kept: Option<TrainingWindows>,
+}
+
+/// The SVM: the search, cross-validated figures at its point, the final fit with its pair
+/// sigmoids, and the windows it keeps for refits.
+fn train_svm(
+    problem: &CvProblem<'_>,
+    prep: &Prepared,
+    cfg: &TrainSettings,
+    eval_folds: &Folds,
+    opts: &TrainOptions,
+) -> Result<Fitted> {
+    let grid = &cfg.grid;
+    let classes = problem.classes;
+    let (log2_c, log2_gamma) = grid.axes()?;
+
+    // 1. The search.
+    let folds = Folds::grouped_stratified(&prep.group, &prep.y, grid.folds, grid.seed)?;
+    let search = search(problem, &folds, grid, &log2_c, &log2_gamma, opts)?;
+    let best = select_best(&search.points)
+        .cloned()
+        .ok_or_else(|| Error::data("grid search", "no grid points"))?;
+
+    // 2. Cross-validated figures at the chosen point, with the evaluation folds.
+    let bar = &opts.progress;
+    bar.begin("cross-validation", grid.eval_folds as u64, "folds");
+    let cv = cross_validate(
+        problem,
+        eval_folds,
+        &[best.log2_c],
+        &[best.log2_gamma],
+        grid.eps,
+        opts.checkpoint.as_deref(),
+        &mut |d, _, _| bar.update(d as u64, || None),
+    )?;
+    bar.end();
+    let pred: Vec<usize> = cv.predictions[0].iter().map(|&p| p as usize).collect();
+
+    // 3. The final model on every window, its pair sigmoids, and the windows it keeps.
+    let x_all = prep.table.values.view();
+    let spec = FitSpec {
+        matrix_rows: prep.matrix_rows,
+        preprocess: &cfg.model,
+        classes,
+        svm: FitParams {
+            c: best.c,
+            gamma: best.gamma,
+            eps: grid.eps,
+        },
+    };
+    let (mut classifier, sv_rows) = fit_on(x_all, &prep.y, &spec)?;
+    // The pair sigmoids from the evaluation's held-out decision values (every window's from
+    // a model that did not see its trial, as libsvm's internal cross-validation does), or by
+    // their own 5-fold cross-validation where the evaluation came from a checkpoint without
+    // them.
+    let pairs: Vec<(usize, usize)> = classifier
+        .svm()
+        .map(|s| s.machines.iter().map(|m| (m.pos, m.neg)).collect())
+        .unwrap_or_default();
+    let sigmoids = match cv
+        .decisions
+        .as_deref()
+        .and_then(|d| fit::sigmoids_from_decisions(&prep.y, d, &pairs))
+    {
+        Some(s) => s,
+        None => fit_sigmoids(x_all, &prep.y, &prep.group, &spec, grid.seed)?,
+    };
+    if let BackEnd::Svm { probability, .. } = &mut classifier.back {
+        *probability = Some(sigmoids);
+    }
+    let kept = TrainingWindows::from_rows(x_all, &prep.y, &sv_rows);
+    Ok(Fitted {
+        classifier,
+        predictions: pred,
+        fold_accuracy: cv.points[0].fold_accuracy.clone(),
+        cv_seconds: cv.seconds,
+        grid: Some(GridReport {
+            preset: format!("{:?}", grid.preset).to_lowercase(),
+            points: search.points.len(),
+            folds: grid.folds,
+            seed: grid.seed,
+            seconds: search.seconds,
+            best,
+            unconverged: search.unconverged,
+            table: search.points,
+            stages: search.stages,
+            screening: search.screening,
+        }),
+        kept: Some(kept),
+    })
 }
 
 /// What the search stage of training found.
@@ -367,15 +455,14 @@ fn search(
 fn leave_one_subject_out(
     data: &Dataset,
     prep: &Prepared,
-    cfg: &TrainSettings,
     classes: usize,
-    point: &GridPoint,
+    fit: impl Fn(&[usize]) -> Result<Classifier>,
 ) -> Result<LosoReport> {
     let mut subjects = BTreeMap::new();
     for s in data.subjects() {
         let of = |w: &usize| data.trials[prep.table.windows[*w].trial_index].subject == s;
         let (test, train): (Vec<usize>, Vec<usize>) = (0..prep.y.len()).partition(of);
-        let clf = fit_classifier(prep, &cfg.model, Some(&train), classes, point, cfg.grid.eps)?;
+        let clf = fit(&train)?;
         let pred = clf
             .compile()
             .predict_rows(prep.table.values.select(ndarray::Axis(0), &test).view());

@@ -6,11 +6,11 @@ use crate::error::{Error, Result};
 use crate::features::{FeatureConfig, FeatureSet, FeatureTable};
 use crate::io::Dataset;
 use crate::model::pca::ReductionKind;
-use crate::model::PreprocessConfig;
+use crate::model::{ClassifierConfig, PreprocessConfig};
 use crate::signal::SignalConfig;
 
-/// The settings training reads: the configuration's `[signal]`, `[features]`, `[model]`
-/// and `[grid]` sections (a `&Config` converts into them).
+/// The settings training reads: the configuration's `[signal]`, `[features]`, `[model]`,
+/// `[classifier]` and `[grid]` sections (a `&Config` converts into them).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TrainSettings {
     /// Conditioning and windowing.
@@ -19,6 +19,8 @@ pub struct TrainSettings {
     pub features: FeatureConfig,
     /// Scaling and reduction.
     pub model: PreprocessConfig,
+    /// SVM or LDA.
+    pub classifier: ClassifierConfig,
     /// The search and cross-validation.
     pub grid: GridConfig,
 }
@@ -29,6 +31,7 @@ impl TrainSettings {
         self.signal.check()?;
         self.features.check()?;
         self.model.check()?;
+        self.classifier.check()?;
         self.grid.check()
     }
 }

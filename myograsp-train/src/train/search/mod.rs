@@ -21,7 +21,7 @@ use super::folds::Folds;
 use super::grid::select_best;
 use super::smo::{self, DenseKernel, Distances, SmoParams};
 use crate::error::{Error, Result};
-use crate::model::classifier::Classifier;
+use crate::model::classifier::{BackEnd, Classifier};
 use crate::model::report::GridPoint;
 use crate::model::svm::class_pairs;
 
@@ -344,8 +344,10 @@ pub fn cross_validate_prepared(
                 let (svm, sv_rows) = pool(s, z_rows, problem.classes, row.log2_c[ci].exp2(), gamma);
                 let mut clf = Classifier {
                     preprocess: pre.clone(),
-                    svm,
-                    probability: None,
+                    back: BackEnd::Svm {
+                        svm,
+                        probability: None,
+                    },
                 }
                 .compile();
                 let mut decisions = single.then(|| Vec::with_capacity(val.len()));
@@ -359,8 +361,9 @@ pub fn cross_validate_prepared(
                     Some(d) if d.isa() == clf.isa() => (0..val.len())
                         .map(|vi| {
                             let d = d.row(vi);
-                            let class = clf.predict_from_distances(|s| d[sv_rows[s]]);
-                            keep(class, clf.decisions())
+                            let svm = clf.svm().expect("the classifier was compiled from an SVM");
+                            let class = svm.predict_from_distances(|s| d[sv_rows[s]]);
+                            keep(class, svm.decisions())
                         })
                         .collect(),
                     _ => {
