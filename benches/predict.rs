@@ -1,5 +1,5 @@
-//! Predicting one window with a trained model: scaler → PCA → SVM on a feature vector, and
-//! the whole chain from a raw window (conditioning + features + classifier). The model is
+//! Predicting one window with a trained model: scaler → PCA → SVM on a feature vector, an
+//! LDA's fit and decision, and the whole chain from a raw window (conditioning + features + classifier). The model is
 //! trained here on UCI DB1 female_1 (C = 8, γ = 2^-5) when ../shared is present, else on
 //! simulated data. A model of the reference's size is benchmarked once per instruction set
 //! the CPU has.
@@ -9,11 +9,15 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use myograsp::config::Config;
+use myograsp::features::FeatureSet;
 use myograsp::io::Dataset;
 use myograsp::isa::Isa;
+use myograsp::model::pca::ReductionKind;
 use myograsp::model::svm::{PairMachine, SvmModel};
+use myograsp::model::ClassifierKind;
 use myograsp::model::{Adaptation, Decoder};
 use myograsp::rng::Rng;
+use myograsp::train::lda::fit_lda_classifier;
 use myograsp::train::{train, GridConfig, Prepared, TrainOptions};
 
 fn setup() -> (Dataset, Config, &'static str) {
@@ -51,6 +55,35 @@ fn bench(c: &mut Criterion) {
             })
         },
     );
+    // LDA on Hudgins' set (8 values for 2 channels): its fit on the whole table, and one
+    // decision's classifier.
+    let mut lda_cfg = cfg.clone();
+    lda_cfg.features.set = FeatureSet::Hudgins;
+    lda_cfg.model.reduction = ReductionKind::None;
+    lda_cfg.classifier.kind = ClassifierKind::Lda;
+    let lda_prep = Prepared::new(&data, &lda_cfg).expect("features");
+    let x = lda_prep.table.values.view();
+    let fit = || {
+        fit_lda_classifier(x, &lda_prep.y, 1, &lda_cfg.model, data.classes.len(), None)
+            .expect("LDA")
+    };
+    c.bench_function(
+        &format!("LDA fit ({source}, {} windows × {})", x.nrows(), x.ncols()),
+        |b| b.iter(|| black_box(fit())),
+    );
+    let mut lda = fit().compile();
+    let lda_row: Vec<f64> = x.row(100).to_vec();
+    let mut lda_buf = lda_row.clone();
+    c.bench_function(
+        &format!("predict scaler+LDA+posterior ({source}, dim {})", x.ncols()),
+        |b| {
+            b.iter(|| {
+                lda_buf.copy_from_slice(&lda_row);
+                black_box(lda.decide(black_box(&mut lda_buf)))
+            })
+        },
+    );
+
     let mut decoder = Decoder::plan_default(&model, Adaptation::None).expect("decoder");
     let trial = &data.trials[3];
     let raw = trial

@@ -249,3 +249,38 @@ fn myo_armband_training0_to_test0_labelled() {
     assert!(none > 0.9, "none {none}");
     assert!(lab > 0.96, "labelled:1 {lab}");
 }
+
+/// docs/configs/armband-lda.toml on the wearer it helps least without adaptation: each
+/// level's figure on Test0 (measured 2026-12-22: none 94.3 %, unsupervised 96.3 %,
+/// labelled:1 99.5 %) less a margin, and the whole model file under 16 KB.
+#[test]
+fn myo_armband_lda_adapts_on_a_hard_wearer() {
+    if !common::real_data(MYO) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.json");
+    myograsp(&[
+        "train",
+        "--data",
+        &format!("{MYO}/Male13/training0.csv"),
+        "--config",
+        "docs/configs/armband-lda.toml",
+        "--out",
+        s(&model),
+    ]);
+    let size = std::fs::metadata(&model).unwrap().len();
+    assert!(size < 16_384, "{size} bytes");
+    let r = dir.path().join("r.json");
+    let test0 = format!("{MYO}/Male13/Test0.csv");
+    let acc = |adapt: &str| {
+        eval(&model, &test0, adapt, &r)["accuracy_window"]
+            .as_f64()
+            .unwrap()
+    };
+    let (none, unsupervised, labelled) = (acc("none"), acc("unsupervised"), acc("labelled:1"));
+    eprintln!("Male13 Test0, LDA: none {none}, unsupervised {unsupervised}, labelled:1 {labelled}");
+    assert!(none > 0.93, "none {none}");
+    assert!(unsupervised > none + 0.01, "unsupervised {unsupervised}");
+    assert!(labelled > 0.98, "labelled:1 {labelled}");
+}

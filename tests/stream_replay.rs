@@ -147,6 +147,18 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
     let adapted = replay_equals_eval(Config::default(), "unsupervised");
     let moved = raw.iter().filter(|(k, v)| adapted[*k] != **v).count();
     assert!(moved > 0, "adaptation changed no window's confidence");
+    // An LDA on log-MAV, whose class means also learn (EM) from every window in order.
+    let mut lda = Config::default();
+    lda.features.set = myograsp::features::FeatureSet::LogMav;
+    lda.model.reduction = myograsp::model::pca::ReductionKind::None;
+    lda.classifier.kind = myograsp::model::ClassifierKind::Lda;
+    let lda_raw = replay_equals_eval(lda.clone(), "none");
+    let lda_adapted = replay_equals_eval(lda, "unsupervised");
+    let moved = lda_raw
+        .iter()
+        .filter(|(k, v)| lda_adapted[*k] != **v)
+        .count();
+    assert!(moved > 0, "LDA adaptation changed no window's confidence");
 }
 
 #[test]

@@ -13,8 +13,10 @@ use crate::error::{Error, Result};
 use crate::prelude::*;
 
 /// Prior weight of the stored class means in unsupervised adaptation, in windows per class:
-/// a class's mean moves toward the session's as its posterior mass passes this.
-pub const EM_PRIOR_WINDOWS: f64 = 200.0;
+/// a class's mean moves toward the session's as its posterior mass passes this. Chosen by
+/// measurement (docs/cross-session.md): of 50, 100, 200 and 1 000 windows, 100 was best on
+/// unibo-inail and within 0.1 point of the best on myo-armband.
+pub const EM_PRIOR_WINDOWS: f64 = 100.0;
 /// The posterior a decision needs for its class to learn from the window.
 pub const EM_MIN_POSTERIOR: f64 = 0.5;
 /// The most posterior mass a class mean counts, in windows: older windows fade.
@@ -39,10 +41,30 @@ pub struct LdaModel {
     /// Unsupervised adaptation's prior weight of the stored means, windows per class.
     #[serde(default = "default_em_prior")]
     pub em_prior_windows: f64,
+    /// A labelled refit's weight of the session's class means (the stored ones weigh the
+    /// rest).
+    #[serde(default = "default_mean_weight")]
+    pub labelled_mean_weight: f64,
+    /// A labelled refit's weight of the session's covariance.
+    #[serde(default = "default_covariance_weight")]
+    pub labelled_covariance_weight: f64,
 }
+
+/// The default of [`LdaModel::labelled_mean_weight`].
+pub const LABELLED_MEAN_WEIGHT: f64 = 0.8;
+/// The default of [`LdaModel::labelled_covariance_weight`].
+pub const LABELLED_COVARIANCE_WEIGHT: f64 = 0.3;
 
 fn default_em_prior() -> f64 {
     EM_PRIOR_WINDOWS
+}
+
+fn default_mean_weight() -> f64 {
+    LABELLED_MEAN_WEIGHT
+}
+
+fn default_covariance_weight() -> f64 {
+    LABELLED_COVARIANCE_WEIGHT
 }
 
 impl LdaModel {
@@ -85,6 +107,17 @@ impl LdaModel {
                 "em_prior_windows {} is below 1",
                 self.em_prior_windows
             ));
+        }
+        for (name, w) in [
+            ("labelled_mean_weight", self.labelled_mean_weight),
+            (
+                "labelled_covariance_weight",
+                self.labelled_covariance_weight,
+            ),
+        ] {
+            if !(0.0..=1.0).contains(&w) {
+                return bad(format!("{name} {w} is outside 0..=1"));
+            }
         }
         for i in 0..d {
             for j in 0..i {
@@ -294,6 +327,8 @@ mod tests {
             priors: vec![0.5, 0.25, 0.25],
             shrinkage: vec![0.1; 3],
             em_prior_windows: 10.0,
+            labelled_mean_weight: LABELLED_MEAN_WEIGHT,
+            labelled_covariance_weight: LABELLED_COVARIANCE_WEIGHT,
         }
     }
 

@@ -13,7 +13,9 @@ use super::folds::Folds;
 use super::prepared::Prepared;
 use crate::error::{Error, Result};
 use crate::model::classifier::{BackEnd, Classifier};
-use crate::model::lda::{LdaModel, EM_PRIOR_WINDOWS};
+use crate::model::lda::{
+    LdaModel, EM_PRIOR_WINDOWS, LABELLED_COVARIANCE_WEIGHT, LABELLED_MEAN_WEIGHT,
+};
 use crate::model::preprocess::{PreprocessConfig, Preprocessor};
 
 /// Class means (classes × d), counts and each class's centred rows of `z`.
@@ -160,6 +162,8 @@ pub fn fit_lda(
         priors,
         shrinkage: shrinkages,
         em_prior_windows: EM_PRIOR_WINDOWS,
+        labelled_mean_weight: LABELLED_MEAN_WEIGHT,
+        labelled_covariance_weight: LABELLED_COVARIANCE_WEIGHT,
     };
     model.validate().map_err(|e| {
         Error::data(
@@ -234,18 +238,12 @@ pub fn cross_validate_lda(
     Ok((predictions, fold_accuracy, t0.elapsed().as_secs_f64()))
 }
 
-/// Weight of the session's class means in a labelled LDA refit (Vidovic et al. 2016 mix the
-/// stored and the new means and covariance; the session's few repetitions describe today's
-/// means well and the covariance less so).
-pub const ADAPT_MEAN_WEIGHT: f64 = 0.8;
-/// Weight of the session's covariance in a labelled LDA refit.
-pub const ADAPT_COVARIANCE_WEIGHT: f64 = 0.3;
-
-/// A labelled LDA refit: the stored front end kept, each class mean the mix
-/// (1 − λ) μ_stored + λ μ_session of the classes the session labels (λ =
-/// [`ADAPT_MEAN_WEIGHT`]; a class it does not label keeps its mean), the covariance
-/// (1 − β) Σ_stored + β Σ_session (β = [`ADAPT_COVARIANCE_WEIGHT`], the session's pooled as
-/// in training; kept when a labelled class has a single window).
+/// A labelled LDA refit (after Vidovic et al. 2016): the stored front end kept, each class
+/// mean the mix (1 − λ) μ_stored + λ μ_session of the classes the session labels (λ the
+/// model's `labelled_mean_weight`; a class it does not label keeps its mean), the
+/// covariance (1 − β) Σ_stored + β Σ_session (β its `labelled_covariance_weight`, the
+/// session's pooled as in training; kept when a labelled class has a single window). The
+/// session's few repetitions describe today's means well and its covariance less so.
 pub fn adapt_lda(
     stored: &Classifier,
     x: ArrayView2<'_, f64>,
@@ -261,6 +259,7 @@ pub fn adapt_lda(
     let z = stored.preprocess.transform(x);
     let (k, d) = (old.classes, old.dim);
     let mut model = old.clone();
+    let (lambda, beta) = (old.labelled_mean_weight, old.labelled_covariance_weight);
     let labelled: Vec<usize> = (0..k).filter(|c| y.contains(c)).collect();
     // The session's classes, renumbered so every one has windows.
     let local: Vec<usize> = y
@@ -271,13 +270,13 @@ pub fn adapt_lda(
     for (i, &c) in labelled.iter().enumerate() {
         for j in 0..d {
             let m = &mut model.means[c * d + j];
-            *m = (1.0 - ADAPT_MEAN_WEIGHT) * *m + ADAPT_MEAN_WEIGHT * means[[i, j]];
+            *m = (1.0 - lambda) * *m + lambda * means[[i, j]];
         }
     }
     if labelled.len() >= 2 && counts.iter().all(|&n| n >= 2) {
         let session = fit_lda(z.view(), &local, labelled.len(), shrinkage)?;
         for (m, s) in model.covariance.iter_mut().zip(&session.covariance) {
-            *m = (1.0 - ADAPT_COVARIANCE_WEIGHT) * *m + ADAPT_COVARIANCE_WEIGHT * s;
+            *m = (1.0 - beta) * *m + beta * s;
         }
     }
     model.validate()?;
