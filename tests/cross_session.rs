@@ -222,22 +222,28 @@ fn two_days_train_one_model_of_one_wearer() {
     assert!(out.contains("in-sample"), "{out}");
 }
 
+/// A myo-armband wearer's model from `training0.csv` with `config`, in `dir`.
+fn myo_model(dir: &Path, wearer: &str, config: &str) -> PathBuf {
+    let model = dir.join("m.json");
+    myograsp(&[
+        "train",
+        "--data",
+        &format!("{MYO}/{wearer}/training0.csv"),
+        "--config",
+        config,
+        "--out",
+        s(&model),
+    ]);
+    model
+}
+
 #[test]
 fn myo_armband_training0_to_test0_labelled() {
     if !common::real_data(MYO) {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let model = dir.path().join("m.json");
-    myograsp(&[
-        "train",
-        "--data",
-        &format!("{MYO}/Male2/training0.csv"),
-        "--config",
-        "docs/configs/recommended.toml",
-        "--out",
-        s(&model),
-    ]);
+    let model = myo_model(dir.path(), "Male2", "docs/configs/recommended.toml");
     let r = dir.path().join("r.json");
     let test0 = format!("{MYO}/Male2/Test0.csv");
     let none = eval(&model, &test0, "none", &r)["accuracy_window"]
@@ -259,16 +265,7 @@ fn myo_armband_lda_adapts_on_a_hard_wearer() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let model = dir.path().join("m.json");
-    myograsp(&[
-        "train",
-        "--data",
-        &format!("{MYO}/Male13/training0.csv"),
-        "--config",
-        "docs/configs/armband-lda.toml",
-        "--out",
-        s(&model),
-    ]);
+    let model = myo_model(dir.path(), "Male13", "docs/configs/armband-lda.toml");
     let size = std::fs::metadata(&model).unwrap().len();
     assert!(size < 16_384, "{size} bytes");
     let r = dir.path().join("r.json");
