@@ -83,7 +83,7 @@ fn main() {
         let Some(path) = env::var_os(var) else {
             panic!(
                 "{var} is not set: the firmware embeds a decoder spec and samples written by \
-                 the host; `cargo test --profile checked --workspace --lib --bins --tests` \
+                 the host; `cargo test --profile checked --workspace --all-targets` \
                  (tests/embedded.rs) writes both and builds this crate"
             );
         };
