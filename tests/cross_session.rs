@@ -281,3 +281,47 @@ fn myo_armband_lda_adapts_on_a_hard_wearer() {
     assert!(unsupervised > none + 0.01, "unsupervised {unsupervised}");
     assert!(labelled > 0.98, "labelled:1 {labelled}");
 }
+
+/// Two training days of user 4, each mapped onto their pooled statistics (`per_session` in
+/// docs/configs/envelope-lda.toml), against the same configuration without: day 3 without
+/// adaptation, measured 2026-12-22 at 87.2 % against 79.8 %.
+#[test]
+fn per_session_mapping_of_two_training_days_helps_a_later_day() {
+    if !common::real_data(UNIBO) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = std::fs::read_to_string("docs/configs/envelope-lda.toml").unwrap();
+    assert!(shipped.contains("per_session = true"), "{shipped}");
+    let without = dir.path().join("without.toml");
+    std::fs::write(
+        &without,
+        shipped.replace("per_session = true", "per_session = false"),
+    )
+    .unwrap();
+    let accuracy = |config: &str, name: &str| {
+        let model = dir.path().join(name);
+        myograsp(&[
+            "train",
+            "--data",
+            &unibo(1),
+            "--data",
+            &unibo(2),
+            "--config",
+            config,
+            "--out",
+            s(&model),
+        ]);
+        let r = dir.path().join("r.json");
+        eval(&model, &unibo(3), "none", &r)["accuracy_window"]
+            .as_f64()
+            .unwrap()
+    };
+    let mapped = accuracy("docs/configs/envelope-lda.toml", "mapped.json");
+    let pooled = accuracy(s(&without), "pooled.json");
+    eprintln!("user 4, days 1-2 -> day 3: per session {mapped}, pooled {pooled}");
+    assert!(
+        mapped > 0.85 && mapped > pooled + 0.04,
+        "{mapped} vs {pooled}"
+    );
+}

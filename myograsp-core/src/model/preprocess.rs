@@ -17,6 +17,11 @@ pub struct PreprocessConfig {
     pub components: usize,
     /// For `feature` PCA: keep the fewest components explaining this share instead.
     pub explained_variance: Option<f64>,
+    /// Training on several sessions (recording files): map each session's raw features
+    /// onto the pooled statistics of all of them, (x − μₛ)/σₛ · σ + μ, before the scaler,
+    /// so the classifier learns the classes and not the sessions' offsets and gains (a new
+    /// session is mapped the same way, causally, by `--adapt unsupervised`).
+    pub per_session: bool,
 }
 
 impl Default for PreprocessConfig {
@@ -25,6 +30,7 @@ impl Default for PreprocessConfig {
             reduction: ReductionKind::Wavelet,
             components: 3,
             explained_variance: None,
+            per_session: false,
         }
     }
 }

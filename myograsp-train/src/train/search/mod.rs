@@ -579,7 +579,7 @@ mod tests {
         fx.pre = PreprocessConfig {
             reduction: ReductionKind::Feature,
             components: 4,
-            explained_variance: None,
+            ..PreprocessConfig::default()
         };
         let problem = fx.problem();
         let folds = fx.folds(4, 1);
