@@ -70,6 +70,13 @@ fn eval(model: &Path, data: &str, adapt: &str, out: &Path) -> serde_json::Value 
     report(out)
 }
 
+/// The window accuracy that [`eval`] reports.
+fn accuracy(model: &Path, data: &str, adapt: &str, out: &Path) -> f64 {
+    eval(model, data, adapt, out)["accuracy_window"]
+        .as_f64()
+        .unwrap()
+}
+
 #[test]
 fn unibo_day1_to_day2_with_each_adaptation() {
     if !common::real_data(UNIBO) {
@@ -151,12 +158,8 @@ fn adapt_writes_a_model_that_eval_and_stream_use() {
     );
     // The adapted model decides the rest of day 3 far better than the stored one.
     let r = dir.path().join("r.json");
-    let before = eval(&model, &unibo(3), "none", &r)["accuracy_window"]
-        .as_f64()
-        .unwrap();
-    let after = eval(&adapted, &unibo(3), "none", &r)["accuracy_window"]
-        .as_f64()
-        .unwrap();
+    let before = accuracy(&model, &unibo(3), "none", &r);
+    let after = accuracy(&adapted, &unibo(3), "none", &r);
     assert!(after > before + 0.05, "{before} → {after}");
     // It streams, with its confidence in every decision record.
     let decisions = dir.path().join("d.jsonl");
@@ -246,12 +249,8 @@ fn myo_armband_training0_to_test0_labelled() {
     let model = myo_model(dir.path(), "Male2", "docs/configs/recommended.toml");
     let r = dir.path().join("r.json");
     let test0 = format!("{MYO}/Male2/Test0.csv");
-    let none = eval(&model, &test0, "none", &r)["accuracy_window"]
-        .as_f64()
-        .unwrap();
-    let lab = eval(&model, &test0, "labelled:1", &r)["accuracy_window"]
-        .as_f64()
-        .unwrap();
+    let none = accuracy(&model, &test0, "none", &r);
+    let lab = accuracy(&model, &test0, "labelled:1", &r);
     assert!(none > 0.9, "none {none}");
     assert!(lab > 0.96, "labelled:1 {lab}");
 }
@@ -270,11 +269,7 @@ fn myo_armband_lda_adapts_on_a_hard_wearer() {
     assert!(size < 16_384, "{size} bytes");
     let r = dir.path().join("r.json");
     let test0 = format!("{MYO}/Male13/Test0.csv");
-    let acc = |adapt: &str| {
-        eval(&model, &test0, adapt, &r)["accuracy_window"]
-            .as_f64()
-            .unwrap()
-    };
+    let acc = |adapt: &str| accuracy(&model, &test0, adapt, &r);
     let (none, unsupervised, labelled) = (acc("none"), acc("unsupervised"), acc("labelled:1"));
     eprintln!("Male13 Test0, LDA: none {none}, unsupervised {unsupervised}, labelled:1 {labelled}");
     assert!(none > 0.93, "none {none}");
@@ -299,7 +294,7 @@ fn per_session_mapping_of_two_training_days_helps_a_later_day() {
         shipped.replace("per_session = true", "per_session = false"),
     )
     .unwrap();
-    let accuracy = |config: &str, name: &str| {
+    let day3 = |config: &str, name: &str| {
         let model = dir.path().join(name);
         myograsp(&[
             "train",
@@ -313,12 +308,10 @@ fn per_session_mapping_of_two_training_days_helps_a_later_day() {
             s(&model),
         ]);
         let r = dir.path().join("r.json");
-        eval(&model, &unibo(3), "none", &r)["accuracy_window"]
-            .as_f64()
-            .unwrap()
+        accuracy(&model, &unibo(3), "none", &r)
     };
-    let mapped = accuracy("docs/configs/envelope-lda.toml", "mapped.json");
-    let pooled = accuracy(s(&without), "pooled.json");
+    let mapped = day3("docs/configs/envelope-lda.toml", "mapped.json");
+    let pooled = day3(s(&without), "pooled.json");
     eprintln!("user 4, days 1-2 -> day 3: per session {mapped}, pooled {pooled}");
     assert!(
         mapped > 0.85 && mapped > pooled + 0.04,
