@@ -74,6 +74,9 @@ fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("OUT_DIR"));
     fs::write(out.join("memory.x"), include_bytes!("memory.x")).expect("memory.x");
     println!("cargo:rustc-link-search={}", out.display());
+    // cortex-m-rt's linker script, here rather than in .cargo/config.toml's rustflags, which
+    // a RUSTFLAGS variable (CI's `-D warnings`) would replace.
+    println!("cargo:rustc-link-arg=-Tlink.x");
     println!("cargo:rerun-if-changed=memory.x");
     for (var, name) in [
         ("MYOGRASP_SPEC", "spec.cbor"),

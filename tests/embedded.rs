@@ -85,10 +85,6 @@ fn run_firmware(
         .current_dir(&embedded)
         .env("MYOGRASP_SPEC", &spec_path)
         .env("MYOGRASP_SAMPLES", &samples_path)
-        // The firmware's flags are its own (`embedded/.cargo/config.toml`: the linker
-        // script), which RUSTFLAGS would replace; CI lints it on its own.
-        .env_remove("RUSTFLAGS")
-        .env_remove("RUSTC_WORKSPACE_WRAPPER")
         .status()
         .expect("cargo build of embedded/");
     assert!(build.success(), "the firmware builds");
