@@ -124,6 +124,5 @@ fn lda_on_a_uci_subject_meets_its_floor_and_round_trips() {
 }
 
 /// female_1's 10-fold grouped CV with LDA on the paper's features: 56.2 % measured
-/// 2026-12-22 (the SVM reaches 92.5 %: these features are not linearly separable), less a
-/// margin.
+/// 2026-12-22 (the SVM with the default search: 59.7 %), less a margin.
 const LDA_FLOOR: f64 = 0.53;
