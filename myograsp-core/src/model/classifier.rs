@@ -4,6 +4,7 @@
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
+pub use super::back_end::{BackEnd, ClassifierKind};
 use super::lda::{CompiledLda, LdaModel};
 use super::preprocess::Preprocessor;
 use super::probability::{Coupling, PairSigmoids};
@@ -13,21 +14,6 @@ use crate::error::{Error, Result};
 use crate::isa::Isa;
 use crate::math::Precision;
 use crate::prelude::*;
-
-/// What decides after the front end.
-#[derive(Clone, Debug, PartialEq)]
-pub enum BackEnd {
-    /// The paper's one-vs-one RBF SVM.
-    Svm {
-        /// The machines and their support vectors.
-        svm: SvmModel,
-        /// Platt sigmoids of the class pairs, for calibrated confidences (absent in models
-        /// trained before they existed: their confidence is the vote share).
-        probability: Option<PairSigmoids>,
-    },
-    /// Linear discriminant analysis with a pooled, shrunk covariance.
-    Lda(LdaModel),
-}
 
 /// Scaler → reduction → SVM or LDA. In the model file the back end is the `svm` field
 /// (with `probability`) or the `lda` field.
@@ -115,11 +101,11 @@ impl Classifier {
         }
     }
 
-    /// The back end's name, as configured (`svm`, `lda`).
-    pub fn kind(&self) -> &'static str {
+    /// The back end's kind.
+    pub fn kind(&self) -> ClassifierKind {
         match &self.back {
-            BackEnd::Svm { .. } => "svm",
-            BackEnd::Lda(_) => "lda",
+            BackEnd::Svm { .. } => ClassifierKind::Svm,
+            BackEnd::Lda(_) => ClassifierKind::Lda,
         }
     }
 
@@ -156,7 +142,7 @@ impl Classifier {
                 "model classifier",
                 format!(
                     "the {} has {} classes, the model names {classes}",
-                    self.kind().to_uppercase(),
+                    self.kind().as_str().to_uppercase(),
                     self.classes()
                 ),
             ));
@@ -204,7 +190,7 @@ impl Classifier {
             return bad(format!(
                 "reduction gives {} values, the {} takes {}",
                 p.reduction.output_len(),
-                self.kind().to_uppercase(),
+                self.kind().as_str().to_uppercase(),
                 self.back_dim()
             ));
         }

@@ -7,6 +7,7 @@
 
 pub mod adapt;
 pub mod aligned;
+pub mod back_end;
 pub mod classifier;
 pub mod decision;
 pub mod in_place;

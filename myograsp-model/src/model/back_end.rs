@@ -5,26 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// The classifier kind.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ClassifierKind {
-    /// One-vs-one RBF SVM, (C, γ) by grid search (the paper's).
-    #[default]
-    Svm,
-    /// Linear discriminant analysis: no grid, fitted in closed form.
-    Lda,
-}
-
-impl ClassifierKind {
-    /// The name in configurations and reports.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ClassifierKind::Svm => "svm",
-            ClassifierKind::Lda => "lda",
-        }
-    }
-}
+pub use myograsp_core::model::classifier::ClassifierKind;
 
 /// Classifier settings (TOML `[classifier]`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

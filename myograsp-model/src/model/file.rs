@@ -263,12 +263,12 @@ impl Model {
         self.features.check()?;
         self.preprocess.check()?;
         self.classifier_settings.check()?;
-        if self.classifier_settings.kind.as_str() != self.classifier.kind() {
+        if self.classifier_settings.kind != self.classifier.kind() {
             return Err(Error::data(
                 "model",
                 format!(
                     "the classifier is an {} and its settings say {}",
-                    self.classifier.kind(),
+                    self.classifier.kind().as_str(),
                     self.classifier_settings.kind.as_str()
                 ),
             ));

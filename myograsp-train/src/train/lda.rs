@@ -192,6 +192,25 @@ pub fn fit_lda_classifier(
     })
 }
 
+/// The front end and an LDA fitted on the windows `rows` of `prep`.
+pub fn fit_lda_on_rows(
+    prep: &Prepared,
+    rows: &[usize],
+    preprocess: &PreprocessConfig,
+    classes: usize,
+    shrinkage: Option<f64>,
+) -> Result<Classifier> {
+    let y: Vec<usize> = rows.iter().map(|&w| prep.y[w]).collect();
+    fit_lda_classifier(
+        prep.table.values.select(Axis(0), rows).view(),
+        &y,
+        prep.matrix_rows,
+        preprocess,
+        classes,
+        shrinkage,
+    )
+}
+
 /// Held-out predictions of an LDA cross-validated on `folds`: every window predicted by a
 /// front end and LDA fitted without its fold. Returns the predictions (window order), each
 /// fold's window accuracy and the wall time.
@@ -208,16 +227,10 @@ pub fn cross_validate_lda(
         .into_par_iter()
         .map(|f| {
             let (train, val) = folds.split(f);
-            let y: Vec<usize> = train.iter().map(|&w| prep.y[w]).collect();
-            let clf = fit_lda_classifier(
-                x.select(Axis(0), &train).view(),
-                &y,
-                prep.matrix_rows,
-                preprocess,
-                classes,
-                shrinkage,
-            )
-            .map_err(|e| Error::data(format!("cross-validation fold {}", f + 1), e.to_string()))?;
+            let clf =
+                fit_lda_on_rows(prep, &train, preprocess, classes, shrinkage).map_err(|e| {
+                    Error::data(format!("cross-validation fold {}", f + 1), e.to_string())
+                })?;
             let pred = clf.compile().predict_rows(x.select(Axis(0), &val).view());
             Ok((val, pred))
         })

@@ -176,18 +176,13 @@ pub fn train(
                 Some(point) => {
                     fit_classifier(&prep, &cfg.model, Some(train), classes, point, grid.eps)
                 }
-                None => {
-                    let x = prep.table.values.select(ndarray::Axis(0), train);
-                    let y: Vec<usize> = train.iter().map(|&w| prep.y[w]).collect();
-                    lda::fit_lda_classifier(
-                        x.view(),
-                        &y,
-                        prep.matrix_rows,
-                        &cfg.model,
-                        classes,
-                        cfg.classifier.shrinkage,
-                    )
-                }
+                None => lda::fit_lda_on_rows(
+                    &prep,
+                    train,
+                    &cfg.model,
+                    classes,
+                    cfg.classifier.shrinkage,
+                ),
             },
         )?)
     } else {
