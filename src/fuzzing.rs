@@ -89,7 +89,7 @@ pub fn edf(bytes: &[u8]) {
     if std::fs::write(&path, bytes).is_err() {
         return;
     }
-    if let Ok(d) = crate::io::edf::load(&path, None) {
+    if let Ok(d) = crate::io::edf::load(&path, None, &crate::io::IoConfig::default()) {
         for t in &d.trials {
             assert_eq!(t.samples.ncols(), d.channels, "a trial of the wrong width");
             assert!(t.samples.nrows() > 0, "an empty trial");

@@ -26,6 +26,7 @@ mod fuzz_corpus;
 mod hand_link;
 mod hand_safety;
 mod hostile_inputs;
+mod io_selection;
 mod lda;
 mod libemg_golden;
 mod libemg_listeners;

@@ -276,6 +276,8 @@ pub fn simulate(cfg: &SimConfig) -> Result<Dataset> {
         trials,
         rest_label: None,
         filtered: None,
+        channel_labels: crate::io::numbered_channels(cfg.channels),
+        channel_units: vec![String::new(); cfg.channels],
     })
 }
 

@@ -3,11 +3,13 @@
 //! `stimulus`, `rerepetition` else `repetition`) and of the UniBo-INAIL dataset (`emg`,
 //! `relabel`, `gestureCounter`). A trial is a maximal run of one label and repetition.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
+use super::channels::ChannelRef;
 use super::dataset::{check_finite, Dataset, Trial};
 use super::mat::MatArray;
 use crate::error::{Error, Result};
@@ -27,6 +29,15 @@ pub struct IoConfig {
     /// The label of the rest class, for the active error rate and the labelled-adaptation
     /// schedule (default: `0` for NinaPro files, `1` for UniBo-INAIL files, else `rest`).
     pub rest_label: Option<String>,
+    /// The channels to read, by label or 1-based index, in this order (default: every
+    /// signal; EDF/BDF: every signal but annotations and a `Status` trigger channel).
+    pub channels: Option<Vec<ChannelRef>>,
+    /// Names for numbered classes (`{ 1 = "rest", 2 = "power" }`): a label equal to a key
+    /// (a continuous MAT class, a BDF trigger code) reads as its name.
+    pub class_names: Option<BTreeMap<String, String>>,
+    /// The bits of a BDF `Status` channel that carry trigger codes (default `0xFFFF`, the
+    /// 16 trigger inputs; Biosemi's upper 8 bits are system status).
+    pub trigger_mask: Option<u32>,
 }
 
 /// A detected continuous layout: which variables hold what.
@@ -234,14 +245,19 @@ pub fn load(
         });
         start = end;
     }
+    // Numbered classes in numeric order (1 2 3 …), not in order of first appearance.
+    let mut classes = index.into_names();
+    classes.sort_by_key(|c| c.parse::<i64>().unwrap_or(i64::MAX));
     Ok((
         Dataset {
             fs,
             channels,
-            classes: index.into_names(),
+            classes,
             trials,
             rest_label: None,
             filtered: None,
+            channel_labels: super::dataset::numbered_channels(channels),
+            channel_units: vec![String::new(); channels],
         },
         layout.rest,
     ))

@@ -330,6 +330,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
             .to_string()
     });
     let channels = reader.channel_names().len();
+    let channel_labels = reader.channel_names().to_vec();
     let mut trials: Vec<Trial> = Vec::new();
     let mut labels = super::labels::LabelIndex::new();
     let mut seen: HashSet<(String, u64)> = HashSet::new();
@@ -390,6 +391,8 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
         trials,
         rest_label: None,
         filtered: None,
+        channel_labels: channel_labels.clone(),
+        channel_units: vec![String::new(); channels],
     })
 }
 

@@ -46,6 +46,15 @@ pub struct Dataset {
     /// The filters the trials went through (a description made by `signal::filter::apply`),
     /// `None` while they are as recorded.
     pub filtered: Option<String>,
+    /// Each channel's label as the file gives it (`EMG1`; `ch1`… where the file names none).
+    pub channel_labels: Vec<String>,
+    /// Each channel's physical unit as the file gives it (`uV`; empty where it gives none).
+    pub channel_units: Vec<String>,
+}
+
+/// Labels `ch1` … `ch<n>`, for files that name no channels.
+pub fn numbered_channels(n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("ch{i}")).collect()
 }
 
 impl Dataset {
@@ -83,6 +92,38 @@ impl Dataset {
         })
     }
 
+    /// Keeps only the channels at `keep` (0-based, in that order; each within range).
+    pub fn select_channels(&mut self, keep: &[usize]) {
+        for t in &mut self.trials {
+            t.samples = t.samples.select(ndarray::Axis(1), keep);
+        }
+        let pick = |v: &[String]| {
+            keep.iter()
+                .map(|&i| v.get(i).cloned().unwrap_or_default())
+                .collect()
+        };
+        self.channel_labels = pick(&self.channel_labels);
+        self.channel_units = pick(&self.channel_units);
+        self.channels = keep.len();
+    }
+
+    /// Renames each label found among `names`' keys to its value (trials, classes and the
+    /// rest label); two labels renamed to one name become one class.
+    pub fn rename_classes(&mut self, names: &std::collections::BTreeMap<String, String>) {
+        let rename = |l: &mut String| {
+            if let Some(n) = names.get(l.as_str()) {
+                l.clone_from(n);
+            }
+        };
+        self.trials.iter_mut().for_each(|t| rename(&mut t.label));
+        self.classes.iter_mut().for_each(rename);
+        let mut seen = std::collections::HashSet::new();
+        self.classes.retain(|c| seen.insert(c.clone()));
+        if let Some(r) = self.rest_label.as_mut() {
+            rename(r);
+        }
+    }
+
     fn clone_meta(&self) -> Dataset {
         Dataset {
             fs: self.fs,
@@ -91,6 +132,8 @@ impl Dataset {
             trials: Vec::new(),
             rest_label: self.rest_label.clone(),
             filtered: self.filtered.clone(),
+            channel_labels: self.channel_labels.clone(),
+            channel_units: self.channel_units.clone(),
         }
     }
 }

@@ -2,6 +2,7 @@
 //! in MATLAB v5 files, and myograsp's CSV format, all read into one [`Dataset`] of labelled
 //! [`Trial`]s.
 
+pub mod channels;
 pub mod continuous;
 pub mod csv_recording;
 mod dataset;
@@ -16,9 +17,10 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 
+pub use channels::ChannelRef;
 pub use continuous::IoConfig;
 pub use csv_recording::{write_recording, CsvRecordingReader, CsvSample, RecordingWriter};
-pub use dataset::{sample_in_range, Dataset, Trial, MAX_SAMPLE_MAGNITUDE};
+pub use dataset::{numbered_channels, sample_in_range, Dataset, Trial, MAX_SAMPLE_MAGNITUDE};
 
 impl Dataset {
     /// Loads a `.mat` file (UCI layout), a `.csv` recording, an EDF+/BDF+ file (`.edf`,
@@ -46,7 +48,7 @@ impl Dataset {
         let loaded: Vec<Result<(Dataset, Option<&'static str>)>> = files
             .par_iter()
             .map(|file| -> Result<(Dataset, Option<&'static str>)> {
-                Ok(match extension(file).as_deref() {
+                let (mut d, rest) = match extension(file).as_deref() {
                     Some("mat") => {
                         let (arrays, _skipped) = mat::read_mat(file)?;
                         let fs = fs.unwrap_or(uci::DEFAULT_FS);
@@ -58,7 +60,9 @@ impl Dataset {
                         }
                     }
                     Some("csv") => (csv_recording::load(file, fs)?, None),
-                    Some("edf") | Some("bdf") => (edf::load(file, fs)?, None),
+                    // EDF/BDF choose their channels from the header, before the rates are
+                    // compared.
+                    Some("edf") | Some("bdf") => (edf::load(file, fs, io)?, None),
                     _ => {
                         return Err(Error::format(
                             file,
@@ -66,7 +70,16 @@ impl Dataset {
                             "unknown recording layout: expected a .mat (UCI layout), .csv, .edf or .bdf file",
                         ))
                     }
-                })
+                };
+                let edf = matches!(extension(file).as_deref(), Some("edf") | Some("bdf"));
+                if let (Some(chosen), false) = (&io.channels, edf) {
+                    let keep = channels::resolve(chosen, &d.channel_labels, file)?;
+                    d.select_channels(&keep);
+                }
+                if let Some(names) = &io.class_names {
+                    d.rename_classes(names);
+                }
+                Ok((d, rest))
             })
             .collect();
         let mut parts = Vec::with_capacity(files.len());
@@ -79,10 +92,14 @@ impl Dataset {
             parts.push((file.clone(), part));
         }
         let mut all = Self::merge(parts)?;
+        let named = |label: String| match &io.class_names {
+            Some(names) => names.get(&label).cloned().unwrap_or(label),
+            None => label,
+        };
         all.rest_label = io
             .rest_label
             .clone()
-            .or_else(|| layout_rest.map(str::to_string))
+            .or_else(|| layout_rest.map(|r| named(r.to_string())))
             .or_else(|| all.classes.iter().find(|c| *c == "rest").cloned());
         Ok(all)
     }

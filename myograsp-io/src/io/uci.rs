@@ -147,5 +147,7 @@ pub fn load_arrays(arrays: &[MatArray], path: &Path, fs: f64) -> Result<Dataset>
         trials,
         rest_label: None,
         filtered: None,
+        channel_labels: super::dataset::numbered_channels(channels.unwrap_or(0)),
+        channel_units: vec![String::new(); channels.unwrap_or(0)],
     })
 }

@@ -338,6 +338,8 @@ mod tests {
             trials: vec![trial(samples)],
             rest_label: None,
             filtered: None,
+            channel_labels: crate::io::numbered_channels(1),
+            channel_units: vec![String::new()],
         };
         let envelope = data(Array2::from_shape_fn((500, 1), |(i, _)| {
             2.0 + (i % 50) as f64

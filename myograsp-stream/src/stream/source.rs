@@ -249,7 +249,7 @@ pub fn replay(
     for t in &data.trials {
         emit(SourceEvent::Segment(Arc::new(Segment {
             subject: t.subject.clone(),
-            label: Some(t.label.clone()),
+            label: (!t.label.is_empty()).then(|| t.label.clone()),
             trial: Some(t.trial),
             first_sample: global,
             lost_before: 0,

@@ -52,16 +52,18 @@ impl Prepared {
     /// Computes the table of `data` and the labels of its windows.
     pub fn new(data: &Dataset, cfg: impl Into<TrainSettings>) -> Result<Self> {
         let cfg: TrainSettings = cfg.into();
+        if let Some(t) = data.trials.iter().find(|t| t.label.is_empty()) {
+            return Err(Error::data(
+                t.source.display().to_string(),
+                "an unlabelled recording cannot train a classifier: label it with EDF+/BDF+ \
+                 annotations, a BDF `Status` channel's trigger codes or a CSV `label` column, \
+                 or record a labelled session with `myograsp record`",
+            ));
+        }
         if data.classes.len() < 2 {
             return Err(Error::data(
                 "training data",
                 format!("{} class(es); need at least two", data.classes.len()),
-            ));
-        }
-        if let Some(t) = data.trials.iter().find(|t| t.label.is_empty()) {
-            return Err(Error::data(
-                t.source.display().to_string(),
-                "unlabelled samples cannot train a classifier",
             ));
         }
         let matrix_rows = match (cfg.features.set, cfg.model.reduction) {
