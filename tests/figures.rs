@@ -146,7 +146,8 @@ fn a_recording_plot_shows_labels_and_decisions_and_refuses_broken_decisions() {
         assert!(t.iter().any(|x| x == want), "no `{want}` in {t:?}");
     }
     assert!(
-        t.iter().any(|x| x.ends_with(&format!(": {n} decisions"))),
+        t.iter()
+            .any(|x| x.ends_with(&format!(" · {n} decisions from d.jsonl"))),
         "{t:?}"
     );
     // Every class in the legend.

@@ -373,7 +373,24 @@ pub fn run(a: EvalArgs) -> Result<()> {
         w.flush().map_err(|e| Error::io(p, e))?;
     }
     if let Some(p) = &a.plot {
-        super::figures::confusion::confusion_svg(p, &model.classes, &scores.confusion)?;
+        let model_name = a.model.file_name().map_or_else(
+            || a.model.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        let adapted = match adaptation.kind {
+            AdaptationKind::Labelled => format!("labelled:{}", adaptation.repetitions),
+            other => other.to_string(),
+        };
+        super::figures::confusion::confusion_svg(
+            p,
+            &model.classes,
+            &scores.confusion,
+            &format!(
+                "{} · {} · evaluation of {model_name} · adaptation {adapted}",
+                super::train::subjects_phrase(&data.subjects()),
+                super::train::file_names(&a.data),
+            ),
+        )?;
     }
     if let Some(p) = &a.report {
         super::train::write_json(

@@ -58,16 +58,61 @@ pub fn run(a: PlotArgs) -> Result<()> {
         data = data.subject(s)?;
     }
     let decisions = a.decisions.as_deref().map(read_decisions).transpose()?;
-    let names: Vec<String> = a
+    let total: u64 = data.trials.iter().map(|t| t.samples.nrows() as u64).sum();
+    if let (Some(ds), Some(path)) = (&decisions, &a.decisions) {
+        // A replay numbers samples over the recording's trials back to back: a decision past
+        // the last sample belongs to another recording (or to another --subject).
+        if let Some(d) = ds.iter().find(|d| d.end_sample >= total) {
+            return Err(Error::format(
+                path,
+                "",
+                format!(
+                    "a decision at sample {} of a recording of {total} samples: these decisions come from another recording (stream the one plotted, with the same --subject)",
+                    d.end_sample
+                ),
+            ));
+        }
+        let labelled = data.classes.iter().any(|c| !c.is_empty());
+        if let Some(c) = ds
+            .iter()
+            .filter_map(|d| d.class.as_deref())
+            .find(|c| labelled && !data.classes.iter().any(|x| x == c))
+        {
+            eprintln!(
+                "note: decisions name `{c}`, which is not among the recording's classes ({})",
+                data.classes.join(", ")
+            );
+        }
+    }
+    let files: Vec<String> = a
         .input
         .data
         .iter()
-        .map(|p| p.display().to_string())
+        .map(|p| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        })
         .collect();
-    let title = match &decisions {
-        Some(d) => format!("{}: {} decisions", names.join(", "), d.len()),
-        None => names.join(", "),
-    };
+    let subjects = data.subjects();
+    let mut title = format!(
+        "{} {}: {}",
+        if subjects.len() == 1 {
+            "subject"
+        } else {
+            "subjects"
+        },
+        subjects.join(", "),
+        files.join(", ")
+    );
+    if let (Some(d), Some(p)) = (&decisions, &a.decisions) {
+        let name = p.file_name().map_or_else(
+            || p.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        title.push_str(&format!(" · {} decisions from {name}", d.len()));
+    }
     recording_svg(
         &a.out,
         &data,

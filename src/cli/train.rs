@@ -116,6 +116,11 @@ pub fn run(a: TrainArgs) -> Result<()> {
                     &one,
                     &report.classes,
                     &report.cv.metrics.confusion,
+                    &format!(
+                        "subject {s} · {} · {}-fold grouped cross-validation",
+                        file_names(&a.input.data),
+                        report.cv.folds
+                    ),
                 )?;
                 outln!("  confusion matrix: {}", one.display());
             }
@@ -191,7 +196,17 @@ pub fn run(a: TrainArgs) -> Result<()> {
         write_json(p, report)?;
     }
     if let Some(p) = &a.plot {
-        super::figures::confusion::confusion_svg(p, &report.classes, &report.cv.metrics.confusion)?;
+        super::figures::confusion::confusion_svg(
+            p,
+            &report.classes,
+            &report.cv.metrics.confusion,
+            &format!(
+                "{} · {} · {}-fold grouped cross-validation",
+                subjects_phrase(&data.subjects()),
+                file_names(&a.input.data),
+                report.cv.folds
+            ),
+        )?;
     }
     Ok(())
 }
@@ -293,5 +308,28 @@ impl Progress for Bar {
                 bar.finish_and_clear();
             }
         }
+    }
+}
+
+/// The files' names (not their paths), for titles: `female_1.mat, male_1.mat`.
+pub fn file_names(paths: &[std::path::PathBuf]) -> String {
+    paths
+        .iter()
+        .map(|p| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `subject s1` or `subjects s1, s2` (at most four named).
+pub fn subjects_phrase(subjects: &[String]) -> String {
+    match subjects {
+        [one] => format!("subject {one}"),
+        many if many.len() <= 4 => format!("subjects {}", many.join(", ")),
+        many => format!("{} subjects ({}, …)", many.len(), many[..3].join(", ")),
     }
 }

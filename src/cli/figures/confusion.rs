@@ -9,13 +9,19 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::{draw_error, save};
 use crate::error::Result;
 
-/// Draws `confusion` (rows = true class) over `classes` to `path`.
-pub fn confusion_svg(path: &Path, classes: &[String], confusion: &[Vec<usize>]) -> Result<()> {
+/// Draws `confusion` (rows = true class) over `classes` to `path`; `context` (who, which
+/// data, cross-validation or evaluation, which adaptation) is the line under the title.
+pub fn confusion_svg(
+    path: &Path,
+    classes: &[String],
+    confusion: &[Vec<usize>],
+    context: &str,
+) -> Result<()> {
     let n = classes.len().max(1);
     let cell = 70i32;
-    let (left, top) = (150i32, 104i32);
+    let (left, top) = (150i32, 124i32);
     let size = (
-        (left + cell * n as i32 + 30) as u32,
+        (left + cell * n as i32 + 30).max(8 * context.chars().count() as i32 + 20) as u32,
         (top + cell * n as i32 + 40) as u32,
     );
     let total: usize = confusion.iter().flatten().sum();
@@ -40,8 +46,14 @@ pub fn confusion_svg(path: &Path, classes: &[String], confusion: &[Vec<usize>]) 
         .map_err(&err)?;
         let small = ("sans-serif", 12).into_font().color(&RGBColor(90, 90, 90));
         root.draw(&Text::new(
-            "rows: true class · columns: decided class · each cell: windows and % of its row",
+            context.to_string(),
             (10, 36),
+            ("sans-serif", 13).into_font().color(&BLACK),
+        ))
+        .map_err(&err)?;
+        root.draw(&Text::new(
+            "rows: true class · columns: decided class · each cell: windows and % of its row",
+            (10, 56),
             small.clone(),
         ))
         .map_err(&err)?;
@@ -117,7 +129,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("c.svg");
         let classes = vec!["<script>".to_string(), "a&b \"q\"".to_string()];
-        confusion_svg(&p, &classes, &[vec![3, 1], vec![0, 4]]).unwrap();
+        confusion_svg(
+            &p,
+            &classes,
+            &[vec![3, 1], vec![0, 4]],
+            "subject s · data.csv",
+        )
+        .unwrap();
         let svg = std::fs::read_to_string(&p).unwrap();
         assert!(!svg.contains("<script>") && svg.contains("&lt;script&gt;"));
         assert!(svg.contains("a&amp;b"));

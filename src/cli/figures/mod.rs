@@ -29,9 +29,62 @@ pub const PALETTE: [RGBColor; 12] = [
     RGBColor(255, 127, 0),
 ];
 
-/// The `k`-th palette colour (wrapping).
-pub fn colour(k: usize) -> RGBColor {
-    PALETTE[k % PALETTE.len()]
+/// A colour for each class, fixed by its name, so one class keeps its colour in every
+/// figure and file: each name's hashed palette slot, or (for a slot already taken in this
+/// figure) the next free one, names taken in [`natural_order`].
+pub fn class_colours<'a>(
+    names: impl IntoIterator<Item = &'a str>,
+) -> std::collections::HashMap<String, RGBColor> {
+    let mut sorted: Vec<&str> = names.into_iter().collect();
+    sorted.sort_by(|a, b| natural_order(a, b));
+    sorted.dedup();
+    let mut taken = [false; PALETTE.len()];
+    let mut out = std::collections::HashMap::new();
+    for name in sorted {
+        // FNV-1a: stable across runs, platforms and versions (std's hasher is not).
+        let hash = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+        let home = (hash % PALETTE.len() as u64) as usize;
+        let slot = (0..PALETTE.len())
+            .map(|k| (home + k) % PALETTE.len())
+            .find(|&k| !taken[k])
+            .unwrap_or(home);
+        taken[slot] = true;
+        out.insert(name.to_string(), PALETTE[slot]);
+    }
+    out
+}
+
+/// Class names in the order a reader expects: numbers numerically (`2` before `10`), then
+/// the rest alphabetically.
+pub fn natural_order(a: &str, b: &str) -> std::cmp::Ordering {
+    match (a.parse::<f64>(), b.parse::<f64>()) {
+        (Ok(x), Ok(y)) => x.total_cmp(&y),
+        (Ok(_), Err(_)) => std::cmp::Ordering::Less,
+        (Err(_), Ok(_)) => std::cmp::Ordering::Greater,
+        _ => a.cmp(b),
+    }
+}
+
+/// A tick value as a person writes it: whole numbers without a decimal point (`20000`,
+/// not `20000.0`), others with the digits `step` (the tick spacing) calls for.
+pub fn tick_label(v: f64, step: f64) -> String {
+    let decimals = if step > 0.0 && step.is_finite() {
+        (-step.log10().floor()).clamp(0.0, 6.0) as usize
+    } else {
+        1
+    };
+    if (v - v.round()).abs() < 1e-9 * v.abs().max(1.0) && decimals == 0 {
+        format!("{:.0}", v.round())
+    } else {
+        let s = format!("{v:.decimals$}");
+        if s.starts_with("-") && s.trim_start_matches(['-', '0', '.']).is_empty() {
+            s[1..].to_string()
+        } else {
+            s
+        }
+    }
 }
 
 /// A drawing error, naming the figure's file.
@@ -65,6 +118,26 @@ pub fn xml_text(text: &str) -> std::borrow::Cow<'_, str> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    #[test]
+    fn class_colours_follow_the_name_not_the_order_and_ticks_read_as_written() {
+        let a = class_colours(["power", "pinch", "rest"]);
+        let b = class_colours(["rest", "power", "pinch"]);
+        assert_eq!(a, b);
+        let names = ["1", "2", "3", "4", "5", "6"];
+        let c = class_colours(names);
+        let distinct: std::collections::HashSet<_> = c.values().map(|x| (x.0, x.1, x.2)).collect();
+        assert_eq!(distinct.len(), 6, "six classes, six colours");
+        let mut v = ["10", "2", "rest", "1"];
+        v.sort_by(|a, b| natural_order(a, b));
+        assert_eq!(v, ["1", "2", "10", "rest"]);
+        assert_eq!(tick_label(20000.0, 5000.0), "20000");
+        assert_eq!(tick_label(0.5, 0.5), "0.5");
+        assert_eq!(tick_label(-0.0, 0.2), "0.0");
+        assert_eq!(tick_label(1.25, 0.05), "1.25");
+    }
+
     #[test]
     fn control_characters_do_not_reach_the_document() {
         assert_eq!(super::xml_text("a\u{1}b\tc\u{7f}"), "a\u{FFFD}b\tc\u{FFFD}");

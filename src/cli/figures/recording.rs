@@ -7,7 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{colour, draw_error, save};
+use super::{class_colours, draw_error, natural_order, save, tick_label};
 use crate::error::Result;
 use crate::io::Dataset;
 
@@ -43,7 +43,13 @@ pub fn recording_svg(
         spans.push((at, at + t.samples.nrows(), t.label.as_str()));
         at += t.samples.nrows();
     }
-    let mut classes: Vec<&str> = data.classes.iter().map(String::as_str).collect();
+    // Unlabelled trials (an empty label) are grey, like invalid decisions.
+    let mut classes: Vec<&str> = data
+        .classes
+        .iter()
+        .map(String::as_str)
+        .filter(|c| !c.is_empty())
+        .collect();
     for d in decisions.into_iter().flatten() {
         if let Some(c) = &d.class {
             if !classes.contains(&c.as_str()) {
@@ -51,9 +57,11 @@ pub fn recording_svg(
             }
         }
     }
-    let index: std::collections::HashMap<&str, usize> =
-        classes.iter().enumerate().map(|(i, c)| (*c, i)).collect();
-    let class_colour = |c: &str| colour(index.get(c).copied().unwrap_or(0));
+    classes.sort_by(|a, b| natural_order(a, b));
+    let colours = class_colours(classes.iter().copied());
+    let grey = RGBColor(200, 200, 200);
+    let class_colour = |c: &str| colours.get(c).copied().unwrap_or(grey);
+    let unlabelled = data.trials.iter().any(|t| t.label.is_empty());
     // At most MAX_CHANNELS panels: a file of thousands of channels draws its first ones and
     // says so, instead of a figure no viewer opens.
     let drawn = data.channels.min(MAX_CHANNELS);
@@ -85,15 +93,11 @@ pub fn recording_svg(
             g += 1;
         }
     }
-    let tick = move |v: &f64| {
-        if t1 - t0 >= 10.0 {
-            format!("{v:.0}")
-        } else {
-            format!("{v:.1}")
-        }
-    };
+    let x_step = nice_step(t1 - t0, 10);
+    let tick = move |v: &f64| tick_label(*v, x_step);
     let panel_h = 150u32;
-    let band_h = 120u32;
+    // Without decisions the band holds the true labels only.
+    let band_h = if decisions.is_some() { 120u32 } else { 75 };
     let legend_h = 30u32;
     let height = 50 + panel_h * drawn as u32 + band_h + legend_h;
     let mut svg = String::new();
@@ -110,13 +114,17 @@ pub fn recording_svg(
         .map_err(&err)?;
         head.draw(&Text::new(
             format!(
-                "{} at {fs} Hz, {t0:.1}–{t1:.1} s of {:.1} s; each column the min–max of {per} samples",
+                "{} at {fs} Hz, {t0:.1}–{t1:.1} s of {:.1} s ({} back to back); each column the min–max of {per} samples",
                 if drawn < data.channels {
                     format!("channels 1–{drawn} of {}", data.channels)
                 } else {
                     format!("{} channels", data.channels)
                 },
-                total as f64 / fs
+                total as f64 / fs,
+                match data.trials.len() {
+                    1 => "1 trial".to_string(),
+                    n => format!("{n} trials"),
+                }
             ),
             (12, 30),
             ("sans-serif", 12).into_font().color(&RGBColor(90, 90, 90)),
@@ -149,9 +157,20 @@ pub fn recording_svg(
                 .y_label_area_size(70)
                 .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
                 .map_err(&err)?;
+            let y_step = nice_step(hi - lo, 5);
+            let name = data
+                .channel_labels
+                .get(c)
+                .cloned()
+                .unwrap_or_else(|| format!("ch{}", c + 1));
+            let y_desc = match data.channel_units.get(c).map(|u| u.trim()) {
+                Some(u) if !u.is_empty() => format!("{name} ({u})"),
+                _ => name,
+            };
             chart
                 .configure_mesh()
-                .y_desc(format!("ch{}", c + 1))
+                .y_desc(y_desc)
+                .y_label_formatter(&|v: &f64| tick_label(*v, y_step))
                 .x_desc(if c + 1 == drawn { "time (s)" } else { "" })
                 .light_line_style(RGBColor(240, 240, 240))
                 .x_label_formatter(&tick)
@@ -167,18 +186,21 @@ pub fn recording_svg(
                 )
                 .map_err(&err)?;
         }
-        // The bands: y 1..2 the true label, 0..1 the decision.
+        // The bands: y 1..2 the true label, 0..1 the decision (drawn only with decisions).
+        let y_lo = if decisions.is_some() { 0.0 } else { 1.0 };
         let mut band = ChartBuilder::on(&bands)
             .margin_left(10)
             .margin_right(20)
             .margin_top(10)
             .x_label_area_size(30)
             .y_label_area_size(70)
-            .build_cartesian_2d(t0..t1, 0.0..2.0)
+            .build_cartesian_2d(t0..t1, y_lo..2.0)
             .map_err(&err)?;
         band.configure_mesh()
             .disable_y_mesh()
             .disable_x_mesh()
+            .label_style(("sans-serif", 11))
+            .axis_desc_style(("sans-serif", 12))
             .y_labels(5)
             .y_label_formatter(&|v: &f64| {
                 if (*v - 1.5).abs() < 0.26 {
@@ -222,7 +244,12 @@ pub fn recording_svg(
             // The label's text where the trial is wide enough to hold it.
             if (x1 - x0) / (t1 - t0) > 0.03 {
                 band.draw_series(std::iter::once(Text::new(
-                    label.to_string(),
+                    if label.is_empty() {
+                        "unlabelled"
+                    } else {
+                        label
+                    }
+                    .to_string(),
                     ((x0 + x1) / 2.0, 1.5),
                     ("sans-serif", 11)
                         .into_font()
@@ -266,7 +293,9 @@ pub fn recording_svg(
             .map(|c| (c.to_string(), class_colour(c)))
             .collect();
         if decisions.is_some() {
-            entries.push(("invalid / rejected".into(), RGBColor(200, 200, 200)));
+            entries.push(("invalid / rejected".into(), grey));
+        } else if unlabelled {
+            entries.push(("unlabelled".into(), grey));
         }
         let more = entries.len();
         for (k, (name, c)) in entries.into_iter().enumerate() {
@@ -291,4 +320,23 @@ pub fn recording_svg(
         root.present().map_err(&err)?;
     }
     save(path, &svg)
+}
+
+/// A round tick spacing (1, 2 or 5 × 10^k) giving about `ticks` ticks over `range`.
+fn nice_step(range: f64, ticks: usize) -> f64 {
+    if !(range > 0.0 && range.is_finite()) {
+        return 1.0;
+    }
+    let raw = range / ticks as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let m = raw / mag;
+    mag * if m < 1.5 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        5.0
+    } else {
+        10.0
+    }
 }
