@@ -176,7 +176,11 @@ fn adapt_writes_a_model_that_eval_and_stream_use() {
         "--decisions",
         s(&decisions),
     ]);
-    assert!(out.contains("adaptation: unsupervised"), "{out}");
+    // The stream names the adaptation it runs and the one the model carries.
+    assert!(
+        out.contains("adaptation during this run: unsupervised; the model was adapted to"),
+        "{out}"
+    );
     let text = std::fs::read_to_string(&decisions).unwrap();
     let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
     let c = first["confidence"].as_f64().unwrap();

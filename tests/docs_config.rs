@@ -47,3 +47,19 @@ fn the_shipped_recording_protocol_parses_and_schedules() {
     let samples: usize = c.schedule().iter().map(|ph| ph.samples).sum();
     assert_eq!(samples / 250, seconds);
 }
+
+#[test]
+fn the_documented_unibo_label_map_resolves_against_the_built_in_library() {
+    // docs/cross-session.md's `[hand.labels]` block maps every UniBo class to a grasp the
+    // built-in library (docs/configs/grasps.toml) has.
+    let doc = std::fs::read_to_string("docs/cross-session.md").unwrap();
+    let start = doc.find("```toml\n[hand.labels]").expect("the label map") + 8;
+    let end = start + doc[start..].find("```").expect("block end");
+    let cfg = Config::parse(&doc[start..end], Path::new("docs/cross-session.md")).unwrap();
+    let classes: Vec<String> = (1..=6).map(|c| c.to_string()).collect();
+    let library = myograsp::control::GraspLibrary::load(Path::new("docs/configs/grasps.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<String> = library.grasps.iter().map(|g| g.name.clone()).collect();
+    myograsp::model::grasps::resolve_grasps(&classes, &cfg.hand, Some(&names))
+        .unwrap_or_else(|e| panic!("{e}"));
+}

@@ -1,12 +1,12 @@
 //! What several subcommands share: the data arguments, `--adapt`'s parser, the check that
 //! no output overwrites an input, and the signal handler that ends a live session safely.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 
 use crate::config::Config;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::Dataset;
 use crate::stream::StopFlag;
 
@@ -52,7 +52,17 @@ impl DataArgs {
 
     /// The recordings, at `--fs`, else the configuration's rate, else the files' own.
     pub fn load(&self, cfg: &Config) -> Result<Dataset> {
-        Dataset::load_all(&self.data, self.fs.or(cfg.signal.fs_hz), &cfg.io)
+        let fs = self.fs.or(cfg.signal.fs_hz);
+        Dataset::load_all(&self.data, fs, &cfg.io).map_err(|e| match (self.fs, fs) {
+            // A rate the user set that a file contradicts: say where it was set.
+            (Some(f), _) if e.to_string().contains("Hz expected") => {
+                Error::source(format!("--fs {f}"), e)
+            }
+            (None, Some(f)) if e.to_string().contains("Hz expected") => {
+                Error::source(format!("[signal] fs_hz = {f} of --config"), e)
+            }
+            _ => e,
+        })
     }
 }
 
@@ -111,4 +121,37 @@ pub fn refuse_overwrite(
         }
     }
     Ok(())
+}
+
+/// The first 16 hex digits of a file's SHA-256: enough to tell two model or recording files
+/// apart in a report or summary.
+pub fn sha256_short(path: &Path) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut h = Sha256::new();
+    std::io::copy(&mut f, &mut h).map_err(|e| Error::io(path, e))?;
+    Ok(h.finalize()[..8]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+/// Input recordings named for a report: each file with its checksum, a directory by its
+/// path, `-` as standard input, anything else (a live source) as given.
+pub fn describe_inputs(paths: &[PathBuf]) -> Result<Vec<String>> {
+    paths
+        .iter()
+        .map(|p| {
+            if p.as_os_str() == "-" {
+                Ok("standard input".to_string())
+            } else if p.is_dir() {
+                Ok(format!("{} (directory)", p.display()))
+            } else if p.is_file() {
+                Ok(format!("{} (sha256 {})", p.display(), sha256_short(p)?))
+            } else {
+                // A live source (`serial:…`, `openbci:…`) or a path the command reports.
+                Ok(p.display().to_string())
+            }
+        })
+        .collect()
 }

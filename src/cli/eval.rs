@@ -82,6 +82,10 @@ pub struct AdaptationReport {
 /// The `eval` report.
 #[derive(Debug, Serialize)]
 pub struct EvalReport {
+    /// The model file, with the first 16 hex digits of its SHA-256.
+    pub model: String,
+    /// The recordings, each file with its checksum.
+    pub data: Vec<String>,
     /// Class names in model order.
     pub classes: Vec<String>,
     /// For each subject: where its calibration came from (`model` or `session`; stdout
@@ -116,6 +120,12 @@ pub fn run(a: EvalArgs) -> Result<()> {
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     super::args::refuse_overwrite(&ins, &outs)?;
     let model = Model::load(&a.model)?;
+    outln!(
+        "model: {} (sha256 {}); data: {}",
+        a.model.display(),
+        super::args::sha256_short(&a.model)?,
+        super::args::describe_inputs(&a.data)?.join(", ")
+    );
     let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
     let adapt = a.adapt;
     let keep = KeepTraining::from(a.keep_training);
@@ -343,6 +353,16 @@ pub fn run(a: EvalArgs) -> Result<()> {
             .join(", ")
     );
     super::train::print_confusion(&model.classes, &scores.confusion, &scores.recall);
+    outln!(
+        "F1 per class (accepted decisions): {}",
+        model
+            .classes
+            .iter()
+            .zip(&metrics.f1)
+            .map(|(c, f)| format!("{c} {f:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     if let Some(p) = &a.predictions {
         let mut w = csv::Writer::from_path(p)
             .map_err(|e| Error::source(format!("writing {}", p.display()), e))?;
@@ -396,6 +416,12 @@ pub fn run(a: EvalArgs) -> Result<()> {
         super::train::write_json(
             p,
             &EvalReport {
+                model: format!(
+                    "{} (sha256 {})",
+                    a.model.display(),
+                    super::args::sha256_short(&a.model)?
+                ),
+                data: super::args::describe_inputs(&a.data)?,
                 classes: model.classes.clone(),
                 calibration: source,
                 adaptation,
@@ -422,7 +448,13 @@ pub(super) fn open_session(
     calibration: CalibrationSource,
     subject: Option<&str>,
 ) -> Result<(Dataset, Calibrations)> {
-    let mut data = Dataset::load_all(paths, Some(model.fs_hz), &run_cfg.io)?;
+    let mut data = Dataset::load_all(paths, Some(model.fs_hz), &run_cfg.io).map_err(|e| {
+        if e.to_string().contains("Hz expected") {
+            Error::source(format!("the model was trained at {} Hz", model.fs_hz), e)
+        } else {
+            e
+        }
+    })?;
     model.check_fits(&data, &paths_of(paths))?;
     crate::signal::filter::apply(&mut data, &model.signal.filters())?;
     let cals = Calibrations::resolve(

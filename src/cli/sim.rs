@@ -63,13 +63,31 @@ pub fn run(a: SimArgs) -> Result<()> {
         report.duration_ms
     );
     let fuzzy = report.controller == crate::control::ControlMode::Fuzzy;
+    use crate::hand::grasp_report::Outcome;
+    let outcome = match report.outcome {
+        Outcome::Held => "held: every gripping finger presses on the object at the end".to_string(),
+        Outcome::Dropped => "DROPPED: the fingers touched the object, but at the end none presses on it (every final force under the contact threshold)".to_string(),
+        Outcome::Slipping => "SLIPPING: some gripping fingers no longer press on the object at the end".to_string(),
+        Outcome::NoContact => "no contact: no gripping finger reached the object".to_string(),
+        Outcome::NoObject => "no object (--object none): the fingers closed on air".to_string(),
+    };
+    outln!("  object: {outcome}");
+    let held = report.outcome == Outcome::Held;
     if fuzzy {
         // A position controller with tactile stops: it regulates no force, so "formed" is
         // the hand coming to rest, and the force figures are what contact left.
-        outln!(
-            "  formed (every used finger stopped, at contact or its set point): {}",
-            ms(report.still_ms)
-        );
+        if held {
+            outln!(
+                "  formed (every used finger stopped, at contact or its set point): {}",
+                ms(report.still_ms)
+            );
+        } else {
+            outln!(
+                "  not formed (object {}); the hand stopped moving at {}",
+                report.outcome,
+                ms(report.still_ms)
+            );
+        }
         for (id, c) in &report.contact_ms {
             outln!(
                 "  finger {id}: contact {}, final force {:.2} N (not regulated)",

@@ -59,21 +59,43 @@ pub struct StreamArgs {
     pub config: Option<PathBuf>,
 }
 
+/// The `--summary` JSON: the model and input files, then the stream's [`Summary`].
+#[derive(serde::Serialize)]
+struct NamedSummary<'a> {
+    model: String,
+    input: String,
+    #[serde(flatten)]
+    summary: &'a Summary,
+}
+
 /// Runs `myograsp stream`.
 pub fn run(a: StreamArgs) -> Result<()> {
+    // The summary names what it summarises (read when it is written: the model is known
+    // to exist only once the stream has opened it).
+    let named = |summary| -> Result<NamedSummary> {
+        Ok(NamedSummary {
+            model: format!(
+                "{} (sha256 {})",
+                a.model.display(),
+                super::args::sha256_short(&a.model)?
+            ),
+            input: super::args::describe_inputs(&[PathBuf::from(&a.input)])?.join(", "),
+            summary,
+        })
+    };
     let summary = match execute_reporting(&a) {
         Ok(s) => s,
         Err(f) => {
             // What the stream did before it stopped is still reported.
             if let (Some(s), Some(p)) = (&f.summary, &a.summary) {
-                super::train::write_json(p, s)?;
+                super::train::write_json(p, &named(s)?)?;
             }
             return Err(f.error);
         }
     };
     print_summary(&summary);
     if let Some(p) = &a.summary {
-        super::train::write_json(p, &summary)?;
+        super::train::write_json(p, &named(&summary)?)?;
     }
     let kept = if a.decisions.is_empty() {
         format!("{} decisions were made", summary.decisions)
@@ -167,8 +189,25 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         status: stream::status_wanted(),
         panic_features_at: injected_panic("features"),
     };
+    // The adaptation this run makes, and the one the model already carries (`myograsp
+    // adapt` refits a model to a session's labelled repetitions before it is streamed).
+    let carried = match &model.adaptation {
+        Some(r) => format!(
+            "; the model was adapted to {} ({} labelled repetition(s) per class, {} windows)",
+            r.sessions.join(", "),
+            r.repetitions,
+            r.labelled_windows
+        ),
+        None => String::new(),
+    };
     outln!(
-        "calibration: {} (whose, in the summary); adaptation: {}",
+        "model: {} (sha256 {}); input: {}",
+        a.model.display(),
+        super::args::sha256_short(&a.model)?,
+        super::args::describe_inputs(&[PathBuf::from(&a.input)])?.join(", ")
+    );
+    outln!(
+        "calibration: {} (whose, in the summary); adaptation during this run: {}{carried}",
         match crate::model::CalibrationSource::from(a.calibration) {
             crate::model::CalibrationSource::Model => "model",
             crate::model::CalibrationSource::Session => "session (derived from the recording)",

@@ -280,11 +280,23 @@ struct Bar(std::sync::Mutex<Option<indicatif::ProgressBar>>);
 
 impl Progress for Bar {
     fn begin(&self, what: &str, total: u64, unit: &str) {
-        let bar = indicatif::ProgressBar::new(total);
-        let style = indicatif::ProgressStyle::with_template(&format!(
-            "{what} {{bar:30}} {{pos}}/{{len}} {unit}{{msg}} · {{elapsed_precise}} elapsed, ~{{eta}} left"
-        ))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+        // A search whose length is not known beforehand (coarse to fine) counts what it has
+        // done, with no total and no time left to guess.
+        let (bar, template) = if total == 0 {
+            (
+                indicatif::ProgressBar::new_spinner(),
+                format!(
+                    "{what} {{spinner}} {{pos}} {unit} done{{msg}} · {{elapsed_precise}} elapsed"
+                ),
+            )
+        } else {
+            (
+                indicatif::ProgressBar::new(total),
+                format!("{what} {{bar:30}} {{pos}}/{{len}} {unit}{{msg}} · {{elapsed_precise}} elapsed, ~{{eta}} left"),
+            )
+        };
+        let style = indicatif::ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
         bar.set_style(style);
         if let Ok(mut b) = self.0.lock() {
             *b = Some(bar);

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::system::{HandSetup, HandSystem, TraceRow};
+use super::system::{HandSetup, HandSystem, ObjectChoice, TraceRow};
 use crate::control::{ControlMode, Finger};
 use crate::error::Result;
 
@@ -45,6 +45,36 @@ pub struct GraspReport {
     pub still_ms: Option<f64>,
     /// Simulated duration, ms.
     pub duration_ms: f64,
+    /// What became of the object at the end of the run.
+    pub outcome: Outcome,
+}
+
+/// What became of the object: the words `sim` prints and its plot's title carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Every gripping finger still presses on the object at the end.
+    Held,
+    /// The gripping fingers touched the object, but at the end none presses on it.
+    Dropped,
+    /// Some gripping finger still presses, another does not.
+    Slipping,
+    /// No gripping finger ever touched the object.
+    NoContact,
+    /// There was no object (`--object none`): the fingers closed on air.
+    NoObject,
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Outcome::Held => "held",
+            Outcome::Dropped => "dropped",
+            Outcome::Slipping => "slipping",
+            Outcome::NoContact => "no contact",
+            Outcome::NoObject => "no object",
+        })
+    }
 }
 
 /// Runs `grasp` for `seconds` from an open hand and measures it.
@@ -68,6 +98,8 @@ pub fn run_grasp(
     let (mut max_force, mut sse, mut cerr, mut unused_max, mut limit) =
         (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let mut formed: Option<f64> = Some(0.0);
+    // Per gripping finger: whether it ever touched, and whether it presses at the end.
+    let mut grips: Vec<(bool, bool)> = Vec::new();
     let tail = trace.len().saturating_sub(50);
     for f in Finger::ALL {
         let k = f.index();
@@ -101,6 +133,7 @@ pub fn run_grasp(
         if goal.contact.is_none() {
             continue;
         }
+        grips.push((first.is_some(), fo.last().is_some_and(|&x| x >= contact_n)));
         limit = limit.max(goal.limit_n);
         // Holding within tolerance from index `since` to the end.
         let since = fo
@@ -146,7 +179,19 @@ pub fn run_grasp(
         });
         moving.map_or(0.0, |i| trace[(i + 1).min(trace.len() - 1)].t * 1000.0)
     });
+    let outcome = if matches!(setup.object, ObjectChoice::None) {
+        Outcome::NoObject
+    } else if !grips.iter().any(|g| g.0) {
+        Outcome::NoContact
+    } else if grips.iter().all(|g| g.1) {
+        Outcome::Held
+    } else if grips.iter().any(|g| g.1) {
+        Outcome::Slipping
+    } else {
+        Outcome::Dropped
+    };
     let report = GraspReport {
+        outcome,
         still_ms,
         grasp: grasp.to_string(),
         controller: setup.control.mode,
@@ -164,4 +209,27 @@ pub fn run_grasp(
         duration_ms: seconds * 1000.0,
     };
     Ok((report, trace))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(mode: ControlMode, object: &str, load_g: f64, grasp: &str) -> Outcome {
+        let mut setup = HandSetup::from_options(mode, object, None).unwrap();
+        setup.load_kg = load_g / 1000.0;
+        run_grasp(&setup, grasp, 0.6).unwrap().0.outcome
+    }
+
+    #[test]
+    fn the_outcome_says_held_dropped_or_no_object() {
+        assert_eq!(outcome(ControlMode::Pid, "standard", 0.0, "power"), Outcome::Held);
+        // The fuzzy position controller regulates no force: under 200 g the two fingertips
+        // of a precision grip let go (both end at 0 N).
+        assert_eq!(
+            outcome(ControlMode::Fuzzy, "standard", 200.0, "precision"),
+            Outcome::Dropped
+        );
+        assert_eq!(outcome(ControlMode::Pid, "none", 0.0, "power"), Outcome::NoObject);
+    }
 }

@@ -310,7 +310,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
             return Err(Error::format(
                 path,
                 "metadata",
-                format!("file says fs_hz: {a}, but {b} Hz was given"),
+                format!("the file says fs_hz: {a}, not the {b} Hz expected"),
             ))
         }
         (Some(a), _) => a,

@@ -157,10 +157,11 @@ pub fn grasp_svg(path: &Path, trace: &[TraceRow], report: &GraspReport) -> Resul
         let (head, body) = root.split_vertically(50);
         head.draw(&Text::new(
             format!(
-                "Grasp `{}` on the simulated hand ({} controller, {} g load)",
+                "Grasp `{}` on the simulated hand ({} controller, {} g load): {}",
                 report.grasp,
                 format!("{:?}", report.controller).to_lowercase(),
-                report.load_g
+                report.load_g,
+                report.outcome
             ),
             (12, 8),
             ("sans-serif", 18).into_font(),
