@@ -223,13 +223,19 @@ mod tests {
 
     #[test]
     fn the_outcome_says_held_dropped_or_no_object() {
-        assert_eq!(outcome(ControlMode::Pid, "standard", 0.0, "power"), Outcome::Held);
+        assert_eq!(
+            outcome(ControlMode::Pid, "standard", 0.0, "power"),
+            Outcome::Held
+        );
         // The fuzzy position controller regulates no force: under 200 g the two fingertips
         // of a precision grip let go (both end at 0 N).
         assert_eq!(
             outcome(ControlMode::Fuzzy, "standard", 200.0, "precision"),
             Outcome::Dropped
         );
-        assert_eq!(outcome(ControlMode::Pid, "none", 0.0, "power"), Outcome::NoObject);
+        assert_eq!(
+            outcome(ControlMode::Pid, "none", 0.0, "power"),
+            Outcome::NoObject
+        );
     }
 }
