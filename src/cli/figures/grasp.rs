@@ -94,6 +94,7 @@ fn panel<'a>(
         .x_desc("time (ms)")
         .y_desc(y_desc)
         .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| super::tick_label(*v, super::nice_step(y_top, 10)))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(err)?;

@@ -87,6 +87,25 @@ pub fn tick_label(v: f64, step: f64) -> String {
     }
 }
 
+/// A round tick spacing (1, 2 or 5 × 10^k) giving about `ticks` ticks over `range`.
+pub fn nice_step(range: f64, ticks: usize) -> f64 {
+    if !(range > 0.0 && range.is_finite()) {
+        return 1.0;
+    }
+    let raw = range / ticks as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let m = raw / mag;
+    mag * if m < 1.5 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        5.0
+    } else {
+        10.0
+    }
+}
+
 /// A drawing error, naming the figure's file.
 pub fn draw_error<E: std::error::Error + Send + Sync + 'static>(
     path: &Path,

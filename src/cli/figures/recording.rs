@@ -7,7 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{class_colours, draw_error, natural_order, save, tick_label};
+use super::{class_colours, draw_error, natural_order, nice_step, save, tick_label};
 use crate::error::Result;
 use crate::io::Dataset;
 
@@ -320,23 +320,4 @@ pub fn recording_svg(
         root.present().map_err(&err)?;
     }
     save(path, &svg)
-}
-
-/// A round tick spacing (1, 2 or 5 × 10^k) giving about `ticks` ticks over `range`.
-fn nice_step(range: f64, ticks: usize) -> f64 {
-    if !(range > 0.0 && range.is_finite()) {
-        return 1.0;
-    }
-    let raw = range / ticks as f64;
-    let mag = 10f64.powf(raw.log10().floor());
-    let m = raw / mag;
-    mag * if m < 1.5 {
-        1.0
-    } else if m < 3.5 {
-        2.0
-    } else if m < 7.5 {
-        5.0
-    } else {
-        10.0
-    }
 }
