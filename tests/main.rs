@@ -33,6 +33,7 @@ mod libemg_listeners;
 mod openbci;
 mod probability_golden;
 mod properties;
+mod record_screen;
 mod record_session;
 mod stream_faults;
 mod stream_hand;

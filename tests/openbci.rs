@@ -173,7 +173,7 @@ fn protocol(
 fn record(dir: &Path, input: &str, protocol: &Path) -> (Vec<Vec<f64>>, String) {
     let out = dir.join("session.csv");
     let o = Command::new(BIN)
-        .args(["record", "--input", input, "--protocol"])
+        .args(["record", "--start-now", "--input", input, "--protocol"])
         .arg(protocol)
         .arg("--out")
         .arg(&out)

@@ -53,7 +53,7 @@ fn a_guided_session_over_a_pty_is_labelled_by_its_cues_and_trains() {
 
     let (mut master, slave_name) = common::pty_pair();
     let mut child = Command::new(BIN)
-        .args(["record", "--input"])
+        .args(["record", "--start-now", "--input"])
         .arg(format!("serial:{slave_name}"))
         .arg("--protocol")
         .arg(&protocol)
@@ -134,7 +134,8 @@ fn a_guided_session_over_a_pty_is_labelled_by_its_cues_and_trains() {
     assert!(err.contains("power grip in 1…"), "{err}");
     assert!(
         err.contains("lost 50 samples in 1 gaps")
-            && err.contains("at schedule sample 2100 (rest 4)"),
+            && err.contains("at schedule sample 2100, in phase 9/20 (rest 4)")
+            && err.contains("gap: the source lost 50 samples (0.10 s) in phase 9/20 (rest 4)"),
         "{err}"
     );
 
@@ -221,7 +222,7 @@ fn a_session_on_stdin_with_an_mvc_block_writes_both_files_and_they_train() {
         csv += &format!("{},{}\n", r[0], r[1]);
     }
     let mut child = Command::new(BIN)
-        .args(["record", "--input", "-", "--protocol"])
+        .args(["record", "--start-now", "--input", "-", "--protocol"])
         .arg(&protocol)
         .arg("--out")
         .arg(&out)
@@ -291,7 +292,7 @@ fn a_session_on_stdin_with_an_mvc_block_writes_both_files_and_they_train() {
     assert_eq!(stored, cal.mvc);
     // A session stopped short is kept and said to be short.
     let mut child = Command::new(BIN)
-        .args(["record", "--input", "-", "--protocol"])
+        .args(["record", "--start-now", "--input", "-", "--protocol"])
         .arg(&protocol)
         .arg("--out")
         .arg(dir.path().join("short.csv"))
@@ -335,7 +336,7 @@ fn record_frames(
     std::fs::write(&cues, protocol).unwrap();
     let (mut master, slave_name) = common::pty_pair();
     let mut child = Command::new(BIN)
-        .args(["record", "--input"])
+        .args(["record", "--start-now", "--input"])
         .arg(format!("serial:{slave_name}"))
         .arg("--protocol")
         .arg(&cues)

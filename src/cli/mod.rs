@@ -31,6 +31,7 @@ mod figures;
 mod hand;
 mod plot;
 mod record;
+mod record_screen;
 mod sim;
 mod simulate;
 mod stream;

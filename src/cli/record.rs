@@ -1,14 +1,14 @@
 //! `myograsp record`: a guided recording session from a serial amplifier or standard input to
 //! a myograsp CSV that `train` reads (see `docs/recording.md`).
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
 
+use super::record_screen::{self, Key, Screen};
 use crate::error::{Error, Result};
 use crate::io::RecordingWriter;
-use crate::record::{Block, Cue, PhaseKind, Protocol, RecordReport, Recorder};
+use crate::record::{Protocol, RecordReport, Recorder};
 use crate::stream::source::{self, Input, SourceEvent};
 
 /// Arguments of `myograsp record`.
@@ -38,6 +38,11 @@ pub struct RecordArgs {
     /// unusable values.
     #[arg(long, default_value_t = 1.0)]
     pub max_loss_pct: f64,
+    /// Start the schedule with the first sample instead of waiting for Enter (the wait shows
+    /// the live levels, to check the electrodes; without a terminal the session starts at
+    /// once).
+    #[arg(long)]
+    pub start_now: bool,
 }
 
 /// Where a session is written while it runs: `<stem>.partial.csv` beside `final_path`,
@@ -167,12 +172,56 @@ pub fn run(a: RecordArgs) -> Result<()> {
         a.out.display()
     );
     let mut recorder = Recorder::new(&protocol, &phases, session, mvc)?;
-    let mut err = std::io::stderr();
-    let fs = protocol.fs_hz;
-    let mut say = |c: Cue<'_>| show(&mut err, c, fs);
-    recorder.start(&mut say);
+    let live_screen = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut screen = Screen::new(
+        std::io::stderr(),
+        live_screen,
+        protocol.fs_hz,
+        protocol.channels,
+        phases.len(),
+    );
+    let keys = if a.start_now {
+        None
+    } else {
+        record_screen::keys()
+    };
+    let mut started = keys.is_none();
+    if started {
+        if !a.start_now {
+            screen.line("no terminal to press Enter on: the session starts with the first sample");
+        }
+        recorder.start(&mut |c| screen.cue(c));
+    } else {
+        screen.line(
+            "the levels below are live: check the electrodes, then press Enter to start \
+             (r + Enter redoes the last repetition; Ctrl-C stops, keeping the finished phases)",
+        );
+    }
     let mut emit = |ev: SourceEvent| -> Result<()> {
-        if recorder.push(ev, &mut say)? {
+        while let Some(k) = record_screen::pressed(keys.as_ref()) {
+            match k {
+                Key::Enter if !started => {
+                    started = true;
+                    recorder.start(&mut |c| screen.cue(c));
+                }
+                // The guard makes the redo; the arm says when there was none to make.
+                Key::Redo if started && !recorder.redo(&mut |c| screen.cue(c)) => {
+                    screen.line("redo: nothing to redo");
+                }
+                _ => {}
+            }
+        }
+        if let SourceEvent::Samples(v) = &ev {
+            screen.samples(v);
+        }
+        if !started {
+            // Before Enter the samples are shown, not recorded.
+            screen.status(None);
+            return Ok(());
+        }
+        let more = recorder.push(ev, &mut |c| screen.cue(c))?;
+        screen.status(Some((recorder.progress(), recorder.phase_number())));
+        if more {
             Ok(())
         } else {
             Err(Error::Stopped)
@@ -207,6 +256,7 @@ pub fn run(a: RecordArgs) -> Result<()> {
         }
         Input::Replay(_) => unreachable!("refused above"),
     };
+    screen.done();
     let report = recorder.finish()?;
     let (stats, failure) = match ended {
         Ok(stats) => (Some(stats), None),
@@ -289,47 +339,6 @@ pub fn run(a: RecordArgs) -> Result<()> {
     Ok(())
 }
 
-/// One cue line on the terminal.
-fn show(out: &mut impl Write, c: Cue<'_>, fs: f64) {
-    let _ = match c {
-        Cue::Begin {
-            phase,
-            next,
-            repetitions,
-        } => {
-            let block = if phase.block == Block::Mvc {
-                "MVC "
-            } else {
-                ""
-            };
-            let rep = format!("[{block}{}/{repetitions}]", phase.repetition + 1);
-            let secs = Seconds(phase.samples as f64 / fs);
-            match (phase.kind, next) {
-                (PhaseKind::Rest, Some(n)) => {
-                    writeln!(out, "{rep} rest ({}) · next: {}", secs, n.prompt)
-                }
-                (PhaseKind::Rest, None) => writeln!(out, "{rep} rest ({})", secs),
-                (PhaseKind::Contraction, _) => writeln!(
-                    out,
-                    "{rep} >>> {} <<< hold ({})",
-                    phase.prompt.to_uppercase(),
-                    secs
-                ),
-            }
-        }
-        Cue::Countdown { seconds, next } => writeln!(out, "    {} in {seconds}…", next.prompt),
-    };
-}
-
-/// A phase length, shown in seconds.
-struct Seconds(f64);
-
-impl std::fmt::Display for Seconds {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:.1} s", self.0)
-    }
-}
-
 fn summary(r: &RecordReport, out: &std::path::Path, mvc: Option<&std::path::Path>) -> String {
     let mut s = format!(
         "recorded {} of {} phases: {} samples → {}",
@@ -353,12 +362,15 @@ fn summary(r: &RecordReport, out: &std::path::Path, mvc: Option<&std::path::Path
         );
         for g in &r.gaps {
             s += &format!(
-                "\n  {} samples at schedule sample {} ({})",
-                g.lost, g.at_sample, g.phase
+                "\n  {} samples at schedule sample {}, in phase {}/{} ({})",
+                g.lost, g.at_sample, g.phase_number, r.phases, g.phase
             );
         }
     } else {
         s += "\nno samples lost";
+    }
+    if r.redone > 0 {
+        s += &format!("\n{} repetition(s) were redone", r.redone);
     }
     if r.bridged > 0 {
         s += &format!(

@@ -1,6 +1,8 @@
 //! The recorder: labels every incoming sample with the phase of the schedule it falls in,
-//! tells the wearer each cue, writes the samples as they arrive, and reports what it wrote
-//! and what the source lost.
+//! tells the wearer each cue, writes the samples, and reports what it wrote and what the
+//! source lost. The last finished repetition (a rest and the contraction it leads to) is held
+//! in memory until the next one finishes, so it can be redone ([`Recorder::redo`]); every
+//! other finished phase is on disk.
 
 use std::io::Write;
 
@@ -28,6 +30,15 @@ pub enum Cue<'a> {
         /// The contraction that follows.
         next: &'a Phase,
     },
+    /// The source lost samples, told when it happens.
+    Gap(Gap),
+    /// The last repetition is discarded and recorded again from this phase.
+    Redo {
+        /// The phase the schedule went back to.
+        phase: &'a Phase,
+        /// Its 1-based number in the schedule.
+        number: usize,
+    },
 }
 
 /// A gap the source reported.
@@ -39,6 +50,8 @@ pub struct Gap {
     pub lost: u64,
     /// The phase they fell in (label and trial).
     pub phase: String,
+    /// That phase's 1-based number in the schedule, as the screen shows it.
+    pub phase_number: usize,
 }
 
 /// What a finished (or interrupted) session holds.
@@ -66,6 +79,8 @@ pub struct RecordReport {
     pub phases_done: usize,
     /// Phases scheduled.
     pub phases: usize,
+    /// Repetitions discarded and recorded again.
+    pub redone: usize,
 }
 
 impl RecordReport {
@@ -106,6 +121,15 @@ pub struct Recorder<'a, W: Write, M: Write> {
     last_good: Vec<f64>,
     /// The sample being written, its unusable values replaced.
     clean: Vec<f64>,
+    /// Samples of the phases not yet on disk (from `held_from` to the current one), each
+    /// phase's rows in order, `channels` values a row.
+    held: Vec<f64>,
+    /// Rows held per phase, from `held_from`.
+    held_rows: Vec<usize>,
+    /// The first phase not yet on disk.
+    held_from: usize,
+    /// Schedule position where each phase begins.
+    starts: Vec<u64>,
     report: RecordReport,
 }
 
@@ -136,6 +160,17 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
             last_countdown: None,
             last_good: vec![0.0; protocol.channels],
             clean: vec![0.0; protocol.channels],
+            held: Vec::new(),
+            held_rows: vec![0],
+            held_from: 0,
+            starts: phases
+                .iter()
+                .scan(0u64, |at, p| {
+                    let here = *at;
+                    *at += p.samples as u64;
+                    Some(here)
+                })
+                .collect(),
             report: RecordReport {
                 phases: phases.len(),
                 ..RecordReport::default()
@@ -205,32 +240,124 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
 
     /// Moves the schedule on by `n` samples without writing (lost samples), announcing the
     /// phases it crosses.
-    fn skip(&mut self, mut n: u64, cue: &mut impl FnMut(Cue<'_>)) {
+    fn skip(&mut self, mut n: u64, cue: &mut impl FnMut(Cue<'_>)) -> Result<()> {
         while n > 0 && !self.finished() {
             let left = (self.phases[self.current].samples - self.within) as u64;
             let step = n.min(left);
             self.within += step as usize;
             self.position += step;
             n -= step;
-            self.end_phase_if_full(cue);
+            self.end_phase_if_full(cue)?;
         }
+        Ok(())
     }
 
-    fn end_phase_if_full(&mut self, cue: &mut impl FnMut(Cue<'_>)) {
+    fn end_phase_if_full(&mut self, cue: &mut impl FnMut(Cue<'_>)) -> Result<()> {
         if self.within >= self.phases[self.current].samples {
+            let ended = self.current;
             self.current += 1;
             self.within = 0;
             self.begun = false;
             self.report.phases_done += 1;
-            self.report.session_committed = self.report.session_samples;
-            self.report.mvc_committed = self.report.mvc_samples;
-            // The phase is whole on disk: a session cut short keeps everything so far.
-            let _ = self.session.flush();
-            if let Some(m) = self.mvc.as_mut() {
-                let _ = m.flush();
+            self.held_rows.push(0);
+            // A finished contraction ends a repetition: the ones before it go to disk, it
+            // stays held until the next one ends (or the session does).
+            if self.phases[ended].kind == PhaseKind::Contraction {
+                let keep_from = self.repetition_start(ended);
+                self.write_held(keep_from)?;
             }
             self.announce(cue);
         }
+        Ok(())
+    }
+
+    /// The first phase of the repetition that ends with phase `i`: the phase after the
+    /// contraction before it.
+    fn repetition_start(&self, i: usize) -> usize {
+        self.phases[..i]
+            .iter()
+            .rposition(|p| p.kind == PhaseKind::Contraction)
+            .map_or(0, |c| c + 1)
+    }
+
+    /// Writes the held phases before `until` to their files and flushes them: a session cut
+    /// short keeps everything on disk.
+    fn write_held(&mut self, until: usize) -> Result<()> {
+        let ch = self.protocol.channels;
+        let io = |e: std::io::Error| Error::source("writing the recording", e);
+        let mut at = 0usize;
+        while self.held_from < until {
+            let p = &self.phases[self.held_from];
+            let rows = self.held_rows.remove(0);
+            for row in self.held[at..at + rows * ch].chunks_exact(ch) {
+                match p.block {
+                    Block::Session => {
+                        self.session.sample(p.trial, &p.label, row).map_err(io)?;
+                        self.report.session_samples += 1;
+                    }
+                    Block::Mvc => {
+                        if let Some(m) = self.mvc.as_mut() {
+                            m.sample(p.trial, &p.label, row).map_err(io)?;
+                            self.report.mvc_samples += 1;
+                        }
+                    }
+                }
+            }
+            at += rows * ch;
+            self.held_from += 1;
+        }
+        self.held.drain(..at);
+        self.report.session_committed = self.report.session_samples;
+        self.report.mvc_committed = self.report.mvc_samples;
+        self.session.flush().map_err(io)?;
+        if let Some(m) = self.mvc.as_mut() {
+            m.flush().map_err(io)?;
+        }
+        Ok(())
+    }
+
+    /// Discards the last finished repetition (and the phase under way) and goes back to
+    /// the first phase of that repetition; without a finished one, restarts the one under
+    /// way. Returns whether anything was discarded.
+    pub fn redo(&mut self, cue: &mut impl FnMut(Cue<'_>)) -> bool {
+        if self.finished() {
+            return false;
+        }
+        let under_way = self.repetition_start(self.current);
+        let back_to = if under_way > self.held_from {
+            self.repetition_start(under_way - 1)
+        } else {
+            under_way
+        }
+        .max(self.held_from);
+        self.report.phases_done -= self.current - back_to;
+        let ch = self.protocol.channels;
+        let keep: usize = self.held_rows[..back_to - self.held_from].iter().sum();
+        self.held.truncate(keep * ch);
+        self.held_rows.truncate(back_to - self.held_from);
+        self.held_rows.push(0);
+        self.current = back_to;
+        self.within = 0;
+        self.position = self.starts[back_to];
+        self.begun = false;
+        self.report.redone += 1;
+        cue(Cue::Redo {
+            phase: &self.phases[back_to],
+            number: back_to + 1,
+        });
+        self.announce(cue);
+        true
+    }
+
+    /// The current phase's 1-based number (the phase count past the end).
+    pub fn phase_number(&self) -> usize {
+        (self.current + 1).min(self.phases.len())
+    }
+
+    /// Schedule position and length, in samples: elapsed and remaining time follow.
+    pub fn progress(&self) -> (u64, u64) {
+        let total = self.phases.iter().map(|p| p.samples as u64).sum();
+        (self.position, total)
     }
 
     /// Takes one source event. Returns `Ok(false)` once the schedule has ended (the caller
@@ -241,12 +368,15 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
             SourceEvent::Segment(s) => {
                 if s.lost_before > 0 && !self.finished() {
                     let p = &self.phases[self.current];
-                    self.report.gaps.push(Gap {
+                    let gap = Gap {
                         at_sample: self.position,
                         lost: s.lost_before,
                         phase: format!("{} {}", p.label, p.trial),
-                    });
-                    self.skip(s.lost_before, cue);
+                        phase_number: self.current + 1,
+                    };
+                    self.report.gaps.push(gap.clone());
+                    cue(Cue::Gap(gap));
+                    self.skip(s.lost_before, cue)?;
                 }
             }
             SourceEvent::Bridged(n) => self.report.bridged += n,
@@ -268,38 +398,23 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
                         *out = *good;
                     }
                     self.report.replaced += u64::from(unusable);
-                    let p = &self.phases[self.current];
-                    let io = |e: std::io::Error| Error::source("writing the recording", e);
-                    match p.block {
-                        Block::Session => {
-                            self.session
-                                .sample(p.trial, &p.label, &self.clean)
-                                .map_err(io)?;
-                            self.report.session_samples += 1;
-                        }
-                        Block::Mvc => {
-                            if let Some(m) = self.mvc.as_mut() {
-                                m.sample(p.trial, &p.label, &self.clean).map_err(io)?;
-                                self.report.mvc_samples += 1;
-                            }
-                        }
+                    self.held.extend_from_slice(&self.clean);
+                    if let Some(rows) = self.held_rows.last_mut() {
+                        *rows += 1;
                     }
                     self.within += 1;
                     self.position += 1;
-                    self.end_phase_if_full(cue);
+                    self.end_phase_if_full(cue)?;
                 }
             }
         }
         Ok(!self.finished())
     }
 
-    /// Flushes both files and hands back the report.
+    /// Writes the finished phases still held (the phase under way is not written), flushes
+    /// both files and hands back the report.
     pub fn finish(mut self) -> Result<RecordReport> {
-        let io = |e: std::io::Error| Error::source("writing the recording", e);
-        self.session.flush().map_err(io)?;
-        if let Some(m) = self.mvc.as_mut() {
-            m.flush().map_err(io)?;
-        }
+        self.write_held(self.current.min(self.phases.len()))?;
         Ok(self.report)
     }
 }
@@ -342,6 +457,8 @@ mod tests {
                 cues.push(match c {
                     Cue::Begin { phase, .. } => format!("{} {}", phase.label, phase.trial),
                     Cue::Countdown { seconds, next } => format!("{seconds}>{}", next.label),
+                    Cue::Gap(g) => format!("gap {} in phase {}", g.lost, g.phase_number),
+                    Cue::Redo { number, .. } => format!("redo from {number}"),
                 })
             };
             for ev in events {
@@ -398,13 +515,68 @@ mod tests {
             [Gap {
                 at_sample: 8,
                 lost: 4,
-                phase: "cyl 0".into()
+                phase: "cyl 0".into(),
+                phase_number: 2,
             }]
         );
         // Sample 12 is where the schedule says: 7 samples into the first contraction.
         let rows: Vec<&str> = csv.lines().skip(4).collect();
         assert_eq!(rows[8], "0,cyl,12.0");
         assert_eq!(rows[55], "1,tip,59.0");
+    }
+
+    #[test]
+    fn a_redo_discards_the_last_repetition_and_records_it_again() {
+        let p = protocol();
+        let phases = p.schedule();
+        let mut out = Vec::new();
+        let mut cues = Vec::new();
+        let report = {
+            let w = RecordingWriter::new(&mut out, p.fs_hz, "s", &["ch1".into()], &[]).unwrap();
+            let mut r = Recorder::new(&p, &phases, w, None::<RecordingWriter<Vec<u8>>>).unwrap();
+            let mut say = |c: Cue<'_>| {
+                if let Cue::Redo { number, .. } = c {
+                    cues.push(number);
+                }
+            };
+            r.start(&mut say);
+            // rest 0 (5 samples), cyl 0 (10), then 3 samples into rest 1: redo goes back to
+            // rest 0, discarding all 18.
+            r.push(
+                SourceEvent::Samples((0..18).map(f64::from).collect()),
+                &mut say,
+            )
+            .unwrap();
+            assert_eq!(r.phase_number(), 3);
+            assert!(r.redo(&mut say));
+            assert_eq!((r.phase_number(), r.progress().0), (1, 0));
+            // The whole schedule again, from 100: its first repetition is finished and held
+            // when a redo in the second's contraction takes that one back too.
+            r.push(
+                SourceEvent::Samples((100..122).map(f64::from).collect()),
+                &mut say,
+            )
+            .unwrap();
+            assert_eq!(r.phase_number(), 4);
+            assert!(r.redo(&mut say));
+            assert_eq!(r.phase_number(), 1);
+            r.push(
+                SourceEvent::Samples((200..260).map(f64::from).collect()),
+                &mut say,
+            )
+            .unwrap();
+            r.finish().unwrap()
+        };
+        assert_eq!(cues, [1, 1]);
+        assert_eq!(report.redone, 2);
+        assert!(report.complete());
+        assert_eq!(report.session_samples, 60);
+        let csv = String::from_utf8(out).unwrap();
+        let rows: Vec<&str> = csv.lines().skip(4).collect();
+        assert_eq!(rows.len(), 60);
+        assert_eq!(rows[0], "0,rest,200.0");
+        assert_eq!(rows[5], "0,cyl,205.0");
+        assert_eq!(rows[59], "1,tip,259.0");
     }
 
     #[test]
