@@ -3,7 +3,7 @@
 //! (fixtures by tests/fixtures/gen_edf.py).
 
 use crate::common;
-use common::floats;
+use common::{floats, io_config};
 use std::path::Path;
 use std::process::Command;
 
@@ -163,14 +163,6 @@ fn labs(name: &str) -> (std::path::PathBuf, Value) {
         Path::new("tests/fixtures/edf/labs").join(name),
         doc[name].clone(),
     )
-}
-
-fn io_config(toml_text: &str) -> myograsp::io::IoConfig {
-    #[derive(serde::Deserialize)]
-    struct T {
-        io: myograsp::io::IoConfig,
-    }
-    toml::from_str::<T>(toml_text).unwrap().io
 }
 
 /// A dataset's samples per channel, trials back to back.

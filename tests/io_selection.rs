@@ -3,15 +3,9 @@
 
 use std::path::PathBuf;
 
-use myograsp::io::{Dataset, IoConfig};
+use myograsp::io::Dataset;
 
-fn io(toml_text: &str) -> IoConfig {
-    #[derive(serde::Deserialize)]
-    struct T {
-        io: IoConfig,
-    }
-    toml::from_str::<T>(toml_text).unwrap().io
-}
+use crate::common::io_config as io;
 
 #[test]
 fn csv_channels_are_chosen_by_name_or_index_and_numbered_classes_named() {

@@ -140,3 +140,13 @@ pub fn proptest_config(regressions: &'static str, cases: u32) -> proptest::test_
         ..proptest::test_runner::Config::default()
     }
 }
+
+/// An `[io]` section from TOML text (`"[io]\nchannels = [1]"`).
+#[allow(dead_code)]
+pub fn io_config(toml_text: &str) -> myograsp::io::IoConfig {
+    #[derive(serde::Deserialize)]
+    struct T {
+        io: myograsp::io::IoConfig,
+    }
+    toml::from_str::<T>(toml_text).unwrap().io
+}

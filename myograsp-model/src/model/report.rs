@@ -17,7 +17,7 @@ pub struct GridReport {
     pub folds: usize,
     /// Fold seed.
     pub seed: u64,
-    /// Wall time of the search.
+    /// Wall time of the search, over every run of a resumed one (from its checkpoint).
     pub seconds: f64,
     /// The chosen point.
     pub best: GridPoint,
@@ -42,7 +42,7 @@ pub struct SearchStage {
     pub name: String,
     /// Points evaluated in this stage.
     pub points: usize,
-    /// Wall time of the stage.
+    /// Wall time of the stage, over every run of a resumed one.
     pub seconds: f64,
     /// Binary SMO runs the iteration budget stopped before the tolerance.
     pub budget_stops: usize,

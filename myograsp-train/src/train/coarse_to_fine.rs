@@ -57,7 +57,7 @@ pub struct CoarseToFine {
     pub stages: Vec<SearchStage>,
     /// SMO runs stopped at the solver's own iteration cap.
     pub unconverged: usize,
-    /// Wall time of the whole search.
+    /// Wall time of the whole search, over every run of a resumed one.
     pub seconds: f64,
 }
 
@@ -81,6 +81,9 @@ pub fn search(
     progress: &mut dyn FnMut(usize, Option<&GridPoint>),
 ) -> Result<CoarseToFine> {
     let t0 = Instant::now();
+    // Wall time that earlier runs of a resumed search spent (each stage's cross-validation
+    // reports its own, from the checkpoint), so the report gives the whole search's time.
+    let mut earlier_runs = 0.0f64;
     if log2_c.is_empty() || log2_gamma.is_empty() {
         return Err(Error::config("grid", "the search's grid has no points"));
     }
@@ -129,6 +132,7 @@ pub fn search(
             },
         )?;
         unconverged += out.unconverged;
+        earlier_runs += (out.seconds - t.elapsed().as_secs_f64()).max(0.0);
         stages.push(SearchStage {
             name: if stage == 0 {
                 "coarse".into()
@@ -136,7 +140,7 @@ pub fn search(
                 format!("fine {stage}")
             },
             points: out.points.len(),
-            seconds: t.elapsed().as_secs_f64(),
+            seconds: out.seconds,
             budget_stops: out.budget_stops,
             window_stride: stride,
         });
@@ -192,10 +196,11 @@ pub fn search(
             },
         )?;
         unconverged += out.unconverged;
+        earlier_runs += (out.seconds - t.elapsed().as_secs_f64()).max(0.0);
         stages.push(SearchStage {
             name: "confirm".into(),
             points: out.points.len(),
-            seconds: t.elapsed().as_secs_f64(),
+            seconds: out.seconds,
             budget_stops: out.budget_stops,
             window_stride: 1,
         });
@@ -213,7 +218,7 @@ pub fn search(
         screening,
         stages,
         unconverged,
-        seconds: t0.elapsed().as_secs_f64(),
+        seconds: t0.elapsed().as_secs_f64() + earlier_runs,
     })
 }
 
@@ -418,6 +423,44 @@ mod tests {
             best.cv_accuracy,
             top.cv_accuracy
         );
+    }
+
+    #[test]
+    fn a_resumed_search_reports_the_time_of_every_run() {
+        let fx = fixture();
+        let p = fx.problem();
+        let folds = fx.folds(4, 3);
+        let (lc, lg) = ([-1.0, 1.0, 3.0], [-3.0, -1.0, 1.0]);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ck.json");
+        let run = || {
+            search(
+                &p,
+                &folds,
+                &lc,
+                &lg,
+                1e-3,
+                SearchBudget::default(),
+                1,
+                Some(&path),
+                &mut |_, _| {},
+            )
+            .unwrap()
+        };
+        let first = run();
+        // As if each stage's earlier runs had taken 1000 s: the resumed search (every unit
+        // saved, so nothing recomputed) reports them.
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        for search in v["searches"].as_object_mut().unwrap().values_mut() {
+            search["seconds"] = serde_json::json!(1000.0);
+        }
+        std::fs::write(&path, v.to_string()).unwrap();
+        let resumed = run();
+        assert_eq!(resumed.points, first.points);
+        assert!(resumed.stages.iter().all(|s| s.seconds >= 1000.0));
+        assert!(resumed.seconds >= 1000.0 * resumed.stages.len() as f64);
+        assert!(first.seconds < 1000.0);
     }
 
     #[test]
