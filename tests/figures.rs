@@ -193,6 +193,17 @@ fn a_recording_plot_shows_labels_and_decisions_and_refuses_broken_decisions() {
             "{\"class\":\"a\"}\n".to_string(),
             "window_end_sample",
         ),
+        // Decisions of another recording: past its last sample, or of classes it lacks.
+        (
+            "longer.jsonl",
+            "{\"window_end_sample\":99999999,\"class\":\"rest\"}\n".to_string(),
+            "come from another recording",
+        ),
+        (
+            "classes.jsonl",
+            "{\"window_end_sample\":200,\"class\":\"flexion\"}\n".to_string(),
+            "no decided class (flexion) is among the recording's classes",
+        ),
     ] {
         let p = dir.path().join(name);
         std::fs::write(&p, body).unwrap();

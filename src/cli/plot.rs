@@ -73,6 +73,28 @@ pub fn run(a: PlotArgs) -> Result<()> {
             ));
         }
         let labelled = data.classes.iter().any(|c| !c.is_empty());
+        let decided: Vec<&str> = ds.iter().filter_map(|d| d.class.as_deref()).collect();
+        // A model of more classes than the recording holds is fine; one that shares none of
+        // them decided another recording.
+        if labelled
+            && !decided.is_empty()
+            && !decided.iter().any(|c| data.classes.iter().any(|x| x == c))
+        {
+            return Err(Error::format(
+                path,
+                "",
+                format!(
+                    "no decided class ({}) is among the recording's classes ({}): these decisions come from another recording or another model's labels",
+                    {
+                        let mut d = decided.clone();
+                        d.sort_unstable();
+                        d.dedup();
+                        d.join(", ")
+                    },
+                    data.classes.join(", ")
+                ),
+            ));
+        }
         if let Some(c) = ds
             .iter()
             .filter_map(|d| d.class.as_deref())

@@ -151,7 +151,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
             100.0 * report.mean.accuracy_trial_vote
         );
         if let Some(p) = &a.report {
-            write_json(p, &report)?;
+            write_json(p, &named(&a.input.data, &report)?)?;
         }
         return Ok(());
     }
@@ -193,7 +193,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
         );
     }
     if let Some(p) = &a.report {
-        write_json(p, report)?;
+        write_json(p, &named(&a.input.data, report)?)?;
     }
     if let Some(p) = &a.plot {
         super::figures::confusion::confusion_svg(
@@ -321,6 +321,22 @@ impl Progress for Bar {
             }
         }
     }
+}
+
+/// A `--report` document: the recordings read, then the report itself.
+#[derive(serde::Serialize)]
+struct Named<'a, T: serde::Serialize> {
+    data: Vec<String>,
+    #[serde(flatten)]
+    report: &'a T,
+}
+
+/// `report` with the recordings it was made from (`data`), each with its checksum.
+fn named<'a, T: serde::Serialize>(data: &[PathBuf], report: &'a T) -> Result<Named<'a, T>> {
+    Ok(Named {
+        data: super::args::describe_inputs(data)?,
+        report,
+    })
 }
 
 /// The files' names (not their paths), for titles: `female_1.mat, male_1.mat`.
