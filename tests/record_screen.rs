@@ -1,7 +1,7 @@
 //! `myograsp record`'s screen in a real terminal (a tmux pane, captured as text): it waits
 //! for Enter while showing live levels, then shows elapsed and remaining time and the phase,
 //! redoes the last repetition on `r` + Enter, and reports a gap when it happens with the
-//! phase number the status line shows.
+//! phase number the status line shows; `p` + Enter pauses and Enter resumes.
 
 use std::io::Write;
 use std::path::Path;
@@ -16,14 +16,14 @@ use crate::common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_myograsp");
 
-/// 2 repetitions × 2 cues × (0.5 s rest + 0.5 s hold) at 500 Hz: 8 phases, 4 s.
+/// 2 repetitions × 2 cues × (1 s rest + 0.5 s hold) at 500 Hz: 8 phases, 6 s.
 const PROTOCOL: &str = r#"
 fs_hz = 500.0
 channels = 2
 subject = "w02"
 repetitions = 2
 contraction_s = 0.5
-rest_s = 0.5
+rest_s = 1.0
 countdown_s = 1
 
 [[cues]]
@@ -64,6 +64,25 @@ impl Tmux {
             }
             assert!(Instant::now() < deadline, "no `{what}` on the screen:\n{s}");
             std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Tmux {
+    /// Waits until the status line (the pane's last non-empty line) shows `what`.
+    fn wait_for_status(&self, what: &str, seconds: u64) {
+        let deadline = Instant::now() + Duration::from_secs(seconds);
+        loop {
+            let s = self.screen();
+            let status = s.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+            if status.contains(what) {
+                return;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "no `{what}` on the status line:\n{s}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
         }
     }
 }
@@ -164,20 +183,29 @@ fn the_record_screen_waits_for_enter_shows_levels_and_time_redoes_and_reports_ga
 
     // Enter starts the schedule: elapsed, remaining and the phase under way.
     tmux.run(&["send-keys", "-t", "rec", "Enter"]);
-    tmux.wait_for("[1/2] rest (0.5 s) · next: power grip", 5);
-    let s = tmux.wait_for("phase 1/8", 5);
+    tmux.wait_for("[1/2] rest (1.0 s) · next: power grip", 5);
+    tmux.wait_for_status("phase 1/8", 5);
+    let s = tmux.screen();
     assert!(s.contains("s elapsed") && s.contains("s left"), "{s}");
 
     // In the rest after the first contraction, `r` + Enter takes that repetition back.
-    tmux.wait_for("phase 3/8", 5);
+    tmux.wait_for_status("phase 3/8", 5);
     tmux.run(&["send-keys", "-t", "rec", "r", "Enter"]);
     tmux.wait_for(
         "redo: the last repetition is discarded; again from phase 1/8 (rest 1)",
         5,
     );
 
+    // `p` + Enter pauses (nothing recorded), Enter resumes with the phase under way again.
+    tmux.wait_for_status("phase 2/8", 5);
+    tmux.run(&["send-keys", "-t", "rec", "p", "Enter"]);
+    tmux.wait_for("paused: press Enter to resume", 5);
+    std::thread::sleep(Duration::from_millis(400));
+    tmux.run(&["send-keys", "-t", "rec", "Enter"]);
+    tmux.wait_for("resumed: the phase under way starts again", 5);
+
     // A gap is said when it happens, with the phase number the status line shows.
-    tmux.wait_for("phase 2/8", 5);
+    tmux.wait_for_status("phase 3/8", 5);
     gap.store(true, Ordering::Relaxed);
     let s = tmux.wait_for("gap: the source lost 50 samples (0.10 s) in phase", 5);
     let said = s
@@ -187,7 +215,7 @@ fn the_record_screen_waits_for_enter_shows_levels_and_time_redoes_and_reports_ga
         .and_then(|r| r.split('/').next())
         .and_then(|n| n.parse::<usize>().ok())
         .unwrap();
-    assert!((2..=8).contains(&said), "{s}");
+    assert!((3..=8).contains(&said), "{s}");
 
     let s = tmux.wait_for("EXIT=", 20);
     stop.store(true, Ordering::Relaxed);
@@ -198,12 +226,12 @@ fn the_record_screen_waits_for_enter_shows_levels_and_time_redoes_and_reports_ga
         s.contains(&format!("in phase {said}/8")),
         "the summary names the gap's phase as the screen did:\n{s}"
     );
-    // The file holds the schedule once (2000 samples) less the 50 lost.
+    // The file holds the schedule once (3000 samples) less the 50 lost.
     let rows = std::fs::read_to_string(Path::new(&out))
         .unwrap()
         .lines()
         .skip_while(|l| l.starts_with('#'))
         .skip(1)
         .count();
-    assert_eq!(rows, 2000 - 50);
+    assert_eq!(rows, 3000 - 50);
 }

@@ -186,6 +186,7 @@ pub fn run(a: RecordArgs) -> Result<()> {
         record_screen::keys()
     };
     let mut started = keys.is_none();
+    let mut paused = false;
     if started {
         if !a.start_now {
             screen.line("no terminal to press Enter on: the session starts with the first sample");
@@ -194,7 +195,8 @@ pub fn run(a: RecordArgs) -> Result<()> {
     } else {
         screen.line(
             "the levels below are live: check the electrodes, then press Enter to start \
-             (r + Enter redoes the last repetition; Ctrl-C stops, keeping the finished phases)",
+             (r + Enter redoes the last repetition, p + Enter pauses; Ctrl-C stops, keeping \
+             the finished phases)",
         );
     }
     let mut emit = |ev: SourceEvent| -> Result<()> {
@@ -203,6 +205,17 @@ pub fn run(a: RecordArgs) -> Result<()> {
                 Key::Enter if !started => {
                     started = true;
                     recorder.start(&mut |c| screen.cue(c));
+                }
+                Key::Enter if paused => {
+                    paused = false;
+                    screen.line("resumed: the phase under way starts again");
+                    recorder.restart_phase(&mut |c| screen.cue(c));
+                }
+                Key::Pause if started && !paused => {
+                    paused = true;
+                    screen.line(
+                        "paused: samples are not recorded; Enter resumes, the phase under way starting again",
+                    );
                 }
                 // The guard makes the redo; the arm says when there was none to make.
                 Key::Redo if started && !recorder.redo(&mut |c| screen.cue(c)) => {
@@ -214,13 +227,20 @@ pub fn run(a: RecordArgs) -> Result<()> {
         if let SourceEvent::Samples(v) = &ev {
             screen.samples(v);
         }
-        if !started {
-            // Before Enter the samples are shown, not recorded.
-            screen.status(None);
+        if !started || paused {
+            // Before Enter, and while paused, the samples are shown, not recorded.
+            screen.status(
+                None,
+                if paused {
+                    "paused: press Enter to resume"
+                } else {
+                    "press Enter to start"
+                },
+            );
             return Ok(());
         }
         let more = recorder.push(ev, &mut |c| screen.cue(c))?;
-        screen.status(Some((recorder.progress(), recorder.phase_number())));
+        screen.status(Some((recorder.progress(), recorder.phase_number())), "");
         if more {
             Ok(())
         } else {

@@ -1,8 +1,8 @@
 //! The terminal screen of `myograsp record`: each cue, countdown, gap and redo as a line,
 //! and beneath them one status line redrawn in place (on a terminal only): every channel's
 //! live level as a bar, elapsed and remaining time, and the phase under way. The keys (Enter
-//! to start, `r` + Enter to redo the last repetition) are read from the terminal itself,
-//! so the samples may come on standard input.
+//! to start or resume, `r` + Enter to redo the last repetition, `p` + Enter to pause) are
+//! read from the terminal itself, so the samples may come on standard input.
 
 use std::io::{BufRead, Write};
 use std::sync::mpsc::Receiver;
@@ -23,6 +23,8 @@ pub enum Key {
     Enter,
     /// `r` then Enter: redo the last repetition.
     Redo,
+    /// `p` then Enter: pause (Enter resumes, the phase under way starting again).
+    Pause,
 }
 
 /// The operator's keys, read from the controlling terminal on a thread of its own; `None`
@@ -38,6 +40,7 @@ pub fn keys() -> Option<Receiver<Key>> {
                 let key = match line.trim() {
                     "" => Key::Enter,
                     "r" | "R" => Key::Redo,
+                    "p" | "P" => Key::Pause,
                     _ => continue,
                 };
                 if tx.send(key).is_err() {
@@ -123,9 +126,9 @@ impl<W: Write> Screen<W> {
     }
 
     /// Redraws the status line (at most ten times a second): levels, then `progress`
-    /// (schedule position and length in samples) and the phase under way, or the wait
-    /// for Enter.
-    pub fn status(&mut self, progress: Option<((u64, u64), usize)>) {
+    /// (schedule position and length in samples) and the phase under way, or `waiting`
+    /// (what Enter does now).
+    pub fn status(&mut self, progress: Option<((u64, u64), usize)>, waiting: &str) {
         if !self.live
             || self
                 .drawn
@@ -158,7 +161,7 @@ impl<W: Write> Screen<W> {
                     self.phases
                 );
             }
-            None => s += "· press Enter to start",
+            None => s += &format!("· {waiting}"),
         }
         self.clear();
         let _ = write!(self.out, "{s}");

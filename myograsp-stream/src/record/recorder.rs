@@ -349,6 +349,24 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
         true
     }
 
+    /// Starts the phase under way again from its beginning, its samples so far discarded
+    /// (after a pause, whose samples are not recorded), and announces it.
+    pub fn restart_phase(&mut self, cue: &mut impl FnMut(Cue<'_>)) {
+        if self.finished() {
+            return;
+        }
+        let ch = self.protocol.channels;
+        let partial = self.held_rows.last().copied().unwrap_or(0);
+        self.held.truncate(self.held.len() - partial * ch);
+        if let Some(rows) = self.held_rows.last_mut() {
+            *rows = 0;
+        }
+        self.within = 0;
+        self.position = self.starts[self.current];
+        self.begun = false;
+        self.announce(cue);
+    }
+
     /// The current phase's 1-based number (the phase count past the end).
     pub fn phase_number(&self) -> usize {
         (self.current + 1).min(self.phases.len())
@@ -577,6 +595,39 @@ mod tests {
         assert_eq!(rows[0], "0,rest,200.0");
         assert_eq!(rows[5], "0,cyl,205.0");
         assert_eq!(rows[59], "1,tip,259.0");
+    }
+
+    #[test]
+    fn a_restarted_phase_discards_only_its_own_samples() {
+        let p = protocol();
+        let phases = p.schedule();
+        let mut out = Vec::new();
+        let report = {
+            let w = RecordingWriter::new(&mut out, p.fs_hz, "s", &["ch1".into()], &[]).unwrap();
+            let mut r = Recorder::new(&p, &phases, w, None::<RecordingWriter<Vec<u8>>>).unwrap();
+            let mut say = |_: Cue<'_>| {};
+            r.start(&mut say);
+            // rest 0 whole, 4 samples into cyl 0, then a pause: cyl 0 starts again.
+            r.push(
+                SourceEvent::Samples((0..9).map(f64::from).collect()),
+                &mut say,
+            )
+            .unwrap();
+            r.restart_phase(&mut say);
+            assert_eq!((r.phase_number(), r.progress().0), (2, 5));
+            r.push(
+                SourceEvent::Samples((100..155).map(f64::from).collect()),
+                &mut say,
+            )
+            .unwrap();
+            r.finish().unwrap()
+        };
+        assert!(report.complete());
+        let csv = String::from_utf8(out).unwrap();
+        let rows: Vec<&str> = csv.lines().skip(4).collect();
+        assert_eq!(rows.len(), 60);
+        assert_eq!(rows[4], "0,rest,4.0");
+        assert_eq!(rows[5], "0,cyl,100.0");
     }
 
     #[test]
