@@ -13,7 +13,8 @@ use plotters::style::RGBColor;
 
 use crate::error::{Error, Result};
 
-/// Colours for classes and fingers (ColorBrewer Dark2, then Set1), distinguishable in print.
+/// Colours for classes (ColorBrewer Dark2, then red and blue of Set1, then cyan, olive and
+/// navy in place of Set1's green, purple and orange, which Dark2's resemble).
 pub const PALETTE: [RGBColor; 12] = [
     RGBColor(27, 158, 119),
     RGBColor(217, 95, 2),
@@ -24,9 +25,9 @@ pub const PALETTE: [RGBColor; 12] = [
     RGBColor(166, 118, 29),
     RGBColor(228, 26, 28),
     RGBColor(55, 126, 184),
-    RGBColor(77, 175, 74),
-    RGBColor(152, 78, 163),
-    RGBColor(255, 127, 0),
+    RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+    RGBColor(44, 62, 120),
 ];
 
 /// A colour for each class, fixed by its name, so one class keeps its colour in every
