@@ -178,12 +178,26 @@ pub fn recording_svg(
                 .draw()
                 .map_err(&err)?;
             let ink = RGBColor(40, 60, 110);
+            // Each column's min–max, stretched to meet the column before so the trace has
+            // no breaks (a square wave's edges, a ramp's), with a line through the columns'
+            // middles so a flat stretch (where min = max) is drawn too.
             chart
-                .draw_series(
+                .draw_series(env[c].iter().enumerate().map(|(k, &(x, l, h))| {
+                    let (l, h) = match k.checked_sub(1).map(|j| env[c][j]) {
+                        Some((_, pl, ph)) => (l.min(ph), h.max(pl)),
+                        None => (l, h),
+                    };
+                    PathElement::new(vec![(x, l), (x, h)], ink)
+                }))
+                .map_err(&err)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
                     env[c]
                         .iter()
-                        .map(|&(x, l, h)| PathElement::new(vec![(x, l), (x, h)], ink)),
-                )
+                        .map(|&(x, l, h)| (x, 0.5 * (l + h)))
+                        .collect::<Vec<_>>(),
+                    ink,
+                )))
                 .map_err(&err)?;
         }
         // The bands: y 1..2 the true label, 0..1 the decision (drawn only with decisions).
