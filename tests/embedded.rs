@@ -255,33 +255,45 @@ fn firmware_decides_as_the_host(what: &str, cfg: Config) {
         "{acc_mcu} vs {acc_host}"
     );
     let per_tick = 1e6 / report["ticks_per_1m_instructions"] as f64;
-    let svm = spec.classifier.svm().expect("the paper's model is an SVM");
-    // What build.rs puts in flash for the model: the compiled SVM's arrays and the spec.
-    let compiled = svm.compile_in(
-        myograsp_core::isa::Isa::PORTABLE,
-        myograsp_core::math::Precision::Single,
-    );
-    let model_flash = 4
-        * (compiled.blocked().values().len()
-            + compiled.sums().index().len()
-            + compiled.sums().coef32().len())
-        + std::mem::size_of_val(compiled.sums().machines())
-        + report["spec_bytes"] as usize;
+    // What build.rs puts in flash for the model: an SVM's compiled arrays (read in place)
+    // and the spec; an LDA's spec alone (it is compiled onto the heap).
+    let (model_flash, size) = match spec.classifier.svm() {
+        Some(svm) => {
+            let compiled = svm.compile_in(
+                myograsp_core::isa::Isa::PORTABLE,
+                myograsp_core::math::Precision::Single,
+            );
+            (
+                4 * (compiled.blocked().values().len()
+                    + compiled.sums().index().len()
+                    + compiled.sums().coef32().len())
+                    + std::mem::size_of_val(compiled.sums().machines())
+                    + report["spec_bytes"] as usize,
+                format!(
+                    "{} support vectors × {}",
+                    svm.support_vectors.len() / svm.dim.max(1),
+                    svm.dim
+                ),
+            )
+        }
+        None => (
+            report["spec_bytes"] as usize,
+            format!("LDA, {} classes", spec.classes.len()),
+        ),
+    };
     let model_heap = report["heap_decoder_bytes"];
     let working = report["heap_peak_bytes"] - model_heap
         + report["stack_bytes"]
         + (ram - report["heap_bytes"]);
     let _ = writeln!(
         std::io::stderr(),
-        "firmware, {what} ({} support vectors × {}): {} windows, {same_class} same class, \
+        "firmware, {what} ({size}): {} windows, {same_class} same class, \
          {same_bits} same to the bit; accuracy {:.1} % (host {:.1} %); instructions per \
          decision mean {:.0}, max {:.0}; flash {flash} B, of it the model {model_flash} B (the \
          spec {} B) and the test samples {} B; RAM: the decoder {model_heap} B (heap), \
          besides it {working} B (heap \
          {} B more at peak, stack {} B, statics {} B); one window's steps: conditioning \
          {:.0}, features {:.0}, classifier {:.0} instructions",
-        svm.support_vectors.len() / svm.dim.max(1),
-        svm.dim,
         host.len(),
         100.0 * acc_mcu,
         100.0 * acc_host,
@@ -311,6 +323,18 @@ fn the_firmware_decides_as_the_host_with_a_compact_model() {
     cfg.features.set = myograsp::features::FeatureSet::Hudgins;
     cfg.model.reduction = myograsp::model::pca::ReductionKind::None;
     firmware_decides_as_the_host("Hudgins features, no PCA", cfg);
+}
+
+/// The same with an LDA on Hudgins' set (docs/configs' LDA back end): the firmware takes the
+/// spec whole and compiles the LDA onto its heap.
+#[test]
+#[ignore = "a third firmware build; figures for docs/embedded.md (cargo test -- --ignored)"]
+fn the_firmware_decides_as_the_host_with_an_lda() {
+    let mut cfg = Config::default();
+    cfg.features.set = myograsp::features::FeatureSet::Hudgins;
+    cfg.model.reduction = myograsp::model::pca::ReductionKind::None;
+    cfg.classifier.kind = myograsp::model::ClassifierKind::Lda;
+    firmware_decides_as_the_host("Hudgins features, LDA", cfg);
 }
 
 #[test]
