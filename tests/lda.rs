@@ -126,3 +126,32 @@ fn lda_on_a_uci_subject_meets_its_floor_and_round_trips() {
 /// female_1's 10-fold grouped CV with LDA on the paper's features: 56.2 % measured
 /// 2026-12-22 (the SVM with the default search: 59.7 %), less a margin.
 const LDA_FLOOR: f64 = 0.53;
+
+/// LibEMG's groups through the same path, with an LDA: female_1's 10-fold grouped CV
+/// (measured 2026-12-22: LS4 76.7 %, LS9 80.0 %, TDPSD 77.6 %; the floors leave 3 points).
+#[test]
+fn lda_trains_on_libemg_feature_groups() {
+    if !common::real_data(DATA) {
+        return;
+    }
+    let data = Dataset::load(Path::new(DATA), None)
+        .unwrap()
+        .subject("female_1")
+        .unwrap();
+    for (group, floor) in [("LS4", 0.737), ("LS9", 0.77), ("TDPSD", 0.746)] {
+        let mut cfg = Config::default();
+        cfg.classifier.kind = ClassifierKind::Lda;
+        cfg.features.set = myograsp::features::FeatureSet::Libemg;
+        cfg.features.group = Some(group.into());
+        cfg.model.reduction = myograsp::model::pca::ReductionKind::None;
+        cfg.grid.eval_folds = 10;
+        let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
+        let acc = model.report.as_ref().unwrap().cv.metrics.accuracy_window;
+        eprintln!(
+            "female_1 LDA, LibEMG {group}: 10-fold grouped CV {:.1} %",
+            100.0 * acc
+        );
+        assert!(acc >= floor, "{group}: {acc}");
+        assert!(matches!(model.classifier.back, BackEnd::Lda(_)));
+    }
+}
