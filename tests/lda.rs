@@ -4,10 +4,7 @@
 
 use crate::common;
 
-use std::path::Path;
-
 use myograsp::config::Config;
-use myograsp::io::Dataset;
 use myograsp::model::classifier::BackEnd;
 use myograsp::model::{ClassifierKind, Model};
 use myograsp::train::lda::fit_lda;
@@ -65,17 +62,11 @@ fn lda_matches_scikit_learn() {
     }
 }
 
-const DATA: &str = "../shared/datasets/uci-semg-db1";
-
 #[test]
 fn lda_on_a_uci_subject_meets_its_floor_and_round_trips() {
-    if !common::real_data(DATA) {
+    let Some(data) = common::uci_subject("female_1") else {
         return;
-    }
-    let data = Dataset::load(Path::new(DATA), None)
-        .unwrap()
-        .subject("female_1")
-        .unwrap();
+    };
     let mut cfg = Config::default();
     cfg.classifier.kind = ClassifierKind::Lda;
     cfg.grid.eval_folds = 10;
@@ -131,13 +122,9 @@ const LDA_FLOOR: f64 = 0.53;
 /// (measured 2026-12-22: LS4 76.7 %, LS9 80.0 %, TDPSD 77.6 %; the floors leave 3 points).
 #[test]
 fn lda_trains_on_libemg_feature_groups() {
-    if !common::real_data(DATA) {
+    let Some(data) = common::uci_subject("female_1") else {
         return;
-    }
-    let data = Dataset::load(Path::new(DATA), None)
-        .unwrap()
-        .subject("female_1")
-        .unwrap();
+    };
     for (group, floor) in [("LS4", 0.737), ("LS9", 0.77), ("TDPSD", 0.746)] {
         let mut cfg = Config::default();
         cfg.classifier.kind = ClassifierKind::Lda;

@@ -42,13 +42,9 @@ fn single_point(log2_c: f64, log2_gamma: f64) -> Config {
 
 #[test]
 fn female_1_meets_the_reference_floor_and_is_reproducible() {
-    if !common::real_data(DATA) {
+    let Some(data) = common::uci_subject("female_1") else {
         return;
-    }
-    let data = Dataset::load(Path::new(DATA), None)
-        .unwrap()
-        .subject("female_1")
-        .unwrap();
+    };
     let cfg = single_point(3.0, -5.0); // the reference's C = 8, γ = 2^-5
     let model = train(&data, &cfg, &TrainOptions::default()).unwrap();
     let r = model.report.as_ref().unwrap();

@@ -150,3 +150,15 @@ pub fn io_config(toml_text: &str) -> myograsp::io::IoConfig {
     }
     toml::from_str::<T>(toml_text).unwrap().io
 }
+
+/// One UCI DB1 subject (`female_1` …) from `../shared/datasets`, or `None` (the test skips,
+/// see [`real_data`]) when the dataset is not there.
+#[allow(dead_code)]
+pub fn uci_subject(name: &str) -> Option<myograsp::io::Dataset> {
+    const UCI: &str = "../shared/datasets/uci-semg-db1";
+    if !real_data(UCI) {
+        return None;
+    }
+    let data = myograsp::io::Dataset::load(Path::new(UCI), None).unwrap();
+    Some(data.subject(name).unwrap())
+}

@@ -543,15 +543,27 @@ mod tests {
         assert_eq!(rows[55], "1,tip,59.0");
     }
 
-    #[test]
-    fn a_redo_discards_the_last_repetition_and_records_it_again() {
+    /// Runs `f` on a recorder of [`protocol`] writing one channel, and gives back the CSV
+    /// and the report.
+    fn with_recorder(
+        f: impl FnOnce(&mut Recorder<'_, &mut Vec<u8>, Vec<u8>>),
+    ) -> (String, RecordReport) {
         let p = protocol();
         let phases = p.schedule();
         let mut out = Vec::new();
-        let mut cues = Vec::new();
         let report = {
             let w = RecordingWriter::new(&mut out, p.fs_hz, "s", &["ch1".into()], &[]).unwrap();
-            let mut r = Recorder::new(&p, &phases, w, None::<RecordingWriter<Vec<u8>>>).unwrap();
+            let mut r = Recorder::new(&p, &phases, w, None).unwrap();
+            f(&mut r);
+            r.finish().unwrap()
+        };
+        (String::from_utf8(out).unwrap(), report)
+    }
+
+    #[test]
+    fn a_redo_discards_the_last_repetition_and_records_it_again() {
+        let mut cues = Vec::new();
+        let (csv, report) = with_recorder(|r| {
             let mut say = |c: Cue<'_>| {
                 if let Cue::Redo { number, .. } = c {
                     cues.push(number);
@@ -583,13 +595,11 @@ mod tests {
                 &mut say,
             )
             .unwrap();
-            r.finish().unwrap()
-        };
+        });
         assert_eq!(cues, [1, 1]);
         assert_eq!(report.redone, 2);
         assert!(report.complete());
         assert_eq!(report.session_samples, 60);
-        let csv = String::from_utf8(out).unwrap();
         let rows: Vec<&str> = csv.lines().skip(4).collect();
         assert_eq!(rows.len(), 60);
         assert_eq!(rows[0], "0,rest,200.0");
@@ -599,12 +609,7 @@ mod tests {
 
     #[test]
     fn a_restarted_phase_discards_only_its_own_samples() {
-        let p = protocol();
-        let phases = p.schedule();
-        let mut out = Vec::new();
-        let report = {
-            let w = RecordingWriter::new(&mut out, p.fs_hz, "s", &["ch1".into()], &[]).unwrap();
-            let mut r = Recorder::new(&p, &phases, w, None::<RecordingWriter<Vec<u8>>>).unwrap();
+        let (csv, report) = with_recorder(|r| {
             let mut say = |_: Cue<'_>| {};
             r.start(&mut say);
             // rest 0 whole, 4 samples into cyl 0, then a pause: cyl 0 starts again.
@@ -620,10 +625,8 @@ mod tests {
                 &mut say,
             )
             .unwrap();
-            r.finish().unwrap()
-        };
+        });
         assert!(report.complete());
-        let csv = String::from_utf8(out).unwrap();
         let rows: Vec<&str> = csv.lines().skip(4).collect();
         assert_eq!(rows.len(), 60);
         assert_eq!(rows[4], "0,rest,4.0");
