@@ -206,6 +206,17 @@ fn a_marker_at_the_end_of_the_recording_is_read_as_a_marker() {
 }
 
 #[test]
+fn a_file_whose_annotations_span_nothing_is_an_unlabelled_recording() {
+    // Its one annotation, `REC STOP`, is at the very end (2 s of 2 s).
+    let (p, want) = labs("stop_only.edf");
+    let d = Dataset::load(&p, None).unwrap();
+    assert_eq!(spans(&d), [(String::new(), 1000)]);
+    let v = channel(&d, 0);
+    same(&v[..20], &floats(&want["first"][0]), "first");
+    same(&v[v.len() - 20..], &floats(&want["last"][0]), "last");
+}
+
+#[test]
 fn a_biosemi_bdf_gives_trials_from_its_status_codes_and_values_as_pyedflib() {
     let (p, want) = labs("biosemi.bdf");
     let plain = Dataset::load(&p, None).unwrap();

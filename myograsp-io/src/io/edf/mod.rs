@@ -5,7 +5,7 @@
 //! - the EDF+/BDF+ annotations: one with a duration spans `onset .. onset + duration`, a
 //!   marker spans to the next annotation's onset or the end (a marker at the very end, such
 //!   as `REC STOP`, spans nothing);
-//! - else a Biosemi `Status` channel's trigger codes (`[io] trigger_mask` of its bits, the
+//! - else (no annotation spans a sample) a Biosemi `Status` channel's trigger codes (`[io] trigger_mask` of its bits, the
 //!   low 16 by default): a run of one non-zero code is a trial labelled by the code, a
 //!   pulse (held under 0.1 s) lasts to the next code;
 //! - else nothing: the file is one unlabelled recording per segment, which `stream`,
@@ -28,7 +28,6 @@ use super::channels::resolve;
 use super::continuous::IoConfig;
 use super::dataset::{Dataset, Trial};
 use crate::error::{Error, Result};
-pub use spans::PULSE_SECONDS;
 
 /// How many times over the trials may cover the recording (each copies its samples).
 const MAX_COVERAGE: usize = 3;
@@ -62,18 +61,19 @@ pub fn load(path: &Path, fs: Option<f64>, io: &IoConfig) -> Result<Dataset> {
         header.record_seconds,
         path,
     )?;
-    let spans = if !records.annotations.is_empty() {
-        spans::from_annotations(records.annotations, &segments, rate, path)?
-    } else {
-        match records
+    // Annotations first, then trigger codes; a file whose annotations span nothing (a lone
+    // `REC STOP` at the end) or that has neither is one unlabelled recording per segment.
+    let mut spans = spans::from_annotations(records.annotations, &segments, rate, path)?;
+    if spans.is_empty() {
+        spans = records
             .codes
             .as_deref()
             .map(|c| spans::from_codes(c, &segments, rate))
-        {
-            Some(s) if !s.is_empty() => s,
-            _ => spans::unlabelled(&segments),
-        }
-    };
+            .unwrap_or_default();
+    }
+    if spans.is_empty() {
+        spans = spans::unlabelled(&segments);
+    }
     let (trials, classes) = trials_of(path, &records.columns, spans)?;
     let signal = |i: &usize| &header.signals[*i];
     Ok(Dataset {
