@@ -25,6 +25,18 @@ pub enum Error {
         /// What is wrong there.
         message: String,
     },
+    /// A recording sampled at another rate than the one expected of it (`--fs`, `[signal]
+    /// fs_hz` or a model's); a caller that knows where the expectation came from says so.
+    Rate {
+        /// The recording.
+        path: PathBuf,
+        /// Where the file states its rate, e.g. `header`.
+        location: String,
+        /// The file's rate, Hz.
+        file_hz: f64,
+        /// The rate expected, Hz.
+        expected_hz: f64,
+    },
     /// Data that is well-formed but unusable (NaN, wrong channel count, too short, ...).
     Data {
         /// What data, e.g. `female_1.mat, trial cyl/3, channel 2`.
@@ -90,6 +102,21 @@ impl Error {
         }
     }
 
+    /// `path` (its rate stated at `location`) is sampled at `file_hz`, not at `expected_hz`.
+    pub fn rate(
+        path: impl AsRef<Path>,
+        location: impl Into<String>,
+        file_hz: f64,
+        expected_hz: f64,
+    ) -> Self {
+        Error::Rate {
+            path: path.as_ref().to_path_buf(),
+            location: location.into(),
+            file_hz,
+            expected_hz,
+        }
+    }
+
     /// Unusable data described by `context`.
     pub fn data(context: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Data {
@@ -139,6 +166,16 @@ impl fmt::Display for Error {
                     write!(f, "{}: {}: {}", path.display(), location, message)
                 }
             }
+            Error::Rate {
+                path,
+                location,
+                file_hz,
+                expected_hz,
+            } => write!(
+                f,
+                "{}: {location}: the file is sampled at {file_hz} Hz, not the {expected_hz} Hz expected",
+                path.display()
+            ),
             Error::Data { context, message } => write!(f, "{context}: {message}"),
             Error::Config { field, message } => write!(f, "config `{field}`: {message}"),
             Error::Stopped => f.write_str("the stream stopped"),

@@ -53,12 +53,10 @@ impl DataArgs {
     /// The recordings, at `--fs`, else the configuration's rate, else the files' own.
     pub fn load(&self, cfg: &Config) -> Result<Dataset> {
         let fs = self.fs.or(cfg.signal.fs_hz);
-        Dataset::load_all(&self.data, fs, &cfg.io).map_err(|e| match (self.fs, fs) {
+        Dataset::load_all(&self.data, fs, &cfg.io).map_err(|e| match (&e, self.fs, fs) {
             // A rate the user set that a file contradicts: say where it was set.
-            (Some(f), _) if e.to_string().contains("Hz expected") => {
-                Error::source(format!("--fs {f}"), e)
-            }
-            (None, Some(f)) if e.to_string().contains("Hz expected") => {
+            (Error::Rate { .. }, Some(f), _) => Error::source(format!("--fs {f}"), e),
+            (Error::Rate { .. }, None, Some(f)) => {
                 Error::source(format!("[signal] fs_hz = {f} of --config"), e)
             }
             _ => e,

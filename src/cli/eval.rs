@@ -120,12 +120,14 @@ pub fn run(a: EvalArgs) -> Result<()> {
     outs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     super::args::refuse_overwrite(&ins, &outs)?;
     let model = Model::load(&a.model)?;
-    outln!(
-        "model: {} (sha256 {}); data: {}",
+    // The files, each with its checksum (hashed once: this line and the report name them).
+    let model_named = format!(
+        "{} (sha256 {})",
         a.model.display(),
-        super::args::sha256_short(&a.model)?,
-        super::args::describe_inputs(&a.data)?.join(", ")
+        super::args::sha256_short(&a.model)?
     );
+    let data_named = super::args::describe_inputs(&a.data)?;
+    outln!("model: {model_named}; data: {}", data_named.join(", "));
     let run_cfg = crate::config::Config::load_or_default(a.config.as_deref())?;
     let adapt = a.adapt;
     let keep = KeepTraining::from(a.keep_training);
@@ -393,22 +395,15 @@ pub fn run(a: EvalArgs) -> Result<()> {
         w.flush().map_err(|e| Error::io(p, e))?;
     }
     if let Some(p) = &a.plot {
-        let model_name = a.model.file_name().map_or_else(
-            || a.model.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        let adapted = match adaptation.kind {
-            AdaptationKind::Labelled => format!("labelled:{}", adaptation.repetitions),
-            other => other.to_string(),
-        };
         super::figures::confusion::confusion_svg(
             p,
             &model.classes,
             &scores.confusion,
             &format!(
-                "{} · {} · evaluation of {model_name} · adaptation {adapted}",
-                super::train::subjects_phrase(&data.subjects()),
-                super::train::file_names(&a.data),
+                "{} · {} · evaluation of {} · adaptation {adapt}",
+                super::figures::subjects_phrase(&data.subjects()),
+                super::figures::file_names(&a.data),
+                super::figures::file_name(&a.model),
             ),
         )?;
     }
@@ -416,12 +411,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
         super::train::write_json(
             p,
             &EvalReport {
-                model: format!(
-                    "{} (sha256 {})",
-                    a.model.display(),
-                    super::args::sha256_short(&a.model)?
-                ),
-                data: super::args::describe_inputs(&a.data)?,
+                model: model_named,
+                data: data_named,
                 classes: model.classes.clone(),
                 calibration: source,
                 adaptation,
@@ -449,7 +440,7 @@ pub(super) fn open_session(
     subject: Option<&str>,
 ) -> Result<(Dataset, Calibrations)> {
     let mut data = Dataset::load_all(paths, Some(model.fs_hz), &run_cfg.io).map_err(|e| {
-        if e.to_string().contains("Hz expected") {
+        if matches!(e, Error::Rate { .. }) {
             Error::source(format!("the model was trained at {} Hz", model.fs_hz), e)
         } else {
             e

@@ -106,17 +106,6 @@ pub fn run(a: PlotArgs) -> Result<()> {
             );
         }
     }
-    let files: Vec<String> = a
-        .input
-        .data
-        .iter()
-        .map(|p| {
-            p.file_name().map_or_else(
-                || p.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            )
-        })
-        .collect();
     let subjects = data.subjects();
     let mut title = format!(
         "{} {}: {}",
@@ -126,14 +115,14 @@ pub fn run(a: PlotArgs) -> Result<()> {
             "subjects"
         },
         subjects.join(", "),
-        files.join(", ")
+        super::figures::file_names(&a.input.data)
     );
     if let (Some(d), Some(p)) = (&decisions, &a.decisions) {
-        let name = p.file_name().map_or_else(
-            || p.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        title.push_str(&format!(" · {} decisions from {name}", d.len()));
+        title.push_str(&format!(
+            " · {} decisions from {}",
+            d.len(),
+            super::figures::file_name(p)
+        ));
     }
     recording_svg(
         &a.out,

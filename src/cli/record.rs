@@ -200,7 +200,7 @@ pub fn run(a: RecordArgs) -> Result<()> {
         );
     }
     let mut emit = |ev: SourceEvent| -> Result<()> {
-        while let Some(k) = record_screen::pressed(keys.as_ref()) {
+        while let Some(k) = keys.as_ref().and_then(|k| k.try_recv().ok()) {
             match k {
                 Key::Enter if !started => {
                     started = true;

@@ -52,11 +52,6 @@ pub fn keys() -> Option<Receiver<Key>> {
     Some(rx)
 }
 
-/// The next key pressed, if any (without waiting).
-pub fn pressed(keys: Option<&Receiver<Key>>) -> Option<Key> {
-    keys?.try_recv().ok()
-}
-
 /// The screen: lines of cues, and a live status line on a terminal.
 pub struct Screen<W: Write> {
     out: W,

@@ -59,43 +59,61 @@ pub struct StreamArgs {
     pub config: Option<PathBuf>,
 }
 
-/// The `--summary` JSON: the model and input files, then the stream's [`Summary`].
+/// The model and input files, each named with its checksum: the stream's first line and
+/// its summary's first fields, hashed once.
 #[derive(serde::Serialize)]
-struct NamedSummary<'a> {
+struct Sources {
     model: String,
     input: String,
-    #[serde(flatten)]
-    summary: &'a Summary,
 }
 
-/// Runs `myograsp stream`.
-pub fn run(a: StreamArgs) -> Result<()> {
-    // The summary names what it summarises (read when it is written: the model is known
-    // to exist only once the stream has opened it).
-    let named = |summary| -> Result<NamedSummary> {
-        Ok(NamedSummary {
+impl Sources {
+    fn of(a: &StreamArgs) -> Result<Self> {
+        Ok(Sources {
             model: format!(
                 "{} (sha256 {})",
                 a.model.display(),
                 super::args::sha256_short(&a.model)?
             ),
             input: super::args::describe_inputs(&[PathBuf::from(&a.input)])?.join(", "),
-            summary,
         })
+    }
+}
+
+/// The `--summary` JSON: the model and input files, then the stream's [`Summary`].
+#[derive(serde::Serialize)]
+struct NamedSummary<'a> {
+    #[serde(flatten)]
+    sources: &'a Sources,
+    #[serde(flatten)]
+    summary: &'a Summary,
+}
+
+/// Runs `myograsp stream`.
+pub fn run(a: StreamArgs) -> Result<()> {
+    // The summary names what it summarises, as the stream's first line did (the files are
+    // named once the model has been opened; a summary is only made after that).
+    let mut sources = None;
+    let write = |p: &std::path::Path, summary: &Summary, sources: &Option<Sources>| {
+        let sources = match sources {
+            Some(s) => s,
+            None => &Sources::of(&a)?,
+        };
+        super::train::write_json(p, &NamedSummary { sources, summary })
     };
-    let summary = match execute_reporting(&a) {
+    let summary = match execute_reporting(&a, &mut sources) {
         Ok(s) => s,
         Err(f) => {
             // What the stream did before it stopped is still reported.
             if let (Some(s), Some(p)) = (&f.summary, &a.summary) {
-                super::train::write_json(p, &named(s)?)?;
+                write(p, s, &sources)?;
             }
             return Err(f.error);
         }
     };
     print_summary(&summary);
     if let Some(p) = &a.summary {
-        super::train::write_json(p, &named(&summary)?)?;
+        write(p, &summary, &sources)?;
     }
     let kept = if a.decisions.is_empty() {
         format!("{} decisions were made", summary.decisions)
@@ -118,11 +136,15 @@ pub fn run(a: StreamArgs) -> Result<()> {
 
 /// Runs the stream and returns its summary (used by `demo` too).
 pub fn execute(a: &StreamArgs) -> Result<Summary> {
-    execute_reporting(a).map_err(|f| f.error)
+    execute_reporting(a, &mut None).map_err(|f| f.error)
 }
 
 /// As [`execute`], keeping the summary of a stream that failed.
-fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Failed> {
+/// `sources` receives the model and input files as named on the first line.
+fn execute_reporting(
+    a: &StreamArgs,
+    sources: &mut Option<Sources>,
+) -> std::result::Result<Summary, stream::Failed> {
     let input = Input::parse(&a.input)?;
     let mut ins = vec![a.model.as_path()];
     ins.extend(a.config.as_deref());
@@ -200,12 +222,8 @@ fn execute_reporting(a: &StreamArgs) -> std::result::Result<Summary, stream::Fai
         ),
         None => String::new(),
     };
-    outln!(
-        "model: {} (sha256 {}); input: {}",
-        a.model.display(),
-        super::args::sha256_short(&a.model)?,
-        super::args::describe_inputs(&[PathBuf::from(&a.input)])?.join(", ")
-    );
+    let named = sources.insert(Sources::of(a)?);
+    outln!("model: {}; input: {}", named.model, named.input);
     outln!(
         "calibration: {} (whose, in the summary); adaptation during this run: {}{carried}",
         match crate::model::CalibrationSource::from(a.calibration) {

@@ -118,7 +118,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
                     &report.cv.metrics.confusion,
                     &format!(
                         "subject {s} · {} · {}-fold grouped cross-validation",
-                        file_names(&a.input.data),
+                        super::figures::file_names(&a.input.data),
                         report.cv.folds
                     ),
                 )?;
@@ -202,8 +202,8 @@ pub fn run(a: TrainArgs) -> Result<()> {
             &report.cv.metrics.confusion,
             &format!(
                 "{} · {} · {}-fold grouped cross-validation",
-                subjects_phrase(&data.subjects()),
-                file_names(&a.input.data),
+                super::figures::subjects_phrase(&data.subjects()),
+                super::figures::file_names(&a.input.data),
                 report.cv.folds
             ),
         )?;
@@ -337,27 +337,4 @@ fn named<'a, T: serde::Serialize>(data: &[PathBuf], report: &'a T) -> Result<Nam
         data: super::args::describe_inputs(data)?,
         report,
     })
-}
-
-/// The files' names (not their paths), for titles: `female_1.mat, male_1.mat`.
-pub fn file_names(paths: &[std::path::PathBuf]) -> String {
-    paths
-        .iter()
-        .map(|p| {
-            p.file_name().map_or_else(
-                || p.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            )
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// `subject s1` or `subjects s1, s2` (at most four named).
-pub fn subjects_phrase(subjects: &[String]) -> String {
-    match subjects {
-        [one] => format!("subject {one}"),
-        many if many.len() <= 4 => format!("subjects {}", many.join(", ")),
-        many => format!("{} subjects ({}, …)", many.len(), many[..3].join(", ")),
-    }
 }

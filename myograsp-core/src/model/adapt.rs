@@ -63,6 +63,16 @@ impl Adaptation {
     }
 }
 
+/// As `--adapt` spells it (`none`, `unsupervised`, `labelled:2`): what [`FromStr`] reads.
+impl core::fmt::Display for Adaptation {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Adaptation::Labelled(k) => write!(f, "labelled:{k}"),
+            other => f.write_str(other.kind().as_str()),
+        }
+    }
+}
+
 impl FromStr for Adaptation {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {

@@ -307,11 +307,7 @@ pub fn load(path: &Path, fs: Option<f64>) -> Result<Dataset> {
     let mut reader = CsvRecordingReader::new(BufReader::new(file), path)?;
     let fs = match (reader.fs(), fs) {
         (Some(a), Some(b)) if (a - b).abs() > 1e-9 => {
-            return Err(Error::format(
-                path,
-                "metadata",
-                format!("the file says fs_hz: {a}, not the {b} Hz expected"),
-            ))
+            return Err(Error::rate(path, "metadata (fs_hz)", a, b))
         }
         (Some(a), _) => a,
         (None, Some(b)) => b,

@@ -48,7 +48,8 @@ impl Dataset {
         let loaded: Vec<Result<(Dataset, Option<&'static str>)>> = files
             .par_iter()
             .map(|file| -> Result<(Dataset, Option<&'static str>)> {
-                let (mut d, rest) = match extension(file).as_deref() {
+                let ext = extension(file);
+                let (mut d, rest) = match ext.as_deref() {
                     Some("mat") => {
                         let (arrays, _skipped) = mat::read_mat(file)?;
                         let fs = fs.unwrap_or(uci::DEFAULT_FS);
@@ -71,7 +72,7 @@ impl Dataset {
                         ))
                     }
                 };
-                let edf = matches!(extension(file).as_deref(), Some("edf") | Some("bdf"));
+                let edf = matches!(ext.as_deref(), Some("edf") | Some("bdf"));
                 if let (Some(chosen), false) = (&io.channels, edf) {
                     let keep = channels::resolve(chosen, &d.channel_labels, file)?;
                     d.select_channels(&keep);

@@ -374,7 +374,11 @@ impl<'a, W: Write, M: Write> Recorder<'a, W, M> {
 
     /// Schedule position and length, in samples: elapsed and remaining time follow.
     pub fn progress(&self) -> (u64, u64) {
-        let total = self.phases.iter().map(|p| p.samples as u64).sum();
+        let total = self
+            .starts
+            .last()
+            .zip(self.phases.last())
+            .map_or(0, |(s, p)| s + p.samples as u64);
         (self.position, total)
     }
 

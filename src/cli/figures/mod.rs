@@ -107,6 +107,32 @@ pub fn nice_step(range: f64, ticks: usize) -> f64 {
     }
 }
 
+/// A file's name without its directories, for titles (the path as given when it has none).
+pub fn file_name(p: &Path) -> String {
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// The files' names (not their paths), for titles: `female_1.mat, male_1.mat`.
+pub fn file_names(paths: &[std::path::PathBuf]) -> String {
+    paths
+        .iter()
+        .map(|p| file_name(p))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `subject s1` or `subjects s1, s2` (at most four named).
+pub fn subjects_phrase(subjects: &[String]) -> String {
+    match subjects {
+        [one] => format!("subject {one}"),
+        many if many.len() <= 4 => format!("subjects {}", many.join(", ")),
+        many => format!("{} subjects ({}, …)", many.len(), many[..3].join(", ")),
+    }
+}
+
 /// A drawing error, naming the figure's file.
 pub fn draw_error<E: std::error::Error + Send + Sync + 'static>(
     path: &Path,

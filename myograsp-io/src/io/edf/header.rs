@@ -76,6 +76,11 @@ impl Signal {
         self.label.eq_ignore_ascii_case("status") || self.label.eq_ignore_ascii_case("trigger")
     }
 
+    /// Its samples' bytes in one data record.
+    pub fn bytes_in<'a>(&self, record: &'a [u8], kind: Kind) -> &'a [u8] {
+        &record[self.offset..self.offset + self.per_record * kind.sample_bytes()]
+    }
+
     /// Physical value = bit · (offset + digital), as EDFlib (and so pyedflib) computes it;
     /// `None` when the ranges give no scale.
     pub fn scale(&self) -> Option<(f64, f64)> {

@@ -43,11 +43,7 @@ pub fn load(path: &Path, fs: Option<f64>, io: &IoConfig) -> Result<Dataset> {
     let rate = first.per_record as f64 / header.record_seconds;
     if let Some(given) = fs {
         if (given - rate).abs() > 1e-9 * rate {
-            return Err(Error::format(
-                path,
-                "header",
-                format!("the file is sampled at {rate} Hz, not the {given} Hz expected"),
-            ));
+            return Err(Error::rate(path, "header", rate, given));
         }
     }
     let records = records::read(&mut r, path, &header, &plan)?;

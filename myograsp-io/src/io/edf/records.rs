@@ -76,7 +76,10 @@ pub fn read(r: &mut impl Read, path: &Path, header: &Header, plan: &Plan) -> Res
         .collect::<Result<_>>()?;
     let total = header.records * per_record;
     let mut out = Records {
-        columns: vec![Vec::with_capacity(total); plan.signals.len()],
+        // One allocation per column (`vec![v; n]` would clone `v` without its capacity).
+        columns: (0..plan.signals.len())
+            .map(|_| Vec::with_capacity(total))
+            .collect(),
         codes: plan.status.map(|_| Vec::with_capacity(total)),
         onsets: Vec::with_capacity(header.records),
         annotations: Vec::new(),
@@ -93,12 +96,12 @@ pub fn read(r: &mut impl Read, path: &Path, header: &Header, plan: &Plan) -> Res
             out.columns.iter_mut().zip(plan.signals.iter().zip(&scales))
         {
             let s = &header.signals[i];
-            let bytes = &buf[s.offset..s.offset + s.per_record * kind.sample_bytes()];
+            let bytes = s.bytes_in(&buf, kind);
             column.extend(digital(bytes, kind).map(|d| bit * (off + d as f64)));
         }
         if let (Some((i, mask)), Some(codes)) = (plan.status, out.codes.as_mut()) {
             let s = &header.signals[i];
-            let bytes = &buf[s.offset..s.offset + s.per_record * kind.sample_bytes()];
+            let bytes = s.bytes_in(&buf, kind);
             let raw: Vec<u32> = digital(bytes, kind).map(|d| d as u32 & mask).collect();
             // At the channels' rate: sample j of a record takes the code at the same time.
             codes.extend((0..per_record).map(|j| {
@@ -110,7 +113,7 @@ pub fn read(r: &mut impl Read, path: &Path, header: &Header, plan: &Plan) -> Res
         let mut onset = None;
         for (k, &i) in annotation_signals.iter().enumerate() {
             let s = &header.signals[i];
-            let bytes = &buf[s.offset..s.offset + s.per_record * kind.sample_bytes()];
+            let bytes = s.bytes_in(&buf, kind);
             let tals = parse_tals(bytes)
                 .map_err(|m| Error::format(path, format!("{}, annotations", place()), m))?;
             for (t, tal) in tals.into_iter().enumerate() {
