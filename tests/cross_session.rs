@@ -283,7 +283,7 @@ fn myo_armband_lda_adapts_on_a_hard_wearer() {
 
 /// Two training days of user 4, each mapped onto their pooled statistics (`per_session` in
 /// docs/configs/envelope-lda.toml), against the same configuration without: day 3 without
-/// adaptation, measured 2026-12-22 at 87.2 % against 79.8 %.
+/// adaptation, measured 2026-12-22 at 86.3 % against 81.6 % (shrinkage 0.3).
 #[test]
 fn per_session_mapping_of_two_training_days_helps_a_later_day() {
     if !common::real_data(UNIBO) {

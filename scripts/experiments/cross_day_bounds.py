@@ -4,7 +4,8 @@
 A scikit-learn reimplementation of myograsp's LDA path on the shared recordings, used to ask
 whether a goal is out of reach of a whole family of methods rather than of one setting:
 
-- unibo-inail (MAV of the 4 envelopes, 250 ms windows, LDA with Ledoit-Wolf shrinkage),
+- unibo-inail (MAV of the 4 envelopes, 250 ms windows, LDA with envelope-lda.toml's fixed
+  shrinkage; scikit-learn shrinks the pooled covariance, myograsp each class's, the same here),
   day 1 -> days 2-8 and days 1-2 -> days 3-8 (each training day mapped onto the pooled
   statistics, as `[model] per_session`):
   - `none`, the feature tracker, and tracker + decision-directed EM: myograsp's own causal
@@ -40,8 +41,12 @@ MYO = os.path.join(ARGS.shared, "datasets/myo-armband")
 WEARERS = [4, 5, 6, 7]
 
 
-def lda():
-    return LDA(solver="lsqr", shrinkage="auto")
+def lda(shrinkage="auto"):
+    """Ledoit-Wolf's shrinkage ("auto", armband-lda.toml) or a fixed one (envelope-lda.toml)."""
+    return LDA(solver="lsqr", shrinkage=shrinkage)
+
+
+ENVELOPE_SHRINKAGE = 0.3  # docs/configs/envelope-lda.toml
 
 
 def discriminants(z, means, precision, log_prior):
@@ -156,7 +161,7 @@ def unibo_model(u, days):
         X = pooled
     Y = np.concatenate([p[1] for p in parts])
     mu, sd = X.mean(0), X.std(0)
-    return lda().fit((X - mu) / sd, Y), X, Y, mu, sd
+    return lda(ENVELOPE_SHRINKAGE).fit((X - mu) / sd, Y), X, Y, mu, sd
 
 
 def unibo_table(days):
