@@ -260,8 +260,9 @@ fn myo_armband_training0_to_test0_labelled() {
 }
 
 /// docs/configs/armband-lda.toml on the wearer it helps least without adaptation: each
-/// level's figure on Test0 (measured 2026-12-22: none 94.3 %, unsupervised 96.3 %,
-/// labelled:1 99.5 %) less a margin, and the whole model file under 16 KB.
+/// level's figure on Test0 (measured 2026-12-22: none 94.3 %, unsupervised 98.9 %,
+/// labelled:1 99.5 %) less a margin, the configured adaptation weights in the model, and
+/// the whole model file under 16 KB.
 #[test]
 fn myo_armband_lda_adapts_on_a_hard_wearer() {
     if !common::real_data(MYO) {
@@ -271,13 +272,18 @@ fn myo_armband_lda_adapts_on_a_hard_wearer() {
     let model = myo_model(dir.path(), "Male13", "docs/configs/armband-lda.toml");
     let size = std::fs::metadata(&model).unwrap().len();
     assert!(size < 16_384, "{size} bytes");
+    // The configuration's adaptation weights are the model's.
+    let m = report(&model);
+    let lda = &m["classifier"]["lda"];
+    assert_eq!(lda["em_prior_windows"], 20.0, "{lda}");
+    assert_eq!(lda["labelled_mean_weight"], 0.6, "{lda}");
     let r = dir.path().join("r.json");
     let test0 = format!("{MYO}/Male13/Test0.csv");
     let acc = |adapt: &str| accuracy(&model, &test0, adapt, &r);
     let (none, unsupervised, labelled) = (acc("none"), acc("unsupervised"), acc("labelled:1"));
     eprintln!("Male13 Test0, LDA: none {none}, unsupervised {unsupervised}, labelled:1 {labelled}");
     assert!(none > 0.93, "none {none}");
-    assert!(unsupervised > none + 0.01, "unsupervised {unsupervised}");
+    assert!(unsupervised > 0.97, "unsupervised {unsupervised}");
     assert!(labelled > 0.98, "labelled:1 {labelled}");
 }
 

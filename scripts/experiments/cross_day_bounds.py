@@ -13,7 +13,7 @@ whether a goal is out of reach of a whole family of methods rather than of one s
   - a causal batch EM re-run every 20 windows over every window seen so far;
   - non-causal bounds: batch EM over the whole day, the best affine map of the feature space
     fitted to the day's true class means, and the LDA with the day's true class means.
-- myo-armband (log-MAV, 8 channels): labelled:1 as myograsp does it, labelled:1 followed by
+- myo-armband (log-MAV, 8 channels, armband-lda.toml's weights): labelled:1 as myograsp does it, labelled:1 followed by
   unsupervised adaptation, and each wearer's within-session ceiling (grouped CV over the
   session's own repetitions).
 - The SVM's labelled:1 variants on unibo-inail (envelope.toml's C = 8, gamma = 1/4).
@@ -47,6 +47,7 @@ def lda(shrinkage="auto"):
 
 
 ENVELOPE_SHRINKAGE = 0.3  # docs/configs/envelope-lda.toml
+ARMBAND_EM_PRIOR = 20  # docs/configs/armband-lda.toml
 
 
 def discriminants(z, means, precision, log_prior):
@@ -219,10 +220,11 @@ def myo_table():
             Xt, Yt, Tt = myo_windows(s, t, offset)
             lab = first_repetition(Yt, Tt)
             Zt = (Xt - mu) / sd
-            # labelled:1 as myograsp: means 0.2 stored + 0.8 session, covariance 0.7 + 0.3.
+            # labelled:1 as myograsp with armband-lda.toml's weights: means 0.4 stored + 0.6
+            # session, covariance 0.7 + 0.3.
             M = m.means_.copy()
             for i, c in enumerate(cls):
-                M[i] = 0.2 * M[i] + 0.8 * Zt[lab & (Yt == c)].mean(0)
+                M[i] = 0.4 * M[i] + 0.6 * Zt[lab & (Yt == c)].mean(0)
             S = 0.7 * m.covariance_ + 0.3 * lda().fit(Zt[lab], Yt[lab]).covariance_
             P = np.linalg.inv(S)
             scored = ~lab
@@ -230,7 +232,7 @@ def myo_table():
             r = {
                 "none, on the same scored windows": acc(causal(Xt[scored], mu, sd, m.means_, np.linalg.inv(m.covariance_), lp, track=False)),
                 "labelled:1 (myograsp)": acc(discriminants(Zt[scored], M, P, lp).argmax(1)),
-                "labelled:1, then tracker + EM": acc(causal(Xt[scored], mu, sd, M, P, lp, em=100)),
+                "labelled:1, then tracker + EM": acc(causal(Xt[scored], mu, sd, M, P, lp, em=ARMBAND_EM_PRIOR)),
                 "within-session ceiling (grouped CV, own repetitions)": float(
                     cross_val_score(lda(), (Xt - Xt.mean(0)) / Xt.std(0), Yt, groups=Tt, cv=GroupKFold(4)).mean()
                 ),

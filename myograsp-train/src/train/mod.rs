@@ -138,7 +138,7 @@ pub fn train(
             bar.update(grid.eval_folds as u64, || None);
             bar.end();
             let x = prep.table.values.view();
-            let classifier = lda::fit_lda_classifier(
+            let mut classifier = lda::fit_lda_classifier(
                 x,
                 &prep.y,
                 prep.matrix_rows,
@@ -146,6 +146,9 @@ pub fn train(
                 classes,
                 shrinkage,
             )?;
+            if let BackEnd::Lda(model) = &mut classifier.back {
+                cfg.classifier.apply_adaptation_weights(model);
+            }
             Fitted {
                 classifier,
                 predictions: pred,
