@@ -261,8 +261,8 @@ fn myo_armband_training0_to_test0_labelled() {
 
 /// docs/configs/armband-lda.toml on the wearer it helps least without adaptation: each
 /// level's figure on Test0 (measured 2026-12-22: none 94.3 %, unsupervised 98.9 %,
-/// labelled:1 99.5 %) less a margin, the configured adaptation weights in the model, and
-/// the whole model file under 16 KB.
+/// labelled:1 99.5 %, labelled:1+unsupervised 99.8 %) less a margin, the configured
+/// adaptation weights in the model, and the whole model file under 16 KB.
 #[test]
 fn myo_armband_lda_adapts_on_a_hard_wearer() {
     if !common::real_data(MYO) {
@@ -281,10 +281,15 @@ fn myo_armband_lda_adapts_on_a_hard_wearer() {
     let test0 = format!("{MYO}/Male13/Test0.csv");
     let acc = |adapt: &str| accuracy(&model, &test0, adapt, &r);
     let (none, unsupervised, labelled) = (acc("none"), acc("unsupervised"), acc("labelled:1"));
-    eprintln!("Male13 Test0, LDA: none {none}, unsupervised {unsupervised}, labelled:1 {labelled}");
+    let then = acc("labelled:1+unsupervised");
+    eprintln!(
+        "Male13 Test0, LDA: none {none}, unsupervised {unsupervised}, labelled:1 {labelled}, \
+         labelled:1+unsupervised {then}"
+    );
     assert!(none > 0.93, "none {none}");
     assert!(unsupervised > 0.97, "unsupervised {unsupervised}");
     assert!(labelled > 0.98, "labelled:1 {labelled}");
+    assert!(then > 0.98, "labelled:1+unsupervised {then}");
 }
 
 /// Two training days of user 4, each mapped onto their pooled statistics (`per_session` in

@@ -39,29 +39,17 @@ fn replay_equals_eval(cfg: Config, adapt: &str) -> Windows {
     let dir = tempfile::tempdir().unwrap();
     let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
     let model = model_with(dir.path(), &data, cfg);
-    let preds = dir.path().join("p.csv");
+    stream_equals_eval(dir.path(), (&model, adapt), (&model, adapt))
+}
+
+/// `eval`'s prediction of every window of FEMALE_2 by `model` adapting by `adapt`.
+fn eval_predictions(dir: &Path, model: &Path, adapt: &str) -> Windows {
+    let preds = dir.join("p.csv");
     let st = Command::new(BIN)
         .args(["eval", "--model"])
-        .arg(&model)
+        .arg(model)
         .args(["--data", FEMALE_2, "--adapt", adapt, "--predictions"])
         .arg(&preds)
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let decisions = dir.path().join("d.jsonl");
-    let summary = dir.path().join("s.json");
-    let hand = dir.path().join("hand.log");
-    let st = Command::new(BIN)
-        .args(["stream", "--model"])
-        .arg(&model)
-        .args(["--input", FEMALE_2, "--adapt", adapt, "--speed", "max"])
-        .arg("--decisions")
-        .arg(&decisions)
-        .arg("--summary")
-        .arg(&summary)
-        .arg("--hand")
-        .arg(format!("file:{}", hand.display()))
         .stdout(Stdio::null())
         .status()
         .unwrap();
@@ -79,6 +67,32 @@ fn replay_equals_eval(cfg: Config, adapt: &str) -> Windows {
         );
     }
     assert_eq!(batch.len(), 4320);
+    batch
+}
+
+/// Replays FEMALE_2 through `stream` with `streamed` (model, adaptation) and checks every
+/// decision against `eval`'s prediction of the same window with `evaluated`; returns
+/// eval's predictions.
+fn stream_equals_eval(dir: &Path, evaluated: (&Path, &str), streamed: (&Path, &str)) -> Windows {
+    let batch = eval_predictions(dir, evaluated.0, evaluated.1);
+    let (model, adapt) = streamed;
+    let decisions = dir.join("d.jsonl");
+    let summary = dir.join("s.json");
+    let hand = dir.join("hand.log");
+    let st = Command::new(BIN)
+        .args(["stream", "--model"])
+        .arg(model)
+        .args(["--input", FEMALE_2, "--adapt", adapt, "--speed", "max"])
+        .arg("--decisions")
+        .arg(&decisions)
+        .arg("--summary")
+        .arg(&summary)
+        .arg("--hand")
+        .arg(format!("file:{}", hand.display()))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
     let mut n = 0;
     for (i, line) in std::fs::read_to_string(&decisions)
         .unwrap()
@@ -159,6 +173,47 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
         .filter(|(k, v)| lda_adapted[*k] != **v)
         .count();
     assert!(moved > 0, "LDA adaptation changed no window's confidence");
+}
+
+/// `eval --adapt labelled:1+unsupervised` is `myograsp adapt --reps 1` and then `stream
+/// --adapt unsupervised`, window for window: an LDA whose refitted class means go on
+/// learning (without the feature tracker) over the whole recording.
+#[test]
+fn a_labelled_refit_then_unsupervised_streams_as_eval_decides_it() {
+    if !common::real_data(FEMALE_2) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
+    let mut lda = Config::default();
+    lda.features.set = myograsp::features::FeatureSet::LogMav;
+    lda.model.reduction = myograsp::model::pca::ReductionKind::None;
+    lda.classifier.kind = myograsp::model::ClassifierKind::Lda;
+    let model = model_with(dir.path(), &data, lda);
+    let adapted = dir.path().join("adapted.json");
+    let st = Command::new(BIN)
+        .args(["adapt", "--model"])
+        .arg(&model)
+        .args(["--data", FEMALE_2, "--reps", "1", "--out"])
+        .arg(&adapted)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let load = |p: &Path| myograsp::model::Model::load(p).unwrap();
+    assert!(load(&model).tracks_features_when_adapting());
+    assert!(
+        !load(&adapted).tracks_features_when_adapting(),
+        "a refitted LDA learns its means alone"
+    );
+    let both = stream_equals_eval(
+        dir.path(),
+        (&model, "labelled:1+unsupervised"),
+        (&adapted, "unsupervised"),
+    );
+    let refit_only = eval_predictions(dir.path(), &model, "labelled:1");
+    let moved = both.iter().filter(|(k, v)| refit_only[*k] != **v).count();
+    assert!(moved > 0, "adapting after the refit changed no window");
 }
 
 #[test]

@@ -138,18 +138,26 @@ pub struct Classify {
     classifier: CompiledClassifier,
     tracker: Option<FeatureTracker>,
     fresh: Option<FeatureTracker>,
+    learn_means: bool,
     raw: Vec<f64>,
 }
 
 impl Classify {
     /// The classifier step; `tracker` (the scaler's, fresh) when the run adapts
-    /// unsupervised.
-    pub fn new(classifier: CompiledClassifier, tracker: Option<FeatureTracker>) -> Self {
+    /// unsupervised, and `learn_means` when an LDA's class means follow the session too.
+    /// After an LDA's labelled refit a run learns its means without the tracker: the refit
+    /// already placed them in the session's feature space.
+    pub fn new(
+        classifier: CompiledClassifier,
+        tracker: Option<FeatureTracker>,
+        learn_means: bool,
+    ) -> Self {
         let n = classifier.input_len();
         Classify {
             classifier,
             tracker: tracker.clone(),
             fresh: tracker,
+            learn_means,
             raw: vec![0.0; n],
         }
     }
@@ -164,7 +172,9 @@ impl Classify {
         let d = self.classifier.decide(features);
         if let Some(t) = &mut self.tracker {
             t.learn(&self.raw);
-            // An LDA also moves its class means toward the session's (causal EM).
+        }
+        if self.learn_means {
+            // An LDA moves its class means toward the session's (causal EM).
             self.classifier.learn();
         }
         d

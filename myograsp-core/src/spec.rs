@@ -103,6 +103,15 @@ pub struct DecoderSpec {
     pub smoothing: SmoothingConfig,
     /// Whether the decoder adapts unsupervised to the wearer's session.
     pub adapt: bool,
+    /// Whether that adaptation tracks the feature statistics; false after an LDA's labelled
+    /// refit, whose class means already sit in the session's feature space (only the means
+    /// then learn).
+    #[serde(default = "tracks_features")]
+    pub track_features: bool,
+}
+
+fn tracks_features() -> bool {
+    true
 }
 
 impl DecoderSpec {
@@ -175,8 +184,7 @@ impl DecoderSpec {
         features: Box<dyn FeatureExtractor>,
         classifier: CompiledClassifier,
     ) -> Result<(Decoder, Calibration)> {
-        let tracker = self
-            .adapt
+        let tracker = (self.adapt && self.track_features)
             .then(|| FeatureTracker::new(&self.classifier.preprocess.scaler));
         let steps = Steps {
             conditioner: Conditioner::new(
@@ -186,7 +194,7 @@ impl DecoderSpec {
                 self.clip_run,
             ),
             features,
-            classify: Classify::new(classifier, tracker),
+            classify: Classify::new(classifier, tracker, self.adapt),
             grasping: Grasping::new(
                 Smoother::new(&self.smoothing, self.classes.len())?,
                 GraspTable::from_grasps(self.grasps.iter().map(String::as_str))?,

@@ -206,6 +206,43 @@ def print_table(title, rows, columns):
         print(f"| {k} | " + " | ".join(f"{v:.1f}" for v in means) + f" | **{np.mean(means):.1f}** |")
 
 
+def labelled_refit(m, Zt, Yt, lab, mean_weight, shrinkage="auto"):
+    """myograsp's LDA labelled refit: each labelled class mean (1 - w) stored + w session,
+    the covariance 0.7 stored + 0.3 the session's; returns the means and the precision."""
+    M = m.means_.copy()
+    for i, c in enumerate(m.classes_):
+        M[i] = (1 - mean_weight) * M[i] + mean_weight * Zt[lab & (Yt == c)].mean(0)
+    S = 0.7 * m.covariance_ + 0.3 * lda(shrinkage).fit(Zt[lab], Yt[lab]).covariance_
+    return M, np.linalg.inv(S)
+
+
+def after_refit_rows(Xt, Yt, lab, mu, sd, m, M, P, em):
+    """labelled:1 and what may follow it, every window decided in order (the first
+    repetition too, as myograsp's eval and stream do), scored without the first repetition."""
+    cls, lp, scored = m.classes_, np.log(m.priors_), ~lab
+    acc = lambda k: float((cls[k][scored] == Yt[scored]).mean())  # noqa: E731
+    return {
+        "labelled:1 (myograsp)": acc(causal(Xt, mu, sd, M, P, lp, track=False)),
+        "labelled:1+unsupervised (myograsp: then EM of the means)": acc(
+            causal(Xt, mu, sd, M, P, lp, track=False, em=em)
+        ),
+        "labelled:1, then tracker + EM": acc(causal(Xt, mu, sd, M, P, lp, em=em)),
+    }
+
+
+def unibo_labelled_table():
+    rows = {}
+    for u in WEARERS:
+        m, X, Y, mu, sd = unibo_model(u, [1])
+        for d in range(2, 9):
+            Xt, Yt, Tt = unibo_day(u, d)
+            lab = first_repetition(Yt, Tt)
+            M, P = labelled_refit(m, (Xt - mu) / sd, Yt, lab, 0.8, ENVELOPE_SHRINKAGE)
+            for k, v in after_refit_rows(Xt, Yt, lab, mu, sd, m, M, P, em=100).items():
+                rows.setdefault(k, {}).setdefault(u, []).append(v)
+    return rows
+
+
 # ---------------------------------------------------------------- myo-armband
 def myo_table():
     subjects = sorted(s for s in os.listdir(MYO) if s.startswith("Male"))
@@ -219,20 +256,14 @@ def myo_table():
         for t in ["Test0", "Test1"]:
             Xt, Yt, Tt = myo_windows(s, t, offset)
             lab = first_repetition(Yt, Tt)
-            Zt = (Xt - mu) / sd
-            # labelled:1 as myograsp with armband-lda.toml's weights: means 0.4 stored + 0.6
-            # session, covariance 0.7 + 0.3.
-            M = m.means_.copy()
-            for i, c in enumerate(cls):
-                M[i] = 0.4 * M[i] + 0.6 * Zt[lab & (Yt == c)].mean(0)
-            S = 0.7 * m.covariance_ + 0.3 * lda().fit(Zt[lab], Yt[lab]).covariance_
-            P = np.linalg.inv(S)
+            # labelled:1 with armband-lda.toml's mean weight, 0.6.
+            M, P = labelled_refit(m, (Xt - mu) / sd, Yt, lab, 0.6)
             scored = ~lab
-            acc = lambda k: float((cls[k] == Yt[scored]).mean())  # noqa: E731
             r = {
-                "none, on the same scored windows": acc(causal(Xt[scored], mu, sd, m.means_, np.linalg.inv(m.covariance_), lp, track=False)),
-                "labelled:1 (myograsp)": acc(discriminants(Zt[scored], M, P, lp).argmax(1)),
-                "labelled:1, then tracker + EM": acc(causal(Xt[scored], mu, sd, M, P, lp, em=ARMBAND_EM_PRIOR)),
+                "none, on the same scored windows": float(
+                    (m.predict((Xt[scored] - mu) / sd) == Yt[scored]).mean()
+                ),
+                **after_refit_rows(Xt, Yt, lab, mu, sd, m, M, P, em=ARMBAND_EM_PRIOR),
                 "within-session ceiling (grouped CV, own repetitions)": float(
                     cross_val_score(lda(), (Xt - Xt.mean(0)) / Xt.std(0), Yt, groups=Tt, cv=GroupKFold(4)).mean()
                 ),
@@ -277,6 +308,11 @@ if __name__ == "__main__":
     cols = [f"u{u}" for u in WEARERS]
     print_table("unibo-inail, day 1 -> days 2-8, LDA on MAV (% of windows)", unibo_table([1]), cols)
     print_table("unibo-inail, days 1-2 -> days 3-8, per_session (% of windows)", unibo_table([1, 2]), cols)
+    print_table(
+        "unibo-inail, day 1 -> days 2-8, after a labelled refit (% of windows, the first repetition not scored)",
+        unibo_labelled_table(),
+        cols,
+    )
     rows, subjects = myo_table()
     print_table("myo-armband, training0 -> Test0/Test1, LDA on log-MAV (% of windows)", rows, subjects)
     print_table("unibo-inail, day 1 -> days 2-8, SVM labelled:1 variants (% of windows)", svm_table(), cols)

@@ -6,6 +6,7 @@
 # docs/configs/recommended.toml for the raw sEMG of myo-armband. `default` for either
 # trains with no --config (the built-in configuration).
 # Needs a release build (cargo build --release) and ../shared/datasets beside the repo.
+# ADAPT (environment) lists the --adapt levels; the tables get a column for each.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 CFG=${1:-docs/configs/envelope.toml}
@@ -18,7 +19,7 @@ mkdir -p "$OUT"
 cfg_args() { [ "$1" = default ] || printf -- '--config\n%s\n' "$1"; }
 mapfile -t UNIBO_CFG < <(cfg_args "$CFG")
 mapfile -t MYO_CFG < <(cfg_args "$CFG_MYO")
-ADAPT="none unsupervised labelled:1"
+ADAPT=${ADAPT:-none unsupervised labelled:1}  # e.g. ADAPT="none labelled:1+unsupervised"
 run_eval() { # model data tag
   for a in $ADAPT; do
     $BIN eval --model "$1" --data "$2" --adapt "$a" --report "$OUT/$3.${a/:/}.json" >/dev/null

@@ -5,12 +5,14 @@ from collections import defaultdict
 out = pathlib.Path(sys.argv[1])
 rows = defaultdict(lambda: defaultdict(list))  # (protocol, wearer) -> adapt -> [reports]
 for p in sorted(out.glob("*.json")):
-    m = re.match(r"(unibo_d1|unibo_d12|myo)_(.+?)_(day\d|Test\d)\.(\w+)\.json", p.name)
+    m = re.match(r"(unibo_d1|unibo_d12|myo)_(.+?)_(day\d|Test\d)\.([\w+]+)\.json", p.name)
     if not m:
         continue
     proto, wearer, _, adapt = m.groups()
     rows[(proto, wearer)][adapt].append(json.loads(p.read_text()))
-adapts = ["none", "unsupervised", "labelled1"]
+order = ["none", "unsupervised", "labelled1", "labelled1+unsupervised"]
+found = {a for levels in rows.values() for a in levels}
+adapts = [a for a in order if a in found] + sorted(found - set(order))
 for proto in ["unibo_d1", "unibo_d12", "myo"]:
     keys = sorted(k for k in rows if k[0] == proto)
     if not keys:

@@ -64,7 +64,8 @@ impl DataArgs {
     }
 }
 
-/// Parses `--adapt` (`none`, `unsupervised`, `labelled:<k>`) for clap.
+/// Parses `--adapt` (`none`, `unsupervised`, `labelled:<k>`, `labelled:<k>+unsupervised`)
+/// for clap.
 pub fn parse_adaptation(s: &str) -> std::result::Result<crate::model::Adaptation, String> {
     s.parse().map_err(|e: myograsp_core::Error| e.to_string())
 }

@@ -37,8 +37,9 @@ pub struct EvalArgs {
     /// Which of the model's calibrations to use (for a model of several subjects).
     #[arg(long)]
     pub subject: Option<String>,
-    /// Adaptation to this session: none, unsupervised, or labelled:<k> (the first k
-    /// repetitions of each class are used with their labels and not scored).
+    /// Adaptation to this session: none, unsupervised, labelled:<k> (the first k
+    /// repetitions of each class are used with their labels and not scored), or
+    /// labelled:<k>+unsupervised (that refit, then unsupervised for the rest).
     #[arg(long, default_value = "none", value_parser = parse_adaptation)]
     pub adapt: Adaptation,
     /// With labelled:<k>: keep the model's training windows beside the session's: auto
@@ -188,8 +189,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
         .collect();
 
     // The model that decides, and the windows it may not be scored on.
-    let (decider, labelled, adaptation) = match adapt {
-        Adaptation::Labelled(k) => {
+    let (decider, labelled, adaptation) = match adapt.labelled_repetitions() {
+        Some(k) => {
             let [r] = cals.resolved() else {
                 return Err(Error::data(
                     "labelled adaptation",
@@ -216,7 +217,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let adapted = adapt_labelled(&model, &session, keep)?;
             let rec = adapted.adaptation.clone();
             let report = AdaptationReport {
-                kind: AdaptationKind::Labelled,
+                kind: adapt.kind(),
                 repetitions: k,
                 labelled_windows: mask.iter().filter(|&&m| m).count(),
                 kept_training_windows: rec.as_ref().map_or(0, |r| r.kept_training_windows),
@@ -224,11 +225,11 @@ pub fn run(a: EvalArgs) -> Result<()> {
             };
             (adapted, mask, report)
         }
-        other => (
+        None => (
             model.clone(),
             vec![false; windows.len()],
             AdaptationReport {
-                kind: other.kind(),
+                kind: adapt.kind(),
                 repetitions: 0,
                 labelled_windows: 0,
                 kept_training_windows: 0,
@@ -239,7 +240,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     outln!(
         "adaptation: {}{}",
         adaptation.kind,
-        if adaptation.kind == AdaptationKind::Labelled {
+        if adapt.labelled_repetitions().is_some() {
             format!(
                 " ({} repetition(s) per class: {} windows used with labels and not scored; {} training windows kept)",
                 adaptation.repetitions, adaptation.labelled_windows, adaptation.kept_training_windows
@@ -256,10 +257,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         &decider,
         RunPlan {
             calibrations: cals,
-            adapt: match adapt {
-                Adaptation::Labelled(_) => Adaptation::None,
-                other => other,
-            },
+            adapt: adapt.after_refit(),
             smoothing: &SmoothingConfig::default(),
             grasps: crate::model::grasps::resolve_grasps(
                 &decider.classes,

@@ -1,7 +1,8 @@
 //! How a model meets a new session (`--adapt`): `none` keeps it as stored; `unsupervised`
 //! tracks the session's feature statistics causally (a window is decided before it is learnt
 //! from), here; `labelled:k` refits the classifier on the first k repetitions of each class
-//! (`myograsp::train::adapt`). See `docs/cross-session.md`.
+//! (`myograsp::train::adapt`); `labelled:k+unsupervised` refits so and then adapts
+//! unsupervised. See `docs/cross-session.md`.
 
 use core::str::FromStr;
 
@@ -21,6 +22,10 @@ pub enum Adaptation {
     Unsupervised,
     /// Refit with the first k labelled repetitions of each class of the session.
     Labelled(usize),
+    /// Refit as [`Adaptation::Labelled`], then adapt unsupervised for the rest of the
+    /// session: what `myograsp adapt` followed by `stream --adapt unsupervised` does.
+    #[serde(rename = "labelled+unsupervised")]
+    LabelledThenUnsupervised(usize),
 }
 
 /// Which kind of adaptation, without its parameters: what reports and model files record.
@@ -33,6 +38,9 @@ pub enum AdaptationKind {
     Unsupervised,
     /// A labelled refit.
     Labelled,
+    /// A labelled refit, then unsupervised adaptation.
+    #[serde(rename = "labelled+unsupervised")]
+    LabelledThenUnsupervised,
 }
 
 impl AdaptationKind {
@@ -42,6 +50,7 @@ impl AdaptationKind {
             AdaptationKind::None => "none",
             AdaptationKind::Unsupervised => "unsupervised",
             AdaptationKind::Labelled => "labelled",
+            AdaptationKind::LabelledThenUnsupervised => "labelled+unsupervised",
         }
     }
 }
@@ -59,6 +68,25 @@ impl Adaptation {
             Adaptation::None => AdaptationKind::None,
             Adaptation::Unsupervised => AdaptationKind::Unsupervised,
             Adaptation::Labelled(_) => AdaptationKind::Labelled,
+            Adaptation::LabelledThenUnsupervised(_) => AdaptationKind::LabelledThenUnsupervised,
+        }
+    }
+
+    /// The repetitions per class a labelled refit takes first, if it makes one.
+    pub fn labelled_repetitions(&self) -> Option<usize> {
+        match *self {
+            Adaptation::Labelled(k) | Adaptation::LabelledThenUnsupervised(k) => Some(k),
+            _ => None,
+        }
+    }
+
+    /// How the decoder adapts after any labelled refit: `None` or `Unsupervised`.
+    pub fn after_refit(&self) -> Adaptation {
+        match self {
+            Adaptation::Unsupervised | Adaptation::LabelledThenUnsupervised(_) => {
+                Adaptation::Unsupervised
+            }
+            _ => Adaptation::None,
         }
     }
 }
@@ -68,6 +96,7 @@ impl core::fmt::Display for Adaptation {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             Adaptation::Labelled(k) => write!(f, "labelled:{k}"),
+            Adaptation::LabelledThenUnsupervised(k) => write!(f, "labelled:{k}+unsupervised"),
             other => f.write_str(other.kind().as_str()),
         }
     }
@@ -80,16 +109,30 @@ impl FromStr for Adaptation {
             "none" => Ok(Adaptation::None),
             "unsupervised" => Ok(Adaptation::Unsupervised),
             _ => match s.strip_prefix("labelled:") {
-                Some(k) => match k.parse::<usize>() {
-                    Ok(k) if (1..=1000).contains(&k) => Ok(Adaptation::Labelled(k)),
-                    _ => Err(Error::config(
-                        "adaptation",
-                        format!("`{s}`: labelled:<k> takes a repetition count from 1 to 1000"),
-                    )),
-                },
+                Some(rest) => {
+                    let (k, then) = match rest.strip_suffix("+unsupervised") {
+                        Some(k) => (k, true),
+                        None => (rest, false),
+                    };
+                    match k.parse::<usize>() {
+                        Ok(k) if (1..=1000).contains(&k) => Ok(if then {
+                            Adaptation::LabelledThenUnsupervised(k)
+                        } else {
+                            Adaptation::Labelled(k)
+                        }),
+                        _ => Err(Error::config(
+                            "adaptation",
+                            format!(
+                                "`{s}`: labelled:<k> takes a repetition count from 1 to 1000"
+                            ),
+                        )),
+                    }
+                }
                 None => Err(Error::config(
                     "adaptation",
-                    format!("`{s}`: expected none, unsupervised or labelled:<k>"),
+                    format!(
+                        "`{s}`: expected none, unsupervised, labelled:<k> or labelled:<k>+unsupervised"
+                    ),
                 )),
             },
         }
@@ -186,7 +229,26 @@ mod tests {
             "labelled:3".parse::<Adaptation>().unwrap(),
             Adaptation::Labelled(3)
         );
-        for bad in ["labelled:0", "labelled:x", "labelled", "semi"] {
+        assert_eq!(
+            "labelled:2+unsupervised".parse::<Adaptation>().unwrap(),
+            Adaptation::LabelledThenUnsupervised(2)
+        );
+        for a in [
+            Adaptation::None,
+            Adaptation::Unsupervised,
+            Adaptation::Labelled(4),
+            Adaptation::LabelledThenUnsupervised(1),
+        ] {
+            assert_eq!(a.to_string().parse::<Adaptation>().unwrap(), a);
+        }
+        for bad in [
+            "labelled:0",
+            "labelled:x",
+            "labelled",
+            "semi",
+            "labelled:0+unsupervised",
+            "labelled:1+none",
+        ] {
             let e = bad.parse::<Adaptation>().unwrap_err().to_string();
             assert!(e.contains("adaptation"), "{e}");
         }

@@ -44,7 +44,7 @@ impl Decoder {
     /// Plans `model` for a run: compiles the classifier for this CPU, builds the feature
     /// plan, and takes the run's calibrations, smoothing and grasp table.
     pub fn plan(model: &Model, run: RunPlan<'_>) -> Result<Decoder> {
-        if matches!(run.adapt, Adaptation::Labelled(_)) {
+        if run.adapt.labelled_repetitions().is_some() {
             return Err(Error::config(
                 "adaptation",
                 "a decoder adapts `none` or `unsupervised`; a labelled refit is a new model (`myograsp adapt`)",
@@ -57,12 +57,9 @@ impl Decoder {
         let features = model
             .features
             .build(model.fs_hz, windowing.len, model.channels)?;
-        let tracker = match run.adapt {
-            Adaptation::Unsupervised => {
-                Some(FeatureTracker::new(&model.classifier.preprocess.scaler))
-            }
-            _ => None,
-        };
+        let adapts = run.adapt == Adaptation::Unsupervised;
+        let tracker = (adapts && model.tracks_features_when_adapting())
+            .then(|| FeatureTracker::new(&model.classifier.preprocess.scaler));
         let steps = Steps {
             conditioner: Conditioner::new(
                 model.signal.filters().design(model.fs_hz)?,
@@ -71,7 +68,7 @@ impl Decoder {
                 crate::signal::clip_run(model.fs_hz),
             ),
             features,
-            classify: Classify::new(model.classifier.compile(), tracker),
+            classify: Classify::new(model.classifier.compile(), tracker, adapts),
             grasping: Grasping::new(
                 Smoother::new(run.smoothing, model.classes.len())?,
                 run.grasps,

@@ -193,7 +193,20 @@ impl Model {
             classifier: self.classifier.clone(),
             smoothing: smoothing.clone(),
             adapt,
+            track_features: self.tracks_features_when_adapting(),
         })
+    }
+
+    /// Whether unsupervised adaptation tracks the session's feature statistics. Not after
+    /// an LDA's labelled refit: it kept the stored front end and moved the class means to
+    /// the session's features, so mapping those features back onto the training statistics
+    /// would undo the refit; only the means then learn (docs/cross-session.md).
+    pub fn tracks_features_when_adapting(&self) -> bool {
+        let refitted = self
+            .adaptation
+            .as_ref()
+            .is_some_and(|a| a.kind == super::adapt::AdaptationKind::Labelled);
+        !(refitted && matches!(self.classifier.back, super::classifier::BackEnd::Lda(_)))
     }
 
     /// Writes the model as pretty JSON.

@@ -461,7 +461,7 @@ fn plan(
         .map(|r| format!("{}: {}", r.subject, r.origin))
         .collect::<Vec<_>>()
         .join("; ");
-    if matches!(opts.adapt, Adaptation::Labelled(_)) {
+    if opts.adapt.labelled_repetitions().is_some() {
         return Err(Error::config(
             "adaptation",
             "a stream adapts `none` or `unsupervised`; make a labelled refit first with `myograsp adapt`",
