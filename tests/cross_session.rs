@@ -176,9 +176,13 @@ fn adapt_writes_a_model_that_eval_and_stream_use() {
         "--decisions",
         s(&decisions),
     ]);
-    // The stream names the adaptation it runs and the one the model carries.
+    // The stream names the adaptation it runs, what it does after the refit, and the
+    // adaptation the model carries.
     assert!(
-        out.contains("adaptation during this run: unsupervised; the model was adapted to"),
+        out.contains(
+            "adaptation during this run: unsupervised (nothing after the labelled refit: an \
+             SVM then decides as with `none`); the model was adapted to"
+        ),
         "{out}"
     );
     let text = std::fs::read_to_string(&decisions).unwrap();

@@ -269,3 +269,31 @@ fn csv_on_stdin_streams_and_a_wrong_subject_is_refused() {
         "{err}"
     );
 }
+
+/// After an SVM's labelled refit, `unsupervised` adds nothing: the refit fitted the
+/// session's features, and tracking them onto its front end's statistics (those of one
+/// repetition per class, not of a session) moved unibo-inail's day 1 → 2–8 from 90.0 % to
+/// 69.3 %. The run says so.
+#[test]
+fn a_refitted_svm_decides_unsupervised_as_with_none() {
+    if !common::real_data(FEMALE_2) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
+    let model = quick_model(dir.path(), &data);
+    let refit = eval_predictions(dir.path(), &model, "labelled:1");
+    let then = eval_predictions(dir.path(), &model, "labelled:1+unsupervised");
+    assert_eq!(refit, then);
+    let out = Command::new(BIN)
+        .args(["eval", "--model"])
+        .arg(&model)
+        .args(["--data", FEMALE_2, "--adapt", "labelled:1+unsupervised"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.contains("unsupervised: nothing after the labelled refit"),
+        "{out}"
+    );
+}

@@ -238,13 +238,18 @@ pub fn run(a: EvalArgs) -> Result<()> {
         ),
     };
     outln!(
-        "adaptation: {}{}",
+        "adaptation: {}{}{}",
         adaptation.kind,
         if adapt.labelled_repetitions().is_some() {
             format!(
                 " ({} repetition(s) per class: {} windows used with labels and not scored; {} training windows kept)",
                 adaptation.repetitions, adaptation.labelled_windows, adaptation.kept_training_windows
             )
+        } else {
+            String::new()
+        },
+        if adapt.after_refit() == Adaptation::Unsupervised {
+            format!("; unsupervised: {}", decider.unsupervised_steps())
         } else {
             String::new()
         }

@@ -45,8 +45,9 @@ pub struct StreamArgs {
     /// Calibration: the model's (default), or derived from the replayed recording (files only).
     #[arg(long, value_enum, default_value = "model")]
     pub calibration: super::choices::CalibrationArg,
-    /// Adaptation: none, or unsupervised (causal feature tracking). A labelled refit is made
-    /// with `myograsp adapt` and streamed as a model.
+    /// Adaptation: none, or unsupervised (causal feature tracking, and an LDA's class means;
+    /// after a labelled refit, the LDA's means alone). A labelled refit is made with
+    /// `myograsp adapt` and streamed as a model.
     #[arg(long, default_value = "none", value_parser = parse_adaptation)]
     pub adapt: Adaptation,
     /// The grasp library the hand knows (as `myograsp hand --grasps`); every class must map
@@ -225,12 +226,17 @@ fn execute_reporting(
     let named = sources.insert(Sources::of(a)?);
     outln!("model: {}; input: {}", named.model, named.input);
     outln!(
-        "calibration: {} (whose, in the summary); adaptation during this run: {}{carried}",
+        "calibration: {} (whose, in the summary); adaptation during this run: {}{}{carried}",
         match crate::model::CalibrationSource::from(a.calibration) {
             crate::model::CalibrationSource::Model => "model",
             crate::model::CalibrationSource::Session => "session (derived from the recording)",
         },
-        opts.adapt.kind()
+        opts.adapt.kind(),
+        if opts.adapt == Adaptation::Unsupervised {
+            format!(" ({})", model.unsupervised_steps())
+        } else {
+            String::new()
+        }
     );
     let step_s = model.windowing.inc as f64 / model.fs_hz;
     let sink = HandTarget::parse(&a.hand)?.open(step_s, opts.grasps.as_ref())?;

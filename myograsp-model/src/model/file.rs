@@ -197,16 +197,31 @@ impl Model {
         })
     }
 
-    /// Whether unsupervised adaptation tracks the session's feature statistics. Not after
-    /// an LDA's labelled refit: it kept the stored front end and moved the class means to
-    /// the session's features, so mapping those features back onto the training statistics
-    /// would undo the refit; only the means then learn (docs/cross-session.md).
+    /// Whether unsupervised adaptation tracks the session's feature statistics. Not after a
+    /// labelled refit: the refit already fitted the session's features, and the tracker's
+    /// target (the front end's statistics) no longer describes a whole session. An LDA's
+    /// means then learn alone; a refitted SVM has no unsupervised step
+    /// (docs/cross-session.md).
     pub fn tracks_features_when_adapting(&self) -> bool {
-        let refitted = self
+        !self
             .adaptation
             .as_ref()
-            .is_some_and(|a| a.kind == super::adapt::AdaptationKind::Labelled);
-        !(refitted && matches!(self.classifier.back, super::classifier::BackEnd::Lda(_)))
+            .is_some_and(|a| a.kind == super::adapt::AdaptationKind::Labelled)
+    }
+
+    /// What `--adapt unsupervised` does with this model, in words for a run's output.
+    pub fn unsupervised_steps(&self) -> &'static str {
+        let lda = matches!(self.classifier.back, super::classifier::BackEnd::Lda(_));
+        match (self.tracks_features_when_adapting(), lda) {
+            (true, true) => "feature tracking and EM of the class means",
+            (true, false) => "feature tracking",
+            (false, true) => {
+                "EM of the class means, without feature tracking after the labelled refit"
+            }
+            (false, false) => {
+                "nothing after the labelled refit: an SVM then decides as with `none`"
+            }
+        }
     }
 
     /// Writes the model as pretty JSON.
