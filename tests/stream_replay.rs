@@ -29,6 +29,15 @@ fn model_with(dir: &Path, data: &Dataset, cfg: Config) -> std::path::PathBuf {
     p
 }
 
+/// An LDA on log-MAV, without reduction.
+fn log_mav_lda() -> Config {
+    let mut lda = Config::default();
+    lda.features.set = myograsp::features::FeatureSet::LogMav;
+    lda.model.reduction = myograsp::model::pca::ReductionKind::None;
+    lda.classifier.kind = myograsp::model::ClassifierKind::Lda;
+    lda
+}
+
 /// (label, trial, start sample) → (class, confidence to 6 decimals).
 type Windows = HashMap<(String, usize, usize), (String, String)>;
 
@@ -162,10 +171,7 @@ fn replayed_decisions_equal_eval_predictions_window_for_window() {
     let moved = raw.iter().filter(|(k, v)| adapted[*k] != **v).count();
     assert!(moved > 0, "adaptation changed no window's confidence");
     // An LDA on log-MAV, whose class means also learn (EM) from every window in order.
-    let mut lda = Config::default();
-    lda.features.set = myograsp::features::FeatureSet::LogMav;
-    lda.model.reduction = myograsp::model::pca::ReductionKind::None;
-    lda.classifier.kind = myograsp::model::ClassifierKind::Lda;
+    let lda = log_mav_lda();
     let lda_raw = replay_equals_eval(lda.clone(), "none");
     let lda_adapted = replay_equals_eval(lda, "unsupervised");
     let moved = lda_raw
@@ -185,11 +191,7 @@ fn a_labelled_refit_then_unsupervised_streams_as_eval_decides_it() {
     }
     let dir = tempfile::tempdir().unwrap();
     let data = Dataset::load(Path::new(FEMALE_2), None).unwrap();
-    let mut lda = Config::default();
-    lda.features.set = myograsp::features::FeatureSet::LogMav;
-    lda.model.reduction = myograsp::model::pca::ReductionKind::None;
-    lda.classifier.kind = myograsp::model::ClassifierKind::Lda;
-    let model = model_with(dir.path(), &data, lda);
+    let model = model_with(dir.path(), &data, log_mav_lda());
     let adapted = dir.path().join("adapted.json");
     let st = Command::new(BIN)
         .args(["adapt", "--model"])
