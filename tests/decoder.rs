@@ -122,3 +122,44 @@ fn a_version_1_file_reads_as_the_same_model() {
         .to_string();
     assert!(e.contains("old.json") && e.contains("`config`"), "{e}");
 }
+
+/// A decoder spec adapts as the model's host decoder does: it tracks features unless the
+/// model was refitted with labels, and a spec written before `track_features` existed
+/// reads as tracking.
+#[test]
+fn a_spec_tracks_features_unless_the_model_was_refitted_with_labels() {
+    use myograsp::model::adapt::{AdaptationKind, AdaptationRecord};
+    use myograsp::model::{HandConfig, SmoothingConfig};
+    let data = myograsp::emgsim::demo_dataset(2).unwrap();
+    let cfg = myograsp::config::Config {
+        grid: myograsp::train::GridConfig::point(3.0, -5.0, 2),
+        ..Default::default()
+    };
+    let model = myograsp::train::train(&data, &cfg, &Default::default()).unwrap();
+    let subject = model.calibrations[0].subject.clone();
+    let spec = |m: &Model| {
+        m.decoder_spec(
+            Some(&subject),
+            &HandConfig::default(),
+            &SmoothingConfig::default(),
+            true,
+        )
+        .unwrap()
+    };
+    assert!(spec(&model).track_features);
+    let mut older = serde_json::to_value(spec(&model)).unwrap();
+    older.as_object_mut().unwrap().remove("track_features");
+    let older: myograsp_core::spec::DecoderSpec = serde_json::from_value(older).unwrap();
+    assert!(older.track_features);
+    let mut refitted = model.clone();
+    refitted.adaptation = Some(AdaptationRecord {
+        kind: AdaptationKind::Labelled,
+        repetitions: 1,
+        labelled_windows: 10,
+        stored_accuracy_on_labelled: 0.5,
+        kept_training_windows: 0,
+        sessions: vec!["s.csv".into()],
+    });
+    assert!(!refitted.tracks_features_when_adapting());
+    assert!(!spec(&refitted).track_features);
+}

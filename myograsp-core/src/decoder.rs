@@ -143,10 +143,10 @@ pub struct Classify {
 }
 
 impl Classify {
-    /// The classifier step; `tracker` (the scaler's, fresh) when the run adapts
-    /// unsupervised, and `learn_means` when an LDA's class means follow the session too.
-    /// After an LDA's labelled refit a run learns its means without the tracker: the refit
-    /// already placed them in the session's feature space.
+    /// The classifier step; `tracker` (the scaler's, fresh) when the run tracks the
+    /// session's feature statistics, and `learn_means` when an LDA's class means follow the
+    /// session (a run adapting unsupervised learns them with or without the tracker; after
+    /// a labelled refit, without).
     pub fn new(
         classifier: CompiledClassifier,
         tracker: Option<FeatureTracker>,

@@ -103,9 +103,9 @@ pub struct DecoderSpec {
     pub smoothing: SmoothingConfig,
     /// Whether the decoder adapts unsupervised to the wearer's session.
     pub adapt: bool,
-    /// Whether that adaptation tracks the feature statistics; false after an LDA's labelled
-    /// refit, whose class means already sit in the session's feature space (only the means
-    /// then learn).
+    /// Whether that adaptation tracks the feature statistics; false after a labelled refit,
+    /// which already fitted the session's features (an LDA's means then learn alone).
+    /// Absent in older specs: true.
     #[serde(default = "tracks_features")]
     pub track_features: bool,
 }
